@@ -1186,6 +1186,269 @@ impl PyRecovery {
     }
 }
 
+/// Detector settings, read from the `DetectorConfig` dataclass of `imuguard.fdi`.
+#[derive(FromPyObject)]
+struct PyDetector {
+    kind: String,
+    nominal: [f32; 4],
+    threshold: [f32; 4],
+    chatter_band: [f32; 3],
+    persist: u16,
+    release: u16,
+    confirm: u16,
+    warmup: u32,
+}
+
+impl PyDetector {
+    fn to_core(&self) -> PyResult<imuguard_core::DetectorConfig> {
+        use imuguard_core::DetectorKind;
+        let kind = match self.kind.as_str() {
+            "innovation" => DetectorKind::Innovation,
+            "paper" => DetectorKind::Paper,
+            "residual-only" => DetectorKind::ResidualOnly,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "detector must be 'innovation', 'paper' or 'residual-only', got {other:?}"
+                )))
+            }
+        };
+        let d = imuguard_core::DetectorConfig {
+            kind,
+            nominal: self.nominal,
+            threshold: self.threshold,
+            chatter_band: self.chatter_band,
+            persist: self.persist,
+            release: self.release,
+            confirm: self.confirm,
+            warmup: self.warmup,
+        };
+        d.validate().map_err(errors::core)?;
+        Ok(d)
+    }
+}
+
+/// Names of `imuguard_core::Sensor` (index = the enum's value).
+const SENSOR_NAMES: [Option<&str>; 4] = [None, Some("imu"), Some("position"), Some("compass")];
+
+/// Columns of the guard's diagnostics array (see `Guard.step`).
+const GUARD_DIAG: usize = 12;
+
+/// A batch of guards (`imuguard_core::guard`), one per vehicle, stepped once per tick for all.
+#[pyclass(name = "Guard", module = "imuguard._core")]
+struct PyGuard {
+    items: Vec<imuguard_core::DefaultGuard>,
+    attitude_rate_hz: f64,
+    dt: f64,
+    first_detection: Vec<Option<f64>>,
+    isolation: Vec<Option<f64>>,
+    active_from: Vec<Option<f64>>,
+}
+
+#[pymethods]
+impl PyGuard {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        params: Vec<PyParams>,
+        svsf: PyConfig,
+        detector: PyDetector,
+        recovery_mode: &str,
+        gains: [f32; 3],
+        yaw_gains: [f32; 2],
+        window: usize,
+        max_span_s: f32,
+        min_specific_force: f32,
+        fdi: bool,
+        recover: bool,
+        attitude_rate_hz: f64,
+    ) -> PyResult<Self> {
+        use imuguard_core::{GuardConfig, RecoveryConfig, RecoveryMode};
+        let recovery_mode = match recovery_mode {
+            "paper" => RecoveryMode::Paper,
+            "observer" => RecoveryMode::Observer,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "recovery_mode must be 'paper' or 'observer', got {other:?}"
+                )))
+            }
+        };
+        if !(attitude_rate_hz.is_finite() && attitude_rate_hz > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "attitude_rate_hz must be a positive number, got {attitude_rate_hz}"
+            )));
+        }
+        let svsf = svsf.to_core()?;
+        let cfg = GuardConfig {
+            svsf,
+            detector: detector.to_core()?,
+            recovery: RecoveryConfig {
+                dt: svsf.dt,
+                gains,
+                yaw_gains,
+                fit: AccelFitConfig { window, max_span_s },
+                min_specific_force,
+            },
+            recovery_mode,
+            fdi,
+            recover,
+        };
+        let items = params
+            .iter()
+            .map(|p| imuguard_core::Guard::new(p.to_core()?, cfg).map_err(errors::core))
+            .collect::<PyResult<Vec<_>>>()?;
+        let n = items.len();
+        Ok(PyGuard {
+            items,
+            attitude_rate_hz,
+            dt: svsf.dt as f64,
+            first_detection: vec![None; n],
+            isolation: vec![None; n],
+            active_from: vec![None; n],
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.items.len()
+    }
+
+    /// One tick at `t` (s) for every vehicle: reads the simulator `bus` (N, 16) and `out`
+    /// (N, 7) (the motor commands sent last tick and the fused attitude, as `Sim.control`
+    /// wrote them); writes `[use, roll, pitch, yaw, p, q, r]` into `feedback` (N, 7) (`use` 1
+    /// where the feedback comes from the recovery) and into `diag` (N, 12) the columns
+    /// `[state, isolated, anomaly bits, chattering bits, fault bits, ratio position,
+    /// ratio roll/pitch, ratio heading, ratio rates, CH_p, CH_q, CH_r]`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        bus: PyReadonlyArray2<'py, f64>,
+        out: PyReadonlyArray2<'py, f64>,
+        mut feedback: numpy::PyReadwriteArray2<'py, f64>,
+        mut diag: numpy::PyReadwriteArray2<'py, f64>,
+    ) -> PyResult<()> {
+        use imuguard_core::guard::fresh;
+        use imuguard_core::{FeedbackSource, Frame};
+        let n = self.items.len();
+        let (b, o) = (bus.as_array(), out.as_array());
+        check_rows("bus", &b, BUS, Some(n))?;
+        check_rows("out", &o, 7, Some(n))?;
+        let fb = out_slice(
+            "feedback",
+            feedback.as_slice_mut(),
+            7 * n,
+            &format!("({n}, 7)"),
+        )?;
+        let dg = out_slice(
+            "diag",
+            diag.as_slice_mut(),
+            GUARD_DIAG * n,
+            &format!("({n}, {GUARD_DIAG})"),
+        )?;
+        let t_us = to_us(t);
+        let r = self.attitude_rate_hz;
+        let att_fresh = ((t * r + 1e-9).floor() != ((t - self.dt) * r + 1e-9).floor()) as u8;
+        let frames: Vec<Frame> = (0..n)
+            .map(|i| {
+                let mut fr = fresh::GYRO | fresh::ACCEL | att_fresh * fresh::ATTITUDE;
+                if b[[i, 7]] != 0.0 {
+                    fr |= fresh::HEADING;
+                }
+                if b[[i, 12]] != 0.0 {
+                    fr |= fresh::POSITION;
+                }
+                Frame {
+                    t_us,
+                    gyro: row3(&b, i),
+                    accel: [b[[i, 3]] as f32, b[[i, 4]] as f32, b[[i, 5]] as f32],
+                    attitude: [o[[i, 4]] as f32, o[[i, 5]] as f32, o[[i, 6]] as f32],
+                    heading: b[[i, 6]] as f32,
+                    position: [b[[i, 8]] as f32, b[[i, 9]] as f32, b[[i, 10]] as f32],
+                    position_time_us: to_us(b[[i, 11]]),
+                    fresh: fr,
+                    u_prev: [
+                        o[[i, 0]] as f32,
+                        o[[i, 1]] as f32,
+                        o[[i, 2]] as f32,
+                        o[[i, 3]] as f32,
+                    ],
+                }
+            })
+            .collect();
+        let mut rows: Vec<_> = self
+            .items
+            .iter_mut()
+            .zip(fb.chunks_mut(7).zip(dg.chunks_mut(GUARD_DIAG)))
+            .collect();
+        py.detach(|| {
+            par_rows(&mut rows, |i, (g, (row, d))| {
+                let out = g.step(&frames[i]);
+                let rec = out.source == FeedbackSource::Recovery;
+                row[0] = rec as u8 as f64;
+                for k in 0..3 {
+                    row[1 + k] = out.feedback.attitude[k] as f64;
+                    row[4 + k] = out.feedback.rates[k] as f64;
+                }
+                d[0] = out.state as u8 as f64;
+                d[1] = out.isolated as u8 as f64;
+                d[2] = out.anomaly as f64;
+                d[3] = out.chattering as f64;
+                d[4] = out.faults as f64;
+                for k in 0..4 {
+                    d[5 + k] = out.ratio[k] as f64;
+                }
+                for k in 0..3 {
+                    d[9 + k] = out.chatter[k] as f64;
+                }
+            })
+        });
+        for i in 0..n {
+            let d = &dg[i * GUARD_DIAG..(i + 1) * GUARD_DIAG];
+            if self.first_detection[i].is_none() && d[2] != 0.0 {
+                self.first_detection[i] = Some(t);
+            }
+            if self.isolation[i].is_none() && d[1] != 0.0 {
+                self.isolation[i] = Some(t);
+            }
+            if self.active_from[i].is_none() && fb[i * 7] != 0.0 {
+                self.active_from[i] = Some(t);
+            }
+        }
+        Ok(())
+    }
+
+    /// Per vehicle: the isolated sensor (`"imu"`, `"position"`, `"compass"` or None).
+    fn isolated(&self) -> Vec<Option<&'static str>> {
+        self.items
+            .iter()
+            .map(|g| SENSOR_NAMES.get(g.isolated() as usize).copied().flatten())
+            .collect()
+    }
+
+    /// Per vehicle: time (s) of the first anomaly, or None.
+    fn first_detection_time(&self) -> Vec<Option<f64>> {
+        self.first_detection.clone()
+    }
+
+    /// Per vehicle: time (s) of the isolation, or None.
+    fn isolation_time(&self) -> Vec<Option<f64>> {
+        self.isolation.clone()
+    }
+
+    /// Per vehicle: time (s) from which the feedback came from the recovery, or None.
+    fn recovery_active_from(&self) -> Vec<Option<f64>> {
+        self.active_from.clone()
+    }
+
+    /// Forget everything (a new flight for every vehicle).
+    fn reset(&mut self) {
+        self.items.iter_mut().for_each(|g| g.reset());
+        let n = self.items.len();
+        self.first_detection = vec![None; n];
+        self.isolation = vec![None; n];
+        self.active_from = vec![None; n];
+    }
+}
+
 /// Columns of the simulator's sensor bus (see `Sim.physics`).
 const BUS: usize = 16;
 
@@ -1208,6 +1471,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyFleet>()?;
     m.add_class::<PySim>()?;
     m.add_class::<PyRecovery>()?;
+    m.add_class::<PyGuard>()?;
+    m.add("GUARD_DIAG_COLUMNS", GUARD_DIAG)?;
     m.add("TRUTH_STATE_LEN", quadsim::NS)?;
     m.add("BUS_COLUMNS", BUS)?;
     m.add("WINDOW_CAPACITY", svsf_core::DEFAULT_WINDOW_CAPACITY)?;

@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import _core
 from ..attacks import AttackSet, AttackSpec, parse
+from ..guard import GuardConfig
 from ..recovery import attitude_from_thrust
 from ..vehicles import Preset, load_preset
 from .scenarios import SCENARIOS, reference
@@ -57,6 +58,8 @@ class SimConfig:
     wind: Tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s NED, steady
     gains: Gains = field(default_factory=Gains)
     record_every: int = 10  # ticks between log rows (100 Hz)
+    #: the guard in the loop (FDI + recovery), one batched Rust call per tick; None: no guard
+    guard: Optional[GuardConfig] = None
 
 
 @dataclass
@@ -73,6 +76,45 @@ class SimResult:
     position_error_max: np.ndarray
     attitude_error_rms_deg: np.ndarray
     attacks: List[List[AttackSpec]]
+    #: per vehicle, from the guard (None without a guard in the loop)
+    first_detection_time: List[Optional[float]] = field(default_factory=list)
+    isolated: List[Optional[str]] = field(default_factory=list)
+    isolation_time: List[Optional[float]] = field(default_factory=list)
+    recovery_active_from: List[Optional[float]] = field(default_factory=list)
+
+    def attack_start(self, i: int = 0) -> Optional[float]:
+        """Start time (s) of vehicle ``i``'s first attack, None without attacks."""
+        starts = [a.start for a in self.attacks[i]]
+        return min(starts) if starts else None
+
+    def false_alarm(self, i: int = 0) -> bool:
+        """An isolation before any attack starts, or with no attack at all."""
+        ti = self.isolation_time[i] if self.isolation_time else None
+        if ti is None:
+            return False
+        start = self.attack_start(i)
+        return start is None or ti < start
+
+    def recovery_metrics(self, i: int = 0) -> dict:
+        """Errors over the time the guard's recovery fed the controller (until a crash):
+        position against the reference, and the recovered roll/pitch against the truth.
+        The errors are None when the recovery was never active."""
+        t0 = self.recovery_active_from[i] if self.recovery_active_from else None
+        out = {"active_from": t0, "position_error_rms": None, "position_error_max": None,
+               "attitude_error_max_deg": None}
+        if t0 is None or "feedback" not in self.log:
+            return out
+        end = self.crash_time[i] if self.crashed[i] else np.inf
+        sel = (self.t >= t0) & (self.t < end)
+        if not sel.any():
+            return out
+        perr = np.linalg.norm(self.log["p"][sel, i] - self.log["ref"][sel, i, 0:3], axis=-1)
+        e = euler_of(self.log["q"][sel, i])
+        fb = self.log["feedback"][sel, i]
+        att = np.abs(np.angle(np.exp(1j * (fb[:, 1:3] - e[:, 0:2]))))
+        out.update(position_error_rms=float(np.sqrt(np.mean(perr**2))), position_error_max=float(perr.max()),
+                   attitude_error_max_deg=float(np.degrees(att.max())))
+        return out
 
     def summary(self, i: int = 0) -> dict:
         """The JSON summary of vehicle ``i``."""
@@ -89,6 +131,12 @@ class SimResult:
             "position_error_max": float(self.position_error_max[i]),
             "attitude_error_rms_deg": float(self.attitude_error_rms_deg[i]),
             "attacks": [a.to_dict() for a in self.attacks[i]],
+            "guard": self.config.guard is not None,
+            "first_detection_time": self.first_detection_time[i] if self.first_detection_time else None,
+            "isolated": self.isolated[i] if self.isolated else None,
+            "isolation_time": self.isolation_time[i] if self.isolation_time else None,
+            "false_alarm": self.false_alarm(i),
+            "recovery": self.recovery_metrics(i),
         }
 
 
@@ -126,12 +174,15 @@ def _per_vehicle_attacks(attacks, n: int) -> List[List[AttackSpec]]:
     return [[parse(a) if isinstance(a, str) else a for a in lst] for lst in attacks]
 
 
-def simulate(config: SimConfig = SimConfig(), override=None) -> SimResult:
-    """Run one batch. ``override(t, bus, out) -> feedback (N, 7) or None`` may supply the
-    controller's attitude and rate feedback per vehicle, rows ``[use, roll, pitch, yaw, p, q, r]``
-    (the recovery hook: the controller does not know where its feedback comes from). It sees
-    the sensor bus after the attacks and ``out`` (N, 7): the motor commands sent last tick and
-    the onboard fused attitude."""
+def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> SimResult:
+    """Run one batch. With ``config.guard`` set, the guard (FDI + recovery) runs in the loop
+    for all vehicles in one Rust call per tick and supplies the controller's feedback.
+    ``override(t, bus, out) -> feedback (N, 7) or None`` may supply the controller's attitude
+    and rate feedback per vehicle instead, rows ``[use, roll, pitch, yaw, p, q, r]`` (the
+    controller does not know where its feedback comes from). It sees the sensor bus after the
+    attacks and ``out`` (N, 7): the motor commands sent last tick and the onboard fused
+    attitude. ``monitor(t, diag)`` is called every tick with the guard's diagnostics (N, 12)
+    (columns: :data:`imuguard.guard.DIAG_COLUMNS`), e.g. for threshold calibration."""
     cfg = config
     if cfg.scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {cfg.scenario!r} (known: {', '.join(SCENARIOS)})")
@@ -168,6 +219,11 @@ def simulate(config: SimConfig = SimConfig(), override=None) -> SimResult:
     rng = np.random.default_rng(cfg.seed + 7919)
     a_g = math.exp(-DT / 1.0)
     has = {ch: bool(aset.groups[ch]) for ch in aset.groups}
+    guard = None
+    if cfg.guard is not None:
+        guard = make_guard(preset, n, cfg.guard)
+        guard_fb = np.zeros((n, 7))
+        guard_diag = np.zeros((n, _core.GUARD_DIAG_COLUMNS))
 
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
     log = {
@@ -179,6 +235,10 @@ def simulate(config: SimConfig = SimConfig(), override=None) -> SimResult:
         "heading": np.zeros((rows, n)), "heading_fresh": np.zeros((rows, n), bool),
         "position": np.zeros((rows, n, 3)), "position_fresh": np.zeros((rows, n), bool),
     }
+    if guard is not None:
+        # Guard diagnostics (columns: imuguard.guard.DIAG_COLUMNS) and the feedback it gave.
+        log["guard"] = np.zeros((rows, n, _core.GUARD_DIAG_COLUMNS))
+        log["feedback"] = np.zeros((rows, n, 7))
     t_log = np.zeros(rows)
     impact_max = np.zeros(n)
     impact_time = np.full(n, np.nan)
@@ -204,6 +264,11 @@ def simulate(config: SimConfig = SimConfig(), override=None) -> SimResult:
             impact_time[(imp > CRASH_IMPACT) & ~np.isfinite(impact_time)] = t
             np.maximum(impact_max, imp, out=impact_max)
         feedback = no_feedback
+        if guard is not None:
+            guard.step(t, bus, out, guard_fb, guard_diag)
+            feedback = guard_fb
+            if monitor is not None:
+                monitor(t, guard_diag)
         if override is not None:
             o = override(t, bus, out)
             if o is not None:
@@ -229,8 +294,26 @@ def simulate(config: SimConfig = SimConfig(), override=None) -> SimResult:
                 log["heading_fresh"][r] = bus[:, 7] != 0
                 log["position"][r] = bus[:, 8:11]
                 log["position_fresh"][r] = bus[:, 12] != 0
+                if guard is not None:
+                    log["guard"][r] = guard_diag
+                    log["feedback"][r] = guard_fb
                 r += 1
-    return _evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
+    res = _evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
+    if guard is not None:
+        res.first_detection_time = guard.first_detection_time()
+        res.isolated = guard.isolated()
+        res.isolation_time = guard.isolation_time()
+        res.recovery_active_from = guard.recovery_active_from()
+    return res
+
+
+def make_guard(preset: Preset, n: int, g: GuardConfig):
+    """The batched Rust guard (``_core.Guard``) for ``n`` vehicles of ``preset``."""
+    d = g.detector
+    return _core.Guard(
+        [preset.model_params()] * n, g.svsf, d, g.recovery_mode, list(g.gains), list(g.yaw_gains), g.window,
+        g.max_span_s, g.min_specific_force, g.fdi, g.recover, float(preset.sensors["attitude"]["rate_hz"]),
+    )
 
 
 def euler_of(q: np.ndarray) -> np.ndarray:

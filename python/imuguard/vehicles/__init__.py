@@ -41,6 +41,8 @@ class Preset:
     vehicle: Mapping[str, object]
     sensors: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     source: str = ""
+    #: calibrated detector thresholds (``[detector]`` table; see imuguard.guard), may be empty
+    detector: Mapping[str, object] = field(default_factory=dict)
 
     def model_params(self, gravity: float = 9.80665) -> VehicleParams:
         """The estimator's nominal model of this vehicle."""
@@ -83,7 +85,10 @@ def load_preset(name: Union[str, Path]) -> Preset:
     lacking = [s for s in _SENSORS if s not in sensors]
     if lacking:
         raise ValueError(f"{source}: [sensors] lacks {', '.join(lacking)}")
-    preset = Preset(str(v.get("name", name)), str(v.get("description", "")), v, sensors, source)
+    detector = data.get("detector", {})
+    if not isinstance(detector, dict):
+        raise ValueError(f"{source}: [detector] must be a table")
+    preset = Preset(str(v.get("name", name)), str(v.get("description", "")), v, sensors, source, detector)
     preset.model_params()  # validates the physical parameters, naming a bad field
     return preset
 

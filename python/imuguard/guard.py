@@ -1,0 +1,148 @@
+"""The guard's settings: detector, recovery, and which presets are which (Rust core,
+``imuguard_core::guard``).
+
+Data flow per 1 kHz tick: sensors -> guard (estimator -> detector -> recovery) -> controller.
+The guard is transparent (the controller gets the fused attitude and the gyro) until the IMU
+is isolated; it then hands the controller the recovered attitude and rates instead.
+
+Statistics (docs/fdi.md): per sensor group (``position`` x, y, z; ``roll_pitch``; ``heading``;
+``rates`` p, q, r) the SVSF's windowed squared innovations (eq. 5) per measured tick, over
+their nominal value: the *ratio*, 1 on average in nominal flight. Detectors:
+
+- ``innovation`` (default, ours): rates anomaly -> IMU, else position -> position sensor,
+  else heading -> compass; a roll/pitch-only anomaly lasting ``confirm`` ticks -> IMU.
+- ``paper``: any residual anomaly; chattering of p, q or r beyond its band -> IMU, else a
+  heading anomaly -> compass, else the position sensor.
+- ``residual-only``: the anomalous group with the largest ratio over threshold names its own
+  sensor (the conventional baseline the paper argues against).
+
+Thresholds come from :func:`imuguard.sim.calibrate_detector` (nominal flights, a target
+false-alarm rate) and are stored in the vehicle preset's ``[detector]`` table.
+Units: SI, NED/FRD, rad; times in s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Optional, Tuple, Union
+
+from ._validate import finite_number, integer
+from .estimator import SvsfConfig
+
+DETECTORS = ("innovation", "paper", "residual-only")
+RECOVERY_MODES = ("observer", "paper")
+GROUPS = ("position", "roll_pitch", "heading", "rates")
+SENSORS = ("imu", "position", "compass")
+STATES = ("warmup", "nominal", "anomaly", "isolated")
+#: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``).
+DIAG_COLUMNS = (
+    "state", "isolated", "anomaly", "chattering", "faults",
+    "ratio_position", "ratio_roll_pitch", "ratio_heading", "ratio_rates", "ch_p", "ch_q", "ch_r",
+)
+#: The paper's chattering band on CH_q for its vehicle (section III); its units and scaling
+#: are not given, so it is reported beside the calibrated band, not used as is.
+PAPER_CH_Q_BAND = 0.06
+_OFF = 1e30
+
+
+def _positive_tuple(name: str, v, n: int) -> Tuple[float, ...]:
+    try:
+        t = tuple(float(x) for x in v)
+    except TypeError:
+        raise TypeError(f"{name} must be a sequence of {n} numbers, got {type(v).__name__}") from None
+    if len(t) != n:
+        raise ValueError(f"{name} must have {n} values, got {len(t)}")
+    for x in t:
+        finite_number(name, x, positive=True)
+    return t
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Detector settings. ``nominal`` per group in the group's squared unit (m^2, rad^2,
+    rad^2, (rad/s)^2); ``threshold`` per group as a ratio to nominal; ``chatter_band`` on
+    CH_p, CH_q, CH_r in rad/s per tick; the counts in ticks (1 kHz)."""
+
+    kind: str = "innovation"
+    nominal: Tuple[float, ...] = field(default=(1.0,) * 4, metadata={"unit": "group unit^2"})
+    threshold: Tuple[float, ...] = field(default=(_OFF,) * 4, metadata={"unit": "-"})
+    chatter_band: Tuple[float, ...] = field(default=(_OFF,) * 3, metadata={"unit": "rad/s per tick"})
+    persist: int = field(default=3, metadata={"unit": "ticks"})
+    release: int = field(default=200, metadata={"unit": "ticks"})
+    confirm: int = field(default=50, metadata={"unit": "ticks"})
+    warmup: int = field(default=1000, metadata={"unit": "ticks"})
+
+    def __post_init__(self) -> None:
+        if self.kind not in DETECTORS:
+            raise ValueError(f"kind must be one of {', '.join(DETECTORS)}, got {self.kind!r}")
+        object.__setattr__(self, "nominal", _positive_tuple("nominal", self.nominal, 4))
+        object.__setattr__(self, "threshold", _positive_tuple("threshold", self.threshold, 4))
+        object.__setattr__(self, "chatter_band", _positive_tuple("chatter_band", self.chatter_band, 3))
+        integer("persist", self.persist, 1, 65535)
+        integer("release", self.release, 1, 65535)
+        integer("confirm", self.confirm, 1, 65535)
+        integer("warmup", self.warmup, 0, 2**31)
+
+    @classmethod
+    def from_preset(cls, preset, kind: str = "innovation") -> "DetectorConfig":
+        """The calibrated detector stored in a vehicle preset's ``[detector]`` table."""
+        d = dict(getattr(preset, "detector", {}) or {})
+        if not d:
+            raise ValueError(
+                f"vehicle {preset.name!r} has no calibrated [detector] table; "
+                "run imuguard.sim.calibrate_detector for it"
+            )
+        keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "warmup")
+        return cls(kind=kind, **{k: d[k] for k in keys if k in d})
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    """The whole guard: estimator, detector, recovery and switches.
+
+    ``fdi`` False: monitor only (statistics computed, nothing isolated). ``recover`` False:
+    an IMU isolation is reported but the controller keeps the IMU's feedback. Recovery gains
+    as :class:`imuguard.sim.recovery.RecoverySettings`."""
+
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    svsf: SvsfConfig = field(default_factory=SvsfConfig.paper)
+    recovery_mode: str = "observer"
+    fdi: bool = True
+    recover: bool = True
+    gains: Tuple[float, float, float] = (0.1, 1.0, 2.0)  # angle 1, rate 1/s, bias 1/s^2
+    yaw_gains: Tuple[float, float] = (0.2, 1.0)  # yaw 1, yaw rate 1/s
+    window: int = 7  # position samples in the acceleration fit
+    max_span_s: float = 0.5  # s
+    min_specific_force: float = 2.0  # m/s^2
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.detector, DetectorConfig):
+            raise TypeError(f"detector must be a DetectorConfig, got {type(self.detector).__name__}")
+        if self.recovery_mode not in RECOVERY_MODES:
+            raise ValueError(f"recovery_mode must be one of {', '.join(RECOVERY_MODES)}, got {self.recovery_mode!r}")
+
+    @classmethod
+    def preset(cls, name: str, vehicle, **overrides) -> "GuardConfig":
+        """``"paper"``: the paper's detector rule and plain recovery; ``"default"``: the
+        innovation detector and the observer recovery. Both use the paper's SVSF and the
+        thresholds calibrated for ``vehicle`` (a :class:`imuguard.vehicles.Preset`)."""
+        if name == "paper":
+            c = cls(detector=DetectorConfig.from_preset(vehicle, "paper"), recovery_mode="paper")
+        elif name == "default":
+            c = cls(detector=DetectorConfig.from_preset(vehicle, "innovation"))
+        else:
+            raise ValueError(f"guard preset must be 'paper' or 'default', got {name!r}")
+        return replace(c, **overrides) if overrides else c
+
+
+def detector_for(vehicle, kind: Optional[str] = None) -> DetectorConfig:
+    """The calibrated detector of ``vehicle`` with rule ``kind`` (default ``innovation``)."""
+    return DetectorConfig.from_preset(vehicle, kind or "innovation")
+
+
+Sensor = Union[str, None]
+
+__all__ = [
+    "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
+    "STATES", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for",
+]

@@ -1,0 +1,162 @@
+"""Detector threshold calibration on nominal flight, aiming at a target false-alarm rate.
+
+Procedure (docs/fdi.md):
+
+1. Fly ``n`` simulated vehicles per scenario (hover, waypoints, figure-8; optionally gusts)
+   with the guard monitoring only (``fdi=False``), for ``duration`` s each, seeds distinct
+   from any test seed.
+2. ``nominal`` per group = the mean squared innovation per measured tick over all flights
+   after the warm-up (so the ratio is 1 on average).
+3. The test statistic as the detector sees it: the ratio, held for ``persist`` ticks (the
+   minimum over the last ``persist`` ticks, since an anomaly needs that many in a row). Its
+   maximum in each second of flight is one sample.
+4. Peaks over threshold: above the 90th percentile ``u`` of the per-second maxima, the
+   excesses are fitted with an exponential tail (maximum likelihood: their mean ``beta``).
+   The rate of seconds whose maximum exceeds ``x`` is then ``0.1 exp(-(x - u) / beta)`` per
+   second; the threshold is the ``x`` where that equals the target rate per group
+   (``false_alarms_per_hour / 3600 / groups``).
+5. The chattering band of each axis is found the same way on the per-second maxima of
+   ``|CH|`` (no persistence: the paper's rule reads it tick by tick).
+
+The extrapolation is what allows a target of, e.g., one false alarm in 100 flight hours from
+minutes of calibration flight; the held-out nominal flights of the tests check it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Dict, List, Sequence, Tuple
+
+import numpy as np
+
+from ..guard import GROUPS, DetectorConfig, GuardConfig
+from ..vehicles import Preset, load_preset
+from .runner import SimConfig, simulate
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Calibrated detector values and the evidence behind them."""
+
+    nominal: Tuple[float, ...]
+    threshold: Tuple[float, ...]
+    chatter_band: Tuple[float, ...]
+    persist: int
+    warmup: int
+    flight_seconds: float
+    target_false_alarms_per_hour: float
+    #: per group / axis: observed max of the per-second maxima, the tail's u and beta
+    evidence: Dict[str, Dict[str, float]] = field(default_factory=dict)
+
+    def detector(self, kind: str = "innovation", **overrides) -> DetectorConfig:
+        d = DetectorConfig(kind=kind, nominal=self.nominal, threshold=self.threshold,
+                           chatter_band=self.chatter_band, persist=self.persist, warmup=self.warmup)
+        return replace(d, **overrides) if overrides else d
+
+    def to_toml(self) -> str:
+        """The ``[detector]`` table for a vehicle preset."""
+        def arr(v):
+            return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
+        lines = [
+            "[detector]",
+            f"# Calibrated by imuguard.sim.calibrate_detector: {self.flight_seconds:.0f} s of nominal flight,",
+            f"# target {self.target_false_alarms_per_hour:g} false alarms per flight hour (docs/fdi.md).",
+            f"nominal = {arr(self.nominal)}  # mean squared innovation: m^2, rad^2, rad^2, (rad/s)^2",
+            f"threshold = {arr(self.threshold)}  # ratio to nominal: position, roll_pitch, heading, rates",
+            f"chatter_band = {arr(self.chatter_band)}  # |CH_p|, |CH_q|, |CH_r|, rad/s per tick",
+            f"persist = {self.persist}  # ticks",
+            f"warmup = {self.warmup}  # ticks",
+        ]
+        return "\n".join(lines) + "\n"
+
+
+def _tail_threshold(maxima: np.ndarray, rate_per_s: float) -> Tuple[float, Dict[str, float]]:
+    q = 0.9
+    u = float(np.quantile(maxima, q))
+    exc = maxima[maxima > u] - u
+    beta = float(exc.mean()) if exc.size else 0.0
+    beta = max(beta, 1e-12 * max(abs(u), 1e-30))
+    x = u + beta * math.log((1.0 - q) / rate_per_s)
+    return x, {"u": u, "beta": beta, "observed_max": float(maxima.max()), "samples": int(maxima.size)}
+
+
+def calibrate_detector(
+    vehicle="paper",
+    n: int = 10,
+    duration: float = 60.0,
+    scenarios: Sequence[str] = ("hover", "waypoints", "figure8"),
+    gust_sigma: float = 0.0,
+    seed: int = 1000,
+    false_alarms_per_hour: float = 0.01,
+    persist: int = 3,
+    warmup: int = 1000,
+    svsf=None,
+) -> CalibrationResult:
+    """Calibrate the detector of ``vehicle`` (preset name, path or :class:`Preset`) on
+    ``n`` x ``len(scenarios)`` nominal flights of ``duration`` s (see the module docs)."""
+    preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
+    if not (false_alarms_per_hour > 0):
+        raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
+    base = DetectorConfig(persist=persist, warmup=warmup)
+    g = GuardConfig(detector=base, fdi=False, recover=False)
+    if svsf is not None:
+        g = replace(g, svsf=svsf)
+    sums = np.zeros(4)
+    count = 0
+    ratio_max: List[np.ndarray] = []
+    ch_max: List[np.ndarray] = []
+    for j, sc in enumerate(scenarios):
+        ring: List[np.ndarray] = []
+        sec = {"r": None, "c": None, "k": 0}
+        rows_r: List[np.ndarray] = []
+        rows_c: List[np.ndarray] = []
+
+        def mon(t, d, ring=ring, sec=sec, rows_r=rows_r, rows_c=rows_c):
+            if t * 1000.0 <= warmup + 0.5:
+                return
+            r = d[:, 5:9]
+            ring.append(r.copy())
+            if len(ring) > persist:
+                ring.pop(0)
+            held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
+            c = np.abs(d[:, 9:12])
+            nonlocal_sums[0] += r.sum(axis=0)
+            nonlocal_sums[1] += r.shape[0]
+            if sec["r"] is None:
+                sec["r"], sec["c"] = held.copy(), c.copy()
+            else:
+                np.maximum(sec["r"], held, out=sec["r"])
+                np.maximum(sec["c"], c, out=sec["c"])
+            sec["k"] += 1
+            if sec["k"] == 1000:
+                rows_r.append(sec["r"])
+                rows_c.append(sec["c"])
+                sec["r"], sec["k"] = None, 0
+
+        nonlocal_sums = [np.zeros(4), 0]
+        simulate(SimConfig(vehicle=preset, scenario=sc, duration=duration, n=n, seed=seed + 100 * j,
+                           gust_sigma=gust_sigma, guard=g), monitor=mon)
+        sums += nonlocal_sums[0]
+        count += nonlocal_sums[1]
+        ratio_max.append(np.concatenate(rows_r))
+        ch_max.append(np.concatenate(rows_c))
+    nominal = sums / count  # the ratios were raw means (nominal 1)
+    rmax = np.concatenate(ratio_max) / nominal  # per-second maxima as ratios
+    cmax = np.concatenate(ch_max)
+    rate = false_alarms_per_hour / 3600.0 / 4
+    thr, bands, ev = [], [], {}
+    for k, name in enumerate(GROUPS):
+        x, e = _tail_threshold(rmax[:, k], rate)
+        thr.append(x)
+        ev[name] = e
+    for k, name in enumerate(("ch_p", "ch_q", "ch_r")):
+        x, e = _tail_threshold(cmax[:, k], false_alarms_per_hour / 3600.0 / 3)
+        bands.append(x)
+        ev[name] = e
+    secs = float(rmax.shape[0])
+    return CalibrationResult(tuple(float(v) for v in nominal), tuple(thr), tuple(bands), persist, warmup,
+                             secs, false_alarms_per_hour, ev)
+
+
+__all__ = ["calibrate_detector", "CalibrationResult"]
