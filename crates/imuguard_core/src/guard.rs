@@ -456,13 +456,19 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         let chatter = [ch4[1], ch4[2], ch4[3]];
         let window = self.cfg.svsf.residual_window as u16;
         let mut chattering = 0u8;
-        for i in 0..3 {
-            if chatter[i].abs() > self.cfg.detector.chatter_band[i] {
-                self.chatter_age[i] = 0;
+        let bands = self.cfg.detector.chatter_band;
+        for (i, (age, (c, band))) in self
+            .chatter_age
+            .iter_mut()
+            .zip(chatter.iter().zip(bands.iter()))
+            .enumerate()
+        {
+            *age = if c.abs() > *band {
+                0
             } else {
-                self.chatter_age[i] = self.chatter_age[i].saturating_add(1);
-            }
-            if self.chatter_age[i] < window {
+                age.saturating_add(1)
+            };
+            if *age < window {
                 chattering |= 1 << i;
             }
         }
