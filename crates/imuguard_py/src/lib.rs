@@ -1349,7 +1349,7 @@ impl PyGuard {
         let att_fresh = ((t * r + 1e-9).floor() != ((t - self.dt) * r + 1e-9).floor()) as u8;
         let frames: Vec<Frame> = (0..n)
             .map(|i| {
-                let mut fr = fresh::GYRO | fresh::ACCEL | att_fresh * fresh::ATTITUDE;
+                let mut fr = fresh::GYRO | fresh::ACCEL | (att_fresh * fresh::ATTITUDE);
                 if b[[i, 7]] != 0.0 {
                     fr |= fresh::HEADING;
                 }
