@@ -1,7 +1,7 @@
 """Type stubs of the compiled core (``crates/imuguard_py``). Arrays are float64 unless noted;
 conventions: SI, NED/FRD, ZYX Euler, state ``[x, y, z, vx, vy, vz, phi, theta, psi, p, q, r]``."""
 
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -131,3 +131,31 @@ class Recovery:
     ) -> None: ...
     def stop(self) -> None: ...
     def step(self, t: float, bus: _F, u: _F, feedback: _F) -> None: ...
+
+class Guard:
+    """Batch of guards (imuguard_core::guard): estimator -> detector -> recovery, per tick."""
+
+    def __init__(
+        self,
+        params: List[Any],
+        svsf: Any,
+        detector: Any,
+        recovery_mode: str,
+        gains: List[float],
+        yaw_gains: List[float],
+        window: int,
+        max_span_s: float,
+        min_specific_force: float,
+        fdi: bool,
+        recover: bool,
+        attitude_rate_hz: float,
+    ) -> None: ...
+    def __len__(self) -> int: ...
+    def step(self, t: float, bus: _F, out: _F, feedback: _F, diag: _F) -> None: ...
+    def isolated(self) -> List[Optional[str]]: ...
+    def first_detection_time(self) -> List[Optional[float]]: ...
+    def isolation_time(self) -> List[Optional[float]]: ...
+    def recovery_active_from(self) -> List[Optional[float]]: ...
+    def reset(self) -> None: ...
+
+GUARD_DIAG_COLUMNS: int

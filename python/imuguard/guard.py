@@ -38,7 +38,10 @@ STATES = ("warmup", "nominal", "anomaly", "isolated")
 DIAG_COLUMNS = (
     "state", "isolated", "anomaly", "chattering", "faults",
     "ratio_position", "ratio_roll_pitch", "ratio_heading", "ratio_rates", "ch_p", "ch_q", "ch_r",
+    "source",
 )
+#: Values of the ``source`` column: where the controller's feedback came from.
+SOURCES = ("imu", "recovery", "held")
 #: The paper's chattering band on CH_q for its vehicle (section III); its units and scaling
 #: are not given, so it is reported beside the calibrated band, not used as is.
 PAPER_CH_Q_BAND = 0.06

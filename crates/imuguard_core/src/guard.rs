@@ -13,6 +13,8 @@
 //! While no IMU fault is isolated, the feedback is the frame's own fused attitude and gyro
 //! rates (the guard is transparent). Once the IMU is isolated (and recovery is enabled), the
 //! feedback comes from [`Recovery`]: the controller does not change, only its feedback source.
+//! With recovery off, an IMU isolation leaves the controller without attitude sensing: the
+//! feedback holds the last trusted attitude ([`FeedbackSource::Held`], flagged invalid).
 //! Isolations latch until [`Guard::reset`]: a sensor shown to be compromised is not trusted
 //! again in the same flight.
 //!
@@ -287,6 +289,10 @@ pub enum FeedbackSource {
     Imu = 0,
     /// The recovery (position + compass).
     Recovery = 1,
+    /// Nothing: the IMU is isolated and recovery is off. The feedback holds the last trusted
+    /// attitude with zero rates and is flagged invalid (what a controller left without
+    /// attitude sensing has; the paper's "isolated without FR" case).
+    Held = 2,
 }
 
 /// What one step returns.
@@ -342,6 +348,7 @@ pub struct Guard<const W: usize, const H: usize> {
     trust_head: usize,
     trust_len: usize,
     recovering: bool,
+    held: [f32; 3],
 }
 
 /// The guard at its default capacities (32-tick residual window, 128-tick recovery history).
@@ -377,6 +384,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             trust_head: 0,
             trust_len: 0,
             recovering: false,
+            held: [0.0; 3],
         })
     }
 
@@ -397,6 +405,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust_len = 0;
         self.trust_head = 0;
         self.recovering = false;
+        self.held = [0.0; 3];
     }
 
     /// One tick.
@@ -484,8 +493,15 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 if s != Sensor::None {
                     self.isolated = s;
                     self.isolation_us = Some(f.t_us);
-                    if s == Sensor::Imu && self.cfg.recover {
-                        self.start_recovery(f.t_us);
+                    if s == Sensor::Imu {
+                        let (att, rates) = self.trusted();
+                        if self.cfg.recover {
+                            let rotor = *self.svsf.rotor();
+                            self.recovery.start(f.t_us, att, rates, rotor);
+                            self.recovering = true;
+                        } else {
+                            self.held = att;
+                        }
                     }
                 }
             }
@@ -497,6 +513,13 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             let hd = (ok & fresh::HEADING != 0).then_some(f.heading);
             out.feedback = self.recovery.step(&f.u_prev, f.t_us, pos, hd);
             out.source = FeedbackSource::Recovery;
+        } else if self.isolated == Sensor::Imu {
+            out.feedback = Feedback {
+                attitude: self.held,
+                rates: [0.0; 3],
+                valid: false,
+            };
+            out.source = FeedbackSource::Held;
         } else {
             if let Some(p) = pos {
                 self.recovery.feed(p);
@@ -636,26 +659,19 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust_len = (self.trust_len + 1).min(TRUST);
     }
 
-    fn start_recovery(&mut self, t_us: u32) {
-        // The newest trusted entry from before the run of anomalous ticks, with a margin for
-        // the ticks the attack needed to lift the windowed statistic (bounded by the ring).
+    /// The newest trusted (attitude, rates) from before the run of anomalous ticks, with a
+    /// margin for the ticks the attack needed to lift the windowed statistic.
+    fn trusted(&self) -> ([f32; 3], [f32; 3]) {
         let back = (self.run as usize + 1 + TRUST_MARGIN).min(self.trust_len);
-        let mut att = [0.0f32; 3];
-        let mut rates = [0.0f32; 3];
         if back > 0 {
             let idx = (self.trust_head + TRUST - back) % TRUST;
             if let Some(e) = self.trust.get(idx) {
-                att = [e[0], e[1], e[2]];
-                rates = [e[3], e[4], e[5]];
+                return ([e[0], e[1], e[2]], [e[3], e[4], e[5]]);
             }
-        } else {
-            // No trusted sample at all: start from the estimator's attitude.
-            let x = self.svsf.x_post();
-            att = [x[6], x[7], x[8]];
         }
-        let rotor = *self.svsf.rotor();
-        self.recovery.start(t_us, att, rates, rotor);
-        self.recovering = true;
+        // No trusted sample at all: the estimator's attitude.
+        let x = self.svsf.x_post();
+        ([x[6], x[7], x[8]], [0.0; 3])
     }
 
     /// Time of the first anomaly bit, us.

@@ -1231,7 +1231,7 @@ impl PyDetector {
 const SENSOR_NAMES: [Option<&str>; 4] = [None, Some("imu"), Some("position"), Some("compass")];
 
 /// Columns of the guard's diagnostics array (see `Guard.step`).
-const GUARD_DIAG: usize = 12;
+const GUARD_DIAG: usize = 13;
 
 /// A batch of guards (`imuguard_core::guard`), one per vehicle, stepped once per tick for all.
 #[pyclass(name = "Guard", module = "imuguard._core")]
@@ -1314,9 +1314,10 @@ impl PyGuard {
     /// One tick at `t` (s) for every vehicle: reads the simulator `bus` (N, 16) and `out`
     /// (N, 7) (the motor commands sent last tick and the fused attitude, as `Sim.control`
     /// wrote them); writes `[use, roll, pitch, yaw, p, q, r]` into `feedback` (N, 7) (`use` 1
-    /// where the feedback comes from the recovery) and into `diag` (N, 12) the columns
+    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, 13) the columns
     /// `[state, isolated, anomaly bits, chattering bits, fault bits, ratio position,
-    /// ratio roll/pitch, ratio heading, ratio rates, CH_p, CH_q, CH_r]`.
+    /// ratio roll/pitch, ratio heading, ratio rates, CH_p, CH_q, CH_r, feedback source]`
+    /// (source 0 IMU, 1 recovery, 2 held: IMU isolated without recovery).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -1382,8 +1383,9 @@ impl PyGuard {
         py.detach(|| {
             par_rows(&mut rows, |i, (g, (row, d))| {
                 let out = g.step(&frames[i]);
-                let rec = out.source == FeedbackSource::Recovery;
-                row[0] = rec as u8 as f64;
+                // The controller takes the guard's feedback whenever it is not the IMU's own.
+                row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
+                d[12] = out.source as u8 as f64;
                 for k in 0..3 {
                     row[1 + k] = out.feedback.attitude[k] as f64;
                     row[4 + k] = out.feedback.rates[k] as f64;
@@ -1409,7 +1411,7 @@ impl PyGuard {
             if self.isolation[i].is_none() && d[1] != 0.0 {
                 self.isolation[i] = Some(t);
             }
-            if self.active_from[i].is_none() && fb[i * 7] != 0.0 {
+            if self.active_from[i].is_none() && d[12] == FeedbackSource::Recovery as u8 as f64 {
                 self.active_from[i] = Some(t);
             }
         }

@@ -62,11 +62,12 @@ class CalibrationResult:
             "[detector]",
             f"# Calibrated by imuguard.sim.calibrate_detector: {self.flight_seconds:.0f} s of nominal flight,",
             f"# target {self.target_false_alarms_per_hour:g} false alarms per flight hour (docs/fdi.md).",
-            f"nominal = {arr(self.nominal)}  # mean squared innovation: m^2, rad^2, rad^2, (rad/s)^2",
-            f"threshold = {arr(self.threshold)}  # ratio to nominal: position, roll_pitch, heading, rates",
-            f"chatter_band = {arr(self.chatter_band)}  # |CH_p|, |CH_q|, |CH_r|, rad/s per tick",
-            f"persist = {self.persist}  # ticks",
-            f"warmup = {self.warmup}  # ticks",
+            "# Per group: position, roll_pitch, heading, rates; per axis: CH_p, CH_q, CH_r.",
+            f"nominal = {arr(self.nominal)}  # m^2, rad^2, rad^2, (rad/s)^2; mean squared innovation, calibrated",
+            f"threshold = {arr(self.threshold)}  # ratio to nominal; peaks-over-threshold fit, calibrated",
+            f"chatter_band = {arr(self.chatter_band)}  # rad/s per tick; peaks-over-threshold fit, calibrated",
+            f"persist = {self.persist}  # ticks; consecutive ticks over threshold (setting)",
+            f"warmup = {self.warmup}  # ticks; estimator convergence before testing (setting)",
         ]
         return "\n".join(lines) + "\n"
 
