@@ -66,7 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
         "compass, delayed motion capture, cascade PD) with attacks given as KIND:key=value,... "
         "(kinds: gyro-bias, accel-bias, position-bias, heading-bias, gyro-ramp, position-drift, "
         "gyro-resonance, imu-rocking, gyro-stuck, gyro-zero, gyro-noise, gyro-replay; common keys "
-        "start, duration, axis). No detection or recovery yet.",
+        "start, duration, axis). The guard (SVSF residuals and chattering -> detector -> "
+        "recovery from position + compass) runs in the loop unless --no-fdi.",
     )
     s.add_argument("--vehicle", choices=PRESETS, default="paper", help="vehicle preset (default paper)")
     s.add_argument("--scenario", choices=SCENARIOS, default="hover", help="reference trajectory (default hover, 1 m above the start)")
@@ -77,6 +78,44 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", type=_png, metavar="FILE.png", help="write a figure")
     s.add_argument("--log", metavar="FILE", help="write per-row arrays (.npz, or .csv for one vehicle)")
     s.add_argument("--force", action="store_true", help="overwrite existing --plot/--log files")
+    from .guard import DETECTORS, RECOVERY_MODES
+
+    s.add_argument("--fdi", action=argparse.BooleanOptionalAction, default=True,
+                   help="isolate compromised sensors (default on; --no-fdi: the guard only monitors)")
+    s.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True,
+                   help="on IMU isolation, feed the controller the recovered attitude (default on)")
+    s.add_argument("--detector", choices=DETECTORS, default="innovation",
+                   help="isolation rule (default innovation; paper: residual + chattering; "
+                   "residual-only: the conventional baseline)")
+    s.add_argument("--recovery-mode", choices=RECOVERY_MODES, default="observer",
+                   help="observer (default: 1 kHz model observer, delay-compensated) or paper (plain 50 Hz)")
+
+    c = sub.add_parser(
+        "calibrate",
+        help="calibrate the detector thresholds of a vehicle on nominal simulated flight",
+        description="Fly nominal hover, waypoint and figure-8 flights with the guard monitoring, "
+        "and set each threshold where a peaks-over-threshold fit of the per-second maxima "
+        "predicts the target false-alarm rate (docs/fdi.md). Prints the [detector] table.",
+    )
+    c.add_argument("vehicle", help="preset name (paper, f450) or a .toml path")
+    c.add_argument("--vehicles", type=int, default=10, help="flights per scenario (default 10)")
+    c.add_argument("--duration", type=_positive, default=60.0, help="flight length, s (default 60)")
+    c.add_argument("--false-alarms-per-hour", type=_positive, default=0.01,
+                   help="target false-alarm rate, per flight hour (default 0.01)")
+    c.add_argument("--write", action="store_true", help="write the table into the preset file")
+    c.add_argument("--json", action="store_true", help="print the values and evidence as JSON")
+
+    r = sub.add_parser(
+        "reproduce",
+        help="regenerate the paper's simulation results (figures + table) in a directory",
+        description="Runs the paper's simulated cases (isolation: x-position bias against q-gyro bias; "
+        "recovery: the IMU isolated with and without recovery; the experiment-like imu-rocking "
+        "attack; the paper's recovery beside ours) and writes PNG figures and results.md.",
+    )
+    r.add_argument("--out", default="imuguard-results", metavar="DIR", help="output directory (default ./imuguard-results)")
+    r.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    r.add_argument("--json", action="store_true", help="print the table as JSON")
+    r.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
     return p
 
 
@@ -115,8 +154,17 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             parser.error(f"{path} exists (use --force to overwrite)")
     if args.log and not args.log.endswith((".npz", ".csv")):
         parser.error(f"--log must end in .npz or .csv, got {args.log!r}")
-    result = simulate(SimConfig(vehicle=args.vehicle, scenario=args.scenario, duration=args.duration,
-                                seed=args.seed, attacks=specs))
+    from .guard import GuardConfig, DetectorConfig
+    from .vehicles import load_preset
+
+    preset = load_preset(args.vehicle)
+    try:
+        detector = DetectorConfig.from_preset(preset, args.detector)
+    except ValueError as exc:
+        parser.error(str(exc))
+    guard = GuardConfig(detector=detector, recovery_mode=args.recovery_mode, fdi=args.fdi, recover=args.recovery)
+    result = simulate(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
+                                seed=args.seed, attacks=specs, guard=guard))
     if args.plot:
         plot(result, args.plot)
     if args.log:
@@ -131,6 +179,58 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
               f"attitude error RMS {s['attitude_error_rms_deg']:.2f} deg")
         for a in result.attacks[0]:
             print(f"  attack: {a}")
+        if s["isolated"]:
+            print(f"  guard: isolated {s['isolated']} at {s['isolation_time']:.3f} s"
+                  + (" (FALSE ALARM)" if s["false_alarm"] else ""))
+        elif s["first_detection_time"] is not None:
+            print(f"  guard: anomaly at {s['first_detection_time']:.3f} s, nothing isolated")
+        else:
+            print("  guard: no anomaly")
+        rec = s["recovery"]
+        if rec["active_from"] is not None:
+            print(f"  recovery from {rec['active_from']:.3f} s: position error RMS "
+                  f"{100 * rec['position_error_rms']:.1f} cm, max {100 * rec['position_error_max']:.1f} cm; "
+                  f"attitude estimate error max {rec['attitude_error_max_deg']:.2f} deg")
+    return 0
+
+
+def _calibrate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from .sim.calibration import calibrate_detector, write_preset
+    from .vehicles import load_preset
+
+    try:
+        preset = load_preset(args.vehicle)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.vehicles < 1:
+        parser.error("--vehicles must be at least 1")
+    if args.write and not (args.vehicle.endswith(".toml") or preset.source.startswith("imuguard/")):
+        parser.error("--write needs a preset name or a .toml path")
+    res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
+                             false_alarms_per_hour=args.false_alarms_per_hour)
+    if args.write:
+        path = write_preset(preset, res)
+        sys.stderr.write(f"wrote the [detector] table into {path}\n")
+    if args.json:
+        print(json.dumps({"nominal": res.nominal, "threshold": res.threshold, "chatter_band": res.chatter_band,
+                          "flight_seconds": res.flight_seconds, "evidence": res.evidence}, indent=2))
+    else:
+        print(res.to_toml(), end="")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from .reproduce import OUTPUTS, reproduce
+
+    existing = [f for f in OUTPUTS if os.path.exists(os.path.join(args.out, f))]
+    if existing and not args.force:
+        parser.error(f"{os.path.join(args.out, existing[0])} exists (use --force to overwrite)")
+    table = reproduce(args.out, seed=args.seed, progress=not args.json and sys.stderr.isatty())
+    if args.json:
+        print(json.dumps(table, indent=2))
+    else:
+        print(open(os.path.join(args.out, "results.md")).read())
+        print(f"figures and table in {args.out}/")
     return 0
 
 
@@ -144,6 +244,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         return _demo(args, parser)
     if args.command == "simulate":
         return _simulate(args, parser)
+    if args.command == "calibrate":
+        return _calibrate(args, parser)
+    if args.command == "reproduce":
+        return _reproduce(args, parser)
     parser.error(f"unknown command {args.command!r}")
     return 2
 

@@ -160,4 +160,26 @@ def calibrate_detector(
                              secs, false_alarms_per_hour, ev)
 
 
-__all__ = ["calibrate_detector", "CalibrationResult"]
+def write_preset(preset: Preset, result: CalibrationResult) -> str:
+    """Replace (or add) the ``[detector]`` table of the preset's TOML file; returns its path."""
+    from importlib import resources
+    from pathlib import Path
+
+    if preset.source.startswith("imuguard/vehicles/presets/"):
+        path = Path(str(resources.files("imuguard.vehicles").joinpath("presets", Path(preset.source).name)))
+    else:
+        path = Path(preset.source)
+    text = path.read_text()
+    marker = "# ---- Detector (imuguard.guard)"
+    for cut in (marker, "[detector]"):
+        if cut in text:
+            text = text[: text.index(cut)]
+            break
+    name = preset.source if not preset.source.startswith("imuguard/") else Path(preset.source).stem
+    text = (text.rstrip() + "\n\n" + marker + " " + "-" * 58 + "\n# Regenerate: imuguard calibrate "
+            + name + " --write\n" + result.to_toml())
+    path.write_text(text)
+    return str(path)
+
+
+__all__ = ["calibrate_detector", "CalibrationResult", "write_preset"]
