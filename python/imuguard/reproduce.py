@@ -213,7 +213,7 @@ def _fig_isolation(vehicle, seed, path):
     ax[1, 0].set_title("(c) residuals (grey: thresholds)")
     ax[1, 1].axhspan(-band, band, color="grey", alpha=0.3, lw=0)
     ax[1, 1].set_ylabel("CH_q (rad/s per tick)")
-    ax[1, 1].set_title(f"(d) chattering CH_q, band +-{band:.2g} (calibrated; the paper's is +-0.06)")
+    ax[1, 1].set_title(f"(d) chattering CH_q; grey: calibrated band +-{band:.2g}")
     for a in ax.flat:
         a.axvline(ONSET, color="k", lw=0.6, ls=":")
         a.set_xlabel("time (s)")
@@ -231,8 +231,8 @@ def _fig_recovery(vehicle, seed, path):
     spec = "gyro-resonance:amplitude=3,freq=25,accel=5,start=5"
     g = GuardConfig.preset("default", vehicle)
     fig, ax = plt.subplots(2, 2, figsize=(12, 7.5))
-    for col, (gg, title) in enumerate(((replace(g, recover=False), "(a) IMU isolated, no recovery"),
-                                       (g, "(b) IMU isolated, with recovery"))):
+    for col, (gg, title) in enumerate(((replace(g, recover=False), "(a) IMU isolated, no FR"),
+                                       (g, "(b) IMU isolated, with FR"))):
         dur = 12.0 if col == 0 else 65.0
         res = simulate(SimConfig(vehicle=vehicle, duration=dur, seed=seed, attacks=[spec], guard=gg))
         t = res.t
@@ -246,7 +246,7 @@ def _fig_recovery(vehicle, seed, path):
         ax[0, col].set_ylabel("position (m, NED)")
         s = res.summary()
         extra = (f"crashed at {s['crash_time']:.2f} s" if s["crashed"] else
-                 f"recovery error max {100 * s['recovery']['position_error_max']:.1f} cm over "
+                 f"max error {100 * s['recovery']['position_error_max']:.1f} cm, "
                  f"{t[-1] - s['recovery']['active_from']:.0f} s")
         ax[0, col].set_title(f"{title}: {extra}")
         for k, (n, c) in enumerate(zip(("roll", "pitch"), ("C0", "C1"))):
