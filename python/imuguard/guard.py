@@ -6,11 +6,14 @@ The guard is transparent (the controller gets the fused attitude and the gyro) u
 is isolated; it then hands the controller the recovered attitude and rates instead.
 
 Statistics (docs/fdi.md): per sensor group (``position`` x, y, z; ``roll_pitch``; ``heading``;
-``rates`` p, q, r) the SVSF's windowed squared innovations (eq. 5) per measured tick, over
-their nominal value: the *ratio*, 1 on average in nominal flight. Detectors:
+``rates`` p, q, r) the SVSF's windowed squared innovations (eq. 5) per measured tick, and the
+``cross_check`` (fused roll/pitch against the attitude recovered from position + heading,
+smoothed over ~5 fixes), each over its nominal value: the *ratio*, 1 on average in nominal
+flight. Detectors:
 
 - ``innovation`` (default, ours): rates anomaly -> IMU, else position -> position sensor,
-  else heading -> compass; a roll/pitch-only anomaly lasting ``confirm`` ticks -> IMU.
+  else heading -> compass; a roll/pitch anomaly confirmed by the cross-check for ``confirm``
+  ticks -> IMU.
 - ``paper``: any residual anomaly; chattering of p, q or r beyond its band -> IMU, else a
   heading anomaly -> compass, else the position sensor.
 - ``residual-only``: the anomalous group with the largest ratio over threshold names its own
@@ -31,13 +34,14 @@ from .estimator import SvsfConfig
 
 DETECTORS = ("innovation", "paper", "residual-only")
 RECOVERY_MODES = ("observer", "paper")
-GROUPS = ("position", "roll_pitch", "heading", "rates")
+GROUPS = ("position", "roll_pitch", "heading", "rates", "cross_check")
 SENSORS = ("imu", "position", "compass")
 STATES = ("warmup", "nominal", "anomaly", "isolated")
 #: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``).
 DIAG_COLUMNS = (
     "state", "isolated", "anomaly", "chattering", "faults",
-    "ratio_position", "ratio_roll_pitch", "ratio_heading", "ratio_rates", "ch_p", "ch_q", "ch_r",
+    "ratio_position", "ratio_roll_pitch", "ratio_heading", "ratio_rates", "ratio_cross_check",
+    "ch_p", "ch_q", "ch_r",
     "source",
 )
 #: Values of the ``source`` column: where the controller's feedback came from.
@@ -62,13 +66,13 @@ def _positive_tuple(name: str, v, n: int) -> Tuple[float, ...]:
 
 @dataclass(frozen=True)
 class DetectorConfig:
-    """Detector settings. ``nominal`` per group in the group's squared unit (m^2, rad^2,
-    rad^2, (rad/s)^2); ``threshold`` per group as a ratio to nominal; ``chatter_band`` on
+    """Detector settings. ``nominal`` per group (:data:`GROUPS`) in the group's squared unit
+    (m^2, rad^2, rad^2, (rad/s)^2, rad^2); ``threshold`` per group as a ratio to nominal; ``chatter_band`` on
     CH_p, CH_q, CH_r in rad/s per tick; the counts in ticks (1 kHz)."""
 
     kind: str = "innovation"
-    nominal: Tuple[float, ...] = field(default=(1.0,) * 4, metadata={"unit": "group unit^2"})
-    threshold: Tuple[float, ...] = field(default=(_OFF,) * 4, metadata={"unit": "-"})
+    nominal: Tuple[float, ...] = field(default=(1.0,) * 5, metadata={"unit": "group unit^2"})
+    threshold: Tuple[float, ...] = field(default=(_OFF,) * 5, metadata={"unit": "-"})
     chatter_band: Tuple[float, ...] = field(default=(_OFF,) * 3, metadata={"unit": "rad/s per tick"})
     persist: int = field(default=3, metadata={"unit": "ticks"})
     release: int = field(default=200, metadata={"unit": "ticks"})
@@ -78,8 +82,8 @@ class DetectorConfig:
     def __post_init__(self) -> None:
         if self.kind not in DETECTORS:
             raise ValueError(f"kind must be one of {', '.join(DETECTORS)}, got {self.kind!r}")
-        object.__setattr__(self, "nominal", _positive_tuple("nominal", self.nominal, 4))
-        object.__setattr__(self, "threshold", _positive_tuple("threshold", self.threshold, 4))
+        object.__setattr__(self, "nominal", _positive_tuple("nominal", self.nominal, 5))
+        object.__setattr__(self, "threshold", _positive_tuple("threshold", self.threshold, 5))
         object.__setattr__(self, "chatter_band", _positive_tuple("chatter_band", self.chatter_band, 3))
         integer("persist", self.persist, 1, 65535)
         integer("release", self.release, 1, 65535)

@@ -201,7 +201,7 @@ def _fig_isolation(vehicle, seed, path):
         ax[1, 0].semilogy(t[sel], d[sel, i, 5], c, lw=0.8, label=f"{lab}: position")
         ax[1, 0].semilogy(t[sel], d[sel, i, 6], c, lw=0.8, ls="--", label=f"{lab}: roll/pitch")
         ax[1, 0].semilogy(t[sel], d[sel, i, 8], c, lw=0.8, ls=":", label=f"{lab}: rates")
-        ax[1, 1].plot(t[sel], d[sel, i, 10], c, lw=0.7, label=lab)
+        ax[1, 1].plot(t[sel], d[sel, i, 11], c, lw=0.7, label=lab)
     ax[0, 0].set_ylabel("x (m, north)")
     ax[0, 0].set_title("(a) flight path")
     ax[0, 1].set_ylabel("pitch (deg)")

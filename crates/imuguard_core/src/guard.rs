@@ -29,6 +29,11 @@
 //! | [`GROUP_ROLL_PITCH`] | phi, theta | IMU (the fused attitude) |
 //! | [`GROUP_HEADING`] | psi | compass |
 //! | [`GROUP_RATES`] | p, q, r | IMU (the gyro) |
+//! | [`GROUP_CROSS`] | phi, theta | IMU or position: the fused attitude against the attitude recovered from position + heading |
+//!
+//! The cross-check (not an SVSF residual) is the squared difference between the fused roll and
+//! pitch at the time a position fit refers to and the attitude recovered from that fit (paper
+//! eq. 7-9, the recovery's own computation), smoothed over about five fixes.
 //!
 //! divided by its nominal value ([`DetectorConfig::nominal`]): the *ratio*, 1 on average in
 //! nominal flight. A ratio above its threshold for [`DetectorConfig::persist`] consecutive
@@ -44,9 +49,11 @@
 //!   directly against the model driven by the known commands (a spoofed position makes the
 //!   controller move the vehicle, but the gyro then agrees with the model): a rates anomaly
 //!   isolates the IMU; otherwise a position anomaly isolates the position sensor; otherwise a
-//!   heading anomaly the compass; a roll/pitch anomaly with the position, heading and rates
-//!   nominal for [`DetectorConfig::confirm`] ticks isolates the IMU (an accelerometer attack
-//!   bends the fused attitude, not the gyro).
+//!   heading anomaly the compass; a roll/pitch anomaly confirmed by the cross-check for
+//!   [`DetectorConfig::confirm`] ticks isolates the IMU (an accelerometer attack bends the
+//!   fused attitude, not the gyro, and the position-derived attitude disagrees with it). A
+//!   roll/pitch anomaly alone is not isolated: hard manoeuvres (e.g. after a spoofed position
+//!   drift) raise it too, through the attitude filter's accelerometer correction.
 //! - [`DetectorKind::Paper`]: the paper's rule (section III): any residual anomaly is an
 //!   anomaly; chattering of p, q or r beyond its band (at any tick from the anomaly on)
 //!   points at the IMU; no chattering within [`DetectorConfig::confirm`] ticks of the anomaly
@@ -109,10 +116,21 @@ pub const GROUP_ROLL_PITCH: usize = 1;
 pub const GROUP_HEADING: usize = 2;
 /// Index of the rates group.
 pub const GROUP_RATES: usize = 3;
+/// Index of the attitude cross-check: the fused roll/pitch against the attitude recovered
+/// from the position fit and the heading (independent of the IMU).
+pub const GROUP_CROSS: usize = 4;
 /// Number of groups.
-pub const GROUPS: usize = 4;
-/// State index range of each group.
-const GROUP_STATES: [(usize, usize); GROUPS] = [(0, 3), (6, 8), (8, 9), (9, 12)];
+pub const GROUPS: usize = 5;
+/// State index range of each estimator group.
+const GROUP_STATES: [(usize, usize); 4] = [(0, 3), (6, 8), (8, 9), (9, 12)];
+/// Smoothing of the cross-check's squared attitude difference, per position fix (an
+/// exponential average over about 5 fixes, 100 ms at 50 Hz).
+const CROSS_ALPHA: f32 = 0.2;
+/// Depth of the fused-attitude history the cross-check looks up, and the least spacing of its
+/// entries (us): 64 entries at >= 2.5 ms cover >= 160 ms, more than the fit lag plus the
+/// position transport delay (85 ms for the default 7-fix fit and 25 ms delay).
+const ATT_HIST: usize = 64;
+const ATT_SPACING_US: u32 = 2_500;
 
 /// The isolated sensor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -163,7 +181,8 @@ pub enum DetectorKind {
 pub struct DetectorConfig {
     /// The rule.
     pub kind: DetectorKind,
-    /// Nominal mean squared innovation per group (m^2, rad^2, rad^2, (rad/s)^2).
+    /// Nominal mean squared innovation per group (m^2, rad^2, rad^2, (rad/s)^2, and rad^2
+    /// for the cross-check).
     pub nominal: [f32; GROUPS],
     /// Ratio threshold per group (dimensionless, > 0).
     pub threshold: [f32; GROUPS],
@@ -349,6 +368,13 @@ pub struct Guard<const W: usize, const H: usize> {
     trust_len: usize,
     recovering: bool,
     held: [f32; 3],
+    att_t: [u32; ATT_HIST],
+    att: [[f32; 2]; ATT_HIST],
+    att_head: usize,
+    att_len: usize,
+    cross: f32,
+    cross_seen: bool,
+    heading: Option<f32>,
 }
 
 /// The guard at its default capacities (32-tick residual window, 128-tick recovery history).
@@ -385,6 +411,13 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             trust_len: 0,
             recovering: false,
             held: [0.0; 3],
+            att_t: [0; ATT_HIST],
+            att: [[0.0; 2]; ATT_HIST],
+            att_head: 0,
+            att_len: 0,
+            cross: 0.0,
+            cross_seen: false,
+            heading: None,
         })
     }
 
@@ -406,6 +439,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust_head = 0;
         self.recovering = false;
         self.held = [0.0; 3];
+        self.att_len = 0;
+        self.att_head = 0;
+        self.cross = 0.0;
+        self.cross_seen = false;
+        self.heading = None;
     }
 
     /// One tick.
@@ -456,11 +494,25 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 c += counts.get(j).copied().unwrap_or(0) as u32;
             }
             if c > 0 {
-                let r = s / (c as f32 * self.cfg.detector.nominal[g]);
+                let nominal = self.cfg.detector.nominal.get(g).copied().unwrap_or(1.0);
+                let r = s / (c as f32 * nominal);
                 // (NaN cannot come out of the residual's sums; keep the ratio finite anyway.)
                 self.ratio[g] = if r.is_finite() { r } else { 1.0e30 };
             }
         }
+        // The cross-check, on each position fix (before the recovery takes the fit over).
+        if ok & fresh::HEADING != 0 {
+            self.heading = Some(f.heading);
+        }
+        if !self.recovering {
+            if ok & fresh::ATTITUDE != 0 {
+                self.push_attitude(f.t_us, f.attitude);
+            }
+            if ok & fresh::POSITION != 0 && self.recovery.feed((f.position_time_us, f.position)) {
+                self.cross_check(f.attitude[2]);
+            }
+        }
+
         let ch4 = self.svsf.ch();
         let chatter = [ch4[1], ch4[2], ch4[3]];
         let window = self.cfg.svsf.residual_window as u16;
@@ -521,9 +573,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             };
             out.source = FeedbackSource::Held;
         } else {
-            if let Some(p) = pos {
-                self.recovery.feed(p);
-            }
             out.feedback = Feedback {
                 attitude: f.attitude,
                 rates: f.gyro,
@@ -585,7 +634,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     }
 
     fn isolate(&mut self, chattering: u8) -> Sensor {
-        let a = self.anomaly;
+        let a = match self.cfg.detector.kind {
+            DetectorKind::Innovation => self.anomaly,
+            // The baselines read the estimator's residuals only.
+            _ => self.anomaly & !(1 << GROUP_CROSS),
+        };
         if a == 0 {
             self.deciding = 0;
             return Sensor::None;
@@ -599,14 +652,16 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                     Sensor::Position
                 } else if has(GROUP_HEADING) {
                     Sensor::Compass
-                } else {
-                    // Roll/pitch alone.
+                } else if has(GROUP_ROLL_PITCH) && has(GROUP_CROSS) {
                     self.deciding = self.deciding.saturating_add(1);
                     if self.deciding >= self.cfg.detector.confirm {
                         Sensor::Imu
                     } else {
                         Sensor::None
                     }
+                } else {
+                    self.deciding = 0;
+                    Sensor::None
                 }
             }
             DetectorKind::Paper => {
@@ -625,7 +680,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             }
             DetectorKind::ResidualOnly => {
                 let mut best = (0.0f32, Sensor::None);
-                for g in 0..GROUPS {
+                for g in 0..GROUP_CROSS {
                     if !has(g) {
                         continue;
                     }
@@ -657,6 +712,54 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         }
         self.trust_head = (self.trust_head + 1) % TRUST;
         self.trust_len = (self.trust_len + 1).min(TRUST);
+    }
+
+    fn push_attitude(&mut self, t_us: u32, a: [f32; 3]) {
+        if self.att_len > 0 {
+            let last = (self.att_head + ATT_HIST - 1) % ATT_HIST;
+            let t_last = self.att_t.get(last).copied().unwrap_or(t_us);
+            if t_us.wrapping_sub(t_last) < ATT_SPACING_US - 100 {
+                return;
+            }
+        }
+        if let (Some(t), Some(v)) = (
+            self.att_t.get_mut(self.att_head),
+            self.att.get_mut(self.att_head),
+        ) {
+            *t = t_us;
+            *v = [a[0], a[1]];
+        }
+        self.att_head = (self.att_head + 1) % ATT_HIST;
+        self.att_len = (self.att_len + 1).min(ATT_HIST);
+    }
+
+    fn cross_check(&mut self, fused_yaw: f32) {
+        let yaw = self.heading.unwrap_or(fused_yaw);
+        let Some((t_ref, roll, pitch)) = self.recovery.fit_attitude(yaw) else {
+            return;
+        };
+        // The fused attitude at t_ref: the newest entry not after it (bounded walk).
+        for k in 0..self.att_len {
+            let idx = (self.att_head + ATT_HIST - 1 - k) % ATT_HIST;
+            let (Some(&t), Some(a)) = (self.att_t.get(idx), self.att.get(idx)) else {
+                return;
+            };
+            if (t_ref.wrapping_sub(t) as i32) >= 0 {
+                let (dr, dp) = (roll - a[0], pitch - a[1]);
+                let e2 = (dr * dr + dp * dp).min(1.0e6);
+                if e2.is_finite() {
+                    self.cross = if self.cross_seen {
+                        self.cross + CROSS_ALPHA * (e2 - self.cross)
+                    } else {
+                        e2
+                    };
+                    self.cross_seen = true;
+                    let nominal = self.cfg.detector.nominal[GROUP_CROSS];
+                    self.ratio[GROUP_CROSS] = self.cross / nominal;
+                }
+                return;
+            }
+        }
     }
 
     /// The newest trusted (attitude, rates) from before the run of anomalous ticks, with a

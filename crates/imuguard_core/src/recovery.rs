@@ -21,6 +21,12 @@
 //! Work: O(1) per tick, O(H) per position fix (history search and update), bounded.
 
 use attitude_recover::{attitude_from_thrust_sc, AccelFit, AccelFitConfig};
+
+/// A recovered attitude, rad.
+struct Recovered {
+    roll: f32,
+    pitch: f32,
+}
 use svsf_core::{Error, Model, State, VehicleParams};
 
 /// How the feedback is formed.
@@ -176,8 +182,36 @@ impl<const H: usize> Recovery<H> {
 
     /// Feed a delivered position fix `(measurement time, NED m)` while the recovery is not
     /// active, so that the fit is warm when it starts.
-    pub fn feed(&mut self, position: (u32, [f32; 3])) {
-        let _ = self.fit.push(position.0, position.1);
+    /// Returns true when the fix was accepted by the fit.
+    pub fn feed(&mut self, position: (u32, [f32; 3])) -> bool {
+        self.fit.push(position.0, position.1).is_accepted()
+    }
+
+    /// The attitude recovered from the current position fit at heading `yaw` (rad): `(the
+    /// time the fit refers to (us), roll, pitch)`, or None when the fit is not valid or the
+    /// specific force is below [`RecoveryConfig::min_specific_force`]. The thrust direction
+    /// includes the body drag (`a - g + (c/m) v`).
+    pub fn fit_attitude(&self, yaw: f32) -> Option<(u32, f32, f32)> {
+        let est = self.fit.fit();
+        if !est.valid {
+            return None;
+        }
+        let a = est.accel_ned;
+        let v = est.vel_ned;
+        let c = self.drag_over_m;
+        let thrust = [
+            a[0] + c * v[0],
+            a[1] + c * v[1],
+            a[2] - self.gravity + c * v[2],
+        ];
+        let n2 = thrust[0] * thrust[0] + thrust[1] * thrust[1] + thrust[2] * thrust[2];
+        // (NaN fails this too.)
+        if n2.is_nan() || n2 < self.cfg.min_specific_force * self.cfg.min_specific_force {
+            return None;
+        }
+        let (s, co) = fmath::sin_cos(yaw);
+        let r = attitude_from_thrust_sc(thrust, s, co);
+        r.valid.then_some((est.t_ref_us, r.roll, r.pitch))
     }
 
     fn push_hist(&mut self, t_us: u32) {
@@ -266,29 +300,10 @@ impl<const H: usize> Recovery<H> {
     }
 
     fn correct(&mut self, t_us: u32) {
-        let est = self.fit.fit();
-        if !est.valid {
+        let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[8]) else {
             return;
-        }
-        let a = est.accel_ned;
-        let v = est.vel_ned;
-        let c = self.drag_over_m;
-        let thrust = [
-            a[0] + c * v[0],
-            a[1] + c * v[1],
-            a[2] - self.gravity + c * v[2],
-        ];
-        let n2 = thrust[0] * thrust[0] + thrust[1] * thrust[1] + thrust[2] * thrust[2];
-        // (NaN fails this too.)
-        if n2.is_nan() || n2 < self.cfg.min_specific_force * self.cfg.min_specific_force {
-            return;
-        }
-        let (s, co) = fmath::sin_cos(self.x[8]);
-        let r = attitude_from_thrust_sc(thrust, s, co);
-        if !r.valid {
-            return;
-        }
-        let t_ref = est.t_ref_us;
+        };
+        let r = Recovered { roll, pitch };
         match self.mode {
             RecoveryMode::Paper => {
                 if let Some((t0, r0, p0)) = self.rec {

@@ -53,12 +53,21 @@ fn sensors() -> SensorSpec {
     }
 }
 
+const NOMINAL: [f32; 5] = [
+    1.52805e-06,
+    1.82679e-08,
+    0.000199904,
+    1.52066e-05,
+    0.00322834,
+];
+const THRESHOLD: [f32; 5] = [13.0108, 19.1908, 26.6157, 3.11936, 13.0954];
+
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {
         kind,
-        nominal: [1.50126e-06, 8.92751e-09, 0.000200818, 1.5215e-05],
-        threshold: [13.391, 9.06196, 26.0607, 3.1338],
-        chatter_band: [0.00027773, 0.000311771, 0.00225365],
+        nominal: NOMINAL,
+        threshold: THRESHOLD,
+        chatter_band: [0.00076319, 0.000772066, 0.00238082],
         ..DetectorConfig::default()
     }
 }
@@ -306,4 +315,26 @@ fn bad_configuration_is_an_error_naming_the_field() {
     let mut cfg = improved();
     cfg.recovery.dt = 2e-3;
     assert!(DefaultGuard::new(params(), cfg).is_err());
+}
+
+#[test]
+fn thresholds_here_are_the_presets() {
+    let toml = include_str!("../../../python/imuguard/vehicles/presets/paper.toml");
+    let read = |name: &str| -> Vec<f32> {
+        let line = toml
+            .lines()
+            .find(|l| l.starts_with(&format!("{name} = [")))
+            .unwrap_or_else(|| panic!("{name} missing in paper.toml"));
+        let inner = &line[line.find('[').unwrap() + 1..line.find(']').unwrap()];
+        inner
+            .split(',')
+            .map(|v| v.trim().parse().unwrap())
+            .collect()
+    };
+    assert_eq!(read("nominal"), NOMINAL.to_vec());
+    assert_eq!(read("threshold"), THRESHOLD.to_vec());
+    assert_eq!(
+        read("chatter_band"),
+        detector(DetectorKind::Paper).chatter_band.to_vec()
+    );
 }

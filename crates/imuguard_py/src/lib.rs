@@ -1190,8 +1190,8 @@ impl PyRecovery {
 #[derive(FromPyObject)]
 struct PyDetector {
     kind: String,
-    nominal: [f32; 4],
-    threshold: [f32; 4],
+    nominal: [f32; 5],
+    threshold: [f32; 5],
     chatter_band: [f32; 3],
     persist: u16,
     release: u16,
@@ -1231,7 +1231,7 @@ impl PyDetector {
 const SENSOR_NAMES: [Option<&str>; 4] = [None, Some("imu"), Some("position"), Some("compass")];
 
 /// Columns of the guard's diagnostics array (see `Guard.step`).
-const GUARD_DIAG: usize = 13;
+const GUARD_DIAG: usize = 14;
 
 /// A batch of guards (`imuguard_core::guard`), one per vehicle, stepped once per tick for all.
 #[pyclass(name = "Guard", module = "imuguard._core")]
@@ -1314,9 +1314,10 @@ impl PyGuard {
     /// One tick at `t` (s) for every vehicle: reads the simulator `bus` (N, 16) and `out`
     /// (N, 7) (the motor commands sent last tick and the fused attitude, as `Sim.control`
     /// wrote them); writes `[use, roll, pitch, yaw, p, q, r]` into `feedback` (N, 7) (`use` 1
-    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, 13) the columns
+    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, 14) the columns
     /// `[state, isolated, anomaly bits, chattering bits, fault bits, ratio position,
-    /// ratio roll/pitch, ratio heading, ratio rates, CH_p, CH_q, CH_r, feedback source]`
+    /// ratio roll/pitch, ratio heading, ratio rates, ratio cross-check, CH_p, CH_q, CH_r,
+    /// feedback source]`
     /// (source 0 IMU, 1 recovery, 2 held: IMU isolated without recovery).
     fn step<'py>(
         &mut self,
@@ -1385,7 +1386,7 @@ impl PyGuard {
                 let out = g.step(&frames[i]);
                 // The controller takes the guard's feedback whenever it is not the IMU's own.
                 row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
-                d[12] = out.source as u8 as f64;
+                d[13] = out.source as u8 as f64;
                 for k in 0..3 {
                     row[1 + k] = out.feedback.attitude[k] as f64;
                     row[4 + k] = out.feedback.rates[k] as f64;
@@ -1395,11 +1396,11 @@ impl PyGuard {
                 d[2] = out.anomaly as f64;
                 d[3] = out.chattering as f64;
                 d[4] = out.faults as f64;
-                for k in 0..4 {
+                for k in 0..5 {
                     d[5 + k] = out.ratio[k] as f64;
                 }
                 for k in 0..3 {
-                    d[9 + k] = out.chatter[k] as f64;
+                    d[10 + k] = out.chatter[k] as f64;
                 }
             })
         });
@@ -1411,7 +1412,7 @@ impl PyGuard {
             if self.isolation[i].is_none() && d[1] != 0.0 {
                 self.isolation[i] = Some(t);
             }
-            if self.active_from[i].is_none() && d[12] == FeedbackSource::Recovery as u8 as f64 {
+            if self.active_from[i].is_none() && d[13] == FeedbackSource::Recovery as u8 as f64 {
                 self.active_from[i] = Some(t);
             }
         }

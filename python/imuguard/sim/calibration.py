@@ -2,9 +2,12 @@
 
 Procedure (docs/fdi.md):
 
-1. Fly ``n`` simulated vehicles per scenario (hover, waypoints, figure-8; optionally gusts)
-   with the guard monitoring only (``fdi=False``), for ``duration`` s each, seeds distinct
-   from any test seed.
+1. Fly ``n`` simulated vehicles per scenario (hover, waypoints, figure-8) and per gust level
+   (calm and 0.5 m/s Gauss-Markov gusts), with truth mass and inertia drawn uniformly within
+   +-``spread`` of the nominal model (the vehicle as flown differs from its model), with the
+   guard monitoring only (``fdi=False``), for ``duration`` s each, seeds distinct from any test
+   seed. This is the nominal envelope the thresholds promise; outside it (stronger wind,
+   larger model error) false alarms are expected and measured, not promised.
 2. ``nominal`` per group = the mean squared innovation per measured tick over all flights
    after the warm-up (so the ratio is 1 on average).
 3. The test statistic as the detector sees it: the ratio, held for ``persist`` ticks (the
@@ -46,8 +49,10 @@ class CalibrationResult:
     warmup: int
     flight_seconds: float
     target_false_alarms_per_hour: float
+    envelope: str = ""
     #: per group / axis: observed max of the per-second maxima, the tail's u and beta
     evidence: Dict[str, Dict[str, float]] = field(default_factory=dict)
+
 
     def detector(self, kind: str = "innovation", **overrides) -> DetectorConfig:
         d = DetectorConfig(kind=kind, nominal=self.nominal, threshold=self.threshold,
@@ -62,8 +67,9 @@ class CalibrationResult:
             "[detector]",
             f"# Calibrated by imuguard.sim.calibrate_detector: {self.flight_seconds:.0f} s of nominal flight,",
             f"# target {self.target_false_alarms_per_hour:g} false alarms per flight hour (docs/fdi.md).",
-            "# Per group: position, roll_pitch, heading, rates; per axis: CH_p, CH_q, CH_r.",
-            f"nominal = {arr(self.nominal)}  # m^2, rad^2, rad^2, (rad/s)^2; mean squared innovation, calibrated",
+            f"# Envelope: {self.envelope}.",
+            "# Per group: position, roll_pitch, heading, rates, cross_check; per axis: CH_p, CH_q, CH_r.",
+            f"nominal = {arr(self.nominal)}  # m^2, rad^2, rad^2, (rad/s)^2, rad^2; mean squared innovation, calibrated",
             f"threshold = {arr(self.threshold)}  # ratio to nominal; peaks-over-threshold fit, calibrated",
             f"chatter_band = {arr(self.chatter_band)}  # rad/s per tick; peaks-over-threshold fit, calibrated",
             f"persist = {self.persist}  # ticks; consecutive ticks over threshold (setting)",
@@ -87,7 +93,8 @@ def calibrate_detector(
     n: int = 10,
     duration: float = 60.0,
     scenarios: Sequence[str] = ("hover", "waypoints", "figure8"),
-    gust_sigma: float = 0.0,
+    gusts: Sequence[float] = (0.0, 0.5),
+    spread: float = 0.1,
     seed: int = 1000,
     false_alarms_per_hour: float = 0.01,
     persist: int = 3,
@@ -95,7 +102,8 @@ def calibrate_detector(
     svsf=None,
 ) -> CalibrationResult:
     """Calibrate the detector of ``vehicle`` (preset name, path or :class:`Preset`) on
-    ``n`` x ``len(scenarios)`` nominal flights of ``duration`` s (see the module docs)."""
+    ``n`` x ``len(scenarios)`` x ``len(gusts)`` nominal flights of ``duration`` s, gusts in
+    m/s, mass and inertia spread as a fraction (see the module docs)."""
     preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
@@ -103,11 +111,13 @@ def calibrate_detector(
     g = GuardConfig(detector=base, fdi=False, recover=False)
     if svsf is not None:
         g = replace(g, svsf=svsf)
-    sums = np.zeros(4)
+    sums = np.zeros(len(GROUPS))
     count = 0
     ratio_max: List[np.ndarray] = []
     ch_max: List[np.ndarray] = []
-    for j, sc in enumerate(scenarios):
+    rng = np.random.default_rng(seed)
+    runs = [(sc, gs) for sc in scenarios for gs in gusts]
+    for j, (sc, gs) in enumerate(runs):
         ring: List[np.ndarray] = []
         sec = {"r": None, "c": None, "k": 0}
         rows_r: List[np.ndarray] = []
@@ -116,12 +126,12 @@ def calibrate_detector(
         def mon(t, d, ring=ring, sec=sec, rows_r=rows_r, rows_c=rows_c):
             if t * 1000.0 <= warmup + 0.5:
                 return
-            r = d[:, 5:9]
+            r = d[:, 5:10]
             ring.append(r.copy())
             if len(ring) > persist:
                 ring.pop(0)
             held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
-            c = np.abs(d[:, 9:12])
+            c = np.abs(d[:, 10:13])
             nonlocal_sums[0] += r.sum(axis=0)
             nonlocal_sums[1] += r.shape[0]
             if sec["r"] is None:
@@ -135,9 +145,11 @@ def calibrate_detector(
                 rows_c.append(sec["c"])
                 sec["r"], sec["k"] = None, 0
 
-        nonlocal_sums = [np.zeros(4), 0]
+        nonlocal_sums = [np.zeros(len(GROUPS)), 0]
+        ms = 1.0 + rng.uniform(-spread, spread, n)
+        js = 1.0 + rng.uniform(-spread, spread, (n, 3))
         simulate(SimConfig(vehicle=preset, scenario=sc, duration=duration, n=n, seed=seed + 100 * j,
-                           gust_sigma=gust_sigma, guard=g), monitor=mon)
+                           gust_sigma=gs, mass_scale=ms, inertia_scale=js, guard=g), monitor=mon)
         sums += nonlocal_sums[0]
         count += nonlocal_sums[1]
         ratio_max.append(np.concatenate(rows_r))
@@ -145,7 +157,7 @@ def calibrate_detector(
     nominal = sums / count  # the ratios were raw means (nominal 1)
     rmax = np.concatenate(ratio_max) / nominal  # per-second maxima as ratios
     cmax = np.concatenate(ch_max)
-    rate = false_alarms_per_hour / 3600.0 / 4
+    rate = false_alarms_per_hour / 3600.0 / len(GROUPS)
     thr, bands, ev = [], [], {}
     for k, name in enumerate(GROUPS):
         x, e = _tail_threshold(rmax[:, k], rate)
@@ -156,8 +168,10 @@ def calibrate_detector(
         bands.append(x)
         ev[name] = e
     secs = float(rmax.shape[0])
+    env = (f"scenarios {', '.join(scenarios)}; gusts {', '.join(f'{x:g}' for x in gusts)} m/s; "
+           f"mass and inertia +-{100 * spread:g} %")
     return CalibrationResult(tuple(float(v) for v in nominal), tuple(thr), tuple(bands), persist, warmup,
-                             secs, false_alarms_per_hour, ev)
+                             secs, false_alarms_per_hour, env, ev)
 
 
 def write_preset(preset: Preset, result: CalibrationResult) -> str:
