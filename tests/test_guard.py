@@ -1,0 +1,169 @@
+"""The guard in the simulator's loop: the issue's acceptance cases, the paper's claims as they
+hold (or do not) in this implementation, and the guard's configuration contract.
+
+Vehicle `paper`, default noise and delay, hover; attacks at 5 s. Thresholds: the preset's
+calibrated [detector] table (imuguard calibrate paper --write)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from imuguard.guard import DIAG_COLUMNS, DetectorConfig, GuardConfig
+from imuguard.sim import SimConfig, simulate
+from imuguard.vehicles import load_preset
+
+PAPER = load_preset("paper")
+RESONANCE = "gyro-resonance:amplitude=3,freq=25,accel=5,start=5"
+COL = {name: k for k, name in enumerate(DIAG_COLUMNS)}
+
+
+def default_guard(**kw):
+    return GuardConfig.preset("default", PAPER, **kw)
+
+
+@pytest.fixture(scope="module")
+def acceptance():
+    """The three acceptance attacks in one batch, 65 s, default guard."""
+    attacks = [[RESONANCE], ["gyro-bias:axis=y,value=0.5,start=5"], ["position-bias:axis=x,value=0.5,start=5"]]
+    return simulate(SimConfig(duration=65.0, n=3, attacks=attacks, guard=default_guard()))
+
+
+def test_resonance_isolates_the_imu_within_50_ms_and_recovery_holds_within_10_cm(acceptance):
+    s = acceptance.summary(0)
+    assert s["isolated"] == "imu"
+    assert 5.0 <= s["isolation_time"] <= 5.05
+    assert not s["crashed"] and not s["false_alarm"]
+    rec = s["recovery"]
+    assert rec["active_from"] == pytest.approx(s["isolation_time"])
+    assert rec["position_error_max"] <= 0.10
+    assert rec["attitude_error_max_deg"] < 5.0
+
+
+def test_gyro_bias_isolates_the_imu_and_position_bias_the_position_sensor(acceptance):
+    g, p = acceptance.summary(1), acceptance.summary(2)
+    assert g["isolated"] == "imu" and 5.0 <= g["isolation_time"] <= 6.0 and not g["crashed"]
+    assert p["isolated"] == "position" and 5.0 <= p["isolation_time"] <= 6.0 and not p["crashed"]
+    # No recovery for a position isolation: the IMU's feedback stays.
+    assert p["recovery"]["active_from"] is None
+
+
+def test_no_isolation_over_60_s_for_20_seeds():
+    r = simulate(SimConfig(duration=60.0, n=20, seed=0, guard=default_guard()))
+    assert r.isolated == [None] * 20
+    assert not any(r.summary(i)["false_alarm"] for i in range(20))
+    assert not r.crashed.any()
+
+
+def test_without_recovery_the_isolated_imu_leaves_the_vehicle_falling():
+    # The paper's fig. recovery_sim_result (a): IMU rejected, nothing in its place.
+    r = simulate(SimConfig(duration=12.0, attacks=[RESONANCE], guard=default_guard(recover=False)))
+    s = r.summary()
+    assert s["isolated"] == "imu" and s["recovery"]["active_from"] is None
+    assert s["crashed"] and s["crash_time"] < 8.0
+    src = r.log["guard"][:, 0, COL["source"]]
+    assert (src[r.t > 5.1] == 2).all()  # held feedback
+
+
+def test_the_papers_plain_recovery_is_lost_in_this_loop():
+    # Recorded, not flattered: 50 Hz attitude delayed by the fit lag + 25 ms, rates by
+    # differencing, under the cascade PD tuned for the 400 Hz fusion, diverges (docs/recovery.md).
+    r = simulate(SimConfig(duration=10.0, attacks=[RESONANCE], guard=GuardConfig.preset("paper", PAPER)))
+    s = r.summary()
+    assert s["isolated"] == "imu" and s["crashed"]
+    assert s["crash_time"] - s["isolation_time"] < 2.0
+
+
+@pytest.fixture(scope="module")
+def isolation_pair():
+    """The paper's fig. isolation_sim_result: x-position bias against a q-gyro bias chosen to
+    give a similar path, unprotected (monitor only), logged every tick."""
+    g = replace(GuardConfig.preset("paper", PAPER), fdi=False)
+    specs = [["position-bias:axis=x,value=0.5,start=5"], ["gyro-bias:axis=y,value=-0.7,start=5"]]
+    return simulate(SimConfig(duration=9.0, n=2, attacks=specs, guard=g, record_every=1)), g
+
+
+def test_isolation_pair_flies_similar_paths(isolation_pair):
+    r, _ = isolation_pair
+    x = r.log["p"][:, :, 0]
+    at9 = x[-1]
+    assert at9[0] == pytest.approx(at9[1], abs=0.1)  # both end near -0.5 m
+    assert abs(at9[0]) > 0.4
+
+
+def test_isolation_pair_residuals_and_chattering_as_they_are(isolation_pair):
+    r, g = isolation_pair
+    d = r.log["guard"]
+    after = (r.t >= 5.0) & (r.t < 9.0)
+    mean = d[after].mean(axis=0)  # (N, columns), over the 4 s of the figure
+    # The attitude residual is ambiguous, as the paper says: both rise ~50x, within 2x.
+    rp = mean[:, COL["ratio_roll_pitch"]]
+    assert (rp > 10).all() and max(rp) / min(rp) < 2.0
+    # But the position and rate residuals are not: they separate the attacks (the paper's
+    # fig. (c) claims the residuals cannot; here they can, and the default detector uses it).
+    pos = mean[:, COL["ratio_position"]]
+    assert pos[0] > 100 * pos[1]
+    rates = d[after].max(axis=0)[:, COL["ratio_rates"]]
+    assert rates[1] > 10 * rates[0]
+    # And CH_q (eq. 6) does not single out the gyro attack: the position bias chatters at
+    # least as much (CH scales with the excitation the manoeuvre gives), so the paper's rule
+    # points at the IMU for both (docs/fdi.md).
+    ch = np.abs(d[after][:, :, COL["ch_q"]]).max(axis=0)
+    band = g.detector.chatter_band[1]
+    assert (ch > band).all()
+    assert ch[0] >= ch[1]
+
+
+def test_paper_rule_misisolates_the_position_bias_and_the_default_does_not():
+    attacks = [["position-bias:axis=x,value=0.5,start=5"], ["heading-bias:value=0.5,start=5"]]
+    paper = simulate(SimConfig(duration=7.0, n=2, attacks=attacks, guard=GuardConfig.preset("paper", PAPER)))
+    ours = simulate(SimConfig(duration=7.0, n=2, attacks=attacks, guard=default_guard()))
+    assert paper.isolated == ["imu", "imu"]
+    assert ours.isolated == ["position", "compass"]
+
+
+def test_monitor_only_reports_detection_but_never_isolates():
+    r = simulate(SimConfig(duration=7.0, attacks=[RESONANCE], guard=default_guard(fdi=False)))
+    s = r.summary()
+    assert s["isolated"] is None and s["isolation_time"] is None
+    assert s["first_detection_time"] is not None and 5.0 <= s["first_detection_time"] < 5.05
+    assert s["recovery"]["active_from"] is None
+
+
+def test_without_a_guard_the_fdi_keys_are_empty():
+    s = simulate(SimConfig(duration=1.0)).summary()
+    assert s["guard"] is False
+    assert s["isolated"] is None and s["first_detection_time"] is None and s["false_alarm"] is False
+    assert s["recovery"] == {"active_from": None, "position_error_rms": None, "position_error_max": None,
+                             "attitude_error_max_deg": None}
+
+
+def test_detector_config_validates_and_names_the_argument():
+    with pytest.raises(ValueError, match="kind"):
+        DetectorConfig(kind="cusum")
+    with pytest.raises(ValueError, match="threshold"):
+        DetectorConfig(threshold=(1, 2, 3, 4))
+    with pytest.raises(ValueError, match="nominal"):
+        DetectorConfig(nominal=(1, 1, 1, -1, 1))
+    with pytest.raises(TypeError, match="chatter_band"):
+        DetectorConfig(chatter_band=3)
+    with pytest.raises(ValueError, match="persist"):
+        DetectorConfig(persist=0)
+    with pytest.raises(ValueError, match="recovery_mode"):
+        GuardConfig(recovery_mode="magic")
+    with pytest.raises(TypeError, match="detector"):
+        GuardConfig(detector={"kind": "paper"})
+    with pytest.raises(ValueError, match="guard preset"):
+        GuardConfig.preset("fancy", PAPER)
+    bare = replace(PAPER, detector={})
+    with pytest.raises(ValueError, match="calibrat"):
+        DetectorConfig.from_preset(bare)
+
+
+def test_every_preset_has_a_calibrated_detector():
+    from imuguard.vehicles import PRESETS
+
+    for name in PRESETS:
+        d = DetectorConfig.from_preset(load_preset(name))
+        assert all(1.0 < t < 1e3 for t in d.threshold)
+        assert all(0 < b < 1 for b in d.chatter_band)
