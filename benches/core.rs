@@ -119,12 +119,71 @@ fn bench_observer(c: &mut Criterion) {
     });
 }
 
+fn guard_frame(k: u32, h: f32) -> imuguard_core::Frame {
+    use imuguard_core::guard::fresh;
+    let t = k.wrapping_mul(1000);
+    let s = (k as f32 * 7e-3).sin();
+    let mut f = fresh::GYRO | fresh::ACCEL;
+    if k % 5 != 0 && k % 5 != 2 {
+        f |= fresh::ATTITUDE; // ~400 Hz pattern (2 of every 5 ticks skipped)
+    }
+    if k.is_multiple_of(10) {
+        f |= fresh::HEADING;
+    }
+    if k.is_multiple_of(20) {
+        f |= fresh::POSITION;
+    }
+    imuguard_core::Frame {
+        t_us: t,
+        gyro: [0.3 * s, -0.2 * s, 0.05],
+        accel: [0.0, 0.0, -9.8],
+        attitude: [0.05 * s, -0.04 * s, 0.3],
+        heading: 0.3,
+        position: [0.0, 0.0, -1.0 + 0.01 * s],
+        position_time_us: t.wrapping_sub(25_000),
+        fresh: f,
+        u_prev: [h + 0.01 * s, h - 0.01 * s, h, h],
+    }
+}
+
+fn bench_guard(c: &mut Criterion) {
+    use imuguard_core::{DefaultGuard, DetectorConfig, GuardConfig};
+    let p = VehicleParams::example_125g();
+    let h = p.hover_command();
+    let cfg = GuardConfig::improved(1e-3, DetectorConfig::default());
+    // Monitoring (the nominal case: estimator + statistics + cross-check every fix).
+    let mut g = DefaultGuard::new(p, cfg).unwrap();
+    let mut k = 0u32;
+    c.bench_function("guard_tick", |b| {
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            black_box(g.step(black_box(&guard_frame(k, h))))
+        })
+    });
+    // Recovering (IMU isolated: the above plus the observer).
+    let mut det = DetectorConfig::default();
+    det.threshold[3] = 1e-6; // any rate innovation isolates the IMU after the warm-up
+    let mut g = DefaultGuard::new(p, GuardConfig::improved(1e-3, det)).unwrap();
+    for k in 1..=1100 {
+        g.step(&guard_frame(k, h));
+    }
+    assert!(g.recovering());
+    let mut k = 1100u32;
+    c.bench_function("guard_tick_recovering", |b| {
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            black_box(g.step(black_box(&guard_frame(k, h))))
+        })
+    });
+}
+
 criterion_group!(
     benches,
     bench_svsf,
     bench_chattering,
     bench_recovery,
-    bench_observer
+    bench_observer,
+    bench_guard
 );
 
 /// Median (ns) criterion measured for `name`, read from its estimates file.
@@ -155,6 +214,11 @@ fn main() {
         (
             "recovery_observer_tick",
             "every tick while recovering (fix 50 Hz, compass 100 Hz)",
+        ),
+        ("guard_tick", "the whole guard, every tick, monitoring"),
+        (
+            "guard_tick_recovering",
+            "the whole guard, every tick, IMU isolated",
         ),
     ] {
         match median_ns(name) {

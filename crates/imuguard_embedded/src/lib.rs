@@ -1,6 +1,6 @@
 //! A static library that pulls the whole hot path of the no_std core into one object for
 //! `thumbv7em-none-eabihf`, so that its size and its symbols (no `__aeabi_d*` software-double
-//! helpers) can be checked. The guard's real C ABI comes with the guard crate; the entry points
+//! helpers) can be checked. The guard's C ABI proper comes with the embedded issue; the entry points
 //! here exist to keep every hot-path function reachable through LTO.
 //!
 //! Conventions: SI, NED/FRD, ZYX Euler, `f32`, state order
@@ -9,6 +9,7 @@
 
 use attitude_recover::{DefaultRecovery, RecoveredAt};
 use imuguard_core::recovery::{Recovery, RecoveryConfig, RecoveryMode};
+use imuguard_core::{DefaultGuard, DetectorConfig, Frame, GuardConfig, Output};
 use svsf_core::{DefaultSvsf, Measurement, SvsfConfig, VehicleParams};
 
 /// Caller-allocated state of the probe: the SVSF, the attitude recovery and the flight
@@ -17,6 +18,7 @@ pub struct Probe {
     svsf: DefaultSvsf,
     recovery: DefaultRecovery,
     observer: Recovery<128>,
+    guard: DefaultGuard,
 }
 
 impl Probe {
@@ -29,6 +31,11 @@ impl Probe {
                 VehicleParams::example_125g(),
                 RecoveryConfig::default(),
                 RecoveryMode::Observer,
+            )
+            .ok()?,
+            guard: DefaultGuard::new(
+                VehicleParams::example_125g(),
+                GuardConfig::improved(1.0e-3, DetectorConfig::default()),
             )
             .ok()?,
         })
@@ -82,6 +89,32 @@ pub unsafe extern "C" fn imuguard_probe_recovery_step(
         }
         _ => -1,
     }
+}
+
+/// One guard tick (the whole per-tick path: estimator, detector, recovery). Returns 0, or -1
+/// on null pointers.
+///
+/// # Safety
+/// Pointers must be null or valid.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_probe_guard_step(
+    p: *mut Probe,
+    frame: *const Frame,
+    out: *mut Output,
+) -> i32 {
+    match (p.as_mut(), frame.as_ref(), out.as_mut()) {
+        (Some(p), Some(f), Some(o)) => {
+            *o = p.guard.step(f);
+            0
+        }
+        _ => -1,
+    }
+}
+
+/// Size in bytes of the guard alone.
+#[no_mangle]
+pub extern "C" fn imuguard_probe_guard_size() -> usize {
+    core::mem::size_of::<DefaultGuard>()
 }
 
 /// Size in bytes of [`Probe`], for caller-allocated storage.
