@@ -124,7 +124,7 @@ fn guard_frame(k: u32, h: f32) -> imuguard_core::Frame {
     let t = k.wrapping_mul(1000);
     let s = (k as f32 * 7e-3).sin();
     let mut f = fresh::GYRO | fresh::ACCEL;
-    if k % 5 != 0 && k % 5 != 2 {
+    if !k.is_multiple_of(5) && k % 5 != 2 {
         f |= fresh::ATTITUDE; // ~400 Hz pattern (2 of every 5 ticks skipped)
     }
     if k.is_multiple_of(10) {
