@@ -24,7 +24,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .guard import GuardConfig
-from .sim import SimConfig, simulate
+from .sim import Gains, SimConfig, simulate
 from .sim.runner import SimResult, euler_of
 from .vehicles import load_preset
 
@@ -312,8 +312,11 @@ def _fig_comparison(vehicle, seed, path):
     spec = "gyro-resonance:amplitude=3,freq=25,accel=5,start=5"
     g = GuardConfig.preset("default", vehicle)
     fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True)
-    for mode, c in (("paper", "C3"), ("observer", "C0")):
-        res = simulate(SimConfig(vehicle=vehicle, duration=25.0, seed=seed, attacks=[spec],
+    soft = Gains(att_kp=(30.0, 40.0), att_kd=(10.0, 8.0))
+    for mode, gains, c, name in (("paper", Gains(), "C3", "paper recovery"),
+                                 ("paper", soft, "C1", "paper recovery, attitude PD 30/s^2, 10/s"),
+                                 ("observer", Gains(), "C0", "observer recovery")):
+        res = simulate(SimConfig(vehicle=vehicle, duration=25.0, seed=seed, attacks=[spec], gains=gains,
                                  guard=replace(g, recovery_mode=mode)))
         t = res.t
         s = res.summary()
@@ -324,17 +327,18 @@ def _fig_comparison(vehicle, seed, path):
         fb = res.log["feedback"][keep, 0]
         use = fb[:, 0] > 0
         aerr = np.degrees(np.abs(fb[:, 1:3] - e[:, 0:2]).max(axis=1))
-        lab = f"{mode} recovery: " + (f"lost {s['crash_time'] - s['recovery']['active_from']:.2f} s after the switch"
+        lab = f"{name}: " + (f"lost {s['crash_time'] - s['recovery']['active_from']:.2f} s after the switch"
                                       if s["crashed"] else f"max {100 * s['recovery']['position_error_max']:.1f} cm")
         ax[0].semilogy(t[keep], np.maximum(perr, 1e-4), c, label=lab)
-        ax[1].semilogy(t[keep][use], np.maximum(aerr[use], 1e-3), c, lw=0.6, label=f"{mode} recovery")
+        ax[1].semilogy(t[keep][use], np.maximum(aerr[use], 1e-3), c, lw=0.6, label=name)
     ax[0].set_ylabel("position error (m)")
     ax[1].set_ylabel("|recovered - true| roll/pitch (deg)")
     ax[1].set_xlabel("time (s)")
     for a in ax:
         a.axvline(ONSET, color="k", lw=0.6, ls=":")
         a.legend(fontsize=8)
-    fig.suptitle("The paper's plain recovery beside the observer (same detector, same attack: " + spec + ")")
+    fig.suptitle("The paper's plain recovery beside the observer (same detector and attack: " + spec + ")\n"
+                 "the plain recovery holds only under a slower attitude loop than the default 300/s^2, 30/s")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
