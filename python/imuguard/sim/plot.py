@@ -18,7 +18,8 @@ def plot(result: SimResult, path: str, i: int = 0) -> None:
     s = result.summary(i)
     e = np.degrees(euler_of(lg["q"][:, i]))
     fused = np.degrees(lg["fused"][:, i])
-    fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    guard = "guard" in lg
+    fig, ax = plt.subplots(5 if guard else 4, 1, figsize=(10, 13.5 if guard else 11), sharex=True)
     for k, (name, c) in enumerate(zip("xyz", ("C0", "C1", "C2"))):
         ax[0].plot(t, lg["p"][:, i, k], c, lw=1.2, label=f"{name} truth")
         ax[0].plot(t, lg["ref"][:, i, k], c, lw=0.8, ls="--", label=f"{name} reference")
@@ -41,9 +42,27 @@ def plot(result: SimResult, path: str, i: int = 0) -> None:
     for k in range(4):
         ax[3].plot(t, lg["u"][:, i, k], lw=0.8, label=f"motor {k}")
     ax[3].set_ylabel("motor command")
-    ax[3].set_xlabel("time (s)")
+    ax[-1].set_xlabel("time (s)")
     ax[3].set_ylim(-0.05, 1.05)
     ax[3].legend(loc="upper left", fontsize=7, ncol=4)
+    if guard:
+        from ..guard import DIAG_COLUMNS, GROUPS
+
+        thr = result.config.guard.detector.threshold
+        d = lg["guard"][:, i]
+        for k, g in enumerate(GROUPS):
+            col = DIAG_COLUMNS.index(f"ratio_{g}")
+            ax[4].semilogy(t, np.maximum(d[:, col] / thr[k], 1e-4), lw=0.8, label=g)
+        ax[4].axhline(1.0, color="k", lw=0.8, ls="--")
+        ax[4].set_ylabel("statistic / threshold")
+        ax[4].legend(loc="upper left", fontsize=7, ncol=5)
+        if s["isolated"]:
+            ax[4].set_title(f"guard ({result.config.guard.detector.kind}): isolated {s['isolated']} at "
+                            f"{s['isolation_time']:.3f} s", fontsize=9)
+            for axis in ax:
+                axis.axvspan(s["isolation_time"], t[-1], color="m", alpha=0.06, lw=0)
+        else:
+            ax[4].set_title(f"guard ({result.config.guard.detector.kind}): nothing isolated", fontsize=9)
     for a in result.attacks[i]:
         end = min(a.end, t[-1]) if len(t) else a.end
         for axis in ax:
