@@ -126,11 +126,6 @@ const GROUP_STATES: [(usize, usize); 4] = [(0, 3), (6, 8), (8, 9), (9, 12)];
 /// Smoothing of the cross-check's squared attitude difference, per position fix (an
 /// exponential average over about 5 fixes, 100 ms at 50 Hz).
 const CROSS_ALPHA: f32 = 0.2;
-/// Depth of the fused-attitude history the cross-check looks up, and the least spacing of its
-/// entries (us): 64 entries at >= 2.5 ms cover >= 160 ms, more than the fit lag plus the
-/// position transport delay (85 ms for the default 7-fix fit and 25 ms delay).
-const ATT_HIST: usize = 64;
-const ATT_SPACING_US: u32 = 2_500;
 
 /// The isolated sensor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -368,17 +363,16 @@ pub struct Guard<const W: usize, const H: usize> {
     trust_len: usize,
     recovering: bool,
     held: [f32; 3],
-    att_t: [u32; ATT_HIST],
-    att: [[f32; 2]; ATT_HIST],
-    att_head: usize,
-    att_len: usize,
     cross: f32,
     cross_seen: bool,
     heading: Option<f32>,
 }
 
-/// The guard at its default capacities (32-tick residual window, 128-tick recovery history).
-pub type DefaultGuard = Guard<{ svsf_core::DEFAULT_WINDOW_CAPACITY }, 128>;
+/// The guard at its default capacities (20-tick residual window, 64-entry attitude history).
+pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, 64>;
+
+/// Residual window capacity of [`DefaultGuard`], ticks (the paper's window is 20).
+pub const GUARD_WINDOW_CAPACITY: usize = 20;
 
 impl<const W: usize, const H: usize> Guard<W, H> {
     /// A guard for the vehicle `params`, or the error naming the bad field.
@@ -411,10 +405,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             trust_len: 0,
             recovering: false,
             held: [0.0; 3],
-            att_t: [0; ATT_HIST],
-            att: [[0.0; 2]; ATT_HIST],
-            att_head: 0,
-            att_len: 0,
             cross: 0.0,
             cross_seen: false,
             heading: None,
@@ -439,8 +429,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust_head = 0;
         self.recovering = false;
         self.held = [0.0; 3];
-        self.att_len = 0;
-        self.att_head = 0;
+        self.recovery.clear_history();
         self.cross = 0.0;
         self.cross_seen = false;
         self.heading = None;
@@ -506,7 +495,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         }
         if !self.recovering {
             if ok & fresh::ATTITUDE != 0 {
-                self.push_attitude(f.t_us, f.attitude);
+                self.recovery.record(f.t_us, [f.attitude[0], f.attitude[1]]);
             }
             if ok & fresh::POSITION != 0 && self.recovery.feed((f.position_time_us, f.position)) {
                 self.cross_check(f.attitude[2]);
@@ -714,51 +703,25 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust_len = (self.trust_len + 1).min(TRUST);
     }
 
-    fn push_attitude(&mut self, t_us: u32, a: [f32; 3]) {
-        if self.att_len > 0 {
-            let last = (self.att_head + ATT_HIST - 1) % ATT_HIST;
-            let t_last = self.att_t.get(last).copied().unwrap_or(t_us);
-            if t_us.wrapping_sub(t_last) < ATT_SPACING_US - 100 {
-                return;
-            }
-        }
-        if let (Some(t), Some(v)) = (
-            self.att_t.get_mut(self.att_head),
-            self.att.get_mut(self.att_head),
-        ) {
-            *t = t_us;
-            *v = [a[0], a[1]];
-        }
-        self.att_head = (self.att_head + 1) % ATT_HIST;
-        self.att_len = (self.att_len + 1).min(ATT_HIST);
-    }
-
     fn cross_check(&mut self, fused_yaw: f32) {
         let yaw = self.heading.unwrap_or(fused_yaw);
         let Some((t_ref, roll, pitch)) = self.recovery.fit_attitude(yaw) else {
             return;
         };
-        // The fused attitude at t_ref: the newest entry not after it (bounded walk).
-        for k in 0..self.att_len {
-            let idx = (self.att_head + ATT_HIST - 1 - k) % ATT_HIST;
-            let (Some(&t), Some(a)) = (self.att_t.get(idx), self.att.get(idx)) else {
-                return;
+        // The fused attitude at t_ref (the recovery's history holds it while it is idle).
+        let Some(a) = self.recovery.attitude_at(t_ref) else {
+            return;
+        };
+        let (dr, dp) = (roll - a[0], pitch - a[1]);
+        let e2 = (dr * dr + dp * dp).min(1.0e6);
+        if e2.is_finite() {
+            self.cross = if self.cross_seen {
+                self.cross + CROSS_ALPHA * (e2 - self.cross)
+            } else {
+                e2
             };
-            if (t_ref.wrapping_sub(t) as i32) >= 0 {
-                let (dr, dp) = (roll - a[0], pitch - a[1]);
-                let e2 = (dr * dr + dp * dp).min(1.0e6);
-                if e2.is_finite() {
-                    self.cross = if self.cross_seen {
-                        self.cross + CROSS_ALPHA * (e2 - self.cross)
-                    } else {
-                        e2
-                    };
-                    self.cross_seen = true;
-                    let nominal = self.cfg.detector.nominal[GROUP_CROSS];
-                    self.ratio[GROUP_CROSS] = self.cross / nominal;
-                }
-                return;
-            }
+            self.cross_seen = true;
+            self.ratio[GROUP_CROSS] = self.cross / self.cfg.detector.nominal[GROUP_CROSS];
         }
     }
 

@@ -85,8 +85,11 @@ fn after(t: u32, reference: u32) -> bool {
     (t.wrapping_sub(reference) as i32) >= 0
 }
 
-/// Recovery with a history of `H` ticks (it must cover the fit lag plus the transport delay:
-/// 128 ticks at 1 kHz is 128 ms).
+/// Least spacing of the attitude history's entries, us (2 ms: 64 entries cover 128 ms).
+pub const HISTORY_SPACING_US: u32 = 1_900;
+
+/// Recovery with an attitude history of `H` entries at least [`HISTORY_SPACING_US`] apart (it
+/// must cover the fit lag plus the transport delay: 64 entries at 1 kHz ticks span 128 ms).
 #[derive(Clone, Debug)]
 pub struct Recovery<const H: usize> {
     model: Model,
@@ -215,14 +218,50 @@ impl<const H: usize> Recovery<H> {
     }
 
     fn push_hist(&mut self, t_us: u32) {
+        let att = [self.x[6], self.x[7]];
+        self.record(t_us, att);
+    }
+
+    /// Store `(t_us, [roll, pitch])` in the attitude history, at most one entry per
+    /// [`HISTORY_SPACING_US`] (the recovery does this itself every tick while active; the guard
+    /// uses it for the fused attitude while the recovery is idle, see [`Recovery::attitude_at`]).
+    pub fn record(&mut self, t_us: u32, attitude: [f32; 2]) {
+        if self.len > 0 {
+            let last = if self.head == 0 { H - 1 } else { self.head - 1 };
+            let t_last = self.hist_t.get(last).copied().unwrap_or(t_us);
+            if t_us.wrapping_sub(t_last) < HISTORY_SPACING_US {
+                return;
+            }
+        }
         if let (Some(t), Some(a)) = (self.hist_t.get_mut(self.head), self.hist.get_mut(self.head)) {
             *t = t_us;
-            *a = [self.x[6], self.x[7]];
+            *a = attitude;
         }
         self.head = if self.head + 1 >= H { 0 } else { self.head + 1 };
         if self.len < H {
             self.len += 1;
         }
+    }
+
+    /// The newest stored attitude `[roll, pitch]` not after `t_us`, or None when the history
+    /// does not reach back that far. O(H).
+    pub fn attitude_at(&self, t_us: u32) -> Option<[f32; 2]> {
+        for k in 0..self.len {
+            let idx = (self.head + H - 1 - k) % H;
+            let (Some(&t), Some(&att)) = (self.hist_t.get(idx), self.hist.get(idx)) else {
+                return None;
+            };
+            if after(t_us, t) {
+                return Some(att);
+            }
+        }
+        None
+    }
+
+    /// Forget the attitude history (the position fit is kept).
+    pub fn clear_history(&mut self) {
+        self.len = 0;
+        self.head = 0;
     }
 
     /// One tick at `t_us`: `u_prev` the motor commands sent last tick, `position` a delivered
@@ -319,20 +358,11 @@ impl<const H: usize> Recovery<H> {
                 self.valid = true;
             }
             RecoveryMode::Observer => {
-                // The model's attitude at t_ref: the newest stored entry not after it.
-                let mut at = None;
-                for k in 0..self.len {
-                    let idx = (self.head + H - 1 - k) % H;
-                    let (Some(&t), Some(&att)) = (self.hist_t.get(idx), self.hist.get(idx)) else {
-                        break;
-                    };
-                    if after(t_ref, t) {
-                        at = Some(att);
-                        break;
-                    }
-                }
-                // Older than the history: the correction is skipped (history too short).
-                let Some(att) = at else { return };
+                // The model's attitude at t_ref: the newest stored entry not after it. Older
+                // than the history: the correction is skipped (history too short).
+                let Some(att) = self.attitude_at(t_ref) else {
+                    return;
+                };
                 let e = [r.roll - att[0], r.pitch - att[1]];
                 let [l1, l2, l3] = self.cfg.gains;
                 let shift = |s: f32| l1 + l2 * s + 0.5 * l3 * s * s;
@@ -371,5 +401,5 @@ impl<const H: usize> Recovery<H> {
     }
 }
 
-/// The recovery with a 128-tick history (128 ms at 1 kHz).
-pub type DefaultRecovery = Recovery<128>;
+/// The recovery with a 64-entry history (128 ms at 1 kHz ticks).
+pub type DefaultRecovery = Recovery<64>;

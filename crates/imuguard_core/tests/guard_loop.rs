@@ -58,9 +58,9 @@ const NOMINAL: [f32; 5] = [
     1.82679e-08,
     0.000199904,
     1.52066e-05,
-    0.00322834,
+    0.0032413,
 ];
-const THRESHOLD: [f32; 5] = [13.0108, 19.1908, 26.6157, 3.11936, 13.0954];
+const THRESHOLD: [f32; 5] = [13.0108, 19.1908, 26.6157, 3.11936, 13.2076];
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {

@@ -17,7 +17,7 @@ use svsf_core::{DefaultSvsf, Measurement, SvsfConfig, VehicleParams};
 pub struct Probe {
     svsf: DefaultSvsf,
     recovery: DefaultRecovery,
-    observer: Recovery<128>,
+    observer: Recovery<64>,
     guard: DefaultGuard,
 }
 
