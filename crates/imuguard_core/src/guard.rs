@@ -338,15 +338,24 @@ pub struct Output {
 
 /// Depth of the ring of trusted IMU feedback (the recovery starts from the entry before the
 /// anomaly run that led to the isolation).
-const TRUST: usize = 16;
+const TRUST: usize = 12;
 const TRUST_MARGIN: usize = 4;
+
+/// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Settings {
+    detector: DetectorConfig,
+    window: u16,
+    fdi: bool,
+    recover: bool,
+}
 
 /// The guard with a residual window capacity of `W` ticks and a recovery history of `H` ticks.
 #[derive(Clone, Debug)]
 pub struct Guard<const W: usize, const H: usize> {
     svsf: Svsf<W>,
     recovery: Recovery<H>,
-    cfg: GuardConfig,
+    cfg: Settings,
     ticks: u32,
     over: [u16; GROUPS],
     under: [u16; GROUPS],
@@ -388,7 +397,12 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         Ok(Guard {
             svsf,
             recovery,
-            cfg,
+            cfg: Settings {
+                detector: cfg.detector,
+                window: cfg.svsf.residual_window.min(u16::MAX as usize) as u16,
+                fdi: cfg.fdi,
+                recover: cfg.recover,
+            },
             ticks: 0,
             over: [0; GROUPS],
             under: [0; GROUPS],
@@ -504,7 +518,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
 
         let ch4 = self.svsf.ch();
         let chatter = [ch4[1], ch4[2], ch4[3]];
-        let window = self.cfg.svsf.residual_window as u16;
+        let window = self.cfg.window;
         let mut chattering = 0u8;
         let bands = self.cfg.detector.chatter_band;
         for (i, (age, (c, band))) in self
@@ -765,9 +779,9 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         &self.recovery
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &GuardConfig {
-        &self.cfg
+    /// The detector's settings.
+    pub fn detector(&self) -> &DetectorConfig {
+        &self.cfg.detector
     }
 
     /// True while the feedback comes from the recovery.

@@ -1,0 +1,469 @@
+//! # imuguard C ABI
+//!
+//! The guard (`imuguard_core::guard`) for C firmware: one call per 1 kHz tick, caller-allocated
+//! state, status codes, no heap, no panic. The header is `include/imuguard.h`, generated from
+//! this file with cbindgen (`cargo run -p xtask -- header`; CI fails when it is stale).
+//!
+//! Conventions: SI units; world NED, body FRD; ZYX Euler angles (roll, pitch, yaw) with
+//! `R = Rz(yaw) Ry(pitch) Rx(roll)` mapping body to world; `float` (f32) everywhere; times in
+//! wrapping `uint32_t` microseconds; motor commands normalised to [0, 1] in PX4 order.
+//!
+//! Use:
+//!
+//! ```c
+//! static ImuguardStorage guard;               /* IMUGUARD_STORAGE_BYTES, 8-byte aligned */
+//! ImuguardParams params; ImuguardConfig config;
+//! imuguard_params_paper(&params);             /* or fill in your vehicle */
+//! imuguard_config_default(&config);           /* then your calibrated thresholds */
+//! if (imuguard_init(&guard, &params, &config) != IMUGUARD_OK) { ... }
+//! /* every tick: */
+//! ImuguardFrame frame = { ... };  ImuguardOutput out;
+//! int32_t status = imuguard_step(&guard, &frame, &out);  /* >= 0: out is valid */
+//! ```
+#![cfg_attr(target_os = "none", no_std)]
+#![warn(missing_docs)]
+
+use core::mem::{align_of, size_of, MaybeUninit};
+
+use imuguard_core::{
+    DefaultGuard, DetectorConfig, DetectorKind, GuardConfig, RecoveryConfig, RecoveryMode,
+};
+use svsf_core::{MotorLayout, SvsfConfig, VehicleParams};
+
+pub use imuguard_core::guard::{
+    DetectionState, FeedbackSource, Frame as ImuguardFrame, Output as ImuguardOutput, Sensor,
+};
+use imuguard_core::guard::{Frame, Output};
+pub use imuguard_core::recovery::Feedback;
+pub use svsf_core::StepReport;
+
+/// Success.
+pub const IMUGUARD_OK: i32 = 0;
+/// The step ran and `out` is valid, but a fresh channel of the frame (or a motor command) was
+/// not finite: that sensor is reported in `out.faults` and its sample was ignored.
+pub const IMUGUARD_INPUT_FAULT: i32 = 1;
+/// A pointer argument was NULL.
+pub const IMUGUARD_ERR_NULL: i32 = -1;
+/// `imuguard_init`: a vehicle parameter or a setting is non-finite or out of range.
+pub const IMUGUARD_ERR_CONFIG: i32 = -2;
+/// The storage was not initialised by `imuguard_init` (or was overwritten).
+pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
+
+/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used).
+pub const IMUGUARD_STORAGE_BYTES: usize = 4096;
+
+/// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
+pub const IMUGUARD_FRESH_GYRO: u8 = 1;
+/// Bit: a new accelerometer sample.
+pub const IMUGUARD_FRESH_ACCEL: u8 = 2;
+/// Bit: a new fused attitude from the flight software's attitude filter.
+pub const IMUGUARD_FRESH_ATTITUDE: u8 = 4;
+/// Bit: a new compass heading.
+pub const IMUGUARD_FRESH_HEADING: u8 = 8;
+/// Bit: a new position fix (with its measurement time).
+pub const IMUGUARD_FRESH_POSITION: u8 = 16;
+/// Number of statistic groups (`ImuguardOutput::ratio`, `ImuguardConfig::nominal/threshold`).
+pub const IMUGUARD_GROUPS: usize = 5;
+/// Group index (and `ImuguardOutput::anomaly` bit): position.
+pub const IMUGUARD_GROUP_POSITION: usize = 0;
+/// Group index: roll/pitch (the fused attitude).
+pub const IMUGUARD_GROUP_ROLL_PITCH: usize = 1;
+/// Group index: heading.
+pub const IMUGUARD_GROUP_HEADING: usize = 2;
+/// Group index: body rates (the gyro).
+pub const IMUGUARD_GROUP_RATES: usize = 3;
+/// Group index: the attitude cross-check (fused against position + heading recovered).
+pub const IMUGUARD_GROUP_CROSS: usize = 4;
+
+// The C constants are the core's.
+const _: () = {
+    use imuguard_core::guard::{fresh, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION};
+    use imuguard_core::guard::{GROUP_RATES, GROUP_ROLL_PITCH};
+    assert!(IMUGUARD_FRESH_GYRO == fresh::GYRO && IMUGUARD_FRESH_ACCEL == fresh::ACCEL);
+    assert!(IMUGUARD_FRESH_ATTITUDE == fresh::ATTITUDE && IMUGUARD_FRESH_HEADING == fresh::HEADING);
+    assert!(IMUGUARD_FRESH_POSITION == fresh::POSITION && IMUGUARD_GROUPS == GROUPS);
+    assert!(
+        IMUGUARD_GROUP_POSITION == GROUP_POSITION && IMUGUARD_GROUP_ROLL_PITCH == GROUP_ROLL_PITCH
+    );
+    assert!(IMUGUARD_GROUP_HEADING == GROUP_HEADING && IMUGUARD_GROUP_RATES == GROUP_RATES);
+    assert!(IMUGUARD_GROUP_CROSS == GROUP_CROSS);
+};
+
+/// `ImuguardConfig::detector`: per-sensor innovation tests with the attitude cross-check (ours).
+pub const IMUGUARD_DETECTOR_INNOVATION: u8 = 0;
+/// `ImuguardConfig::detector`: the paper's residual + chattering rule.
+pub const IMUGUARD_DETECTOR_PAPER: u8 = 1;
+/// `ImuguardConfig::detector`: residuals alone, each naming its own sensor (baseline).
+pub const IMUGUARD_DETECTOR_RESIDUAL_ONLY: u8 = 2;
+/// `ImuguardConfig::recovery_mode`: the paper's plain thrust-vector recovery.
+pub const IMUGUARD_RECOVERY_PAPER: u8 = 0;
+/// `ImuguardConfig::recovery_mode`: the delay-compensated model observer (ours).
+pub const IMUGUARD_RECOVERY_OBSERVER: u8 = 1;
+/// `ImuguardParams::layout`: quad X, PX4 motor order.
+pub const IMUGUARD_LAYOUT_QUAD_X: u8 = 0;
+/// `ImuguardParams::layout`: quad +, PX4 motor order.
+pub const IMUGUARD_LAYOUT_QUAD_PLUS: u8 = 1;
+
+/// Words of [`ImuguardStorage`] (8 bytes each).
+pub const IMUGUARD_STORAGE_WORDS: usize = IMUGUARD_STORAGE_BYTES / 8;
+
+/// Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned
+/// (declare it `static ImuguardStorage guard;` or on the stack). Opaque: initialise it with
+/// `imuguard_init`, then only pass its address.
+#[repr(C)]
+pub struct ImuguardStorage {
+    /// Opaque.
+    pub opaque: [u64; IMUGUARD_STORAGE_WORDS],
+}
+
+/// Vehicle parameters (SI). Thrust of a motor is `thrust_coeff * u^2` (N), its reaction torque
+/// `drag_torque_coeff * u^2` (N m), `u` the normalised command.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuguardParams {
+    /// Mass, kg.
+    pub mass: f32,
+    /// Principal inertia about body x (forward), kg m^2.
+    pub jx: f32,
+    /// Principal inertia about body y (right), kg m^2.
+    pub jy: f32,
+    /// Principal inertia about body z (down), kg m^2.
+    pub jz: f32,
+    /// Centre-to-motor distance, m.
+    pub arm_length: f32,
+    /// Thrust at full command, N (`C_L`).
+    pub thrust_coeff: f32,
+    /// Reaction torque at full command, N m (`C_D`).
+    pub drag_torque_coeff: f32,
+    /// First-order motor time constant, s.
+    pub motor_time_constant: f32,
+    /// Linear drag, N s/m.
+    pub linear_drag: f32,
+    /// Rotational drag, N m s/rad.
+    pub rotational_drag: f32,
+    /// Gravity, m/s^2 (9.80665).
+    pub gravity: f32,
+    /// `IMUGUARD_LAYOUT_QUAD_X` or `IMUGUARD_LAYOUT_QUAD_PLUS`.
+    pub layout: u8,
+}
+
+/// Guard settings. Thresholds must come from a calibration on nominal flight of the vehicle
+/// (`imuguard calibrate VEHICLE` prints them; docs/fdi.md).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuguardConfig {
+    /// Tick, s (0.001 for 1 kHz).
+    pub dt: f32,
+    /// `IMUGUARD_DETECTOR_*`.
+    pub detector: u8,
+    /// `IMUGUARD_RECOVERY_*`.
+    pub recovery_mode: u8,
+    /// 1: isolate sensors; 0: monitor only.
+    pub fdi: u8,
+    /// 1: on IMU isolation, feed back the recovered attitude; 0: hold (report only).
+    pub recover: u8,
+    /// Nominal mean squared innovation per group: position m^2, roll/pitch rad^2, heading
+    /// rad^2, rates (rad/s)^2, cross-check rad^2.
+    pub nominal: [f32; IMUGUARD_GROUPS],
+    /// Threshold per group, as a ratio to nominal.
+    pub threshold: [f32; IMUGUARD_GROUPS],
+    /// Chattering band of CH_p, CH_q, CH_r, rad/s per tick.
+    pub chatter_band: [f32; 3],
+    /// Ticks over threshold that raise an anomaly.
+    pub persist: u16,
+    /// Ticks below half the threshold that clear it.
+    pub release: u16,
+    /// Decision ticks (see docs/fdi.md).
+    pub confirm: u16,
+    /// Ticks before testing starts.
+    pub warmup: u32,
+}
+
+const MAGIC: u32 = 0x1A9_0A4D;
+
+#[repr(C)]
+struct Handle {
+    magic: u32,
+    guard: DefaultGuard,
+}
+
+// The storage must hold the state, suitably aligned (checked at compile time).
+const _: () = assert!(size_of::<Handle>() <= IMUGUARD_STORAGE_BYTES);
+const _: () = assert!(align_of::<Handle>() <= align_of::<ImuguardStorage>());
+
+fn layout(code: u8) -> Option<MotorLayout> {
+    match code {
+        IMUGUARD_LAYOUT_QUAD_X => Some(MotorLayout::QuadX),
+        IMUGUARD_LAYOUT_QUAD_PLUS => Some(MotorLayout::QuadPlus),
+        _ => None,
+    }
+}
+
+fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, GuardConfig)> {
+    let params = VehicleParams {
+        mass: p.mass,
+        jx: p.jx,
+        jy: p.jy,
+        jz: p.jz,
+        arm_length: p.arm_length,
+        thrust_coeff: p.thrust_coeff,
+        drag_torque_coeff: p.drag_torque_coeff,
+        motor_time_constant: p.motor_time_constant,
+        linear_drag: p.linear_drag,
+        rotational_drag: p.rotational_drag,
+        gravity: p.gravity,
+        layout: layout(p.layout)?,
+    };
+    let kind = match c.detector {
+        IMUGUARD_DETECTOR_INNOVATION => DetectorKind::Innovation,
+        IMUGUARD_DETECTOR_PAPER => DetectorKind::Paper,
+        IMUGUARD_DETECTOR_RESIDUAL_ONLY => DetectorKind::ResidualOnly,
+        _ => return None,
+    };
+    let recovery_mode = match c.recovery_mode {
+        IMUGUARD_RECOVERY_PAPER => RecoveryMode::Paper,
+        IMUGUARD_RECOVERY_OBSERVER => RecoveryMode::Observer,
+        _ => return None,
+    };
+    if c.fdi > 1 || c.recover > 1 {
+        return None;
+    }
+    let cfg = GuardConfig {
+        svsf: SvsfConfig::paper(c.dt),
+        detector: DetectorConfig {
+            kind,
+            nominal: c.nominal,
+            threshold: c.threshold,
+            chatter_band: c.chatter_band,
+            persist: c.persist,
+            release: c.release,
+            confirm: c.confirm,
+            warmup: c.warmup,
+        },
+        recovery: RecoveryConfig {
+            dt: c.dt,
+            ..RecoveryConfig::default()
+        },
+        recovery_mode,
+        fdi: c.fdi == 1,
+        recover: c.recover == 1,
+    };
+    Some((params, cfg))
+}
+
+/// Size in bytes of the state `imuguard_init` writes (at most `IMUGUARD_STORAGE_BYTES`).
+#[no_mangle]
+pub extern "C" fn imuguard_state_bytes() -> usize {
+    size_of::<Handle>()
+}
+
+/// The `paper` vehicle preset (python/imuguard/vehicles/presets/paper.toml: the paper's 125 g,
+/// 100 mm quadrotor, quad X; inertia and propulsion are estimates, see the preset), the vehicle
+/// the default thresholds were calibrated for. A test checks the two agree.
+pub const PAPER_PARAMS: ImuguardParams = ImuguardParams {
+    mass: 0.125,
+    jx: 6.0e-5,
+    jy: 6.5e-5,
+    jz: 1.02e-4,
+    arm_length: 0.050,
+    thrust_coeff: 0.80,
+    drag_torque_coeff: 0.0064,
+    motor_time_constant: 0.020,
+    linear_drag: 0.046,
+    rotational_drag: 1.0e-4,
+    gravity: 9.80665,
+    layout: IMUGUARD_LAYOUT_QUAD_X,
+};
+
+/// Fill `out` with the `paper` vehicle preset (125 g, 100 mm, quad X), the vehicle the
+/// default thresholds of `imuguard_config_default` are calibrated for. Returns `IMUGUARD_OK`
+/// or `IMUGUARD_ERR_NULL`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_params_paper(out: *mut ImuguardParams) -> i32 {
+    let Some(o) = out.as_mut() else {
+        return IMUGUARD_ERR_NULL;
+    };
+    *o = PAPER_PARAMS;
+    IMUGUARD_OK
+}
+
+/// Fill `out` with the default settings at 1 kHz: the innovation detector, the observer
+/// recovery, FDI and recovery on, and the thresholds calibrated for the `paper` vehicle preset
+/// (`imuguard_params_paper`). Another vehicle needs its own calibration.
+/// Returns `IMUGUARD_OK` or `IMUGUARD_ERR_NULL`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i32 {
+    let Some(o) = out.as_mut() else {
+        return IMUGUARD_ERR_NULL;
+    };
+    let d = DetectorConfig::default();
+    *o = ImuguardConfig {
+        dt: 1.0e-3,
+        detector: IMUGUARD_DETECTOR_INNOVATION,
+        recovery_mode: IMUGUARD_RECOVERY_OBSERVER,
+        fdi: 1,
+        recover: 1,
+        nominal: PAPER_NOMINAL,
+        threshold: PAPER_THRESHOLD,
+        chatter_band: PAPER_CHATTER_BAND,
+        persist: d.persist,
+        release: d.release,
+        confirm: d.confirm,
+        warmup: d.warmup,
+    };
+    IMUGUARD_OK
+}
+
+/// The `paper` preset's calibrated detector (its `[detector]` table; a test checks they agree).
+const PAPER_NOMINAL: [f32; IMUGUARD_GROUPS] = [
+    1.52805e-06,
+    1.82679e-08,
+    0.000199904,
+    1.52066e-05,
+    0.0032413,
+];
+const PAPER_THRESHOLD: [f32; IMUGUARD_GROUPS] = [13.0108, 19.1908, 26.6157, 3.11936, 13.2076];
+const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
+
+/// Initialise the guard in `storage` for the vehicle `params` with `config`. Returns
+/// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` (a non-finite or non-physical
+/// parameter, an unknown code, or a setting out of range; the storage is then left
+/// uninitialised).
+///
+/// # Safety
+/// Each pointer must be NULL or valid; `storage` must not be in use by another call.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_init(
+    storage: *mut ImuguardStorage,
+    params: *const ImuguardParams,
+    config: *const ImuguardConfig,
+) -> i32 {
+    let (Some(s), Some(p), Some(c)) = (storage.as_mut(), params.as_ref(), config.as_ref()) else {
+        return IMUGUARD_ERR_NULL;
+    };
+    let h = s as *mut ImuguardStorage as *mut MaybeUninit<Handle>;
+    // Invalidate first, so a failed init leaves no valid state behind.
+    (*h).as_mut_ptr().cast::<u32>().write(0);
+    let Some((params, cfg)) = to_core(p, c) else {
+        return IMUGUARD_ERR_CONFIG;
+    };
+    match DefaultGuard::new(params, cfg) {
+        Ok(guard) => {
+            (*h).write(Handle {
+                magic: MAGIC,
+                guard,
+            });
+            IMUGUARD_OK
+        }
+        Err(_) => IMUGUARD_ERR_CONFIG,
+    }
+}
+
+unsafe fn handle<'a>(storage: *mut ImuguardStorage) -> Result<&'a mut Handle, i32> {
+    let s = storage.as_mut().ok_or(IMUGUARD_ERR_NULL)?;
+    let h = s as *mut ImuguardStorage as *mut Handle;
+    // The magic word is the first field of a repr(C) struct: readable even when the rest is
+    // garbage.
+    if h.cast::<u32>().read() != MAGIC {
+        return Err(IMUGUARD_ERR_NOT_INITIALISED);
+    }
+    Ok(&mut *h)
+}
+
+/// One tick: estimator, detector and recovery on `frame`; writes the controller's feedback and
+/// the diagnostics into `out`. Returns `IMUGUARD_OK`, `IMUGUARD_INPUT_FAULT` (`out` valid; see
+/// `out.faults`), `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_NOT_INITIALISED` (`out` untouched).
+///
+/// # Safety
+/// Each pointer must be NULL or valid; `storage` initialised by `imuguard_init` or holding
+/// anything else (detected); no concurrent calls on the same storage.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_step(
+    storage: *mut ImuguardStorage,
+    frame: *const Frame,
+    out: *mut Output,
+) -> i32 {
+    let h = match handle(storage) {
+        Ok(h) => h,
+        Err(e) => return e,
+    };
+    let (Some(f), Some(o)) = (frame.as_ref(), out.as_mut()) else {
+        return IMUGUARD_ERR_NULL;
+    };
+    *o = h.guard.step(f);
+    let motors_ok = f.u_prev.iter().all(|u| u.is_finite());
+    if o.faults != 0 || !motors_ok {
+        IMUGUARD_INPUT_FAULT
+    } else {
+        IMUGUARD_OK
+    }
+}
+
+/// Forget everything (a new flight): estimator, tests, isolation and recovery. Returns
+/// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_NOT_INITIALISED`.
+///
+/// # Safety
+/// As `imuguard_step`.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_reset(storage: *mut ImuguardStorage) -> i32 {
+    match handle(storage) {
+        Ok(h) => {
+            h.guard.reset();
+            IMUGUARD_OK
+        }
+        Err(e) => e,
+    }
+}
+
+/// The times of the first anomaly and of the isolation (us, the frame's clock), each 0 with
+/// its flag 0 when it has not happened. Returns as `imuguard_reset`.
+///
+/// # Safety
+/// As `imuguard_step`; the out pointers must be NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn imuguard_events(
+    storage: *mut ImuguardStorage,
+    first_detection_us: *mut u32,
+    detected: *mut u8,
+    isolation_us: *mut u32,
+    isolated: *mut u8,
+) -> i32 {
+    let h = match handle(storage) {
+        Ok(h) => h,
+        Err(e) => return e,
+    };
+    let (Some(fd), Some(d), Some(iu), Some(i)) = (
+        first_detection_us.as_mut(),
+        detected.as_mut(),
+        isolation_us.as_mut(),
+        isolated.as_mut(),
+    ) else {
+        return IMUGUARD_ERR_NULL;
+    };
+    let a = h.guard.first_detection_us();
+    let b = h.guard.isolation_us();
+    *fd = a.unwrap_or(0);
+    *d = a.is_some() as u8;
+    *iu = b.unwrap_or(0);
+    *i = b.is_some() as u8;
+    IMUGUARD_OK
+}
+
+/// Any panic path that survives optimisation calls this symbol, which is defined nowhere:
+/// `scripts/build-embedded` reports whether the library references it (a firmware link would
+/// then fail), which proves or disproves "no panic path" on the real target build.
+#[cfg(all(target_os = "none", feature = "panic-handler"))]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    extern "C" {
+        fn imuguard_panic_path_is_linked() -> !;
+    }
+    // SAFETY: never defined; referencing it is the point (see above).
+    unsafe { imuguard_panic_path_is_linked() }
+}

@@ -1,0 +1,63 @@
+//! Project tasks.
+//!
+//! - `cargo run -p xtask -- header [--check]`: generate `include/imuguard.h` from
+//!   `crates/imuguard_capi` with cbindgen (`--check`: fail when the committed header differs).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn header() -> Result<String, String> {
+    let crate_dir = root().join("crates/imuguard_capi");
+    let config = cbindgen::Config::from_file(crate_dir.join("cbindgen.toml"))
+        .map_err(|e| format!("cbindgen.toml: {e}"))?;
+    let bindings = cbindgen::Builder::new()
+        .with_crate(&crate_dir)
+        .with_config(config)
+        .generate()
+        .map_err(|e| format!("cbindgen: {e}"))?;
+    let mut out = Vec::new();
+    bindings.write(&mut out);
+    String::from_utf8(out).map_err(|e| e.to_string())
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("header") => {
+            let path = root().join("include/imuguard.h");
+            let text = match header() {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("xtask header: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            if args.iter().any(|a| a == "--check") {
+                let old = std::fs::read_to_string(&path).unwrap_or_default();
+                if old != text {
+                    eprintln!(
+                        "xtask header: include/imuguard.h is stale; run `cargo run -p xtask -- header`"
+                    );
+                    return ExitCode::FAILURE;
+                }
+                println!("include/imuguard.h is up to date");
+            } else {
+                std::fs::create_dir_all(path.parent().unwrap()).ok();
+                if let Err(e) = std::fs::write(&path, text) {
+                    eprintln!("xtask header: {e}");
+                    return ExitCode::FAILURE;
+                }
+                println!("wrote include/imuguard.h");
+            }
+            ExitCode::SUCCESS
+        }
+        _ => {
+            eprintln!("usage: cargo run -p xtask -- header [--check]");
+            ExitCode::from(2)
+        }
+    }
+}
