@@ -30,8 +30,16 @@ fn frame(k: u32, hover: f32) -> ImuguardFrame {
         fresh: fresh::GYRO
             | fresh::ACCEL
             | fresh::ATTITUDE
-            | if k % 10 == 0 { fresh::HEADING } else { 0 }
-            | if k % 20 == 0 { fresh::POSITION } else { 0 },
+            | if k.is_multiple_of(10) {
+                fresh::HEADING
+            } else {
+                0
+            }
+            | if k.is_multiple_of(20) {
+                fresh::POSITION
+            } else {
+                0
+            },
         u_prev: [hover; 4],
     }
 }
