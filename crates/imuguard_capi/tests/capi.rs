@@ -108,7 +108,8 @@ fn init_step_reset_and_status_codes() {
 fn bad_configuration_is_an_error_and_leaves_the_storage_invalid() {
     let (mut s, p, c) = setup();
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
-    let cases: Vec<Box<dyn Fn(&mut ImuguardParams, &mut ImuguardConfig)>> = vec![
+    type Edit = Box<dyn Fn(&mut ImuguardParams, &mut ImuguardConfig)>;
+    let cases: Vec<Edit> = vec![
         Box::new(|p, _| p.mass = f32::NAN),
         Box::new(|p, _| p.jz = -1.0),
         Box::new(|p, _| p.layout = 9),
