@@ -2,9 +2,13 @@
 //!
 //! - `cargo run -p xtask -- header [--check]`: generate `include/imuguard.h` from
 //!   `crates/imuguard_capi` with cbindgen (`--check`: fail when the committed header differs).
+//! - `cargo run -p xtask -- vectors [PATH]`: the recorded sensor sequence and the host outputs
+//!   for the emulated Cortex-M4F run (default `target/embedded/vectors.bin`; see vectors.rs).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+mod vectors;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -55,8 +59,29 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Some("vectors") => {
+            let path = args
+                .get(1)
+                .map(PathBuf::from)
+                .unwrap_or_else(|| root().join("target/embedded/vectors.bin"));
+            match vectors::generate() {
+                Ok((bytes, summary)) => {
+                    std::fs::create_dir_all(path.parent().unwrap()).ok();
+                    if let Err(e) = std::fs::write(&path, bytes) {
+                        eprintln!("xtask vectors: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                    println!("wrote {}: {summary}", path.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("xtask vectors: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         _ => {
-            eprintln!("usage: cargo run -p xtask -- header [--check]");
+            eprintln!("usage: cargo run -p xtask -- header [--check] | vectors [PATH]");
             ExitCode::from(2)
         }
     }

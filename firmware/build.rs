@@ -1,0 +1,42 @@
+//! memory.x for cortex-m-rt, the recorded vectors, and the C example compiled with
+//! arm-none-eabi-gcc against include/imuguard.h.
+use std::path::PathBuf;
+
+fn main() {
+    let out = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    let here = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    std::fs::copy(here.join("memory.x"), out.join("memory.x")).unwrap();
+    println!("cargo:rustc-link-search={}", out.display());
+    println!("cargo:rerun-if-changed=memory.x");
+
+    let vectors = std::env::var("IMUGUARD_VECTORS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| here.join("../target/embedded/vectors.bin"));
+    std::fs::copy(&vectors, out.join("vectors.bin")).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e} (generate it: cargo run --release -p xtask -- vectors)",
+            vectors.display()
+        )
+    });
+    println!("cargo:rerun-if-changed={}", vectors.display());
+    println!("cargo:rerun-if-env-changed=IMUGUARD_VECTORS");
+
+    let example = here.join("../examples/c/imuguard_example.c");
+    cc::Build::new()
+        .compiler("arm-none-eabi-gcc")
+        .archiver("arm-none-eabi-ar")
+        .file(&example)
+        .include(here.join("../include"))
+        .flag("-std=c99")
+        .flag("-mcpu=cortex-m4")
+        .flag("-mthumb")
+        .flag("-mfloat-abi=hard")
+        .flag("-mfpu=fpv4-sp-d16")
+        .flag("-Wall")
+        .flag("-Wextra")
+        .flag("-Werror")
+        .opt_level(2)
+        .compile("imuguard_example");
+    println!("cargo:rerun-if-changed={}", example.display());
+    println!("cargo:rerun-if-changed=../include/imuguard.h");
+}

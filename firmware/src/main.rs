@@ -1,0 +1,150 @@
+//! Test firmware for QEMU `mps2-an386` (Cortex-M4 with FPU).
+//!
+//! 1. Runs the C example (examples/c/imuguard_example.c, compiled with arm-none-eabi-gcc
+//!    against include/imuguard.h): the header and the library work from C firmware.
+//! 2. Replays the recorded sensor sequence (cargo xtask vectors) through `imuguard_step`,
+//!    compares every output with the host build's (max abs error over the attitude and rate
+//!    feedback; the isolated sensor, feedback source and state must match exactly), and counts
+//!    instructions per tick with SysTick (QEMU `-icount shift=0`: one SysTick count per 40
+//!    instructions on this machine model).
+//! 3. Prints one line `IMUGUARD_FW {json}` over semihosting and exits (status 0 when parity
+//!    holds and the C example passed).
+#![no_std]
+#![no_main]
+
+use core::mem::size_of;
+
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hprintln};
+use imuguard::*;
+
+static VECTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/vectors.bin"));
+static mut STORAGE: ImuguardStorage = ImuguardStorage {
+    opaque: [0; IMUGUARD_STORAGE_WORDS],
+};
+
+extern "C" {
+    fn imuguard_c_example() -> i32;
+}
+
+/// SysTick counts per executed instruction under `-icount shift=0` on mps2-an386.
+const INSTRUCTIONS_PER_COUNT: u32 = 40;
+
+fn word(at: usize) -> u32 {
+    let mut b = [0u8; 4];
+    b.copy_from_slice(VECTORS.get(at..at + 4).unwrap_or(&[0; 4]));
+    u32::from_le_bytes(b)
+}
+
+#[inline(never)]
+fn empty(_: &ImuguardFrame, _: &mut ImuguardOutput) -> i32 {
+    core::hint::black_box(0)
+}
+
+#[entry]
+fn main() -> ! {
+    let c_example = unsafe { imuguard_c_example() };
+
+    let mut cp = cortex_m::Peripherals::take().unwrap();
+    cp.SYST.set_clock_source(SystClkSource::Core);
+    cp.SYST.set_reload(0x00FF_FFFF);
+    cp.SYST.clear_current();
+    cp.SYST.enable_counter();
+    let now = || cortex_m::peripheral::SYST::get_current();
+    let elapsed = |a: u32, b: u32| a.wrapping_sub(b) & 0x00FF_FFFF; // down-counter
+
+    let ok_header = word(0) == u32::from_le_bytes(*b"IMGV") && word(4) == 1;
+    let ticks = word(8) as usize;
+    let frame_bytes = word(12) as usize;
+    let out_words = word(16) as usize;
+    let rec = frame_bytes + 4 * out_words;
+    let ok_layout = ok_header
+        && frame_bytes == size_of::<ImuguardFrame>()
+        && out_words == 9
+        && VECTORS.len() == 20 + ticks * rec;
+
+    let mut cfg = unsafe { core::mem::zeroed::<ImuguardConfig>() };
+    let storage = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
+    let init = unsafe {
+        imuguard_config_default(&mut cfg);
+        imuguard_init(storage, &PAPER_PARAMS, &cfg)
+    };
+
+    let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+    let (mut sum, mut max, mut overhead) = (0u64, 0u32, u32::MAX);
+    let (mut max_err, mut mismatches, mut faults) = (0.0f32, 0u32, 0u32);
+    for k in 0..if ok_layout { ticks } else { 0 } {
+        let at = 20 + k * rec;
+        // SAFETY: the record holds a raw ImuguardFrame (checked size), read unaligned.
+        let frame: ImuguardFrame =
+            unsafe { core::ptr::read_unaligned(VECTORS.as_ptr().add(at) as *const ImuguardFrame) };
+        // The cost of the measurement itself (the same call shape, doing nothing).
+        let t0 = now();
+        empty(&frame, &mut out);
+        let t1 = now();
+        overhead = overhead.min(elapsed(t0, t1));
+        let t0 = now();
+        let st = unsafe { imuguard_step(storage, &frame, &mut out) };
+        let t1 = now();
+        let d = elapsed(t0, t1);
+        sum += d as u64;
+        max = max.max(d);
+        if st != IMUGUARD_OK {
+            faults += 1;
+        }
+        let w = |i: usize| f32::from_bits(word(at + frame_bytes + 4 * i));
+        let fb = &out.feedback;
+        let got = [
+            fb.attitude[0],
+            fb.attitude[1],
+            fb.attitude[2],
+            fb.rates[0],
+            fb.rates[1],
+            fb.rates[2],
+        ];
+        for (i, g) in got.iter().enumerate() {
+            let e = (g - w(i)).abs();
+            if !(e <= max_err) {
+                max_err = if e.is_nan() { f32::INFINITY } else { e };
+            }
+        }
+        if out.isolated as u8 as f32 != w(6)
+            || out.source as u8 as f32 != w(7)
+            || out.state as u8 as f32 != w(8)
+        {
+            mismatches += 1;
+        }
+    }
+    let n = ticks.max(1) as u64;
+    let oh = if overhead == u32::MAX { 0 } else { overhead };
+    let mean = (sum * INSTRUCTIONS_PER_COUNT as u64) / n;
+    let mean = mean.saturating_sub((oh * INSTRUCTIONS_PER_COUNT) as u64);
+    let worst = (max.saturating_sub(oh)) * INSTRUCTIONS_PER_COUNT;
+    // The error as an integer count of 1e-9 (no float formatting on the target).
+    let err_nano = if max_err.is_finite() { (max_err * 1.0e9) as u32 } else { u32::MAX };
+    hprintln!(
+        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}}}",
+        ticks,
+        ok_layout,
+        init,
+        imuguard_state_bytes(),
+        mean,
+        worst,
+        oh * INSTRUCTIONS_PER_COUNT,
+        err_nano,
+        mismatches,
+        faults,
+        c_example
+    );
+    let pass = ok_layout && init == 0 && c_example == 0 && mismatches == 0 && max_err <= 1.0e-4;
+    debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    loop {}
+}
+
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    hprintln!("IMUGUARD_FW panic");
+    debug::exit(debug::EXIT_FAILURE);
+    loop {}
+}
