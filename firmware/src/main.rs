@@ -54,6 +54,16 @@ fn main() -> ! {
     let now = || cortex_m::peripheral::SYST::get_current();
     let elapsed = |a: u32, b: u32| a.wrapping_sub(b) & 0x00FF_FFFF; // down-counter
 
+    // Check the 40-instructions-per-count scale: a loop of exactly 2 x 100,000 instructions.
+    let t0 = now();
+    unsafe {
+        core::arch::asm!("2:", "subs {0}, #1", "bne 2b", inout(reg) 100_000u32 => _,
+                         options(nomem, nostack));
+    }
+    let t1 = now();
+    let calib_counts = elapsed(t0, t1).max(1);
+    let instructions_per_count_x100 = 200_000 * 100 / calib_counts;
+
     let ok_header = word(0) == u32::from_le_bytes(*b"IMGV") && word(4) == 1;
     let ticks = word(8) as usize;
     let frame_bytes = word(12) as usize;
@@ -124,7 +134,7 @@ fn main() -> ! {
     // The error as an integer count of 1e-9 (no float formatting on the target).
     let err_nano = if max_err.is_finite() { (max_err * 1.0e9) as u32 } else { u32::MAX };
     hprintln!(
-        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}}}",
+        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}}}",
         ticks,
         ok_layout,
         init,
@@ -135,7 +145,8 @@ fn main() -> ! {
         err_nano,
         mismatches,
         faults,
-        c_example
+        c_example,
+        instructions_per_count_x100
     );
     let pass = ok_layout && init == 0 && c_example == 0 && mismatches == 0 && max_err <= 1.0e-4;
     debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
