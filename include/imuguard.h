@@ -210,6 +210,9 @@ typedef struct ImuguardConfig {
   uint8_t fdi;
   // 1: on IMU isolation, feed back the recovered attitude; 0: hold (report only).
   uint8_t recover;
+  // 1: run the chattering estimator (eq. 6; `out.chatter`); 0: skip it (about a fifth of
+  // a tick). Always on with `IMUGUARD_DETECTOR_PAPER`, which reads it.
+  uint8_t chattering;
   // Nominal mean squared innovation per group: position m^2, roll/pitch rad^2, heading
   // rad^2, rates (rad/s)^2, cross-check rad^2.
   float nominal[IMUGUARD_GROUPS];
@@ -325,7 +328,8 @@ size_t imuguard_state_bytes(void);
 int32_t imuguard_params_paper(struct ImuguardParams *out);
 
 // Fill `out` with the default settings at 1 kHz: the innovation detector, the observer
-// recovery, FDI and recovery on, and the thresholds calibrated for the `paper` vehicle preset
+// recovery, FDI and recovery on, the chattering estimator off (not read by this detector),
+// and the thresholds calibrated for the `paper` vehicle preset
 // (`imuguard_params_paper`). Another vehicle needs its own calibration.
 // Returns `IMUGUARD_OK` or `IMUGUARD_ERR_NULL`.
 //

@@ -121,6 +121,9 @@ class GuardConfig:
     window: int = 7  # position samples in the acceleration fit
     max_span_s: float = 0.5  # s
     min_specific_force: float = 2.0  # m/s^2
+    #: run the chattering estimator (eq. 6, the CH columns); None: when the detector reads it
+    #: (the paper's rule). It costs about a fifth of a tick on the Cortex-M4.
+    chattering: Optional[bool] = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.detector, DetectorConfig):

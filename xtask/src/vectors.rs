@@ -93,7 +93,13 @@ pub fn generate() -> Result<(Vec<u8>, String), String> {
     };
     let frame_bytes = core::mem::size_of::<ImuguardFrame>() as u32;
     let mut out_file = Vec::new();
-    for w in [u32::from_le_bytes(*b"IMGV"), 1, TICKS, frame_bytes, OUTPUT_WORDS] {
+    for w in [
+        u32::from_le_bytes(*b"IMGV"),
+        1,
+        TICKS,
+        frame_bytes,
+        OUTPUT_WORDS,
+    ] {
         out_file.extend_from_slice(&w.to_le_bytes());
     }
     let mut last = quadsim::sim::ControlOut::default();

@@ -313,10 +313,39 @@ pub fn wrap_pi(a: f32) -> f32 {
     }
 }
 
+const EXPONENT: u32 = 0x7f80_0000;
+
+/// `true` if `x` is finite (not NaN, not +-inf): its exponent bits are not all ones. The same
+/// answer as `f32::is_finite`, in integer instructions (a few fewer on the Cortex-M4).
+#[inline(always)]
+pub fn finite(x: f32) -> bool {
+    x.to_bits() & EXPONENT != EXPONENT
+}
+
+/// `true` if every element of `v` is finite (branch-free over the slice).
+#[inline(always)]
+pub fn all_finite(v: &[f32]) -> bool {
+    let mut bad = 0u32;
+    for x in v {
+        bad |= (x.to_bits() & EXPONENT == EXPONENT) as u32;
+    }
+    bad == 0
+}
+
+/// Bit `j` set where `v[j]` is finite (`v.len() <= 16`; later elements are ignored).
+#[inline(always)]
+pub fn finite_mask(v: &[f32]) -> u16 {
+    let mut m = 0u16;
+    for (j, x) in v.iter().take(16).enumerate() {
+        m |= ((x.to_bits() & EXPONENT != EXPONENT) as u16) << j;
+    }
+    m
+}
+
 /// `true` if all three components of `v` are finite (not NaN, not +-inf).
 #[inline]
 pub fn is_finite3(v: &[f32; 3]) -> bool {
-    v[0].is_finite() && v[1].is_finite() && v[2].is_finite()
+    all_finite(v)
 }
 
 #[cfg(test)]
@@ -324,6 +353,36 @@ mod tests {
     extern crate std;
     use super::*;
     use std::println;
+
+    #[test]
+    fn finite_agrees_with_std() {
+        let specials = [
+            0.0f32,
+            -0.0,
+            1.0,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE,
+            f32::MIN_POSITIVE / 2.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            f32::from_bits(0x7f80_0001),
+            f32::from_bits(0xff80_0000),
+            f32::from_bits(0x7f7f_ffff),
+        ];
+        for x in specials {
+            assert_eq!(finite(x), x.is_finite(), "{x:?}");
+        }
+        for bits in (0..=u32::MAX).step_by(65_537) {
+            let x = f32::from_bits(bits);
+            assert_eq!(finite(x), x.is_finite(), "{bits:#x}");
+        }
+        assert!(all_finite(&[1.0, 2.0, -3.0]));
+        assert!(!all_finite(&[1.0, f32::NAN, -3.0]));
+        assert_eq!(finite_mask(&[1.0, f32::INFINITY, 2.0]), 0b101);
+    }
 
     /// Max abs error of `f` against `g` over `n + 1` evenly spaced f32 points in [lo, hi].
     fn grid_err(lo: f64, hi: f64, n: usize, mut err: impl FnMut(f32) -> f64) -> (f64, f32) {

@@ -162,6 +162,9 @@ pub struct ImuguardConfig {
     pub fdi: u8,
     /// 1: on IMU isolation, feed back the recovered attitude; 0: hold (report only).
     pub recover: u8,
+    /// 1: run the chattering estimator (eq. 6; `out.chatter`); 0: skip it (about a fifth of
+    /// a tick). Always on with `IMUGUARD_DETECTOR_PAPER`, which reads it.
+    pub chattering: u8,
     /// Nominal mean squared innovation per group: position m^2, roll/pitch rad^2, heading
     /// rad^2, rates (rad/s)^2, cross-check rad^2.
     pub nominal: [f32; IMUGUARD_GROUPS],
@@ -225,11 +228,13 @@ fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, Gua
         IMUGUARD_RECOVERY_OBSERVER => RecoveryMode::Observer,
         _ => return None,
     };
-    if c.fdi > 1 || c.recover > 1 {
+    if c.fdi > 1 || c.recover > 1 || c.chattering > 1 {
         return None;
     }
+    let mut svsf = SvsfConfig::paper(c.dt);
+    svsf.chattering.enabled = c.chattering == 1;
     let cfg = GuardConfig {
-        svsf: SvsfConfig::paper(c.dt),
+        svsf,
         detector: DetectorConfig {
             kind,
             nominal: c.nominal,
@@ -291,7 +296,8 @@ pub unsafe extern "C" fn imuguard_params_paper(out: *mut ImuguardParams) -> i32 
 }
 
 /// Fill `out` with the default settings at 1 kHz: the innovation detector, the observer
-/// recovery, FDI and recovery on, and the thresholds calibrated for the `paper` vehicle preset
+/// recovery, FDI and recovery on, the chattering estimator off (not read by this detector),
+/// and the thresholds calibrated for the `paper` vehicle preset
 /// (`imuguard_params_paper`). Another vehicle needs its own calibration.
 /// Returns `IMUGUARD_OK` or `IMUGUARD_ERR_NULL`.
 ///
@@ -309,6 +315,7 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         recovery_mode: IMUGUARD_RECOVERY_OBSERVER,
         fdi: 1,
         recover: 1,
+        chattering: 0,
         nominal: PAPER_NOMINAL,
         threshold: PAPER_THRESHOLD,
         chatter_band: PAPER_CHATTER_BAND,

@@ -256,8 +256,8 @@ pub struct GuardConfig {
 }
 
 impl GuardConfig {
-    /// The paper's guard: its SVSF, its detector rule and its plain recovery, at `dt` s, with
-    /// the given calibrated detector thresholds.
+    /// The paper's guard: its SVSF (with the chattering estimator), its detector rule and its
+    /// plain recovery, at `dt` s, with the given calibrated detector thresholds.
     pub fn paper(dt: f32, detector: DetectorConfig) -> Self {
         GuardConfig {
             svsf: SvsfConfig::paper(dt),
@@ -275,10 +275,14 @@ impl GuardConfig {
         }
     }
 
-    /// Ours: the paper's SVSF, the innovation detector and the observer recovery.
+    /// Ours: the paper's SVSF, the innovation detector and the observer recovery. The
+    /// chattering estimator is off (this detector does not read it; set
+    /// `svsf.chattering.enabled` for the diagnostics).
     pub fn improved(dt: f32, detector: DetectorConfig) -> Self {
+        let mut svsf = SvsfConfig::paper(dt);
+        svsf.chattering.enabled = false;
         GuardConfig {
-            svsf: SvsfConfig::paper(dt),
+            svsf,
             detector: DetectorConfig {
                 kind: DetectorKind::Innovation,
                 ..detector
@@ -387,6 +391,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// A guard for the vehicle `params`, or the error naming the bad field.
     pub fn new(params: VehicleParams, cfg: GuardConfig) -> Result<Self, Error> {
         cfg.detector.validate()?;
+        let mut cfg = cfg;
+        // The paper's rule reads the chattering: it is computed whatever the setting says.
+        if cfg.detector.kind == DetectorKind::Paper {
+            cfg.svsf.chattering.enabled = true;
+        }
         if cfg.svsf.dt != cfg.recovery.dt {
             return Err(Error::InvalidConfig(
                 "recovery dt differs from the estimator's",

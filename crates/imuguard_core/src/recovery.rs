@@ -291,7 +291,7 @@ impl<const H: usize> Recovery<H> {
             for i in 0..6 {
                 n[i] = 0.0;
             }
-            if n.iter().all(|v| v.is_finite()) {
+            if fmath::all_finite(n.as_slice()) {
                 self.x = n;
             }
             self.push_hist(t_us);

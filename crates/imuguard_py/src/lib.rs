@@ -166,6 +166,7 @@ impl PyConfig {
                 forgetting: self.forgetting,
                 initial_cov: self.initial_cov,
                 max_cov_trace: self.max_cov_trace,
+                enabled: true,
             },
         };
         c.validate(svsf_core::DEFAULT_WINDOW_CAPACITY)
@@ -1248,6 +1249,8 @@ struct PyGuard {
 impl PyGuard {
     #[new]
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (params, svsf, detector, recovery_mode, gains, yaw_gains, window, max_span_s,
+                        min_specific_force, fdi, recover, attitude_rate_hz, chattering=None))]
     fn new(
         params: Vec<PyParams>,
         svsf: PyConfig,
@@ -1261,6 +1264,7 @@ impl PyGuard {
         fdi: bool,
         recover: bool,
         attitude_rate_hz: f64,
+        chattering: Option<bool>,
     ) -> PyResult<Self> {
         use imuguard_core::{GuardConfig, RecoveryConfig, RecoveryMode};
         let recovery_mode = match recovery_mode {
@@ -1277,10 +1281,15 @@ impl PyGuard {
                 "attitude_rate_hz must be a positive number, got {attitude_rate_hz}"
             )));
         }
-        let svsf = svsf.to_core()?;
+        let mut svsf = svsf.to_core()?;
+        let detector = detector.to_core()?;
+        // Computed when asked, else when the detector reads it (the guard forces it for the
+        // paper's rule).
+        svsf.chattering.enabled =
+            chattering.unwrap_or(detector.kind == imuguard_core::DetectorKind::Paper);
         let cfg = GuardConfig {
             svsf,
-            detector: detector.to_core()?,
+            detector,
             recovery: RecoveryConfig {
                 dt: svsf.dt,
                 gains,

@@ -44,6 +44,10 @@ pub struct ChatterConfig {
     pub initial_cov: f32,
     /// Upper bound on the covariance trace; past it the covariance is not inflated further.
     pub max_cov_trace: f32,
+    /// Run the estimator (false: skip it; `ch()` and the deviations stay 0). It is a side
+    /// computation that no state estimate depends on; about a fifth of a guard tick on the
+    /// Cortex-M4, so a guard whose detector does not read it turns it off.
+    pub enabled: bool,
 }
 
 impl Default for ChatterConfig {
@@ -52,6 +56,7 @@ impl Default for ChatterConfig {
             forgetting: 0.998,
             initial_cov: 1.0,
             max_cov_trace: 100.0,
+            enabled: true,
         }
     }
 }

@@ -174,14 +174,10 @@ impl Mixer {
         // Column form (sum of columns scaled by w_i^2): four independent lanes, which the
         // compiler turns into a few SIMD multiply-adds.
         let c = &self.cols;
-        let mut s = [0.0f32; 4];
-        for (i, wi) in w.iter().enumerate() {
-            let sq = wi * wi;
-            for r in 0..4 {
-                s[r] += c[i][r] * sq;
-            }
-        }
-        s
+        let q = [w[0] * w[0], w[1] * w[1], w[2] * w[2], w[3] * w[3]];
+        // Written out: the loop form is not unrolled at opt-level "s" (the embedded build).
+        let row = |r: usize| c[0][r] * q[0] + c[1][r] * q[1] + c[2][r] * q[2] + c[3][r] * q[3];
+        [row(0), row(1), row(2), row(3)]
     }
 
     /// Motor commands that produce `wrench` (the inverse mixer), clamped to `[0, 1]`;

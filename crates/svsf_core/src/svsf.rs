@@ -291,23 +291,23 @@ impl<const W: usize> Svsf<W> {
         if pred.trig.gimbal_clamped {
             report.flags |= flags::GIMBAL_CLAMPED;
         }
-        self.chatter.accumulate(
-            self.model.groups(),
-            &pred.trig,
-            &pred.sums,
-            [self.x_post[9], self.x_post[10], self.x_post[11]],
-            pred.accel[2],
-        );
+        let chatter = self.cfg.chattering.enabled;
+        if chatter {
+            self.chatter.accumulate(
+                self.model.groups(),
+                &pred.trig,
+                &pred.sums,
+                [self.x_post[9], self.x_post[10], self.x_post[11]],
+                pred.accel[2],
+            );
+        }
         self.x_prior = pred.x;
         self.last_trig = pred.trig;
         self.since_position += self.cfg.dt;
 
         // Which measurements are usable.
         // Branch-free finiteness mask of the samples; a fresh non-finite one is a sensor fault.
-        let mut finite = 0u16;
-        for (j, v) in m.z.iter().enumerate() {
-            finite |= (v.is_finite() as u16) << j;
-        }
+        let finite = fmath::finite_mask(&m.z);
         let fresh_in = m.fresh & mask::ALL;
         let fresh = fresh_in & finite;
         report.rejected = fresh_in & !finite;
@@ -365,17 +365,17 @@ impl<const W: usize> Svsf<W> {
                 x[j] = fmath::wrap_pi(x[j]);
             }
             // Chattering regressions use the previous a-posteriori error.
-            if (9..12).contains(&j) {
+            if chatter && (9..12).contains(&j) {
                 self.chatter.rate_measured(j - 9, e, self.e_post[j], true);
             }
             self.e_post[j] = ep;
         }
         // States seen for the first time: restart their chattering accumulations.
         let newly = corr & !self.initialized & mask::RATES;
-        if fresh & (1 << 2) != 0 {
+        if chatter && fresh & (1 << 2) != 0 {
             self.chatter.vertical_measured(m.z[2]);
         }
-        if newly != 0 {
+        if chatter && newly != 0 {
             for a in 0..3 {
                 if newly & (1 << (9 + a)) != 0 {
                     self.chatter.rate_measured(a, 0.0, 0.0, false);
@@ -385,7 +385,7 @@ impl<const W: usize> Svsf<W> {
         self.initialized |= corr;
         report.corrected = corr;
 
-        if x.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        if fmath::all_finite(x.as_slice()) {
             self.x_post = x;
         } else {
             // Cannot happen with finite inputs and a validated model; keep a defined state.

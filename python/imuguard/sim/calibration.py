@@ -108,7 +108,8 @@ def calibrate_detector(
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
     base = DetectorConfig(persist=persist, warmup=warmup)
-    g = GuardConfig(detector=base, fdi=False, recover=False)
+    # The chattering estimator runs (the paper's rule reads it; its bands are calibrated here).
+    g = GuardConfig(detector=base, fdi=False, recover=False, chattering=True)
     if svsf is not None:
         g = replace(g, svsf=svsf)
     sums = np.zeros(len(GROUPS))

@@ -313,6 +313,7 @@ def make_guard(preset: Preset, n: int, g: GuardConfig):
     return _core.Guard(
         [preset.model_params()] * n, g.svsf, d, g.recovery_mode, list(g.gains), list(g.yaw_gains), g.window,
         g.max_span_s, g.min_specific_force, g.fdi, g.recover, float(preset.sensors["attitude"]["rate_hz"]),
+        g.chattering,
     )
 
 
