@@ -83,6 +83,8 @@ fn main() -> ! {
 
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     let (mut sum, mut max, mut overhead) = (0u64, 0u32, u32::MAX);
+    // Split by mode: monitoring (the IMU's feedback) and recovering.
+    let (mut sum_mon, mut n_mon, mut max_mon) = (0u64, 0u32, 0u32);
     let (mut max_err, mut mismatches, mut faults) = (0.0f32, 0u32, 0u32);
     for k in 0..if ok_layout { ticks } else { 0 } {
         let at = 20 + k * rec;
@@ -100,6 +102,11 @@ fn main() -> ! {
         let d = elapsed(t0, t1);
         sum += d as u64;
         max = max.max(d);
+        if out.source == FeedbackSource::Imu {
+            sum_mon += d as u64;
+            n_mon += 1;
+            max_mon = max_mon.max(d);
+        }
         if st != IMUGUARD_OK {
             faults += 1;
         }
@@ -131,10 +138,16 @@ fn main() -> ! {
     let mean = (sum * INSTRUCTIONS_PER_COUNT as u64) / n;
     let mean = mean.saturating_sub((oh * INSTRUCTIONS_PER_COUNT) as u64);
     let worst = (max.saturating_sub(oh)) * INSTRUCTIONS_PER_COUNT;
+    let mon_mean = (sum_mon * INSTRUCTIONS_PER_COUNT as u64) / (n_mon.max(1) as u64);
+    let mon_mean = mon_mean.saturating_sub((oh * INSTRUCTIONS_PER_COUNT) as u64);
+    let n_rec = (ticks as u64).saturating_sub(n_mon as u64).max(1);
+    let rec_mean = ((sum - sum_mon) * INSTRUCTIONS_PER_COUNT as u64) / n_rec;
+    let rec_mean = rec_mean.saturating_sub((oh * INSTRUCTIONS_PER_COUNT) as u64);
+    let mon_max = max_mon.saturating_sub(oh) * INSTRUCTIONS_PER_COUNT;
     // The error as an integer count of 1e-9 (no float formatting on the target).
     let err_nano = if max_err.is_finite() { (max_err * 1.0e9) as u32 } else { u32::MAX };
     hprintln!(
-        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}}}",
+        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}}}",
         ticks,
         ok_layout,
         init,
@@ -146,7 +159,11 @@ fn main() -> ! {
         mismatches,
         faults,
         c_example,
-        instructions_per_count_x100
+        instructions_per_count_x100,
+        n_mon,
+        mon_mean,
+        mon_max,
+        rec_mean
     );
     let pass = ok_layout && init == 0 && c_example == 0 && mismatches == 0 && max_err <= 1.0e-4;
     debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });

@@ -342,7 +342,7 @@ pub struct Output {
 
 /// Depth of the ring of trusted IMU feedback (the recovery starts from the entry before the
 /// anomaly run that led to the isolation).
-const TRUST: usize = 12;
+const TRUST: usize = 8;
 const TRUST_MARGIN: usize = 4;
 
 /// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
@@ -381,8 +381,8 @@ pub struct Guard<const W: usize, const H: usize> {
     heading: Option<f32>,
 }
 
-/// The guard at its default capacities (20-tick residual window, 64-entry attitude history).
-pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, 64>;
+/// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
+pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, 56>;
 
 /// Residual window capacity of [`DefaultGuard`], ticks (the paper's window is 20).
 pub const GUARD_WINDOW_CAPACITY: usize = 20;

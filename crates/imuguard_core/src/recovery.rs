@@ -14,11 +14,12 @@
 //!   fitted acceleration refers to* (transport delay and fit lag compensated). The correction
 //!   `e` is applied as if at that time and carried forward, which is exact for the
 //!   angle-rate-bias error dynamics: angle `+ (l1 + l2 s + l3 s^2 / 2) e`, rate
-//!   `+ (l2 + l3 s) e`, torque bias `+ l3 e`, `s` the time since the reference, also applied
-//!   to the stored history. The thrust direction includes the body drag the paper neglects
+//!   `+ (l2 + l3 s) e`, torque bias `+ l3 e`, `s` the time since the reference. The stored
+//!   history gets the same shift when it is read (the last 8 corrections are remembered). The thrust direction includes the body drag the paper neglects
 //!   (`a - g + (c/m) v`). Yaw and yaw rate are corrected by the compass.
 //!
-//! Work: O(1) per tick, O(H) per position fix (history search and update), bounded.
+//! Work: O(1) per tick; per position fix O(log H) for the history search plus O(8) for the
+//! corrections it is read with. Bounded.
 
 use attitude_recover::{attitude_from_thrust_sc, AccelFit, AccelFitConfig};
 
@@ -27,6 +28,20 @@ struct Recovered {
     roll: f32,
     pitch: f32,
 }
+
+/// A correction applied at `t_apply` as if at `t_ref` (us), of size `e` (roll, pitch rad).
+/// History entries recorded in `[t_ref, t_apply]` predate it and are read with its shift
+/// added (instead of rewriting them all on every fix).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Correction {
+    t_ref: u32,
+    t_apply: u32,
+    e: [f32; 2],
+}
+
+/// Corrections remembered for reading the history (one per position fix: 8 cover 160 ms at
+/// 50 Hz, more than the history's span).
+const EVENTS: usize = 8;
 use svsf_core::{Error, Model, State, VehicleParams};
 
 /// How the feedback is formed.
@@ -85,11 +100,12 @@ fn after(t: u32, reference: u32) -> bool {
     (t.wrapping_sub(reference) as i32) >= 0
 }
 
-/// Least spacing of the attitude history's entries, us (2 ms: 64 entries cover 128 ms).
+/// Least spacing of the attitude history's entries, us (2 ms at 1 kHz ticks: 56 entries cover 112 ms).
 pub const HISTORY_SPACING_US: u32 = 1_900;
 
 /// Recovery with an attitude history of `H` entries at least [`HISTORY_SPACING_US`] apart (it
-/// must cover the fit lag plus the transport delay: 64 entries at 1 kHz ticks span 128 ms).
+/// must cover the fit lag plus the transport delay, 85 ms with the default 7-fix fit at 50 Hz
+/// and 25 ms of delay: 56 entries at 1 kHz ticks span 112 ms).
 #[derive(Clone, Debug)]
 pub struct Recovery<const H: usize> {
     model: Model,
@@ -99,6 +115,9 @@ pub struct Recovery<const H: usize> {
     rotor: [f32; 4],
     bias: [f32; 2],
     hist_t: [u32; H],
+    events: [Correction; EVENTS],
+    ev_head: usize,
+    ev_len: usize,
     hist: [[f32; 2]; H],
     head: usize,
     len: usize,
@@ -143,6 +162,9 @@ impl<const H: usize> Recovery<H> {
             rotor: [params.hover_command(); 4],
             bias: [0.0; 2],
             hist_t: [0; H],
+            events: [Correction::default(); EVENTS],
+            ev_head: 0,
+            ev_len: 0,
             hist: [[0.0; 2]; H],
             head: 0,
             len: 0,
@@ -175,6 +197,8 @@ impl<const H: usize> Recovery<H> {
         self.bias = [0.0; 2];
         self.len = 0;
         self.head = 0;
+        self.ev_len = 0;
+        self.ev_head = 0;
         // The position fit is kept: fixes fed before the start (see `feed`) are still good.
         self.valid = false;
         self.rec = None;
@@ -243,25 +267,61 @@ impl<const H: usize> Recovery<H> {
         }
     }
 
-    /// The newest stored attitude `[roll, pitch]` not after `t_us`, or None when the history
-    /// does not reach back that far. O(H).
+    /// The newest stored attitude `[roll, pitch]` not after `t_us` (with the corrections
+    /// made since it was stored), or None when the history does not reach back that far.
+    /// O(log H + corrections).
     pub fn attitude_at(&self, t_us: u32) -> Option<[f32; 2]> {
-        for k in 0..self.len {
+        if self.len == 0 {
+            return None;
+        }
+        // Ages k = 0 (newest) .. len-1; the age of an entry grows with k, so the first k whose
+        // entry is not after `t_us` is found by bisection on the wrapping differences.
+        let newest_idx = (self.head + H - 1) % H;
+        let newest = self.hist_t.get(newest_idx).copied()?;
+        let want = newest.wrapping_sub(t_us);
+        if (want as i32) < 0 {
+            // t_us is after the newest entry: the newest one.
+            return self.hist.get(newest_idx).copied();
+        }
+        let age = |k: usize| -> u32 {
             let idx = (self.head + H - 1 - k) % H;
-            let (Some(&t), Some(&att)) = (self.hist_t.get(idx), self.hist.get(idx)) else {
-                return None;
-            };
-            if after(t_us, t) {
-                return Some(att);
+            newest.wrapping_sub(self.hist_t.get(idx).copied().unwrap_or(newest))
+        };
+        let (mut lo, mut hi) = (0usize, self.len);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if age(mid) >= want {
+                hi = mid;
+            } else {
+                lo = mid + 1;
             }
         }
-        None
+        if lo >= self.len {
+            return None;
+        }
+        let idx = (self.head + H - 1 - lo) % H;
+        let (t, mut att) = (self.hist_t.get(idx).copied()?, self.hist.get(idx).copied()?);
+        let [l1, l2, l3] = self.cfg.gains;
+        for k in 0..self.ev_len {
+            let Some(c) = self.events.get((self.ev_head + EVENTS - 1 - k) % EVENTS) else {
+                break;
+            };
+            if after(t, c.t_ref) && after(c.t_apply, t) {
+                let s = t.wrapping_sub(c.t_ref) as f32 * 1.0e-6;
+                let shift = l1 + l2 * s + 0.5 * l3 * s * s;
+                att[0] += shift * c.e[0];
+                att[1] += shift * c.e[1];
+            }
+        }
+        Some(att)
     }
 
     /// Forget the attitude history (the position fit is kept).
     pub fn clear_history(&mut self) {
         self.len = 0;
         self.head = 0;
+        self.ev_len = 0;
+        self.ev_head = 0;
     }
 
     /// One tick at `t_us`: `u_prev` the motor commands sent last tick, `position` a delivered
@@ -366,18 +426,17 @@ impl<const H: usize> Recovery<H> {
                 let e = [r.roll - att[0], r.pitch - att[1]];
                 let [l1, l2, l3] = self.cfg.gains;
                 let shift = |s: f32| l1 + l2 * s + 0.5 * l3 * s * s;
-                for k in 0..self.len {
-                    let idx = (self.head + H - 1 - k) % H;
-                    let (Some(&t), Some(h)) = (self.hist_t.get(idx), self.hist.get_mut(idx)) else {
-                        break;
+                // The stored history predating this correction is read with its shift added
+                // (`attitude_at`), so one measurement is not corrected twice.
+                if let Some(slot) = self.events.get_mut(self.ev_head) {
+                    *slot = Correction {
+                        t_ref,
+                        t_apply: t_us,
+                        e,
                     };
-                    if !after(t, t_ref) {
-                        break;
-                    }
-                    let s = t.wrapping_sub(t_ref) as f32 * 1.0e-6;
-                    h[0] += shift(s) * e[0];
-                    h[1] += shift(s) * e[1];
                 }
+                self.ev_head = (self.ev_head + 1) % EVENTS;
+                self.ev_len = (self.ev_len + 1).min(EVENTS);
                 let s = t_us.wrapping_sub(t_ref) as f32 * 1.0e-6;
                 let s = if after(t_us, t_ref) { s } else { 0.0 };
                 for (i, ei) in e.iter().enumerate() {
@@ -401,5 +460,5 @@ impl<const H: usize> Recovery<H> {
     }
 }
 
-/// The recovery with a 64-entry history (128 ms at 1 kHz ticks).
-pub type DefaultRecovery = Recovery<64>;
+/// The recovery with a 56-entry history (112 ms at 1 kHz ticks).
+pub type DefaultRecovery = Recovery<56>;
