@@ -403,8 +403,8 @@ pub unsafe extern "C" fn imuguard_step(
     let (Some(f), Some(o)) = (frame.as_ref(), out.as_mut()) else {
         return IMUGUARD_ERR_NULL;
     };
-    *o = h.guard.step(f);
-    let motors_ok = f.u_prev.iter().all(|u| u.is_finite());
+    h.guard.step_into(f, o);
+    let motors_ok = fmath::all_finite(&f.u_prev);
     if o.faults != 0 || !motors_ok {
         IMUGUARD_INPUT_FAULT
     } else {

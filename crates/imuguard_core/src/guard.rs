@@ -121,8 +121,6 @@ pub const GROUP_RATES: usize = 3;
 pub const GROUP_CROSS: usize = 4;
 /// Number of groups.
 pub const GROUPS: usize = 5;
-/// State index range of each estimator group.
-const GROUP_STATES: [(usize, usize); 4] = [(0, 3), (6, 8), (8, 9), (9, 12)];
 /// Smoothing of the cross-check's squared attitude difference, per position fix (an
 /// exponential average over about 5 fixes, 100 ms at 50 Hz).
 const CROSS_ALPHA: f32 = 0.2;
@@ -461,13 +459,19 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// One tick.
     pub fn step(&mut self, f: &Frame) -> Output {
         let mut out = Output::default();
-        let fin3 = |v: &[f32; 3]| v.iter().all(|x| x.is_finite());
+        self.step_into(f, &mut out);
+        out
+    }
+
+    /// One tick, writing every field of `out` in place (no copy of the output).
+    pub fn step_into(&mut self, f: &Frame, out: &mut Output) {
+        let fin3 = |v: &[f32; 3]| fmath::all_finite(v);
         let mut ok = f.fresh;
         let bad = |bit: u8, good: bool| if good { 0 } else { bit };
         let faults = (bad(fresh::GYRO, fin3(&f.gyro))
             | bad(fresh::ACCEL, fin3(&f.accel))
             | bad(fresh::ATTITUDE, fin3(&f.attitude))
-            | bad(fresh::HEADING, f.heading.is_finite())
+            | bad(fresh::HEADING, fmath::finite(f.heading))
             | bad(fresh::POSITION, fin3(&f.position)))
             & f.fresh;
         ok &= !faults;
@@ -495,21 +499,27 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.report = self.svsf.step(&f.u_prev, &m);
         self.ticks = self.ticks.saturating_add(1);
 
-        // Statistics.
+        // Statistics: per group, the windowed squared innovations per measured tick, over the
+        // nominal (written out per group: constant indices, no bounds checks).
         let sums = self.svsf.residual().sums();
         let counts = self.svsf.residual().counts();
-        for (g, &(lo, hi)) in GROUP_STATES.iter().enumerate() {
-            let mut s = 0.0f32;
-            let mut c = 0u32;
-            for j in lo..hi {
-                s += sums.get(j).copied().unwrap_or(0.0);
-                c += counts.get(j).copied().unwrap_or(0) as u32;
-            }
-            if c > 0 {
-                let nominal = self.cfg.detector.nominal.get(g).copied().unwrap_or(1.0);
-                let r = s / (c as f32 * nominal);
+        let group = [
+            (
+                sums[0] + sums[1] + sums[2],
+                counts[0] as u32 + counts[1] as u32 + counts[2] as u32,
+            ),
+            (sums[6] + sums[7], counts[6] as u32 + counts[7] as u32),
+            (sums[8], counts[8] as u32),
+            (
+                sums[9] + sums[10] + sums[11],
+                counts[9] as u32 + counts[10] as u32 + counts[11] as u32,
+            ),
+        ];
+        for (g, (s, c)) in group.iter().enumerate() {
+            if *c > 0 {
+                let r = s / (*c as f32 * self.cfg.detector.nominal[g]);
                 // (NaN cannot come out of the residual's sums; keep the ratio finite anyway.)
-                self.ratio[g] = if r.is_finite() { r } else { 1.0e30 };
+                self.ratio[g] = if fmath::finite(r) { r } else { 1.0e30 };
             }
         }
         // The cross-check, on each position fix (before the recovery takes the fit over).
@@ -585,6 +595,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             };
             out.source = FeedbackSource::Held;
         } else {
+            out.source = FeedbackSource::Imu;
             out.feedback = Feedback {
                 attitude: f.attitude,
                 rates: f.gyro,
@@ -609,7 +620,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.chattering = chattering;
         out.ratio = self.ratio;
         out.chatter = chatter;
-        out
     }
 
     fn update_anomaly(&mut self) {
