@@ -11,7 +11,7 @@
 //! rounding from accumulating, a second sum restarted at each wrap of the ring replaces the
 //! running sum every `N` ticks.
 
-use crate::{Error, NX};
+use crate::{Bits, Error, NX};
 
 /// Largest squared error one tick contributes (a finite but absurd sample saturates here, so
 /// the sums stay finite: at most 65535 x 1e30).
@@ -77,15 +77,13 @@ impl<const W: usize> Residual<W> {
         };
         let full = self.filled >= self.n;
         // Only states measured now or in the slot being overwritten change anything: an entry
-        // whose bit is clear in both is 0 in the slot and stays 0, so the update below leaves
-        // its sums exactly as they were. It runs over all 12 states without branches (cheaper
-        // on the Cortex-M4 than visiting the set bits).
+        // whose bit is clear in both is 0 and stays 0.
         let old_bits = if full { *old_mask } else { 0 };
-        for j in 0..NX {
-            let now = (mask >> j) & 1;
-            let old = (old_bits >> j) & 1;
+        for j in Bits(mask | old_bits) {
+            let bit = 1u16 << j;
+            let now = mask & bit != 0;
             // Saturated so that a wild (finite) sample cannot overflow the sums.
-            let v = if now != 0 {
+            let v = if now {
                 (e[j] * e[j]).min(MAX_SQUARE)
             } else {
                 0.0
@@ -94,7 +92,7 @@ impl<const W: usize> Residual<W> {
             self.sum[j] = (self.sum[j] - slot[j] + v).max(0.0);
             self.fresh_sum[j] += v;
             slot[j] = v;
-            let c = self.count[j] as i32 + now as i32 - old as i32;
+            let c = self.count[j] as i32 + now as i32 - (old_bits & bit != 0) as i32;
             self.count[j] = c.clamp(0, u16::MAX as i32) as u16;
         }
         *old_mask = mask;
