@@ -376,6 +376,7 @@ pub struct Guard<const W: usize, const H: usize> {
     held: [f32; 3],
     cross: f32,
     cross_seen: bool,
+    cross_pending: bool,
     heading: Option<f32>,
 }
 
@@ -428,6 +429,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             held: [0.0; 3],
             cross: 0.0,
             cross_seen: false,
+            cross_pending: false,
             heading: None,
         })
     }
@@ -453,6 +455,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.recovery.clear_history();
         self.cross = 0.0;
         self.cross_seen = false;
+        self.cross_pending = false;
         self.heading = None;
     }
 
@@ -530,8 +533,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             if ok & fresh::ATTITUDE != 0 {
                 self.recovery.record(f.t_us, [f.attitude[0], f.attitude[1]]);
             }
-            if ok & fresh::POSITION != 0 && self.recovery.feed((f.position_time_us, f.position)) {
+            // Checked on the tick after the fix (spreading the work: the fix's own tick carries
+            // the estimator's position correction and, at 100 Hz, the compass).
+            if self.cross_pending {
+                self.cross_pending = false;
                 self.cross_check(f.attitude[2]);
+            }
+            if ok & fresh::POSITION != 0 && self.recovery.feed((f.position_time_us, f.position)) {
+                self.cross_pending = true;
             }
         }
 

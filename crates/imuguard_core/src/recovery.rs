@@ -115,6 +115,7 @@ pub struct Recovery<const H: usize> {
     rotor: [f32; 4],
     bias: [f32; 2],
     hist_t: [u32; H],
+    pending: bool,
     events: [Correction; EVENTS],
     ev_head: usize,
     ev_len: usize,
@@ -162,6 +163,7 @@ impl<const H: usize> Recovery<H> {
             rotor: [params.hover_command(); 4],
             bias: [0.0; 2],
             hist_t: [0; H],
+            pending: false,
             events: [Correction::default(); EVENTS],
             ev_head: 0,
             ev_len: 0,
@@ -199,6 +201,7 @@ impl<const H: usize> Recovery<H> {
         self.head = 0;
         self.ev_len = 0;
         self.ev_head = 0;
+        self.pending = false;
         // The position fit is kept: fixes fed before the start (see `feed`) are still good.
         self.valid = false;
         self.rec = None;
@@ -343,22 +346,28 @@ impl<const H: usize> Recovery<H> {
         }
         if self.mode == RecoveryMode::Observer {
             self.model.motor_step(&mut self.rotor, &u);
-            let pred = self.model.predict(&self.x, &self.rotor);
-            let mut n = pred.x;
-            n[9] += self.cfg.dt * self.bias[0];
-            n[10] += self.cfg.dt * self.bias[1];
-            // Positions are not used here: keep the attitude/rate part only.
-            for i in 0..6 {
-                n[i] = 0.0;
-            }
-            if fmath::all_finite(n.as_slice()) {
-                self.x = n;
+            let x = &self.x;
+            let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
+            let mut n = self.model.predict_attitude(&att, &self.rotor);
+            n[3] += self.cfg.dt * self.bias[0];
+            n[4] += self.cfg.dt * self.bias[1];
+            if fmath::all_finite(&n) {
+                for (i, v) in n.iter().enumerate() {
+                    self.x[6 + i] = *v;
+                }
             }
             self.push_hist(t_us);
         }
+        // A fix is used on the tick after it arrives (the correction is carried forward to
+        // that tick, exact for the error dynamics), so the fit and the correction do not land
+        // on the same tick as the fix's own work (and the compass, which shares its ticks).
+        if self.pending {
+            self.pending = false;
+            self.correct(t_us);
+        }
         if let Some((tm, p)) = position {
             if self.fit.push(tm, p).is_accepted() {
-                self.correct(t_us);
+                self.pending = true;
             }
         }
         if let Some(h) = heading.filter(|h| h.is_finite()) {

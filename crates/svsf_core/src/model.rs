@@ -190,6 +190,31 @@ impl Model {
         }
     }
 
+    /// The attitude and rate part of [`Model::predict`] (entries 6..12 of its state, the same
+    /// arithmetic, bit for bit) without the position and velocity part or the yaw
+    /// trigonometry: `[phi, theta, psi, p, q, r]` one step on. For the recovery observer.
+    #[inline]
+    pub fn predict_attitude(&self, att: &[f32; 6], w: &[f32; 4]) -> [f32; 6] {
+        let (s_phi, c_phi) = fmath::sin_cos(att[0]);
+        let (s_theta, c_theta) = fmath::sin_cos(att[1]);
+        let c = c_theta.abs().max(MIN_COS_PITCH).copysign(c_theta);
+        let sec_theta = 1.0 / c;
+        let sums = self.mixer.sums(w);
+        let g = &self.groups;
+        let (p, q, r) = (att[3], att[4], att[5]);
+        let dt = self.dt;
+        let a = s_phi * q + c_phi * r;
+        let d = &self.rot_drag_over_j;
+        [
+            att[0] + dt * (p + s_theta * sec_theta * a),
+            att[1] + dt * (c_phi * q - s_phi * r),
+            fmath::wrap_pi(att[2] + dt * sec_theta * a),
+            p + dt * (g.j1 * q * r + g.cl_over_jx * sums[1] - d[0] * p),
+            q + dt * (-g.j2 * p * r + g.cl_over_jy * sums[2] - d[1] * q),
+            r + dt * (g.j3 * p * q + g.cd_over_jz * sums[3] - d[2] * r),
+        ]
+    }
+
     /// `F(x, w, dt)`: one forward-Euler step of the model with rotor states `w`.
     #[inline]
     pub fn predict(&self, x: &State, w: &[f32; 4]) -> Prediction {
@@ -294,5 +319,32 @@ mod tests {
         let pr = m.predict(&x, &[0.5; 4]);
         assert!(pr.trig.gimbal_clamped);
         assert!(pr.x.iter().all(|v| v.is_finite()));
+    }
+}
+
+#[cfg(test)]
+mod predict_attitude_tests {
+    use super::*;
+
+    #[test]
+    fn predict_attitude_is_the_attitude_part_of_predict_bit_for_bit() {
+        let m = Model::new(VehicleParams::example_125g(), 1e-3).unwrap();
+        let mut x = State::zeros();
+        for k in 0..2000u32 {
+            let t = k as f32 * 1e-3;
+            x[6] = 0.6 * (3.1 * t).sin();
+            x[7] = 1.5 * (1.7 * t).cos(); // up to near the gimbal clamp
+            x[8] = 3.0 * (0.9 * t).sin();
+            x[9] = 2.0 * (5.0 * t).sin();
+            x[10] = -1.0 * (4.0 * t).cos();
+            x[11] = 0.5;
+            let w = [0.6, 0.55 + 0.1 * (t * 9.0).sin(), 0.62, 0.58];
+            let full = m.predict(&x, &w).x;
+            let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
+            let part = m.predict_attitude(&att, &w);
+            for i in 0..6 {
+                assert_eq!(part[i].to_bits(), full[6 + i].to_bits(), "k {k} i {i}");
+            }
+        }
     }
 }
