@@ -83,6 +83,7 @@ fn main() -> ! {
 
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     let (mut sum, mut max, mut overhead) = (0u64, 0u32, u32::MAX);
+    let mut max_at = (0u32, 0u8, 0u8); // tick, its fresh bits, its feedback source
     // Split by mode: monitoring (the IMU's feedback) and recovering.
     let (mut sum_mon, mut n_mon, mut max_mon) = (0u64, 0u32, 0u32);
     let (mut max_err, mut mismatches, mut faults) = (0.0f32, 0u32, 0u32);
@@ -101,7 +102,10 @@ fn main() -> ! {
         let t1 = now();
         let d = elapsed(t0, t1);
         sum += d as u64;
-        max = max.max(d);
+        if d > max {
+            max = d;
+            max_at = (k as u32, frame.fresh, out.source as u8);
+        }
         if out.source == FeedbackSource::Imu {
             sum_mon += d as u64;
             n_mon += 1;
@@ -147,7 +151,7 @@ fn main() -> ! {
     // The error as an integer count of 1e-9 (no float formatting on the target).
     let err_nano = if max_err.is_finite() { (max_err * 1.0e9) as u32 } else { u32::MAX };
     hprintln!(
-        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}}}",
+        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}, \"max_tick\": {}, \"max_tick_fresh\": {}, \"max_tick_source\": {}}}",
         ticks,
         ok_layout,
         init,
@@ -163,7 +167,10 @@ fn main() -> ! {
         n_mon,
         mon_mean,
         mon_max,
-        rec_mean
+        rec_mean,
+        max_at.0,
+        max_at.1,
+        max_at.2
     );
     let pass = ok_layout && init == 0 && c_example == 0 && mismatches == 0 && max_err <= 1.0e-4;
     debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });

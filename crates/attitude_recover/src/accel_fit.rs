@@ -125,6 +125,7 @@ impl<const CAP: usize> AccelFit<CAP> {
     /// Errors with [`RecoverError::InvalidConfig`]`("window")` unless `3 <= window <= CAP`,
     /// and `("max_span_s")` unless `max_span_s` is finite and in (0, [`MAX_SPAN_LIMIT_S`]]
     /// (and at least 1 us).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(cfg: AccelFitConfig) -> Result<Self, RecoverError> {
         if cfg.window < 3 || cfg.window > CAP {
             return Err(RecoverError::InvalidConfig("window"));

@@ -19,6 +19,13 @@
 //!
 //! The crate is `no_std`, allocation free, `f32` only, and never panics: invalid input gives a
 //! result with `valid == false` and zeroed, finite outputs.
+// The embedded build (Debian's Rust with RUSTC_BOOTSTRAP=1 for -Zbuild-std) optimises the
+// set-up code for size and the 1 kHz path for speed (docs/embedded.md); the host build is
+// plain stable Rust.
+#![cfg_attr(
+    all(target_os = "none", imuguard_size_setup),
+    feature(optimize_attribute)
+)]
 #![no_std]
 #![deny(missing_docs)]
 

@@ -20,6 +20,13 @@
 //! ImuguardFrame frame = { ... };  ImuguardOutput out;
 //! int32_t status = imuguard_step(&guard, &frame, &out);  /* >= 0: out is valid */
 //! ```
+// The embedded build (Debian's Rust with RUSTC_BOOTSTRAP=1 for -Zbuild-std) optimises the
+// set-up code for size and the 1 kHz path for speed (docs/embedded.md); the host build is
+// plain stable Rust.
+#![cfg_attr(
+    all(target_os = "none", imuguard_size_setup),
+    feature(optimize_attribute)
+)]
 #![cfg_attr(target_os = "none", no_std)]
 #![warn(missing_docs)]
 
@@ -304,6 +311,7 @@ pub unsafe extern "C" fn imuguard_params_paper(out: *mut ImuguardParams) -> i32 
 /// # Safety
 /// `out` must be NULL or valid for writes.
 #[no_mangle]
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
 pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i32 {
     let Some(o) = out.as_mut() else {
         return IMUGUARD_ERR_NULL;
@@ -346,6 +354,7 @@ const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
 /// # Safety
 /// Each pointer must be NULL or valid; `storage` must not be in use by another call.
 #[no_mangle]
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
 pub unsafe extern "C" fn imuguard_init(
     storage: *mut ImuguardStorage,
     params: *const ImuguardParams,
@@ -418,6 +427,7 @@ pub unsafe extern "C" fn imuguard_step(
 /// # Safety
 /// As `imuguard_step`.
 #[no_mangle]
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
 pub unsafe extern "C" fn imuguard_reset(storage: *mut ImuguardStorage) -> i32 {
     match handle(storage) {
         Ok(h) => {

@@ -212,6 +212,7 @@ impl Default for DetectorConfig {
 
 impl DetectorConfig {
     /// Check every field.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self) -> Result<(), Error> {
         let pos = |v: &f32| v.is_finite() && *v > 0.0;
         if !self.nominal.iter().all(pos) {
@@ -376,8 +377,16 @@ pub struct Guard<const W: usize, const H: usize> {
     held: [f32; 3],
     cross: f32,
     cross_seen: bool,
-    cross_pending: bool,
+    cross_stage: CrossStage,
     heading: Option<f32>,
+}
+
+/// Where the cross-check of the last position fix stands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum CrossStage {
+    Idle,
+    Fit,
+    Compare(u32, [f32; 3]),
 }
 
 /// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
@@ -388,6 +397,7 @@ pub const GUARD_WINDOW_CAPACITY: usize = 20;
 
 impl<const W: usize, const H: usize> Guard<W, H> {
     /// A guard for the vehicle `params`, or the error naming the bad field.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, cfg: GuardConfig) -> Result<Self, Error> {
         cfg.detector.validate()?;
         let mut cfg = cfg;
@@ -429,12 +439,13 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             held: [0.0; 3],
             cross: 0.0,
             cross_seen: false,
-            cross_pending: false,
+            cross_stage: CrossStage::Idle,
             heading: None,
         })
     }
 
     /// Forget everything (estimator, tests, isolation, recovery): a new flight.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn reset(&mut self) {
         self.svsf.reset(&[f32::NAN; NX]);
         self.ticks = 0;
@@ -455,7 +466,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.recovery.clear_history();
         self.cross = 0.0;
         self.cross_seen = false;
-        self.cross_pending = false;
+        self.cross_stage = CrossStage::Idle;
         self.heading = None;
     }
 
@@ -480,50 +491,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         ok &= !faults;
         out.faults = faults;
 
-        // The estimator.
-        let mut m = Measurement::default();
-        if ok & fresh::POSITION != 0 {
-            m.z[0..3].copy_from_slice(&f.position);
-            m.fresh |= mask::POSITION;
-        }
-        if ok & fresh::ATTITUDE != 0 {
-            m.z[6] = f.attitude[0];
-            m.z[7] = f.attitude[1];
-            m.fresh |= mask::ROLL_PITCH;
-        }
-        if ok & fresh::HEADING != 0 {
-            m.z[8] = f.heading;
-            m.fresh |= mask::YAW;
-        }
-        if ok & fresh::GYRO != 0 {
-            m.z[9..12].copy_from_slice(&f.gyro);
-            m.fresh |= mask::RATES;
-        }
-        out.report = self.svsf.step(&f.u_prev, &m);
         self.ticks = self.ticks.saturating_add(1);
-
-        // Statistics: per group, the windowed squared innovations per measured tick, over the
-        // nominal (written out per group: constant indices, no bounds checks).
-        let sums = self.svsf.residual().sums();
-        let counts = self.svsf.residual().counts();
-        let group = [
-            (
-                sums[0] + sums[1] + sums[2],
-                counts[0] as u32 + counts[1] as u32 + counts[2] as u32,
-            ),
-            (sums[6] + sums[7], counts[6] as u32 + counts[7] as u32),
-            (sums[8], counts[8] as u32),
-            (
-                sums[9] + sums[10] + sums[11],
-                counts[9] as u32 + counts[10] as u32 + counts[11] as u32,
-            ),
-        ];
-        for (g, (s, c)) in group.iter().enumerate() {
-            if *c > 0 {
-                let r = s / (*c as f32 * self.cfg.detector.nominal[g]);
-                // (NaN cannot come out of the residual's sums; keep the ratio finite anyway.)
-                self.ratio[g] = if fmath::finite(r) { r } else { 1.0e30 };
-            }
+        // The estimator and its statistics. Not while recovering: the estimator's IMU inputs
+        // are then the compromised ones and the isolation is latched, so it would only produce
+        // diagnostics nobody can use; the statistics hold their last values.
+        if !self.recovering {
+            self.estimate(f, ok, out);
+        } else {
+            out.report = StepReport::default();
         }
         // The cross-check, on each position fix (before the recovery takes the fit over).
         if ok & fresh::HEADING != 0 {
@@ -533,14 +508,24 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             if ok & fresh::ATTITUDE != 0 {
                 self.recovery.record(f.t_us, [f.attitude[0], f.attitude[1]]);
             }
-            // Checked on the tick after the fix (spreading the work: the fix's own tick carries
-            // the estimator's position correction and, at 100 Hz, the compass).
-            if self.cross_pending {
-                self.cross_pending = false;
-                self.cross_check(f.attitude[2]);
+            // Spread over the two ticks after the fix (the fix's own tick carries the
+            // estimator's position correction and, at 100 Hz, the compass): the fit on the
+            // first, the thrust attitude and the comparison on the second.
+            match self.cross_stage {
+                CrossStage::Fit => {
+                    self.cross_stage = match self.recovery.fit_thrust() {
+                        Some((t_ref, thrust)) => CrossStage::Compare(t_ref, thrust),
+                        None => CrossStage::Idle,
+                    };
+                }
+                CrossStage::Compare(t_ref, thrust) => {
+                    self.cross_stage = CrossStage::Idle;
+                    self.cross_check(t_ref, thrust, f.attitude[2]);
+                }
+                CrossStage::Idle => {}
             }
             if ok & fresh::POSITION != 0 && self.recovery.feed((f.position_time_us, f.position)) {
-                self.cross_pending = true;
+                self.cross_stage = CrossStage::Fit;
             }
         }
 
@@ -629,6 +614,54 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.chattering = chattering;
         out.ratio = self.ratio;
         out.chatter = chatter;
+    }
+
+    /// The estimator step and the per-group statistics of one tick.
+    fn estimate(&mut self, f: &Frame, ok: u8, out: &mut Output) {
+        // The estimator.
+        let mut m = Measurement::default();
+        if ok & fresh::POSITION != 0 {
+            m.z[0..3].copy_from_slice(&f.position);
+            m.fresh |= mask::POSITION;
+        }
+        if ok & fresh::ATTITUDE != 0 {
+            m.z[6] = f.attitude[0];
+            m.z[7] = f.attitude[1];
+            m.fresh |= mask::ROLL_PITCH;
+        }
+        if ok & fresh::HEADING != 0 {
+            m.z[8] = f.heading;
+            m.fresh |= mask::YAW;
+        }
+        if ok & fresh::GYRO != 0 {
+            m.z[9..12].copy_from_slice(&f.gyro);
+            m.fresh |= mask::RATES;
+        }
+        out.report = self.svsf.step(&f.u_prev, &m);
+
+        // Statistics: per group, the windowed squared innovations per measured tick, over the
+        // nominal (written out per group: constant indices, no bounds checks).
+        let sums = self.svsf.residual().sums();
+        let counts = self.svsf.residual().counts();
+        let group = [
+            (
+                sums[0] + sums[1] + sums[2],
+                counts[0] as u32 + counts[1] as u32 + counts[2] as u32,
+            ),
+            (sums[6] + sums[7], counts[6] as u32 + counts[7] as u32),
+            (sums[8], counts[8] as u32),
+            (
+                sums[9] + sums[10] + sums[11],
+                counts[9] as u32 + counts[10] as u32 + counts[11] as u32,
+            ),
+        ];
+        for (g, (s, c)) in group.iter().enumerate() {
+            if *c > 0 {
+                let r = s / (*c as f32 * self.cfg.detector.nominal[g]);
+                // (NaN cannot come out of the residual's sums; keep the ratio finite anyway.)
+                self.ratio[g] = if fmath::finite(r) { r } else { 1.0e30 };
+            }
+        }
     }
 
     fn update_anomaly(&mut self) {
@@ -745,9 +778,9 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust_len = (self.trust_len + 1).min(TRUST);
     }
 
-    fn cross_check(&mut self, fused_yaw: f32) {
+    fn cross_check(&mut self, t_ref: u32, thrust: [f32; 3], fused_yaw: f32) {
         let yaw = self.heading.unwrap_or(fused_yaw);
-        let Some((t_ref, roll, pitch)) = self.recovery.fit_attitude(yaw) else {
+        let Some((roll, pitch)) = self.recovery.thrust_attitude(thrust, yaw) else {
             return;
         };
         // The fused attitude at t_ref (the recovery's history holds it while it is idle).

@@ -7,6 +7,13 @@
 //!
 //! Conventions (docs/conventions.md): SI units, world NED, body FRD, ZYX Euler angles,
 //! `f32`, timestamps `u32` microseconds with wrap-around arithmetic. No heap, no panic.
+// The embedded build (Debian's Rust with RUSTC_BOOTSTRAP=1 for -Zbuild-std) optimises the
+// set-up code for size and the 1 kHz path for speed (docs/embedded.md); the host build is
+// plain stable Rust.
+#![cfg_attr(
+    all(target_os = "none", imuguard_size_setup),
+    feature(optimize_attribute)
+)]
 #![no_std]
 #![warn(missing_docs)]
 

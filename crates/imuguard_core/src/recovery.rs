@@ -134,6 +134,7 @@ pub struct Recovery<const H: usize> {
 
 impl<const H: usize> Recovery<H> {
     /// A recovery for the vehicle `params` (the controller's nominal model).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(
         params: VehicleParams,
         cfg: RecoveryConfig,
@@ -222,6 +223,14 @@ impl<const H: usize> Recovery<H> {
     /// specific force is below [`RecoveryConfig::min_specific_force`]. The thrust direction
     /// includes the body drag (`a - g + (c/m) v`).
     pub fn fit_attitude(&self, yaw: f32) -> Option<(u32, f32, f32)> {
+        let (t_ref, thrust) = self.fit_thrust()?;
+        let (roll, pitch) = self.thrust_attitude(thrust, yaw)?;
+        Some((t_ref, roll, pitch))
+    }
+
+    /// The first half of [`Recovery::fit_attitude`]: the time the fit refers to (us) and the
+    /// thrust direction `a - g + (c/m) v` (NED m/s^2), or None when the fit is not valid.
+    pub fn fit_thrust(&self) -> Option<(u32, [f32; 3])> {
         let est = self.fit.fit();
         if !est.valid {
             return None;
@@ -229,11 +238,19 @@ impl<const H: usize> Recovery<H> {
         let a = est.accel_ned;
         let v = est.vel_ned;
         let c = self.drag_over_m;
-        let thrust = [
-            a[0] + c * v[0],
-            a[1] + c * v[1],
-            a[2] - self.gravity + c * v[2],
-        ];
+        Some((
+            est.t_ref_us,
+            [
+                a[0] + c * v[0],
+                a[1] + c * v[1],
+                a[2] - self.gravity + c * v[2],
+            ],
+        ))
+    }
+
+    /// The second half of [`Recovery::fit_attitude`]: roll and pitch (rad) of a thrust
+    /// direction at heading `yaw`, or None below the minimum specific force.
+    pub fn thrust_attitude(&self, thrust: [f32; 3], yaw: f32) -> Option<(f32, f32)> {
         let n2 = thrust[0] * thrust[0] + thrust[1] * thrust[1] + thrust[2] * thrust[2];
         // (NaN fails this too.)
         if n2.is_nan() || n2 < self.cfg.min_specific_force * self.cfg.min_specific_force {
@@ -241,7 +258,7 @@ impl<const H: usize> Recovery<H> {
         }
         let (s, co) = fmath::sin_cos(yaw);
         let r = attitude_from_thrust_sc(thrust, s, co);
-        r.valid.then_some((est.t_ref_us, r.roll, r.pitch))
+        r.valid.then_some((r.roll, r.pitch))
     }
 
     fn push_hist(&mut self, t_us: u32) {

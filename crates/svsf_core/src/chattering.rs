@@ -63,6 +63,7 @@ impl Default for ChatterConfig {
 
 impl ChatterConfig {
     /// Validate the fields.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self) -> Result<(), Error> {
         if !(self.forgetting.is_finite() && self.forgetting > 0.0 && self.forgetting <= 1.0) {
             return Err(Error::InvalidConfig("chattering.forgetting"));
@@ -328,6 +329,7 @@ pub struct Chattering {
 
 impl Chattering {
     /// A new estimator (all deviations zero); `dt` is the tick, s.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(cfg: ChatterConfig, dt: f32) -> Result<Self, Error> {
         cfg.validate()?;
         if !(dt.is_finite() && dt > 0.0) {

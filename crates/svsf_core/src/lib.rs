@@ -20,6 +20,13 @@
 //!
 //! No function panics on any input: bad configurations are [`Error`] values, bad samples are
 //! flagged in [`StepReport`] and skipped.
+// The embedded build (Debian's Rust with RUSTC_BOOTSTRAP=1 for -Zbuild-std) optimises the
+// set-up code for size and the 1 kHz path for speed (docs/embedded.md); the host build is
+// plain stable Rust.
+#![cfg_attr(
+    all(target_os = "none", imuguard_size_setup),
+    feature(optimize_attribute)
+)]
 #![no_std]
 #![warn(missing_docs)]
 

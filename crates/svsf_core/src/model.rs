@@ -142,6 +142,7 @@ pub struct Model {
 
 impl Model {
     /// Build the model of `params` with time step `dt` (s, finite, in (0, 1]).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, dt: f32) -> Result<Self, Error> {
         let mixer = params.mixer()?;
         if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
@@ -336,7 +337,7 @@ mod predict_attitude_tests {
             x[7] = 1.5 * (1.7 * t).cos(); // up to near the gimbal clamp
             x[8] = 3.0 * (0.9 * t).sin();
             x[9] = 2.0 * (5.0 * t).sin();
-            x[10] = -1.0 * (4.0 * t).cos();
+            x[10] = -(4.0 * t).cos();
             x[11] = 0.5;
             let w = [0.6, 0.55 + 0.1 * (t * 9.0).sin(), 0.62, 0.58];
             let full = m.predict(&x, &w).x;

@@ -75,6 +75,7 @@ impl VehicleParams {
     /// Masses, inertias, arm length, coefficients and gravity must be positive; the motor time
     /// constant and linear drag must be non-negative; the inertia must satisfy the triangle
     /// inequalities of a rigid body (`Jx + Jy >= Jz`, etc., with 1 % slack for rounding).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self) -> Result<(), Error> {
         let positive: [(&'static str, f32); 8] = [
             ("mass", self.mass),

@@ -109,6 +109,7 @@ impl SvsfConfig {
     }
 
     /// Validate every field (the window against the capacity `cap`).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self, cap: usize) -> Result<(), Error> {
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 1.0) {
             return Err(Error::InvalidConfig("dt"));
@@ -227,6 +228,7 @@ impl<const W: usize> Svsf<W> {
     /// let report = f.step(&[hover; 4], &m);
     /// assert_eq!(report.corrected, mask::ALL);
     /// ```
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, cfg: SvsfConfig) -> Result<Self, Error> {
         cfg.validate(W)?;
         let model = Model::new(params, cfg.dt)?;
