@@ -79,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--log", metavar="FILE", help="write per-row arrays (.npz, or .csv for one vehicle)")
     s.add_argument("--force", action="store_true", help="overwrite existing --plot/--log files")
     from .guard import DETECTORS, RECOVERY_MODES
+    from .campaigns.runner import PRESETS as PRESETS_ALL
 
     s.add_argument("--fdi", action=argparse.BooleanOptionalAction, default=True,
                    help="isolate compromised sensors (default on; --no-fdi: the guard only monitors)")
@@ -104,6 +105,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="target false-alarm rate, per flight hour (default 0.01)")
     c.add_argument("--write", action="store_true", help="write the table into the preset file")
     c.add_argument("--json", action="store_true", help="print the values and evidence as JSON")
+
+    k = sub.add_parser(
+        "campaign",
+        help="run an attack suite x seeds x vehicle perturbations for every guard preset, with metrics",
+        description="Monte Carlo over a suite (paper, literature, nominal, or a .toml path): every case "
+        "x --runs runs (truth mass and inertia within +-spread, own noise seed) for the guard presets "
+        "none, residual-only, paper and default, in batches on all local cores. Writes DIR/results.csv "
+        "(each batch as it finishes; an interrupted campaign resumes) and DIR/report.md + report.png.",
+    )
+    k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal) or .toml path")
+    k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
+    k.add_argument("--presets", default=",".join(PRESETS_ALL), help="comma-separated guard presets (default all)")
+    k.add_argument("--spread", type=float, default=0.1, help="mass/inertia spread, fraction (default 0.1)")
+    k.add_argument("--gust", type=float, default=0.0, help="gust sigma, m/s (default 0)")
+    k.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    k.add_argument("--workers", type=int, default=0, help="processes (default: all cores)")
+    k.add_argument("--out", default="imuguard-campaign", metavar="DIR", help="output directory (default ./imuguard-campaign)")
+    k.add_argument("--json", action="store_true", help="print the summary as JSON")
 
     r = sub.add_parser(
         "reproduce",
@@ -219,6 +238,31 @@ def _calibrate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     return 0
 
 
+def _campaign(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from .campaigns import CampaignConfig, load_suite, run_campaign
+    from .campaigns.report import write_report
+
+    try:
+        load_suite(args.suite)
+        cfg = CampaignConfig(suite=args.suite, runs=args.runs, presets=tuple(p for p in args.presets.split(",") if p),
+                             spread=args.spread, gust_sigma=args.gust, seed=args.seed, workers=args.workers)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if not (math.isfinite(args.gust) and args.gust >= 0):
+        parser.error("--gust must be >= 0")
+    res = run_campaign(cfg, results=os.path.join(args.out, "results.csv"),
+                       progress=not args.json and sys.stderr.isatty())
+    paths = write_report(res, args.out)
+    if args.json:
+        out = res.to_json()
+        out["presets"] = {p: {k: v for k, v in s.items() if k != "confusion"} for p, s in out["presets"].items()}
+        print(json.dumps(out, indent=2))
+    else:
+        print(open(paths["report"]).read())
+        print(f"results in {args.out}/ (results.csv, report.md, report.png)")
+    return 0
+
+
 def _reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from .reproduce import OUTPUTS, reproduce
 
@@ -248,6 +292,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         return _calibrate(args, parser)
     if args.command == "reproduce":
         return _reproduce(args, parser)
+    if args.command == "campaign":
+        return _campaign(args, parser)
     parser.error(f"unknown command {args.command!r}")
     return 2
 

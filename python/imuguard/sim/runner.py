@@ -50,6 +50,7 @@ class SimConfig:
     duration: float = 10.0  # s
     n: int = 1  # vehicles
     seed: int = 0  # vehicle i uses seed + i
+    seeds: Optional[Sequence[int]] = None  # or these, one per vehicle
     attacks: Sequence[Sequence[Union[str, AttackSpec]]] = ()  # per vehicle, or one list for all
     mass_scale: Optional[np.ndarray] = None  # (n,) truth mass / nominal
     inertia_scale: Optional[np.ndarray] = None  # (n, 3) truth inertia / nominal
@@ -126,7 +127,7 @@ class SimResult:
             "duration": float(self.config.duration),
             "vehicle": self.config.vehicle if isinstance(self.config.vehicle, str) else self.config.vehicle.name,
             "scenario": self.config.scenario,
-            "seed": int(self.config.seed + i),
+            "seed": int(self.config.seeds[i]) if self.config.seeds is not None else int(self.config.seed + i),
             "position_error_rms": float(self.position_error_rms[i]),
             "position_error_max": float(self.position_error_max[i]),
             "attitude_error_rms_deg": float(self.attitude_error_rms_deg[i]),
@@ -204,7 +205,10 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     attacks = _per_vehicle_attacks(cfg.attacks, n)
     aset = AttackSet(attacks, seed=cfg.seed)
     p0 = np.tile([0.0, 0.0, -1.0], (n, 1))
-    sim = _core.Sim(truth, model, suite, cfg.gains, DT, p0, np.zeros(n), [cfg.seed + i for i in range(n)])
+    if cfg.seeds is not None and len(cfg.seeds) != n:
+        raise ValueError(f"seeds must have one entry per vehicle ({n}), got {len(cfg.seeds)}")
+    seeds = [int(x) for x in cfg.seeds] if cfg.seeds is not None else [cfg.seed + i for i in range(n)]
+    sim = _core.Sim(truth, model, suite, cfg.gains, DT, p0, np.zeros(n), seeds)
 
     ticks = int(round(cfg.duration / DT))
     ref = reference(cfg.scenario, (np.arange(ticks) + 1) * DT, (0.0, 0.0, 0.0))

@@ -1,0 +1,104 @@
+"""The campaign report: a Markdown file with the per-preset metrics and the per-case isolation
+table, and a PNG with the time-to-isolate and recovery-error distributions and the survival
+rate per preset."""
+
+from __future__ import annotations
+
+import os
+from typing import Dict, List
+
+import numpy as np
+
+
+def _fmt(v, pct=False, digits=3):
+    if v is None:
+        return "-"
+    return f"{100 * v:.0f} %" if pct else f"{v:.{digits}g}"
+
+
+def write_report(result, out_dir: str) -> Dict[str, str]:
+    """Write ``report.md`` and ``report.png`` into ``out_dir``; returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(out_dir, exist_ok=True)
+    cfg = result.config
+    rows: List[dict] = result.rows
+    presets = [p for p in cfg.presets if p in result.summary]
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    lines = [f"# Campaign `{cfg.suite}`", "",
+             f"{len(rows)} runs ({cfg.runs} per case and preset); vehicle `{cfg.vehicle}`, truth mass and "
+             f"inertia within +-{100 * cfg.spread:g} %, gusts {cfg.gust_sigma:g} m/s, seed {cfg.seed}. "
+             f"{result.simulated_seconds:.0f} vehicle-seconds in {result.wall_seconds:.1f} s "
+             f"({result.simulated_seconds / max(result.wall_seconds, 1e-9):.0f} vehicle-seconds per second).", "",
+             "| preset | detection rate | isolation accuracy | false alarms / h | survival | time to isolate median (p95) |",
+             "|---|---|---|---|---|---|"]
+    for p in presets:
+        s = result.summary[p]
+        tti = "-" if s["time_to_isolate_median_s"] is None else (
+            f"{1000 * s['time_to_isolate_median_s']:.0f} ms ({1000 * s['time_to_isolate_p95_s']:.0f} ms)")
+        lines.append(f"| {p} | {_fmt(s['detection_rate'], True)} | {_fmt(s['isolation_accuracy'], True)} | "
+                     f"{_fmt(s['false_alarms_per_hour'])} | {_fmt(s['survival_rate'], True)} | {tti} |")
+    lines += ["", "Per case: the fraction of runs that isolated the expected sensor (what was isolated "
+              "otherwise), and the fraction that crashed.", "",
+              "| case | expected | " + " | ".join(presets) + " |", "|---|---|" + "---|" * len(presets)]
+    for c in cases:
+        cells = []
+        exp = next(r["expect"] for r in rows if r["case"] == c) or "none"
+        for p in presets:
+            rs = [r for r in rows if r["case"] == c and r["preset"] == p]
+            if not rs:
+                cells.append("-")
+                continue
+            ok = sum(1 for r in rs if (r["isolated"] or "none") == exp) / len(rs)
+            other = sorted({r["isolated"] or "none" for r in rs} - {exp})
+            crashed = sum(1 for r in rs if r["crashed"]) / len(rs)
+            cell = f"{100 * ok:.0f} %"
+            if other:
+                cell += f" (else {', '.join(other)})"
+            if crashed:
+                cell += f", crashed {100 * crashed:.0f} %"
+            cells.append(cell)
+        lines.append(f"| {c} | {exp} | " + " | ".join(cells) + " |")
+    lines += ["", "Confusion (expected -> isolated: runs), per preset:", ""]
+    for p in presets:
+        conf = result.summary[p]["confusion"]
+        lines.append(f"- `{p}`: " + "; ".join(f"{e} -> " + ", ".join(f"{i}: {n}" for i, n in sorted(d.items()))
+                                               for e, d in sorted(conf.items())))
+    lines += ["", "![distributions](report.png)", ""]
+    md = os.path.join(out_dir, "report.md")
+    with open(md, "w") as f:
+        f.write("\n".join(lines))
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    for k, p in enumerate(presets):
+        rs = [r for r in rows if r["preset"] == p and r["attack"]]
+        tti = [r["isolation_time"] - r["attack_start"] for r in rs
+               if r["isolation_time"] is not None and (r["isolated"] or "") == (r["expect"] or "")]
+        if tti:
+            ax[0].hist(np.maximum(np.array(tti) * 1000, 0.5), bins=np.logspace(-0.3, 4, 30), histtype="step",
+                       label=p, lw=1.5)
+        err = [r["recovery_position_error_max"] for r in rs if r["recovery_position_error_max"] is not None
+               and not r["crashed"]]
+        if err:
+            ax[1].hist(np.array(err) * 100, bins=np.logspace(-1, 3, 30), histtype="step", label=p, lw=1.5)
+        surv = result.summary[p]["survival_rate"]
+        ax[2].bar(k, 100 * surv, color=f"C{k}")
+    ax[0].set_xscale("log")
+    ax[0].set_xlabel("time to isolate the right sensor (ms)")
+    ax[0].set_ylabel("runs")
+    ax[0].legend(fontsize=8)
+    ax[1].set_xscale("log")
+    ax[1].set_xlabel("recovery position error max (cm), survivors")
+    ax[1].legend(fontsize=8)
+    ax[2].set_xticks(range(len(presets)), presets)
+    ax[2].set_ylabel("survival (%)")
+    ax[2].set_ylim(0, 105)
+    fig.suptitle(f"campaign {cfg.suite}: {len(rows)} runs")
+    fig.tight_layout()
+    png = os.path.join(out_dir, "report.png")
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return {"report": md, "figure": png}

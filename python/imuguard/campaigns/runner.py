@@ -1,0 +1,315 @@
+"""The campaign runner (see the package docstring)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+import zlib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from ..attacks import parse
+from ..guard import SENSORS, GuardConfig
+from ..sim.scenarios import SCENARIOS
+
+#: Guard presets compared in every campaign: no FDI, the conventional baseline, the paper's
+#: rule with its plain recovery, and the default (innovation detector + observer recovery).
+PRESETS = ("none", "residual-only", "paper", "default")
+SUITES = ("paper", "literature", "nominal")
+FIELDS = ("preset", "case", "run", "seed", "attack", "expect", "scenario", "duration", "attack_start",
+          "mass_scale", "first_detection_time", "isolated", "isolation_time", "false_alarm", "crashed",
+          "crash_time", "recovery_active_from", "recovery_position_error_max", "recovery_position_error_rms",
+          "position_error_max")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One scenario of a suite: ``attack`` spec (None: nominal), ``duration`` s, ``expect`` the
+    sensor that should be isolated (None: nothing)."""
+
+    name: str
+    attack: Optional[str]
+    duration: float
+    expect: Optional[str]
+    scenario: str = "hover"
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    description: str
+    cases: Tuple[Case, ...]
+
+
+def load_suite(name) -> Suite:
+    """A suite by name (``paper``, ``literature``, ``nominal``) or from a TOML path."""
+    if isinstance(name, str) and name in SUITES:
+        text = resources.files(__package__).joinpath("suites", f"{name}.toml").read_text()
+        source = f"suite {name}"
+    else:
+        path = Path(name)
+        if path.suffix != ".toml" or not path.exists():
+            raise ValueError(f"unknown suite {str(name)!r} (suites: {', '.join(SUITES)}, or a .toml path)")
+        text, source = path.read_text(), str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{source}: {exc}") from None
+    cases = []
+    for i, c in enumerate(data.get("case", [])):
+        unknown = set(c) - {"name", "attack", "duration", "expect", "scenario"}
+        if unknown:
+            raise ValueError(f"{source}: case {i}: unknown keys {', '.join(sorted(unknown))}")
+        if "name" not in c or "duration" not in c:
+            raise ValueError(f"{source}: case {i}: needs name and duration")
+        attack = c.get("attack")
+        if attack is not None:
+            try:
+                parse(attack)
+            except ValueError as exc:
+                raise ValueError(f"{source}: case {c['name']!r}: {exc}") from None
+        expect = c.get("expect", "none")
+        if expect not in SENSORS + ("none",):
+            raise ValueError(f"{source}: case {c['name']!r}: expect must be one of {', '.join(SENSORS)} or none")
+        scenario = c.get("scenario", "hover")
+        if scenario not in SCENARIOS:
+            raise ValueError(f"{source}: case {c['name']!r}: unknown scenario {scenario!r}")
+        duration = float(c["duration"])
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"{source}: case {c['name']!r}: duration must be > 0")
+        cases.append(Case(str(c["name"]), attack, duration, None if expect == "none" else expect, scenario))
+    if not cases:
+        raise ValueError(f"{source}: no [[case]] tables")
+    return Suite(str(data.get("name", name)), str(data.get("description", "")), tuple(cases))
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """What to run: ``runs`` per case and preset, truth mass and inertia within +-``spread``
+    (fraction) of the model, gusts ``gust_sigma`` m/s, seeds from ``seed``."""
+
+    suite: str = "paper"
+    runs: int = 20
+    presets: Tuple[str, ...] = PRESETS
+    vehicle: str = "paper"
+    spread: float = 0.1
+    gust_sigma: float = 0.0
+    noise_scale: float = 1.0
+    seed: int = 0
+    workers: int = 0  # 0: all local cores
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.runs, int) and self.runs >= 1):
+            raise ValueError(f"runs must be a positive integer, got {self.runs!r}")
+        bad = [p for p in self.presets if p not in PRESETS]
+        if bad:
+            raise ValueError(f"unknown presets {', '.join(bad)} (known: {', '.join(PRESETS)})")
+        if not (0 <= self.spread < 1):
+            raise ValueError(f"spread must be in [0, 1), got {self.spread!r}")
+
+
+def guard_for(preset_name: str, vehicle) -> Optional[GuardConfig]:
+    if preset_name == "none":
+        return None
+    if preset_name == "paper":
+        return GuardConfig.preset("paper", vehicle)
+    g = GuardConfig.preset("default", vehicle)
+    if preset_name == "residual-only":
+        return replace(g, detector=replace(g.detector, kind="residual-only"))
+    return g
+
+
+def _perturbations(case: Case, cfg: CampaignConfig):
+    """Truth mass/inertia scales and the first seed of a case's runs: they depend on the case
+    and the campaign seed only, so every preset flies the same vehicles."""
+    key = zlib.crc32(case.name.encode())  # stable across processes (str hash is salted)
+    rng = np.random.default_rng([cfg.seed, key])
+    ms = 1.0 + rng.uniform(-cfg.spread, cfg.spread, cfg.runs)
+    js = 1.0 + rng.uniform(-cfg.spread, cfg.spread, (cfg.runs, 3))
+    return ms, js, cfg.seed * 100_003 + key % 100_000 * 10
+
+
+def _task(args) -> List[dict]:
+    """One batch: every run of the cases of one (scenario, duration) group under one preset,
+    in one simulator call (the vehicles of all those cases side by side)."""
+    from ..sim import SimConfig, simulate
+    from ..vehicles import load_preset
+
+    preset_name, cases, cfg = args
+    vehicle = load_preset(cfg.vehicle)
+    n = cfg.runs
+    ms, js, seeds, attacks, owner = [], [], [], [], []
+    for case in cases:
+        m, j, s0 = _perturbations(case, cfg)
+        ms.append(m)
+        js.append(j)
+        seeds.extend(s0 + i for i in range(n))
+        attacks.extend([[case.attack] if case.attack else [] for _ in range(n)])
+        owner.extend((case, i) for i in range(n))
+    case0 = cases[0]
+    res = simulate(SimConfig(vehicle=vehicle, scenario=case0.scenario, duration=case0.duration, n=len(owner),
+                             seed=0, seeds=tuple(seeds), attacks=attacks, mass_scale=np.concatenate(ms),
+                             inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma,
+                             noise_scale=cfg.noise_scale, guard=guard_for(preset_name, vehicle), record_every=20))
+    rows = []
+    for k, (case, i) in enumerate(owner):
+        s = res.summary(k)
+        rec = s["recovery"]
+        start = parse(case.attack).start if case.attack else None
+        rows.append({
+            "preset": preset_name, "case": case.name, "run": i, "seed": seeds[k], "attack": case.attack or "",
+            "expect": case.expect or "", "scenario": case.scenario, "duration": case.duration,
+            "attack_start": start, "mass_scale": float(res.config.mass_scale[k]),
+            "first_detection_time": s["first_detection_time"], "isolated": s["isolated"] or "",
+            "isolation_time": s["isolation_time"], "false_alarm": s["false_alarm"], "crashed": s["crashed"],
+            "crash_time": s["crash_time"], "recovery_active_from": rec["active_from"],
+            "recovery_position_error_max": rec["position_error_max"],
+            "recovery_position_error_rms": rec["position_error_rms"],
+            "position_error_max": s["position_error_max"],
+        })
+    return rows
+
+
+@dataclass
+class CampaignResult:
+    config: CampaignConfig
+    rows: List[dict]
+    wall_seconds: float
+    simulated_seconds: float
+    summary: Dict[str, dict] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {"suite": self.config.suite, "presets": self.summary, "runs": len(self.rows),
+                "runs_per_case": self.config.runs,
+                "vehicle_seconds_per_wall_second": self.simulated_seconds / max(self.wall_seconds, 1e-9)}
+
+
+def _read_rows(path: Path) -> List[dict]:
+    if not path.exists():
+        return []
+    out = []
+    with path.open() as f:
+        for r in csv.DictReader(f):
+            for k in ("first_detection_time", "isolation_time", "crash_time", "recovery_active_from",
+                      "recovery_position_error_max", "recovery_position_error_rms", "position_error_max",
+                      "duration", "attack_start", "mass_scale"):
+                r[k] = None if r.get(k) in ("", None) else float(r[k])
+            for k in ("false_alarm", "crashed"):
+                r[k] = r.get(k) == "True"
+            r["run"] = int(r["run"])
+            out.append(r)
+    return out
+
+
+def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: bool = False) -> CampaignResult:
+    """Run (or resume) a campaign. ``results``: a CSV file that gets every finished batch
+    appended as it completes; batches already in it are not run again."""
+    from tqdm import tqdm
+
+    suite = load_suite(cfg.suite)
+    path = Path(results) if results else None
+    done_rows = _read_rows(path) if path else []
+    done = {(r["preset"], r["case"]) for r in done_rows}
+    groups: Dict[Tuple[str, float], List[Case]] = {}
+    for c in suite.cases:
+        groups.setdefault((c.scenario, c.duration), []).append(c)
+    tasks = []
+    for p in cfg.presets:
+        for cases in groups.values():
+            todo = [c for c in cases if (p, c.name) not in done]
+            if todo:
+                tasks.append((p, todo, cfg))
+    # The longest batches first, so that the cores finish together.
+    tasks.sort(key=lambda t: -len(t[1]) * t[1][0].duration)
+    rows = list(done_rows)
+    workers = cfg.workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    simulated = 0.0
+    writer = None
+    fh = None
+    if path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        new = not path.exists()
+        fh = path.open("a", newline="")
+        writer = csv.DictWriter(fh, fieldnames=FIELDS)
+        if new:
+            writer.writeheader()
+    bar = tqdm(total=len(tasks), desc=f"campaign {suite.name}", unit="batch", disable=not progress)
+    try:
+        if workers <= 1 or len(tasks) <= 1:
+            results_iter = (_task(t) for t in tasks)
+            for batch in results_iter:
+                simulated += sum(r["duration"] for r in batch)
+                rows.extend(batch)
+                if writer:
+                    writer.writerows(batch)
+                    fh.flush()
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as ex:
+                futs = [ex.submit(_task, t) for t in tasks]
+                for fut in as_completed(futs):
+                    batch = fut.result()
+                    simulated += sum(r["duration"] for r in batch)
+                    rows.extend(batch)
+                    if writer:
+                        writer.writerows(batch)
+                        fh.flush()
+                    bar.update()
+    finally:
+        bar.close()
+        if fh:
+            fh.close()
+    wall = time.perf_counter() - t0
+    res = CampaignResult(cfg, rows, wall, simulated)
+    res.summary = summarize(rows, cfg.presets)
+    return res
+
+
+def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[str, dict]:
+    """Per preset: detection rate and isolation accuracy over the attack runs, false alarms per
+    flight hour (isolations before the onset or without any attack, over the attack-free flight
+    time), survival rate over all runs, time to isolate (median, p95) over correct isolations,
+    and the confusion of expected against isolated sensor."""
+    out: Dict[str, dict] = {}
+    for p in presets:
+        rs = [r for r in rows if r["preset"] == p]
+        if not rs:
+            continue
+        attacks = [r for r in rs if r["attack"]]
+        detected = [r for r in attacks if r["first_detection_time"] is not None
+                    and r["first_detection_time"] >= r["attack_start"]]
+        correct = [r for r in attacks if (r["isolated"] or "") == (r["expect"] or "")]
+        nominal_s = sum(r["attack_start"] if r["attack"] else r["duration"] for r in rs)
+        false_alarms = sum(1 for r in rs if r["false_alarm"])
+        tti = [r["isolation_time"] - r["attack_start"] for r in correct if r["isolation_time"] is not None]
+        confusion: Dict[str, Dict[str, int]] = {}
+        for r in rs:
+            e = r["expect"] or "none"
+            i = r["isolated"] or "none"
+            confusion.setdefault(e, {}).setdefault(i, 0)
+            confusion[e][i] += 1
+        out[p] = {
+            "detection_rate": len(detected) / len(attacks) if attacks else None,
+            "false_alarms_per_hour": false_alarms / (nominal_s / 3600.0) if nominal_s > 0 else None,
+            "isolation_accuracy": len(correct) / len(attacks) if attacks else None,
+            "survival_rate": sum(1 for r in rs if not r["crashed"]) / len(rs),
+            "time_to_isolate_median_s": round(float(np.median(tti)), 6) if tti else None,
+            "time_to_isolate_p95_s": round(float(np.percentile(tti, 95)), 6) if tti else None,
+            "runs": len(rs),
+            "confusion": confusion,
+        }
+    return out

@@ -1,0 +1,75 @@
+"""Campaigns: suites as data, metrics, resume, the CLI."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from imuguard.campaigns import CampaignConfig, load_suite, run_campaign, summarize
+
+
+def test_suites_load_and_name_their_cases():
+    for name in ("paper", "literature", "nominal"):
+        s = load_suite(name)
+        assert s.cases and all(c.duration > 0 for c in s.cases)
+    lit = load_suite("literature")
+    freqs = {c.attack.split("freq=")[1].split(",")[0] for c in lit.cases if c.attack and "freq=" in c.attack}
+    assert {"19.7", "205.9", "250"} <= freqs
+
+
+def test_bad_suite_files_are_errors(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[case]]\nname = "x"\nduration = 5\nattack = "gyro-bias:value=abc"\n')
+    with pytest.raises(ValueError, match="case 'x'"):
+        load_suite(str(bad))
+    bad.write_text('[[case]]\nname = "x"\nduration = 5\nexpect = "lidar"\n')
+    with pytest.raises(ValueError, match="expect"):
+        load_suite(str(bad))
+    bad.write_text('[[case]]\nname = "x"\nduration = 5\ncolour = "red"\n')
+    with pytest.raises(ValueError, match="unknown keys"):
+        load_suite(str(bad))
+    with pytest.raises(ValueError, match="unknown suite"):
+        load_suite("nope")
+    with pytest.raises(ValueError, match="presets"):
+        CampaignConfig(presets=("magic",))
+
+
+def test_small_campaign_metrics_and_resume(tmp_path):
+    cfg = CampaignConfig(suite="paper", runs=2, presets=("paper", "default"), workers=2)
+    csv = tmp_path / "r.csv"
+    res = run_campaign(cfg, results=str(csv))
+    assert len(res.rows) == 2 * 5 * 2
+    d = res.summary["default"]
+    assert d["isolation_accuracy"] == 1.0 and d["false_alarms_per_hour"] == 0.0 and d["survival_rate"] == 1.0
+    assert d["confusion"]["position"] == {"position": 2}
+    p = res.summary["paper"]
+    # The paper's rule puts the position bias on the IMU (docs/fdi.md), and its plain recovery
+    # loses the vehicle.
+    assert p["confusion"]["position"].get("imu", 0) == 2
+    assert p["survival_rate"] < 1.0
+    # Resume: nothing left to run, the same rows back from the file.
+    again = run_campaign(cfg, results=str(csv))
+    assert again.simulated_seconds == 0
+    assert summarize(again.rows, cfg.presets) == res.summary
+    # The same vehicles for every preset (perturbations depend on case and run only).
+    ms = {(r["case"], r["run"]): r["mass_scale"] for r in res.rows if r["preset"] == "paper"}
+    assert all(abs(ms[(r["case"], r["run"])] - r["mass_scale"]) < 1e-12 for r in res.rows)
+
+
+def test_cli_campaign_json_and_report(tmp_path):
+    out = tmp_path / "c"
+    r = subprocess.run([sys.executable, "-m", "imuguard.cli", "campaign", "--suite", "paper", "--runs", "2",
+                        "--presets", "none,default", "--json", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert set(s["presets"]) == {"none", "default"} and s["runs"] == 20
+    assert {"detection_rate", "false_alarms_per_hour", "isolation_accuracy", "survival_rate",
+            "time_to_isolate_median_s"} <= set(s["presets"]["default"])
+    assert s["vehicle_seconds_per_wall_second"] > 0
+    assert (out / "report.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| default |" in (out / "report.md").read_text()
+    for bad in (["--suite", "nope"], ["--runs", "0"], ["--presets", "magic"]):
+        r = subprocess.run([sys.executable, "-m", "imuguard.cli", "campaign", *bad, "--out", str(out)],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
