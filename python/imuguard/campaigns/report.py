@@ -89,10 +89,12 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
     ax[0].set_xscale("log")
     ax[0].set_xlabel("time to isolate the right sensor (ms)")
     ax[0].set_ylabel("runs")
-    ax[0].legend(fontsize=8)
+    if ax[0].get_legend_handles_labels()[0]:
+        ax[0].legend(fontsize=8)
     ax[1].set_xscale("log")
     ax[1].set_xlabel("recovery position error max (cm), survivors")
-    ax[1].legend(fontsize=8)
+    if ax[1].get_legend_handles_labels()[0]:
+        ax[1].legend(fontsize=8)
     ax[2].set_xticks(range(len(presets)), presets)
     ax[2].set_ylabel("survival (%)")
     ax[2].set_ylim(0, 105)
