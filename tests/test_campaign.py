@@ -73,3 +73,18 @@ def test_cli_campaign_json_and_report(tmp_path):
         r = subprocess.run([sys.executable, "-m", "imuguard.cli", "campaign", *bad, "--out", str(out)],
                            capture_output=True, text=True)
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_campaign_on_a_local_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        cfg = CampaignConfig(suite="paper", runs=2, presets=("default",))
+        res = run_campaign(cfg, results=str(tmp_path / "d.csv"), scheduler=cluster.scheduler_address)
+    local = run_campaign(cfg)
+    assert len(res.rows) == 10
+    key = lambda r: (r["case"], r["run"])  # noqa: E731
+    a = {key(r): (r["isolated"], r["crashed"]) for r in res.rows}
+    b = {key(r): (r["isolated"], r["crashed"]) for r in local.rows}
+    assert a == b  # the same runs, wherever they ran
+    assert res.summary["default"]["isolation_accuracy"] == 1.0

@@ -121,6 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--gust", type=float, default=0.0, help="gust sigma, m/s (default 0)")
     k.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     k.add_argument("--workers", type=int, default=0, help="processes (default: all cores)")
+    k.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:8786)")
     k.add_argument("--out", default="imuguard-campaign", metavar="DIR", help="output directory (default ./imuguard-campaign)")
     k.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -250,8 +251,11 @@ def _campaign(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(str(exc))
     if not (math.isfinite(args.gust) and args.gust >= 0):
         parser.error("--gust must be >= 0")
-    res = run_campaign(cfg, results=os.path.join(args.out, "results.csv"),
-                       progress=not args.json and sys.stderr.isatty())
+    try:
+        res = run_campaign(cfg, results=os.path.join(args.out, "results.csv"),
+                           progress=not args.json and sys.stderr.isatty(), scheduler=args.scheduler)
+    except (RuntimeError, OSError) as exc:
+        parser.error(str(exc))
     paths = write_report(res, args.out)
     if args.json:
         out = res.to_json()

@@ -214,9 +214,12 @@ def _read_rows(path: Path) -> List[dict]:
     return out
 
 
-def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: bool = False) -> CampaignResult:
+def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: bool = False,
+                 scheduler: Optional[str] = None) -> CampaignResult:
     """Run (or resume) a campaign. ``results``: a CSV file that gets every finished batch
-    appended as it completes; batches already in it are not run again."""
+    appended as it completes; batches already in it are not run again. ``scheduler``: the
+    address of a Dask distributed scheduler (``tcp://host:8786``) to run the batches on its
+    workers instead of local processes (needs ``pip install "imuguard[dask]"``)."""
     from tqdm import tqdm
 
     suite = load_suite(cfg.suite)
@@ -249,7 +252,22 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
             writer.writeheader()
     bar = tqdm(total=len(tasks), desc=f"campaign {suite.name}", unit="batch", disable=not progress)
     try:
-        if workers <= 1 or len(tasks) <= 1:
+        if scheduler is not None:
+            try:
+                from distributed import Client, as_completed as dask_completed
+            except ImportError:
+                raise RuntimeError('--scheduler needs Dask: pip install "imuguard[dask]"') from None
+            with Client(scheduler) as client:
+                futs = client.map(_task, tasks, pure=False)
+                for fut in dask_completed(futs):
+                    batch = fut.result()
+                    simulated += sum(r["duration"] for r in batch)
+                    rows.extend(batch)
+                    if writer:
+                        writer.writerows(batch)
+                        fh.flush()
+                    bar.update()
+        elif workers <= 1 or len(tasks) <= 1:
             results_iter = (_task(t) for t in tasks)
             for batch in results_iter:
                 simulated += sum(r["duration"] for r in batch)
