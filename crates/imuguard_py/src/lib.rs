@@ -826,6 +826,20 @@ struct PyGains {
     max_tilt: f64,
 }
 
+/// Threads a batch call may use: `IMUGUARD_THREADS` if set (1 turns the batch threading off,
+/// e.g. in a pool of worker processes that already fills the cores), else the available
+/// parallelism. Read once.
+fn thread_count() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| {
+        std::env::var("IMUGUARD_THREADS")
+            .ok()
+            .and_then(|v| v.trim().parse::<usize>().ok())
+            .filter(|&t| t >= 1)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+    })
+}
+
 /// Run `f(i, &mut rows[i])` for every row, in contiguous chunks on the available cores when
 /// the batch is large (each chunk owns its rows: no shared mutable state).
 fn par_rows<B: Send, F>(rows: &mut [B], f: F)
@@ -833,7 +847,7 @@ where
     F: Fn(usize, &mut B) + Sync,
 {
     let n = rows.len();
-    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let threads = thread_count();
     if n < 2 * FLEET_CHUNK || threads < 2 {
         for (i, r) in rows.iter_mut().enumerate() {
             f(i, r);

@@ -132,6 +132,12 @@ def guard_for(preset_name: str, vehicle) -> Optional[GuardConfig]:
     return g
 
 
+def _one_thread() -> None:
+    """Worker processes fill the cores between them: no batch threading inside each (it is
+    read by the core at its first batch call, which happens after this)."""
+    os.environ["IMUGUARD_THREADS"] = "1"
+
+
 def _perturbations(case: Case, cfg: CampaignConfig):
     """Truth mass/inertia scales and the first seed of a case's runs: they depend on the case
     and the campaign seed only, so every preset flies the same vehicles."""
@@ -277,7 +283,7 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
                     fh.flush()
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=workers) as ex:
+            with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread) as ex:
                 futs = [ex.submit(_task, t) for t in tasks]
                 for fut in as_completed(futs):
                     batch = fut.result()
