@@ -88,3 +88,22 @@ def test_campaign_on_a_local_dask_cluster(tmp_path):
     b = {key(r): (r["isolated"], r["crashed"]) for r in local.rows}
     assert a == b  # the same runs, wherever they ran
     assert res.summary["default"]["isolation_accuracy"] == 1.0
+
+
+def test_roc_over_threshold_scales(tmp_path):
+    from imuguard.campaigns.runner import ROC_SCALES, roc
+
+    cfg = CampaignConfig(suite="paper", runs=2, presets=("default",), roc=True, workers=1)
+    res = run_campaign(cfg, results=str(tmp_path / "r.csv"))
+    pts = roc(res.rows, "default")
+    assert [q["scale"] for q in pts] == list(ROC_SCALES)
+    det = [q["detection_rate"] for q in pts]
+    fa = [q["false_alarms_per_hour"] for q in pts]
+    # Monotone: a higher threshold detects no more and alarms no more.
+    assert all(a >= b for a, b in zip(det, det[1:])) and all(a >= b for a, b in zip(fa, fa[1:]))
+    at1 = pts[list(ROC_SCALES).index(1.0)]
+    assert at1["false_alarms_per_hour"] == 0 and at1["detection_rate"] == 1.0
+    assert fa[0] > 0  # a quarter of the calibrated thresholds does alarm in nominal flight
+    # The peaks survive the CSV round trip (resume).
+    again = run_campaign(cfg, results=str(tmp_path / "r.csv"))
+    assert roc(again.rows, "default") == pts

@@ -123,6 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--workers", type=int, default=0, help="processes (default: all cores)")
     k.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:8786)")
     k.add_argument("--out", default="imuguard-campaign", metavar="DIR", help="output directory (default ./imuguard-campaign)")
+    k.add_argument("--roc", action="store_true",
+                   help="record the detector statistic's peaks for the ROC over threshold scales (slower)")
     k.add_argument("--json", action="store_true", help="print the summary as JSON")
 
     r = sub.add_parser(
@@ -246,7 +248,8 @@ def _campaign(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         load_suite(args.suite)
         cfg = CampaignConfig(suite=args.suite, runs=args.runs, presets=tuple(p for p in args.presets.split(",") if p),
-                             spread=args.spread, gust_sigma=args.gust, seed=args.seed, workers=args.workers)
+                             spread=args.spread, gust_sigma=args.gust, seed=args.seed, workers=args.workers,
+                             roc=args.roc)
     except ValueError as exc:
         parser.error(str(exc))
     if not (math.isfinite(args.gust) and args.gust >= 0):

@@ -67,12 +67,27 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
         conf = result.summary[p]["confusion"]
         lines.append(f"- `{p}`: " + "; ".join(f"{e} -> " + ", ".join(f"{i}: {n}" for i, n in sorted(d.items()))
                                                for e, d in sorted(conf.items())))
+    has_roc = any(r.get("peak_pre") is not None for r in rows)
+    lines += [""] if not has_roc else ["", "ROC of the anomaly test over threshold scales (detection rate / false alarms per hour):", "",
+              "| scale | " + " | ".join(presets) + " |", "|---|" + "---|" * len(presets)]
+    from .runner import ROC_SCALES, roc
+
+    curves = {p: roc(rows, p) for p in presets}
+    for j, k in enumerate(ROC_SCALES if has_roc else ()):
+        cells = []
+        for p in presets:
+            q = curves[p][j]
+            cells.append("-" if q["detection_rate"] is None else
+                         f"{100 * q['detection_rate']:.0f} % / {q['false_alarms_per_hour']:.3g}")
+        lines.append(f"| {k:g} | " + " | ".join(cells) + " |")
     lines += ["", "![distributions](report.png)", ""]
     md = os.path.join(out_dir, "report.md")
     with open(md, "w") as f:
         f.write("\n".join(lines))
 
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    from .runner import roc
+
+    fig, ax = plt.subplots(1, 4, figsize=(19, 4.2))
     for k, p in enumerate(presets):
         rs = [r for r in rows if r["preset"] == p and r["attack"]]
         tti = [r["isolation_time"] - r["attack_start"] for r in rs
@@ -95,6 +110,18 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
     ax[1].set_xlabel("recovery position error max (cm), survivors")
     if ax[1].get_legend_handles_labels()[0]:
         ax[1].legend(fontsize=8)
+    for k, p in enumerate(presets):
+        pts = roc(rows, p)
+        xs = [q["false_alarms_per_hour"] for q in pts if q["detection_rate"] is not None]
+        ys = [100 * q["detection_rate"] for q in pts if q["detection_rate"] is not None]
+        if xs:
+            ax[3].plot(np.maximum(xs, 1e-2), ys, "o-", color=f"C{k}", label=p, ms=3)
+    ax[3].set_xscale("log")
+    ax[3].set_xlabel("false alarms per flight hour (0 shown at 0.01)")
+    ax[3].set_ylabel("detection rate (%)")
+    ax[3].set_title("anomaly test ROC: thresholds x 0.25 ... 32", fontsize=9)
+    if ax[3].get_legend_handles_labels()[0]:
+        ax[3].legend(fontsize=8)
     ax[2].set_xticks(range(len(presets)), presets)
     ax[2].set_ylabel("survival (%)")
     ax[2].set_ylim(0, 105)

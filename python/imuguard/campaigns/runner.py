@@ -32,7 +32,7 @@ SUITES = ("paper", "literature", "nominal")
 FIELDS = ("preset", "case", "run", "seed", "attack", "expect", "scenario", "duration", "attack_start",
           "mass_scale", "first_detection_time", "isolated", "isolation_time", "false_alarm", "crashed",
           "crash_time", "recovery_active_from", "recovery_position_error_max", "recovery_position_error_rms",
-          "position_error_max")
+          "position_error_max", "peak_pre", "peak_post")
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,8 @@ class CampaignConfig:
     noise_scale: float = 1.0
     seed: int = 0
     workers: int = 0  # 0: all local cores
+    #: record the per-run peaks of the detector's statistic for the ROC (costs ~25 % speed)
+    roc: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.runs, int) and self.runs >= 1):
@@ -166,10 +168,35 @@ def _task(args) -> List[dict]:
         attacks.extend([[case.attack] if case.attack else [] for _ in range(n)])
         owner.extend((case, i) for i in range(n))
     case0 = cases[0]
+    guard = guard_for(preset_name, vehicle)
+    # For the ROC: per vehicle, the peak over the flight of the statistic as the detector sees
+    # it (each group's ratio held for `persist` ticks, over its threshold; the largest group),
+    # before and after the attack's onset.
+    starts = np.array([parse(c.attack).start if c.attack else np.inf for c, _ in owner])
+    peak_pre = np.zeros(len(owner))
+    peak_post = np.zeros(len(owner))
+    monitor = None
+    if guard is not None and cfg.roc:
+        thr = np.asarray(guard.detector.threshold)
+        persist = guard.detector.persist
+        ring: List[np.ndarray] = []
+
+        def monitor(t, d):
+            r = d[:, 5:10] / thr
+            ring.append(r.copy())
+            if len(ring) > persist:
+                ring.pop(0)
+            if len(ring) < persist or t * 1000.0 <= guard.detector.warmup + 0.5:
+                return
+            held = np.min(ring, axis=0).max(axis=1)
+            pre = t < starts
+            np.maximum(peak_pre, np.where(pre, held, 0.0), out=peak_pre)
+            np.maximum(peak_post, np.where(pre, 0.0, held), out=peak_post)
+
     res = simulate(SimConfig(vehicle=vehicle, scenario=case0.scenario, duration=case0.duration, n=len(owner),
                              seed=0, seeds=tuple(seeds), attacks=attacks, mass_scale=np.concatenate(ms),
                              inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma,
-                             noise_scale=cfg.noise_scale, guard=guard_for(preset_name, vehicle), record_every=20))
+                             noise_scale=cfg.noise_scale, guard=guard, record_every=20), monitor=monitor)
     rows = []
     for k, (case, i) in enumerate(owner):
         s = res.summary(k)
@@ -185,6 +212,8 @@ def _task(args) -> List[dict]:
             "recovery_position_error_max": rec["position_error_max"],
             "recovery_position_error_rms": rec["position_error_rms"],
             "position_error_max": s["position_error_max"],
+            "peak_pre": float(peak_pre[k]) if monitor is not None else None,
+            "peak_post": float(peak_post[k]) if monitor is not None and case.attack else None,
         })
     return rows
 
@@ -211,7 +240,7 @@ def _read_rows(path: Path) -> List[dict]:
         for r in csv.DictReader(f):
             for k in ("first_detection_time", "isolation_time", "crash_time", "recovery_active_from",
                       "recovery_position_error_max", "recovery_position_error_rms", "position_error_max",
-                      "duration", "attack_start", "mass_scale"):
+                      "duration", "attack_start", "mass_scale", "peak_pre", "peak_post"):
                 r[k] = None if r.get(k) in ("", None) else float(r[k])
             for k in ("false_alarm", "crashed"):
                 r[k] = r.get(k) == "True"
@@ -301,6 +330,26 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     res = CampaignResult(cfg, rows, wall, simulated)
     res.summary = summarize(rows, cfg.presets)
     return res
+
+
+#: Threshold scales of the ROC (multiples of the calibrated thresholds).
+ROC_SCALES = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 16.0, 32.0)
+
+
+def roc(rows: Sequence[dict], preset: str, scales: Sequence[float] = ROC_SCALES) -> List[dict]:
+    """The anomaly test's ROC over threshold scales k (all groups' thresholds times k), from
+    the per-run peaks of the held statistic: detection rate over the attack runs (peak after
+    the onset above k) against false alarms per flight hour (runs whose attack-free part has
+    a peak above k, over the attack-free hours). Isolation is not part of it."""
+    rs = [r for r in rows if r["preset"] == preset and r.get("peak_pre") is not None]
+    att = [r for r in rs if r["attack"] and r.get("peak_post") is not None]
+    hours = sum(r["attack_start"] if r["attack"] else r["duration"] for r in rs) / 3600.0
+    out = []
+    for k in scales:
+        det = sum(1 for r in att if r["peak_post"] > k) / len(att) if att else None
+        fa = sum(1 for r in rs if r["peak_pre"] > k) / hours if hours > 0 else None
+        out.append({"scale": k, "detection_rate": det, "false_alarms_per_hour": fa})
+    return out
 
 
 def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[str, dict]:
