@@ -107,3 +107,17 @@ def test_roc_over_threshold_scales(tmp_path):
     # The peaks survive the CSV round trip (resume).
     again = run_campaign(cfg, results=str(tmp_path / "r.csv"))
     assert roc(again.rows, "default") == pts
+
+
+def test_smallest_isolated_magnitude_from_rows():
+    def row(mag, ok):
+        return {"preset": "default", "case": f"r{mag}", "attack": "gyro-ramp:rate=1,start=5", "expect": "imu",
+                "isolated": "imu" if ok else "", "attack_start": 5.0, "duration": 20.0, "first_detection_time": None,
+                "isolation_time": 6.0 if ok else None, "false_alarm": False, "crashed": False,
+                "family": "gyro-ramp", "magnitude": mag}
+    rows = [row(0.01, False)] * 10 + [row(0.1, True)] * 9 + [row(0.1, False)] + [row(1.0, True)] * 10
+    s = summarize(rows, ("default",))["default"]
+    assert s["smallest_isolated_magnitude"] == {"gyro-ramp": 0.1}
+    rows = [row(0.1, True)] * 8 + [row(0.1, False)] * 2 + [row(1.0, True)] * 10
+    assert summarize(rows, ("default",))["default"]["smallest_isolated_magnitude"] == {"gyro-ramp": 1.0}
+    assert load_suite("ramps").cases[0].family == "gyro-ramp"

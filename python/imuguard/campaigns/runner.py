@@ -28,11 +28,11 @@ from ..sim.scenarios import SCENARIOS
 #: Guard presets compared in every campaign: no FDI, the conventional baseline, the paper's
 #: rule with its plain recovery, and the default (innovation detector + observer recovery).
 PRESETS = ("none", "residual-only", "paper", "default")
-SUITES = ("paper", "literature", "nominal")
+SUITES = ("paper", "literature", "nominal", "ramps")
 FIELDS = ("preset", "case", "run", "seed", "attack", "expect", "scenario", "duration", "attack_start",
           "mass_scale", "first_detection_time", "isolated", "isolation_time", "false_alarm", "crashed",
           "crash_time", "recovery_active_from", "recovery_position_error_max", "recovery_position_error_rms",
-          "position_error_max", "peak_pre", "peak_post")
+          "position_error_max", "peak_pre", "peak_post", "family", "magnitude")
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,9 @@ class Case:
     duration: float
     expect: Optional[str]
     scenario: str = "hover"
+    #: for the smallest detectable magnitude: cases of one family ordered by magnitude
+    family: Optional[str] = None
+    magnitude: Optional[float] = None
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,7 @@ def load_suite(name) -> Suite:
         raise ValueError(f"{source}: {exc}") from None
     cases = []
     for i, c in enumerate(data.get("case", [])):
-        unknown = set(c) - {"name", "attack", "duration", "expect", "scenario"}
+        unknown = set(c) - {"name", "attack", "duration", "expect", "scenario", "family", "magnitude"}
         if unknown:
             raise ValueError(f"{source}: case {i}: unknown keys {', '.join(sorted(unknown))}")
         if "name" not in c or "duration" not in c:
@@ -90,7 +93,12 @@ def load_suite(name) -> Suite:
         duration = float(c["duration"])
         if not (math.isfinite(duration) and duration > 0):
             raise ValueError(f"{source}: case {c['name']!r}: duration must be > 0")
-        cases.append(Case(str(c["name"]), attack, duration, None if expect == "none" else expect, scenario))
+        family = c.get("family")
+        magnitude = c.get("magnitude")
+        if (family is None) != (magnitude is None):
+            raise ValueError(f"{source}: case {c['name']!r}: family and magnitude go together")
+        cases.append(Case(str(c["name"]), attack, duration, None if expect == "none" else expect, scenario,
+                          None if family is None else str(family), None if magnitude is None else float(magnitude)))
     if not cases:
         raise ValueError(f"{source}: no [[case]] tables")
     return Suite(str(data.get("name", name)), str(data.get("description", "")), tuple(cases))
@@ -212,6 +220,7 @@ def _task(args) -> List[dict]:
             "recovery_position_error_max": rec["position_error_max"],
             "recovery_position_error_rms": rec["position_error_rms"],
             "position_error_max": s["position_error_max"],
+            "family": case.family or "", "magnitude": case.magnitude,
             "peak_pre": float(peak_pre[k]) if monitor is not None else None,
             "peak_post": float(peak_post[k]) if monitor is not None and case.attack else None,
         })
@@ -240,7 +249,7 @@ def _read_rows(path: Path) -> List[dict]:
         for r in csv.DictReader(f):
             for k in ("first_detection_time", "isolation_time", "crash_time", "recovery_active_from",
                       "recovery_position_error_max", "recovery_position_error_rms", "position_error_max",
-                      "duration", "attack_start", "mass_scale", "peak_pre", "peak_post"):
+                      "duration", "attack_start", "mass_scale", "peak_pre", "peak_post", "magnitude"):
                 r[k] = None if r.get(k) in ("", None) else float(r[k])
             for k in ("false_alarm", "crashed"):
                 r[k] = r.get(k) == "True"
@@ -375,6 +384,16 @@ def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[st
             i = r["isolated"] or "none"
             confusion.setdefault(e, {}).setdefault(i, 0)
             confusion[e][i] += 1
+        # Smallest magnitude of each family detected (and isolated right) in >= 90 % of its runs.
+        smallest: Dict[str, Optional[float]] = {}
+        for fam in sorted({r.get("family") or "" for r in attacks} - {""}):
+            by_mag: Dict[float, List[dict]] = {}
+            for r in attacks:
+                if r.get("family") == fam:
+                    by_mag.setdefault(r["magnitude"], []).append(r)
+            ok = [m for m, rr in by_mag.items()
+                  if sum(1 for r in rr if (r["isolated"] or "") == (r["expect"] or "")) >= 0.9 * len(rr)]
+            smallest[fam] = min(ok) if ok else None
         out[p] = {
             "detection_rate": len(detected) / len(attacks) if attacks else None,
             "false_alarms_per_hour": false_alarms / (nominal_s / 3600.0) if nominal_s > 0 else None,
@@ -383,6 +402,7 @@ def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[st
             "time_to_isolate_median_s": round(float(np.median(tti)), 6) if tti else None,
             "time_to_isolate_p95_s": round(float(np.percentile(tti, 95)), 6) if tti else None,
             "runs": len(rs),
+            "smallest_isolated_magnitude": smallest,
             "confusion": confusion,
         }
     return out
