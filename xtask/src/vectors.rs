@@ -14,7 +14,6 @@
 
 use imuguard::*;
 use imuguard_core::guard::fresh;
-use quadsim::sensors::NoiseSpec;
 use quadsim::sim::{Gains, Loop, Override, Reference, SensorSpec};
 use quadsim::{Vehicle, VehicleSpec};
 
@@ -22,52 +21,16 @@ pub const TICKS: u32 = 4000;
 pub const ATTACK_TICK: u32 = 1500;
 pub const OUTPUT_WORDS: u32 = 9;
 
-fn sensors() -> SensorSpec {
-    // The `paper` preset's sensor suite (python/imuguard/vehicles/presets/paper.toml).
-    SensorSpec {
-        gyro: NoiseSpec {
-            noise_density: 8.7266e-5,
-            bias_sigma: 0.0087,
-            bias_random_walk: 1.75e-4,
-            full_scale: 34.9066,
-        },
-        accel: NoiseSpec {
-            noise_density: 3.9227e-3,
-            bias_sigma: 0.0196,
-            bias_random_walk: 4.9e-3,
-            full_scale: 156.906,
-        },
-        attitude_rate_hz: 400.0,
-        heading_rate_hz: 100.0,
-        heading_sigma: 0.0140,
-        position_rate_hz: 50.0,
-        position_delay_s: 0.025,
-        position_sigma: 5e-4,
-    }
-}
-
 pub fn generate() -> Result<(Vec<u8>, String), String> {
-    let p = PAPER_PARAMS;
-    let params = svsf_core::VehicleParams {
-        mass: p.mass,
-        jx: p.jx,
-        jy: p.jy,
-        jz: p.jz,
-        arm_length: p.arm_length,
-        thrust_coeff: p.thrust_coeff,
-        drag_torque_coeff: p.drag_torque_coeff,
-        motor_time_constant: p.motor_time_constant,
-        linear_drag: p.linear_drag,
-        rotational_drag: p.rotational_drag,
-        gravity: p.gravity,
-        layout: svsf_core::MotorLayout::QuadX,
-    };
+    let params = PAPER_PARAMS
+        .to_vehicle_params()
+        .ok_or("the paper parameters' layout")?;
     let spec = VehicleSpec::from(&params);
     let v = |s: &VehicleSpec| Vehicle::new(s).map_err(|e| format!("{e:?}"));
     let mut l = Loop::new(
         v(&spec)?,
         v(&spec)?,
-        sensors(),
+        SensorSpec::paper(),
         Gains::default(),
         1e-3,
         [0.0, 0.0, -1.0],

@@ -189,6 +189,26 @@ pub struct ImuguardConfig {
     pub warmup: u32,
 }
 
+impl ImuguardParams {
+    /// The core's parameter set (not validated here), or None for an unknown layout code.
+    pub fn to_vehicle_params(&self) -> Option<VehicleParams> {
+        Some(VehicleParams {
+            mass: self.mass,
+            jx: self.jx,
+            jy: self.jy,
+            jz: self.jz,
+            arm_length: self.arm_length,
+            thrust_coeff: self.thrust_coeff,
+            drag_torque_coeff: self.drag_torque_coeff,
+            motor_time_constant: self.motor_time_constant,
+            linear_drag: self.linear_drag,
+            rotational_drag: self.rotational_drag,
+            gravity: self.gravity,
+            layout: layout(self.layout)?,
+        })
+    }
+}
+
 const MAGIC: u32 = 0x1A9_0A4D;
 
 #[repr(C)]
@@ -210,20 +230,7 @@ fn layout(code: u8) -> Option<MotorLayout> {
 }
 
 fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, GuardConfig)> {
-    let params = VehicleParams {
-        mass: p.mass,
-        jx: p.jx,
-        jy: p.jy,
-        jz: p.jz,
-        arm_length: p.arm_length,
-        thrust_coeff: p.thrust_coeff,
-        drag_torque_coeff: p.drag_torque_coeff,
-        motor_time_constant: p.motor_time_constant,
-        linear_drag: p.linear_drag,
-        rotational_drag: p.rotational_drag,
-        gravity: p.gravity,
-        layout: layout(p.layout)?,
-    };
+    let params = p.to_vehicle_params()?;
     let kind = match c.detector {
         IMUGUARD_DETECTOR_INNOVATION => DetectorKind::Innovation,
         IMUGUARD_DETECTOR_PAPER => DetectorKind::Paper,

@@ -143,7 +143,7 @@ fn bad_configuration_is_an_error_and_leaves_the_storage_invalid() {
 #[test]
 fn the_c_abi_gives_the_rust_guards_outputs() {
     let (mut s, p, c) = setup();
-    let params = core_params(&p);
+    let params = p.to_vehicle_params().unwrap();
     let cfg = imuguard_core::GuardConfig {
         detector: imuguard_core::DetectorConfig {
             nominal: c.nominal,
@@ -168,23 +168,6 @@ fn the_c_abi_gives_the_rust_guards_outputs() {
     }
     assert_eq!(out.isolated, Sensor::Imu);
     assert_eq!(out.source, FeedbackSource::Recovery);
-}
-
-fn core_params(p: &ImuguardParams) -> svsf_core::VehicleParams {
-    svsf_core::VehicleParams {
-        mass: p.mass,
-        jx: p.jx,
-        jy: p.jy,
-        jz: p.jz,
-        arm_length: p.arm_length,
-        thrust_coeff: p.thrust_coeff,
-        drag_torque_coeff: p.drag_torque_coeff,
-        motor_time_constant: p.motor_time_constant,
-        linear_drag: p.linear_drag,
-        rotational_drag: p.rotational_drag,
-        gravity: p.gravity,
-        layout: svsf_core::MotorLayout::QuadX,
-    }
 }
 
 #[test]

@@ -1,56 +1,18 @@
 //! The recovery in the closed loop of the simulator's Rust core: the controller's attitude and
 //! rate feedback come from the recovery, the IMU is ignored from 2 s on.
 
-use imuguard_core::recovery::{DefaultRecovery, RecoveryConfig, RecoveryMode};
-use quadsim::sensors::NoiseSpec;
-use quadsim::sim::{Gains, Loop, Override, Reference, SensorSpec};
-use quadsim::{Vehicle, VehicleSpec};
-use svsf_core::{MotorLayout, VehicleParams};
+mod common;
+use common::{params, sensors};
+use svsf_core::VehicleParams;
 
-fn params() -> VehicleParams {
-    VehicleParams {
-        mass: 0.125,
-        jx: 6.0e-5,
-        jy: 6.5e-5,
-        jz: 1.02e-4,
-        arm_length: 0.05,
-        thrust_coeff: 0.8,
-        drag_torque_coeff: 0.0064,
-        motor_time_constant: 0.02,
-        linear_drag: 0.046,
-        rotational_drag: 1e-4,
-        gravity: 9.80665,
-        layout: MotorLayout::QuadX,
-    }
-}
+use imuguard_core::recovery::{DefaultRecovery, RecoveryConfig, RecoveryMode};
+use quadsim::sim::{Gains, Loop, Override, Reference};
+use quadsim::{Vehicle, VehicleSpec};
 
 fn truth(p: &VehicleParams, mass_scale: f64) -> Vehicle {
     let mut spec = VehicleSpec::from(p);
     spec.mass *= mass_scale;
     Vehicle::new(&spec).unwrap()
-}
-
-fn sensors() -> SensorSpec {
-    SensorSpec {
-        gyro: NoiseSpec {
-            noise_density: 8.7266e-5,
-            bias_sigma: 0.0087,
-            bias_random_walk: 1.75e-4,
-            full_scale: 34.9066,
-        },
-        accel: NoiseSpec {
-            noise_density: 3.9227e-3,
-            bias_sigma: 0.0196,
-            bias_random_walk: 4.9e-3,
-            full_scale: 156.906,
-        },
-        attitude_rate_hz: 400.0,
-        heading_rate_hz: 100.0,
-        heading_sigma: 0.01,
-        position_rate_hz: 50.0,
-        position_delay_s: 0.025,
-        position_sigma: 5e-4,
-    }
 }
 
 /// Max position error after the switch, or None when the vehicle was lost.

@@ -3,55 +3,16 @@
 //! Thresholds: the `[detector]` table of `python/imuguard/vehicles/presets/paper.toml`
 //! (calibrated by `imuguard.sim.calibrate_detector`).
 
+mod common;
+use common::{params, sensors};
+
 use imuguard_core::guard::fresh;
 use imuguard_core::{
     DefaultGuard, DetectionState, DetectorConfig, DetectorKind, FeedbackSource, Frame, GuardConfig,
     Sensor,
 };
-use quadsim::sensors::NoiseSpec;
-use quadsim::sim::{Gains, Loop, Override, Readings, Reference, SensorSpec};
+use quadsim::sim::{Gains, Loop, Override, Readings, Reference};
 use quadsim::{Vehicle, VehicleSpec};
-use svsf_core::{MotorLayout, VehicleParams};
-
-fn params() -> VehicleParams {
-    VehicleParams {
-        mass: 0.125,
-        jx: 6.0e-5,
-        jy: 6.5e-5,
-        jz: 1.02e-4,
-        arm_length: 0.05,
-        thrust_coeff: 0.8,
-        drag_torque_coeff: 0.0064,
-        motor_time_constant: 0.02,
-        linear_drag: 0.046,
-        rotational_drag: 1e-4,
-        gravity: 9.80665,
-        layout: MotorLayout::QuadX,
-    }
-}
-
-fn sensors() -> SensorSpec {
-    SensorSpec {
-        gyro: NoiseSpec {
-            noise_density: 8.7266e-5,
-            bias_sigma: 0.0087,
-            bias_random_walk: 1.75e-4,
-            full_scale: 34.9066,
-        },
-        accel: NoiseSpec {
-            noise_density: 3.9227e-3,
-            bias_sigma: 0.0196,
-            bias_random_walk: 4.9e-3,
-            full_scale: 156.906,
-        },
-        attitude_rate_hz: 400.0,
-        heading_rate_hz: 100.0,
-        heading_sigma: 0.0140,
-        position_rate_hz: 50.0,
-        position_delay_s: 0.025,
-        position_sigma: 5e-4,
-    }
-}
 
 const NOMINAL: [f32; 5] = [
     1.52805e-06,

@@ -53,6 +53,17 @@ fn parse_layout(text: &str) -> PyResult<MotorLayout> {
     }
 }
 
+/// `'paper'` or `'observer'` to the recovery's mode (`name`: the argument, for the error).
+fn parse_recovery_mode(name: &str, text: &str) -> PyResult<imuguard_core::RecoveryMode> {
+    match text {
+        "paper" => Ok(imuguard_core::RecoveryMode::Paper),
+        "observer" => Ok(imuguard_core::RecoveryMode::Observer),
+        other => Err(PyValueError::new_err(format!(
+            "{name} must be 'paper' or 'observer', got {other:?}"
+        ))),
+    }
+}
+
 /// Vehicle parameters, read from any object with these attributes (the `VehicleParams`
 /// dataclass of `imuguard.vehicle`, or a preset's truth spec). Read as float64; the
 /// estimator gets them as f32 (`to_core`), the simulator's truth as float64 (`to_truth`).
@@ -1059,16 +1070,8 @@ impl PyRecovery {
         min_specific_force: f32,
         dt: f32,
     ) -> PyResult<Self> {
-        use imuguard_core::recovery::{Recovery, RecoveryConfig, RecoveryMode};
-        let mode = match mode {
-            "paper" => RecoveryMode::Paper,
-            "observer" => RecoveryMode::Observer,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "mode must be 'paper' or 'observer', got {other:?}"
-                )))
-            }
-        };
+        use imuguard_core::recovery::{Recovery, RecoveryConfig};
+        let mode = parse_recovery_mode("mode", mode)?;
         let cfg = RecoveryConfig {
             dt,
             gains,
@@ -1280,16 +1283,8 @@ impl PyGuard {
         attitude_rate_hz: f64,
         chattering: Option<bool>,
     ) -> PyResult<Self> {
-        use imuguard_core::{GuardConfig, RecoveryConfig, RecoveryMode};
-        let recovery_mode = match recovery_mode {
-            "paper" => RecoveryMode::Paper,
-            "observer" => RecoveryMode::Observer,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "recovery_mode must be 'paper' or 'observer', got {other:?}"
-                )))
-            }
-        };
+        use imuguard_core::{GuardConfig, RecoveryConfig};
+        let recovery_mode = parse_recovery_mode("recovery_mode", recovery_mode)?;
         if !(attitude_rate_hz.is_finite() && attitude_rate_hz > 0.0) {
             return Err(PyValueError::new_err(format!(
                 "attitude_rate_hz must be a positive number, got {attitude_rate_hz}"

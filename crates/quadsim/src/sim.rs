@@ -39,6 +39,35 @@ pub struct SensorSpec {
     pub position_sigma: f64,
 }
 
+impl SensorSpec {
+    /// The `paper` vehicle preset's sensor suite (python/imuguard/vehicles/presets/paper.toml:
+    /// MPU-6050-class IMU with the accelerometer levelled before flight, the paper's Table I
+    /// rates, 25 ms position delay), for Rust-side tests and recordings. A test checks it
+    /// against the preset file.
+    pub fn paper() -> Self {
+        SensorSpec {
+            gyro: NoiseSpec {
+                noise_density: 8.7266e-5,
+                bias_sigma: 0.0087266,
+                bias_random_walk: 1.75e-4,
+                full_scale: 34.9066,
+            },
+            accel: NoiseSpec {
+                noise_density: 3.9227e-3,
+                bias_sigma: 0.0196,
+                bias_random_walk: 4.9e-3,
+                full_scale: 156.906,
+            },
+            attitude_rate_hz: 400.0,
+            heading_rate_hz: 100.0,
+            heading_sigma: 0.010,
+            position_rate_hz: 50.0,
+            position_delay_s: 0.025,
+            position_sigma: 0.0005,
+        }
+    }
+}
+
 /// Cascade PD gains, in acceleration units so that they suit any vehicle size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gains {
@@ -542,5 +571,49 @@ mod tests {
                 && (tau[1] + 5e-4).abs() < 1e-9
                 && (tau[2] - 2e-4).abs() < 1e-9
         );
+    }
+}
+
+#[cfg(test)]
+mod paper_spec_tests {
+    use super::SensorSpec;
+
+    #[test]
+    fn paper_sensor_spec_is_the_presets() {
+        let toml = include_str!("../../../python/imuguard/vehicles/presets/paper.toml");
+        // The value of `key` in table `[sensors.<table>]`.
+        let get = |table: &str, key: &str| -> f64 {
+            let head = format!("[sensors.{table}]");
+            let body = &toml[toml.find(&head).unwrap_or_else(|| panic!("{head}")) + head.len()..];
+            let body = &body[..body.find("\n[").unwrap_or(body.len())];
+            let line = body
+                .lines()
+                .find(|l| l.starts_with(&format!("{key} = ")))
+                .unwrap_or_else(|| panic!("{table}.{key}"));
+            line.split('=')
+                .nth(1)
+                .unwrap()
+                .split('#')
+                .next()
+                .unwrap()
+                .trim()
+                .parse()
+                .unwrap()
+        };
+        let s = SensorSpec::paper();
+        assert_eq!(s.gyro.noise_density, get("gyro", "noise_density"));
+        assert_eq!(s.gyro.bias_sigma, get("gyro", "bias_initial_sigma"));
+        assert_eq!(s.gyro.bias_random_walk, get("gyro", "bias_random_walk"));
+        assert_eq!(s.gyro.full_scale, get("gyro", "full_scale"));
+        assert_eq!(s.accel.noise_density, get("accel", "noise_density"));
+        assert_eq!(s.accel.bias_sigma, get("accel", "calibrated_bias_sigma"));
+        assert_eq!(s.accel.bias_random_walk, get("accel", "bias_random_walk"));
+        assert_eq!(s.accel.full_scale, get("accel", "full_scale"));
+        assert_eq!(s.attitude_rate_hz, get("attitude", "rate_hz"));
+        assert_eq!(s.heading_rate_hz, get("heading", "rate_hz"));
+        assert_eq!(s.heading_sigma, get("heading", "noise_sigma"));
+        assert_eq!(s.position_rate_hz, get("position", "rate_hz"));
+        assert_eq!(s.position_delay_s, get("position", "delay_s"));
+        assert_eq!(s.position_sigma, get("position", "noise_sigma"));
     }
 }
