@@ -134,14 +134,16 @@ class GuardConfig:
     @classmethod
     def preset(cls, name: str, vehicle, **overrides) -> "GuardConfig":
         """``"paper"``: the paper's detector rule and plain recovery; ``"default"``: the
-        innovation detector and the observer recovery. Both use the paper's SVSF and the
-        thresholds calibrated for ``vehicle`` (a :class:`imuguard.vehicles.Preset`)."""
+        innovation detector and the observer recovery; ``"residual-only"``: the baseline
+        detector with the observer recovery. All use the paper's SVSF and the thresholds
+        calibrated for ``vehicle`` (a :class:`imuguard.vehicles.Preset`)."""
         if name == "paper":
             c = cls(detector=DetectorConfig.from_preset(vehicle, "paper"), recovery_mode="paper")
-        elif name == "default":
-            c = cls(detector=DetectorConfig.from_preset(vehicle, "innovation"))
+        elif name in ("default", "residual-only"):
+            kind = "innovation" if name == "default" else "residual-only"
+            c = cls(detector=DetectorConfig.from_preset(vehicle, kind))
         else:
-            raise ValueError(f"guard preset must be 'paper' or 'default', got {name!r}")
+            raise ValueError(f"guard preset must be 'paper', 'default' or 'residual-only', got {name!r}")
         return replace(c, **overrides) if overrides else c
 
 

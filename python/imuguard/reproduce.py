@@ -47,14 +47,7 @@ OUTPUTS = ("results.md", "results.json", "fig_isolation_sim_result.png", "fig_re
 
 
 def _guard(preset_name: str, vehicle) -> Optional[GuardConfig]:
-    if preset_name == "none":
-        return None
-    if preset_name == "paper":
-        return GuardConfig.preset("paper", vehicle)
-    if preset_name == "residual-only":
-        g = GuardConfig.preset("default", vehicle)
-        return replace(g, detector=replace(g.detector, kind="residual-only"))
-    return GuardConfig.preset("default", vehicle)
+    return None if preset_name == "none" else GuardConfig.preset(preset_name, vehicle)
 
 
 def _row(label, spec, expect, preset, s: dict) -> dict:

@@ -9,7 +9,7 @@ import sys
 import time
 import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -132,14 +132,8 @@ class CampaignConfig:
 
 
 def guard_for(preset_name: str, vehicle) -> Optional[GuardConfig]:
-    if preset_name == "none":
-        return None
-    if preset_name == "paper":
-        return GuardConfig.preset("paper", vehicle)
-    g = GuardConfig.preset("default", vehicle)
-    if preset_name == "residual-only":
-        return replace(g, detector=replace(g.detector, kind="residual-only"))
-    return g
+    """The guard of a campaign preset (``none``: no guard)."""
+    return None if preset_name == "none" else GuardConfig.preset(preset_name, vehicle)
 
 
 def _one_thread() -> None:
