@@ -121,3 +121,70 @@ def test_smallest_isolated_magnitude_from_rows():
     rows = [row(0.1, True)] * 8 + [row(0.1, False)] * 2 + [row(1.0, True)] * 10
     assert summarize(rows, ("default",))["default"]["smallest_isolated_magnitude"] == {"gyro-ramp": 1.0}
     assert load_suite("ramps").cases[0].family == "gyro-ramp"
+
+
+STEALTHY = '''
+[[case]]
+name = "drift"
+attack = "position-drift:axis=x,rate={magnitude},start=2"
+stealth = 0.99
+search = [0.001, 3.0]
+duration = 6.0
+expect = "position"
+
+[[case]]
+name = "bias"
+attack = "position-bias:axis=x,value=0.3,start=2"
+duration = 6.0
+expect = "position"
+'''
+
+
+def test_stealthy_attack_is_sized_to_the_level(tmp_path):
+    from imuguard.campaigns.stealth import design_peaks, size_stealthy
+
+    suite = tmp_path / "s.toml"
+    suite.write_text(STEALTHY)
+    cfg = CampaignConfig(suite=str(suite))
+    cases = load_suite(str(suite)).cases
+    assert cases[0].stealth == 0.99 and cases[0].search == (0.001, 3.0) and cases[1].stealth is None
+    size = size_stealthy(cases, cfg, runs=3, steps=9)["drift"]
+    assert size.note == "" and 0.001 < size.magnitude < 3.0
+    # At the size found, the design flights stay under the level; 30 % more crosses it.
+    below, above = design_peaks(cases[:1] * 2, cfg, [size.magnitude, 1.3 * size.magnitude], runs=3)
+    assert below <= 0.99 < above
+    assert 0.9 < size.peak <= 0.99
+
+
+def test_stealthy_case_in_a_campaign_and_resume(tmp_path):
+    suite = tmp_path / "s.toml"
+    suite.write_text(STEALTHY)
+    cfg = CampaignConfig(suite=str(suite), runs=2, presets=("none", "default"), workers=1)
+    csv = tmp_path / "r.csv"
+    res = run_campaign(cfg, results=str(csv))
+    m = res.stealth["drift"].magnitude
+    drift = [r for r in res.rows if r["case"] == "drift"]
+    assert len(drift) == 4 and all(r["magnitude"] == m and r["stealth"] == 0.99 for r in drift)
+    assert all(r["attack"] == f"position-drift:axis=x,rate={m!r},start=2" for r in drift)
+    st = res.summary["default"]["stealthy"]
+    assert set(st) == {"drift"} and st["drift"]["magnitude"] == m
+    # The attack moves the vehicle about rate x time (4 s of drift) without being caught.
+    assert st["drift"]["position_error_max_median_m"] > 2.0 * m
+    assert res.simulated_seconds > 2 * 2 * 2 * 6.0  # the design flights count as flown
+    # Resumed: the size comes from the file, nothing is searched or flown again.
+    again = run_campaign(cfg, results=str(csv))
+    assert again.stealth == {} and again.simulated_seconds == 0
+    assert summarize(again.rows, cfg.presets) == res.summary
+
+
+def test_bad_stealthy_cases_are_errors(tmp_path):
+    bad = tmp_path / "bad.toml"
+    for body in ('attack = "position-drift:rate={magnitude}"\nstealth = 0.99\n',
+                 'attack = "position-drift:rate=0.1"\nstealth = 0.99\nsearch = [0.1, 1]\n',
+                 'attack = "position-drift:rate={magnitude}"\nstealth = 0.99\nsearch = [1, 0.1]\n',
+                 'attack = "position-drift:rate={magnitude}"\nsearch = [0.1, 1]\n',
+                 'attack = "position-drift:rate={magnitude}"\nstealth = 0.99\nsearch = [0.1, 1]\nmagnitude = 1\n'):
+        bad.write_text('[[case]]\nname = "x"\nduration = 5\n' + body)
+        with pytest.raises(ValueError, match="case 'x'"):
+            load_suite(str(bad))
+    assert sum(1 for c in load_suite("literature").cases if c.stealth == 0.99) >= 4

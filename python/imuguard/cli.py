@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
         "none, residual-only, paper and default, in batches on all local cores. Writes DIR/results.csv "
         "(each batch as it finishes; an interrupted campaign resumes) and DIR/report.md + report.png.",
     )
-    k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal) or .toml path")
+    k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps) or .toml path")
     k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
     k.add_argument("--presets", default=",".join(PRESETS_ALL), help="comma-separated guard presets (default all)")
     k.add_argument("--spread", type=float, default=0.1, help="mass/inertia spread, fraction (default 0.1)")

@@ -62,6 +62,24 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
                 cell += f", crashed {100 * crashed:.0f} %"
             cells.append(cell)
         lines.append(f"| {c} | {exp} | " + " | ".join(cells) + " |")
+    stealthy = list(dict.fromkeys(c for p in presets for c in result.summary[p].get("stealthy", {})))
+    if stealthy:
+        ref = [r["position_error_max"] for r in rows if not r["attack"] and r["position_error_max"] is not None]
+        lines += ["", "Stealthy attacks, sized by the attacker on design flights of its own so that the "
+                  "detector's statistic peaks at the level times its threshold (`imuguard.campaigns.stealth`): "
+                  "the share of runs still detected, and the median over runs of the largest distance from the "
+                  "reference (the attack's effect)"
+                  + (f"; this campaign's nominal runs give {100 * float(np.median(ref)):.1f} cm." if ref else "."), "",
+                  "| case | attack | level | " + " | ".join(f"{p} detected" for p in presets)
+                  + " | position error max (median) |", "|---|---|---|" + "---|" * len(presets) + "---|"]
+        for c in stealthy:
+            ss = [result.summary[p]["stealthy"][c] for p in presets if c in result.summary[p].get("stealthy", {})]
+            attack = next(r["attack"] for r in rows if r["case"] == c)
+            dets = [(f"{100 * result.summary[p]['stealthy'][c]['detection_rate']:.0f} %"
+                     if p != "none" and c in result.summary[p].get("stealthy", {}) else "-") for p in presets]
+            err = ss[-1]["position_error_max_median_m"]
+            lines.append(f"| {c} | `{attack}` | {ss[0]['level']:g} | " + " | ".join(dets)
+                         + f" | {'-' if err is None else f'{100 * err:.1f} cm'} |")
     lines += ["", "Confusion (expected -> isolated: runs), per preset:", ""]
     for p in presets:
         conf = result.summary[p]["confusion"]

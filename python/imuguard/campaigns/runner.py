@@ -24,6 +24,7 @@ else:  # pragma: no cover
 from ..attacks import parse
 from ..guard import SENSORS, GuardConfig
 from ..sim.scenarios import SCENARIOS
+from .stealth import PeakMonitor, StealthSize, resolve
 
 #: Guard presets compared in every campaign: no FDI, the conventional baseline, the paper's
 #: rule with its plain recovery, and the default (innovation detector + observer recovery).
@@ -32,7 +33,7 @@ SUITES = ("paper", "literature", "nominal", "ramps")
 FIELDS = ("preset", "case", "run", "seed", "attack", "expect", "scenario", "duration", "attack_start",
           "mass_scale", "first_detection_time", "isolated", "isolation_time", "false_alarm", "crashed",
           "crash_time", "recovery_active_from", "recovery_position_error_max", "recovery_position_error_rms",
-          "position_error_max", "peak_pre", "peak_post", "family", "magnitude")
+          "position_error_max", "peak_pre", "peak_post", "family", "magnitude", "stealth")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,15 @@ class Case:
     #: for the smallest detectable magnitude: cases of one family ordered by magnitude
     family: Optional[str] = None
     magnitude: Optional[float] = None
+    #: stealthy cases (:mod:`.stealth`): the attack is sized so that the detector's statistic
+    #: peaks at ``stealth`` x its threshold, searching magnitudes in ``search`` (lo, hi); the
+    #: attack spec then has ``{magnitude}`` where the size goes.
+    stealth: Optional[float] = None
+    search: Optional[Tuple[float, float]] = None
+
+    def attack_for(self, magnitude: float) -> str:
+        """The attack spec with ``{magnitude}`` filled in."""
+        return (self.attack or "").replace("{magnitude}", repr(float(magnitude)))
 
 
 @dataclass(frozen=True)
@@ -73,15 +83,31 @@ def load_suite(name) -> Suite:
         raise ValueError(f"{source}: {exc}") from None
     cases = []
     for i, c in enumerate(data.get("case", [])):
-        unknown = set(c) - {"name", "attack", "duration", "expect", "scenario", "family", "magnitude"}
+        unknown = set(c) - {"name", "attack", "duration", "expect", "scenario", "family", "magnitude", "stealth",
+                            "search"}
         if unknown:
             raise ValueError(f"{source}: case {i}: unknown keys {', '.join(sorted(unknown))}")
         if "name" not in c or "duration" not in c:
             raise ValueError(f"{source}: case {i}: needs name and duration")
         attack = c.get("attack")
+        stealth, search = c.get("stealth"), c.get("search")
+        if stealth is not None:
+            try:
+                stealth = float(stealth)
+                search = tuple(float(x) for x in search)
+            except (TypeError, ValueError):
+                search = ()
+            if not (attack and "{magnitude}" in attack and len(search) == 2
+                    and 0 < search[0] < search[1] < math.inf and 0 < stealth < math.inf):
+                raise ValueError(f"{source}: case {c['name']!r}: a stealthy case needs stealth > 0, "
+                                 "search = [lo, hi] with 0 < lo < hi, and {magnitude} in its attack")
+            if "magnitude" in c or "family" in c:
+                raise ValueError(f"{source}: case {c['name']!r}: a stealthy case's magnitude is searched, not given")
+        elif search is not None or (attack and "{magnitude}" in attack):
+            raise ValueError(f"{source}: case {c['name']!r}: search and {{magnitude}} need stealth")
         if attack is not None:
             try:
-                parse(attack)
+                parse(attack.replace("{magnitude}", repr(search[0])) if stealth is not None else attack)
             except ValueError as exc:
                 raise ValueError(f"{source}: case {c['name']!r}: {exc}") from None
         expect = c.get("expect", "none")
@@ -98,7 +124,8 @@ def load_suite(name) -> Suite:
         if (family is None) != (magnitude is None):
             raise ValueError(f"{source}: case {c['name']!r}: family and magnitude go together")
         cases.append(Case(str(c["name"]), attack, duration, None if expect == "none" else expect, scenario,
-                          None if family is None else str(family), None if magnitude is None else float(magnitude)))
+                          None if family is None else str(family), None if magnitude is None else float(magnitude),
+                          stealth, search if stealth is not None else None))
     if not cases:
         raise ValueError(f"{source}: no [[case]] tables")
     return Suite(str(data.get("name", name)), str(data.get("description", "")), tuple(cases))
@@ -174,27 +201,9 @@ def _task(args) -> List[dict]:
     # For the ROC: per vehicle, the peak over the flight of the statistic as the detector sees
     # it (each group's ratio held for `persist` ticks, over its threshold; the largest group),
     # before and after the attack's onset.
-    starts = np.array([parse(c.attack).start if c.attack else np.inf for c, _ in owner])
-    peak_pre = np.zeros(len(owner))
-    peak_post = np.zeros(len(owner))
     monitor = None
     if guard is not None and cfg.roc:
-        thr = np.asarray(guard.detector.threshold)
-        persist = guard.detector.persist
-        ring: List[np.ndarray] = []
-
-        def monitor(t, d):
-            r = d[:, 5:10] / thr
-            ring.append(r.copy())
-            if len(ring) > persist:
-                ring.pop(0)
-            if len(ring) < persist or t * 1000.0 <= guard.detector.warmup + 0.5:
-                return
-            held = np.min(ring, axis=0).max(axis=1)
-            pre = t < starts
-            np.maximum(peak_pre, np.where(pre, held, 0.0), out=peak_pre)
-            np.maximum(peak_post, np.where(pre, 0.0, held), out=peak_post)
-
+        monitor = PeakMonitor(guard.detector, [parse(c.attack).start if c.attack else np.inf for c, _ in owner])
     res = simulate(SimConfig(vehicle=vehicle, scenario=case0.scenario, duration=case0.duration, n=len(owner),
                              seed=0, seeds=tuple(seeds), attacks=attacks, mass_scale=np.concatenate(ms),
                              inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma,
@@ -215,8 +224,9 @@ def _task(args) -> List[dict]:
             "recovery_position_error_rms": rec["position_error_rms"],
             "position_error_max": s["position_error_max"],
             "family": case.family or "", "magnitude": case.magnitude,
-            "peak_pre": float(peak_pre[k]) if monitor is not None else None,
-            "peak_post": float(peak_post[k]) if monitor is not None and case.attack else None,
+            "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
+            "peak_post": float(monitor.post[k]) if monitor is not None and case.attack else None,
+            "stealth": case.stealth,
         })
     return rows
 
@@ -228,11 +238,17 @@ class CampaignResult:
     wall_seconds: float
     simulated_seconds: float
     summary: Dict[str, dict] = field(default_factory=dict)
+    #: the stealthy cases sized in this call (resumed ones keep the magnitude in their rows)
+    stealth: Dict[str, StealthSize] = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {"suite": self.config.suite, "presets": self.summary, "runs": len(self.rows),
-                "runs_per_case": self.config.runs,
-                "vehicle_seconds_per_wall_second": self.simulated_seconds / max(self.wall_seconds, 1e-9)}
+        out = {"suite": self.config.suite, "presets": self.summary, "runs": len(self.rows),
+               "runs_per_case": self.config.runs,
+               "vehicle_seconds_per_wall_second": self.simulated_seconds / max(self.wall_seconds, 1e-9)}
+        if self.stealth:
+            out["stealthy_sizes"] = {k: {"magnitude": v.magnitude, "design_peak": v.peak, "note": v.note or None}
+                                     for k, v in self.stealth.items()}
+        return out
 
 
 def _read_rows(path: Path) -> List[dict]:
@@ -243,7 +259,7 @@ def _read_rows(path: Path) -> List[dict]:
         for r in csv.DictReader(f):
             for k in ("first_detection_time", "isolation_time", "crash_time", "recovery_active_from",
                       "recovery_position_error_max", "recovery_position_error_rms", "position_error_max",
-                      "duration", "attack_start", "mass_scale", "peak_pre", "peak_post", "magnitude"):
+                      "duration", "attack_start", "mass_scale", "peak_pre", "peak_post", "magnitude", "stealth"):
                 r[k] = None if r.get(k) in ("", None) else float(r[k])
             for k in ("false_alarm", "crashed"):
                 r[k] = r.get(k) == "True"
@@ -264,8 +280,13 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     path = Path(results) if results else None
     done_rows = _read_rows(path) if path else []
     done = {(r["preset"], r["case"]) for r in done_rows}
+    # Stealthy cases get their size first: the one recorded in a resumed file, or searched now.
+    known = {r["case"]: r["magnitude"] for r in done_rows if r.get("stealth") is not None}
+    workers = cfg.workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    cases_all, sizes = resolve(suite.cases, cfg, known, progress, workers if scheduler is None else 1)
     groups: Dict[Tuple[str, float], List[Case]] = {}
-    for c in suite.cases:
+    for c in cases_all:
         groups.setdefault((c.scenario, c.duration), []).append(c)
     tasks = []
     for p in cfg.presets:
@@ -276,9 +297,8 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     # The longest batches first, so that the cores finish together.
     tasks.sort(key=lambda t: -len(t[1]) * t[1][0].duration)
     rows = list(done_rows)
-    workers = cfg.workers or os.cpu_count() or 1
-    t0 = time.perf_counter()
-    simulated = 0.0
+    # The stealthy attacks' design flights are flown vehicle-seconds too.
+    simulated = sum(v.design_seconds for v in sizes.values())
     writer = None
     fh = None
     if path:
@@ -330,7 +350,7 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
         if fh:
             fh.close()
     wall = time.perf_counter() - t0
-    res = CampaignResult(cfg, rows, wall, simulated)
+    res = CampaignResult(cfg, rows, wall, simulated, stealth=sizes)
     res.summary = summarize(rows, cfg.presets)
     return res
 
@@ -353,6 +373,11 @@ def roc(rows: Sequence[dict], preset: str, scales: Sequence[float] = ROC_SCALES)
         fa = sum(1 for r in rs if r["peak_pre"] > k) / hours if hours > 0 else None
         out.append({"scale": k, "detection_rate": det, "false_alarms_per_hour": fa})
     return out
+
+
+def _median(xs) -> Optional[float]:
+    v = [x for x in xs if x is not None and math.isfinite(x)]
+    return float(np.median(v)) if v else None
 
 
 def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[str, dict]:
@@ -388,6 +413,21 @@ def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[st
             ok = [m for m, rr in by_mag.items()
                   if sum(1 for r in rr if (r["isolated"] or "") == (r["expect"] or "")) >= 0.9 * len(rr)]
             smallest[fam] = min(ok) if ok else None
+        # Stealthy cases: their size, how often they were still detected or isolated, and how
+        # far they moved the vehicle (largest distance from the reference, median over runs).
+        stealthy: Dict[str, dict] = {}
+        for r in attacks:
+            if r.get("stealth") is not None:
+                stealthy.setdefault(r["case"], []).append(r)
+        stealthy = {c: {
+            "magnitude": rr[0]["magnitude"],
+            "level": rr[0]["stealth"],
+            "detection_rate": sum(1 for r in rr if r["first_detection_time"] is not None
+                                  and r["first_detection_time"] >= r["attack_start"]) / len(rr),
+            "isolation_rate": sum(1 for r in rr if (r["isolated"] or "") == (r["expect"] or "")) / len(rr),
+            "position_error_max_median_m": _median([r["position_error_max"] for r in rr]),
+            "survival_rate": sum(1 for r in rr if not r["crashed"]) / len(rr),
+        } for c, rr in stealthy.items()}
         out[p] = {
             "detection_rate": len(detected) / len(attacks) if attacks else None,
             "false_alarms_per_hour": false_alarms / (nominal_s / 3600.0) if nominal_s > 0 else None,
@@ -397,6 +437,7 @@ def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[st
             "time_to_isolate_p95_s": round(float(np.percentile(tti, 95)), 6) if tti else None,
             "runs": len(rs),
             "smallest_isolated_magnitude": smallest,
+            "stealthy": stealthy,
             "confusion": confusion,
         }
     return out

@@ -1,0 +1,200 @@
+"""Stealthy attacks: an attack sized so that the detector's statistic peaks at ``level`` (for
+example 0.99) times its threshold.
+
+The attacker is white-box: it knows the vehicle model, the estimator and the calibrated
+thresholds, but not the truth vehicle's mass and inertia nor the sensor noise of the flight
+it attacks. It sizes its attack offline, on its own design flights of the same vehicle model
+(the same spread of mass and inertia, other seeds): a geometric bisection on the attack's
+magnitude finds the largest one whose statistic, over all design flights, stays at or below
+``level``. The statistic is the one the anomaly test reads (each group's ratio held for
+``persist`` ticks, over its threshold, the largest group), so the same size holds for every
+guard preset: all of them share the anomaly test and differ only in what they isolate after
+it, and the guard changes nothing in the flight before an isolation.
+
+The campaign then flies that magnitude on its own runs (other seeds, other vehicles): how
+often the attack is still detected, and how far it moved the vehicle, are what is measured.
+A suite case asks for this with ``stealth = 0.99`` and ``search = [lo, hi]``, and writes
+``{magnitude}`` where the magnitude goes in its attack spec.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass, replace
+from typing import Dict, List, Sequence, Tuple
+
+import numpy as np
+
+#: Design flights per case, and bisection steps (the bracket shrinks to (hi/lo)^(2^-steps):
+#: under 1 % for a search range of 10^4).
+DESIGN_RUNS = 8
+STEPS = 11
+#: Stealthy cases sized together in one batched simulation (fixed, so that the result does
+#: not depend on the number of workers).
+CHUNK = 3
+
+
+@dataclass(frozen=True)
+class StealthSize:
+    """The magnitude chosen for a stealthy case and the design statistic behind it: ``peak``
+    is the largest design-flight peak at ``magnitude`` (over the threshold); ``bracket`` the
+    (lo, hi) the search ended with; ``note`` says when the search range did not bracket."""
+
+    magnitude: float
+    peak: float
+    bracket: Tuple[float, float]
+    note: str = ""
+    #: vehicle-seconds flown by the design flights of the search
+    design_seconds: float = 0.0
+
+
+class PeakMonitor:
+    """Per vehicle, the peak of the held statistic (over its threshold) before and after each
+    vehicle's attack onset: a ``simulate(monitor=...)`` callback."""
+
+    def __init__(self, detector, starts: Sequence[float]):
+        self.thr = np.asarray(detector.threshold, float)
+        self.persist = int(detector.persist)
+        self.warmup_s = (detector.warmup + 0.5) / 1000.0
+        self.starts = np.asarray(starts, float)
+        n = self.starts.size
+        self.pre = np.zeros(n)
+        self.post = np.zeros(n)
+        self._ring = np.zeros((self.persist, n, self.thr.size))
+        self._k = 0
+
+    def __call__(self, t: float, diag: np.ndarray) -> None:
+        self._ring[self._k % self.persist] = diag[:, 5:10] / self.thr
+        self._k += 1
+        if self._k < self.persist or t <= self.warmup_s:
+            return
+        held = self._ring.min(axis=0).max(axis=1)
+        pre = t < self.starts
+        np.maximum(self.pre, np.where(pre, held, 0.0), out=self.pre)
+        np.maximum(self.post, np.where(pre, 0.0, held), out=self.post)
+
+
+def _design(case, cfg, runs: int):
+    key = zlib.crc32(("stealth:" + case.name).encode())
+    rng = np.random.default_rng([cfg.seed, key])
+    ms = 1.0 + rng.uniform(-cfg.spread, cfg.spread, runs)
+    js = 1.0 + rng.uniform(-cfg.spread, cfg.spread, (runs, 3))
+    seeds = [900_000_007 + cfg.seed * 100_003 + key % 100_000 * 10 + i for i in range(runs)]
+    return ms, js, seeds
+
+
+def design_peaks(cases, cfg, magnitudes: Sequence[float], runs: int = DESIGN_RUNS) -> np.ndarray:
+    """Per case, the largest peak after the onset, over its ``runs`` design flights, of the
+    held statistic over its threshold, with the attack at ``magnitudes`` (one per case; all
+    cases of one scenario and duration, flown in one batch). The guard monitors only."""
+    from ..attacks import parse
+    from ..guard import GuardConfig
+    from ..sim import SimConfig, simulate
+    from ..vehicles import load_preset
+
+    vehicle = load_preset(cfg.vehicle)
+    guard = GuardConfig.preset("default", vehicle, fdi=False, recover=False)
+    design = [_design(c, cfg, runs) for c in cases]
+    attacks = [[c.attack_for(m)] for c, m in zip(cases, magnitudes) for _ in range(runs)]
+    mon = PeakMonitor(guard.detector, [parse(a[0]).start for a in attacks])
+    simulate(SimConfig(vehicle=vehicle, scenario=cases[0].scenario, duration=cases[0].duration, n=len(attacks),
+                       seed=0, seeds=tuple(s for d in design for s in d[2]), attacks=attacks,
+                       mass_scale=np.concatenate([d[0] for d in design]),
+                       inertia_scale=np.concatenate([d[1] for d in design]), gust_sigma=cfg.gust_sigma,
+                       noise_scale=cfg.noise_scale, guard=guard, record_every=100), monitor=mon)
+    return mon.post.reshape(len(cases), runs).max(axis=1)
+
+
+def size_stealthy(cases, cfg, runs: int = DESIGN_RUNS, steps: int = STEPS) -> Dict[str, StealthSize]:
+    """Size every stealthy case of ``cases`` (all of one scenario and duration) for the
+    campaign ``cfg``: one batched design simulation per bisection step for all of them."""
+    cases = [c for c in cases if c.stealth is not None]
+    if not cases:
+        return {}
+
+    def peaks(mags: Sequence[float]) -> np.ndarray:
+        return design_peaks(cases, cfg, mags, runs)
+
+    lo = np.array([c.search[0] for c in cases], float)
+    hi = np.array([c.search[1] for c in cases], float)
+    p_lo, p_hi = peaks(lo), peaks(hi)
+    level = np.array([c.stealth for c in cases], float)
+    notes = [""] * len(cases)
+    for i, c in enumerate(cases):
+        if p_lo[i] > level[i]:
+            notes[i] = f"detected already at the search's low end {lo[i]:g}"
+        elif p_hi[i] <= level[i]:
+            notes[i] = f"still below the level at the search's high end {hi[i]:g}"
+    for _ in range(steps):
+        mid = np.sqrt(lo * hi)
+        p_mid = peaks(mid)
+        below = p_mid <= level
+        lo = np.where(below, mid, lo)
+        p_lo = np.where(below, p_mid, p_lo)
+        hi = np.where(below, hi, mid)
+    out = {}
+    for i, c in enumerate(cases):
+        if notes[i].startswith("still below"):
+            m, pk = float(c.search[1]), float(p_hi[i])
+        else:
+            m, pk = float(lo[i]), float(p_lo[i])
+        out[c.name] = StealthSize(_round(m), pk, (float(lo[i]), float(hi[i])), notes[i],
+                                  (steps + 2) * runs * c.duration)
+    return out
+
+
+def _round(m: float) -> float:
+    """Three significant digits, rounded down (the attack stays inside the bracket's low end)."""
+    if m <= 0 or not math.isfinite(m):
+        return m
+    d = 2 - int(math.floor(math.log10(m)))
+    return float(math.floor(m * 10**d) / 10**d)
+
+
+def _size_chunk(args):
+    cases, cfg = args
+    return size_stealthy(cases, cfg)
+
+
+def resolve(cases, cfg, known: Dict[str, float], progress: bool = False,
+            workers: int = 1) -> Tuple[List, Dict[str, StealthSize]]:
+    """The suite's cases with every stealthy case's magnitude filled in: from ``known`` (the
+    magnitudes of a results file being resumed) or sized here, in chunks of :data:`CHUNK`
+    cases on ``workers`` processes. Returns the cases and the sizes found here."""
+    todo: Dict[Tuple[str, float], List] = {}
+    for c in cases:
+        if c.stealth is not None and c.name not in known:
+            todo.setdefault((c.scenario, c.duration), []).append(c)
+    chunks = [(g[i:i + CHUNK], cfg) for g in todo.values() for i in range(0, len(g), CHUNK)]
+    sizes: Dict[str, StealthSize] = {}
+    if chunks:
+        from tqdm import tqdm
+
+        with tqdm(total=len(chunks), desc="sizing stealthy attacks", unit="batch", disable=not progress) as bar:
+            if workers <= 1 or len(chunks) == 1:
+                for ch in chunks:
+                    sizes.update(_size_chunk(ch))
+                    bar.update()
+            else:
+                from concurrent.futures import ProcessPoolExecutor, as_completed
+
+                from .runner import _one_thread
+
+                with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), initializer=_one_thread) as ex:
+                    for fut in as_completed([ex.submit(_size_chunk, ch) for ch in chunks]):
+                        sizes.update(fut.result())
+                        bar.update()
+    mags = dict(known)
+    mags.update({k: v.magnitude for k, v in sizes.items()})
+    out = []
+    for c in cases:
+        if c.stealth is None:
+            out.append(c)
+        else:
+            m = mags[c.name]
+            out.append(replace(c, attack=c.attack_for(m), magnitude=m))
+    return out, sizes
+
+
+__all__ = ["StealthSize", "PeakMonitor", "design_peaks", "size_stealthy", "resolve", "DESIGN_RUNS", "STEPS", "CHUNK"]
