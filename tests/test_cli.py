@@ -99,6 +99,18 @@ def test_calibrate_prints_a_detector_table():
     assert s["flight_seconds"] >= 2 * 3 * 2 * 6
 
 
+def test_calibrate_flies_the_cases_of_a_suite(tmp_path):
+    suite = tmp_path / "calm.toml"
+    suite.write_text('[[case]]\nname = "h"\nscenario = "hover"\nduration = 5.0\n')
+    r = run("calibrate", "paper", "--vehicles", "2", "--suite", str(suite), "--json")
+    assert r.returncode == 0, r.stderr
+    # 2 vehicles x 1 case x 2 gust levels x 4 s after the warm-up
+    assert json.loads(r.stdout)["flight_seconds"] == 2 * 2 * 4
+    suite.write_text('[[case]]\nname = "a"\nattack = "gyro-bias:value=0.1"\nduration = 5.0\n')
+    r = run("calibrate", "paper", "--suite", str(suite))
+    assert r.returncode == 2 and "attack-free" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
 def test_reproduce_writes_figures_and_table(tmp_path):
     out = tmp_path / "res"
     r = run("reproduce", "--out", str(out), "--json")

@@ -167,3 +167,17 @@ def test_every_preset_has_a_calibrated_detector():
         d = DetectorConfig.from_preset(load_preset(name))
         assert all(1.0 < t < 1e3 for t in d.threshold)
         assert all(0 < b < 1 for b in d.chatter_band)
+
+
+def test_stored_thresholds_are_the_nominal_suite_calibration():
+    """The paper preset's [detector] table is what `imuguard calibrate paper` gives now (on
+    the nominal campaign suite's cases): a core change that shifts the statistics makes it
+    stale, and this fails until the table is regenerated."""
+    from imuguard.sim import calibrate_detector
+
+    res = calibrate_detector("paper")
+    stored = DetectorConfig.from_preset(load_preset("paper"))
+    assert "suite nominal" in res.envelope
+    for a, b in zip(res.nominal + res.threshold + res.chatter_band,
+                    stored.nominal + stored.threshold + stored.chatter_band):
+        assert a == pytest.approx(b, rel=1e-5)

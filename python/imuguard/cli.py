@@ -94,13 +94,16 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser(
         "calibrate",
         help="calibrate the detector thresholds of a vehicle on nominal simulated flight",
-        description="Fly nominal hover, waypoint and figure-8 flights with the guard monitoring, "
-        "and set each threshold where a peaks-over-threshold fit of the per-second maxima "
-        "predicts the target false-alarm rate (docs/fdi.md). Prints the [detector] table.",
+        description="Fly the cases of a nominal campaign suite (default: nominal, hover, waypoints "
+        "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 %% and the "
+        "guard monitoring, and set each threshold where a peaks-over-threshold fit of the "
+        "per-second maxima predicts the target false-alarm rate (docs/fdi.md). Prints the "
+        "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds.",
     )
     c.add_argument("vehicle", help="preset name (paper, f450) or a .toml path")
-    c.add_argument("--vehicles", type=int, default=10, help="flights per scenario (default 10)")
-    c.add_argument("--duration", type=_positive, default=60.0, help="flight length, s (default 60)")
+    c.add_argument("--suite", default="nominal", help="attack-free campaign suite to fly (default nominal)")
+    c.add_argument("--vehicles", type=int, default=10, help="flights per case and gust level (default 10)")
+    c.add_argument("--duration", type=_positive, default=None, help="flight length, s (default: the suite's)")
     c.add_argument("--false-alarms-per-hour", type=_positive, default=0.01,
                    help="target false-alarm rate, per flight hour (default 0.01)")
     c.add_argument("--write", action="store_true", help="write the table into the preset file")
@@ -228,8 +231,11 @@ def _calibrate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         parser.error("--vehicles must be at least 1")
     if args.write and not (args.vehicle.endswith(".toml") or preset.source.startswith("imuguard/")):
         parser.error("--write needs a preset name or a .toml path")
-    res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
-                             false_alarms_per_hour=args.false_alarms_per_hour)
+    try:
+        res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
+                                 false_alarms_per_hour=args.false_alarms_per_hour, suite=args.suite)
+    except ValueError as exc:
+        parser.error(str(exc))
     if args.write:
         path = write_preset(preset, res)
         sys.stderr.write(f"wrote the [detector] table into {path}\n")

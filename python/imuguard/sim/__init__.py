@@ -7,7 +7,9 @@ Data flow per 1 kHz tick (one Rust call each for the batch, GIL released):
 Units: SI, NED/FRD, rad; quaternions Hamilton scalar-first.
 """
 
+from .calibration import CalibrationResult, calibrate_detector, write_preset
 from .runner import Gains, SimConfig, SimResult, simulate
 from .scenarios import SCENARIOS, reference
 
-__all__ = ["simulate", "SimConfig", "SimResult", "Gains", "SCENARIOS", "reference"]
+__all__ = ["simulate", "SimConfig", "SimResult", "Gains", "SCENARIOS", "reference", "calibrate_detector",
+           "CalibrationResult", "write_preset"]

@@ -2,11 +2,13 @@
 
 Procedure (docs/fdi.md):
 
-1. Fly ``n`` simulated vehicles per scenario (hover, waypoints, figure-8) and per gust level
+1. Fly ``n`` simulated vehicles per case of the ``nominal`` campaign suite (hover, waypoints,
+   figure-8, 60 s each: ``imuguard/campaigns/suites/nominal.toml``) and per gust level
    (calm and 0.5 m/s Gauss-Markov gusts), with truth mass and inertia drawn uniformly within
    +-``spread`` of the nominal model (the vehicle as flown differs from its model), with the
-   guard monitoring only (``fdi=False``), for ``duration`` s each, seeds distinct from any test
-   seed. This is the nominal envelope the thresholds promise; outside it (stronger wind,
+   guard monitoring only (``fdi=False``), seeds distinct from any test or campaign seed, so
+   that ``imuguard campaign --suite nominal`` is a held-out check of the false-alarm rate.
+   This is the nominal envelope the thresholds promise; outside it (stronger wind,
    larger model error) false alarms are expected and measured, not promised.
 2. ``nominal`` per group = the mean squared innovation per measured tick over all flights
    after the warm-up (so the ratio is 1 on average).
@@ -29,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -91,8 +93,8 @@ def _tail_threshold(maxima: np.ndarray, rate_per_s: float) -> Tuple[float, Dict[
 def calibrate_detector(
     vehicle="paper",
     n: int = 10,
-    duration: float = 60.0,
-    scenarios: Sequence[str] = ("hover", "waypoints", "figure8"),
+    duration: Optional[float] = None,
+    scenarios: Optional[Sequence[str]] = None,
     gusts: Sequence[float] = (0.0, 0.5),
     spread: float = 0.1,
     seed: int = 1000,
@@ -100,13 +102,28 @@ def calibrate_detector(
     persist: int = 3,
     warmup: int = 1000,
     svsf=None,
+    suite: str = "nominal",
 ) -> CalibrationResult:
     """Calibrate the detector of ``vehicle`` (preset name, path or :class:`Preset`) on
-    ``n`` x ``len(scenarios)`` x ``len(gusts)`` nominal flights of ``duration`` s, gusts in
-    m/s, mass and inertia spread as a fraction (see the module docs)."""
+    ``n`` x cases x ``len(gusts)`` nominal flights, gusts in m/s, mass and inertia spread as a
+    fraction (see the module docs). The cases are those of the campaign ``suite`` (a name or
+    a TOML path; every case attack-free), each with its own scenario and length; ``scenarios``
+    and ``duration`` (s) replace them when given."""
     preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
+    if scenarios is None:
+        from ..campaigns.runner import load_suite
+
+        cases = load_suite(suite).cases
+        attacked = [c.name for c in cases if c.attack]
+        if attacked:
+            raise ValueError(f"suite {suite!r}: calibration needs attack-free cases, {', '.join(attacked)} are not")
+        plan = [(c.scenario, duration if duration is not None else c.duration) for c in cases]
+        source = f"suite {suite}"
+    else:
+        plan = [(sc, duration if duration is not None else 60.0) for sc in scenarios]
+        source = "scenarios " + ", ".join(scenarios)
     base = DetectorConfig(persist=persist, warmup=warmup)
     # The chattering estimator runs (the paper's rule reads it; its bands are calibrated here).
     g = GuardConfig(detector=base, fdi=False, recover=False, chattering=True)
@@ -117,8 +134,8 @@ def calibrate_detector(
     ratio_max: List[np.ndarray] = []
     ch_max: List[np.ndarray] = []
     rng = np.random.default_rng(seed)
-    runs = [(sc, gs) for sc in scenarios for gs in gusts]
-    for j, (sc, gs) in enumerate(runs):
+    runs = [(sc, du, gs) for sc, du in plan for gs in gusts]
+    for j, (sc, du, gs) in enumerate(runs):
         ring: List[np.ndarray] = []
         sec = {"r": None, "c": None, "k": 0}
         rows_r: List[np.ndarray] = []
@@ -149,7 +166,7 @@ def calibrate_detector(
         nonlocal_sums = [np.zeros(len(GROUPS)), 0]
         ms = 1.0 + rng.uniform(-spread, spread, n)
         js = 1.0 + rng.uniform(-spread, spread, (n, 3))
-        simulate(SimConfig(vehicle=preset, scenario=sc, duration=duration, n=n, seed=seed + 100 * j,
+        simulate(SimConfig(vehicle=preset, scenario=sc, duration=du, n=n, seed=seed + 100 * j,
                            gust_sigma=gs, mass_scale=ms, inertia_scale=js, guard=g), monitor=mon)
         sums += nonlocal_sums[0]
         count += nonlocal_sums[1]
@@ -169,7 +186,7 @@ def calibrate_detector(
         bands.append(x)
         ev[name] = e
     secs = float(rmax.shape[0])
-    env = (f"scenarios {', '.join(scenarios)}; gusts {', '.join(f'{x:g}' for x in gusts)} m/s; "
+    env = (f"{source} ({', '.join(f'{sc} {du:g} s' for sc, du in plan)}); gusts {', '.join(f'{x:g}' for x in gusts)} m/s; "
            f"mass and inertia +-{100 * spread:g} %")
     return CalibrationResult(tuple(float(v) for v in nominal), tuple(thr), tuple(bands), persist, warmup,
                              secs, false_alarms_per_hour, env, ev)
