@@ -105,20 +105,27 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
 
     from .runner import roc
 
-    fig, ax = plt.subplots(1, 4, figsize=(19, 4.2))
+    stealth_rows = [r for r in rows if r.get("stealth") is not None]
+    panels = 5 if stealth_rows else 4
+    fig, ax = plt.subplots(1, panels, figsize=(4.75 * panels, 4.2))
+    # One colour per preset in every panel (its index among all presets).
+    from .runner import PRESETS
+
+    colour = {p: f"C{PRESETS.index(p) if p in PRESETS else k}" for k, p in enumerate(presets)}
     for k, p in enumerate(presets):
         rs = [r for r in rows if r["preset"] == p and r["attack"]]
         tti = [r["isolation_time"] - r["attack_start"] for r in rs
                if r["isolation_time"] is not None and (r["isolated"] or "") == (r["expect"] or "")]
         if tti:
             ax[0].hist(np.maximum(np.array(tti) * 1000, 0.5), bins=np.logspace(-0.3, 4, 30), histtype="step",
-                       label=p, lw=1.5)
+                       label=p, lw=1.5, color=colour[p])
         err = [r["recovery_position_error_max"] for r in rs if r["recovery_position_error_max"] is not None
                and not r["crashed"]]
         if err:
-            ax[1].hist(np.array(err) * 100, bins=np.logspace(-1, 3, 30), histtype="step", label=p, lw=1.5)
+            ax[1].hist(np.array(err) * 100, bins=np.logspace(-1, 3, 30), histtype="step", label=p, lw=1.5,
+                       color=colour[p])
         surv = result.summary[p]["survival_rate"]
-        ax[2].bar(k, 100 * surv, color=f"C{k}")
+        ax[2].bar(k, 100 * surv, color=colour[p])
     ax[0].set_xscale("log")
     ax[0].set_xlabel("time to isolate the right sensor (ms)")
     ax[0].set_ylabel("runs")
@@ -133,13 +140,38 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
         xs = [q["false_alarms_per_hour"] for q in pts if q["detection_rate"] is not None]
         ys = [100 * q["detection_rate"] for q in pts if q["detection_rate"] is not None]
         if xs:
-            ax[3].plot(np.maximum(xs, 1e-2), ys, "o-", color=f"C{k}", label=p, ms=3)
+            ax[3].plot(np.maximum(xs, 1e-2), ys, "o-", color=colour[p], label=p, ms=3)
+    if not has_roc:
+        ax[3].text(0.5, 0.5, "no ROC in this campaign\n(run it with --roc)", ha="center", va="center",
+                   transform=ax[3].transAxes, color="0.4")
     ax[3].set_xscale("log")
     ax[3].set_xlabel("false alarms per flight hour (0 shown at 0.01)")
     ax[3].set_ylabel("detection rate (%)")
     ax[3].set_title("anomaly test ROC: thresholds x 0.25 ... 32", fontsize=9)
     if ax[3].get_legend_handles_labels()[0]:
         ax[3].legend(fontsize=8)
+    if stealth_rows:
+        # The stealthy attacks' effect: the largest distance from the reference, per case and
+        # preset (median and full range over the runs), beside the nominal runs'.
+        names = list(dict.fromkeys(r["case"] for r in stealth_rows))
+        nominal = [r["position_error_max"] for r in rows if not r["attack"] and r["position_error_max"] is not None]
+        width = 0.8 / max(len(presets), 1)
+        for k, p in enumerate(presets):
+            for j, c in enumerate(names):
+                v = [100 * r["position_error_max"] for r in stealth_rows
+                     if r["case"] == c and r["preset"] == p and r["position_error_max"] is not None]
+                if v:
+                    x = j + (k - (len(presets) - 1) / 2) * width
+                    ax[4].bar(x, np.median(v), width, color=colour[p], label=p if j == 0 else None)
+                    ax[4].plot([x, x], [min(v), max(v)], color="k", lw=0.8)
+        if nominal:
+            ax[4].axhline(100 * float(np.median(nominal)), color="0.5", ls="--", lw=1, label="nominal runs")
+        ax[4].set_xticks(range(len(names)), [n.replace("stealthy-", "") for n in names], rotation=30,
+                         ha="right", fontsize=8)
+        ax[4].set_yscale("log")
+        ax[4].set_ylabel("position error max (cm)")
+        ax[4].set_title(f"stealthy attacks at {stealth_rows[0]['stealth']:g} x threshold", fontsize=9)
+        ax[4].legend(fontsize=7)
     ax[2].set_xticks(range(len(presets)), presets)
     ax[2].set_ylabel("survival (%)")
     ax[2].set_ylim(0, 105)
