@@ -52,6 +52,14 @@ def test_small_campaign_metrics_and_resume(tmp_path):
     again = run_campaign(cfg, results=str(csv))
     assert again.simulated_seconds == 0
     assert summarize(again.rows, cfg.presets) == res.summary
+    # Resuming with other settings would mix two campaigns: refused, naming the difference.
+    with pytest.raises(ValueError, match="runs=2"):
+        run_campaign(CampaignConfig(suite="paper", runs=3, presets=("default",)), results=str(csv))
+    # Time to detect <= time to isolate; the recovery errors come from the recovered runs.
+    assert d["time_to_detect_median_s"] <= d["time_to_isolate_median_s"]
+    assert d["recovered_runs"] == 2 * 3  # resonance, gyro bias, imu-rocking: the IMU cases
+    assert 0 < d["recovery_position_error_max_median_m"] < 0.1
+    assert 0 < d["recovery_attitude_error_max_median_deg"] < 10
     # The same vehicles for every preset (perturbations depend on case and run only).
     ms = {(r["case"], r["run"]): r["mass_scale"] for r in res.rows if r["preset"] == "paper"}
     assert all(abs(ms[(r["case"], r["run"])] - r["mass_scale"]) < 1e-12 for r in res.rows)
@@ -69,6 +77,12 @@ def test_cli_campaign_json_and_report(tmp_path):
     assert s["vehicle_seconds_per_wall_second"] > 0
     assert (out / "report.png").read_bytes()[:4] == b"\x89PNG"
     assert "| default |" in (out / "report.md").read_text()
+    r = subprocess.run([sys.executable, "-m", "imuguard.cli", "campaign", "--suite", "paper", "--runs", "3",
+                        "--presets", "default", "--json", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2 and "runs=2" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    r = subprocess.run([sys.executable, "-m", "imuguard.cli", "campaign", "--suite", "paper", "--runs", "1",
+                        "--presets", "default", "--json", "--force", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0 and json.loads(r.stdout)["runs"] == 5, r.stderr
     for bad in (["--suite", "nope"], ["--runs", "0"], ["--presets", "magic"]):
         r = subprocess.run([sys.executable, "-m", "imuguard.cli", "campaign", *bad, "--out", str(out)],
                            capture_output=True, text=True)

@@ -129,6 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--roc", action="store_true",
                    help="record the detector statistic's peaks for the ROC over threshold scales (slower)")
     k.add_argument("--json", action="store_true", help="print the summary as JSON")
+    k.add_argument("--force", action="store_true",
+                   help="start over: drop the results already in DIR instead of resuming them")
 
     r = sub.add_parser(
         "reproduce",
@@ -260,10 +262,14 @@ def _campaign(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(str(exc))
     if not (math.isfinite(args.gust) and args.gust >= 0):
         parser.error("--gust must be >= 0")
+    results = os.path.join(args.out, "results.csv")
+    if args.force:
+        for f in (results, results + ".json"):
+            if os.path.exists(f):
+                os.remove(f)
     try:
-        res = run_campaign(cfg, results=os.path.join(args.out, "results.csv"),
-                           progress=not args.json and sys.stderr.isatty(), scheduler=args.scheduler)
-    except (RuntimeError, OSError) as exc:
+        res = run_campaign(cfg, results=results, progress=sys.stderr.isatty(), scheduler=args.scheduler)
+    except (RuntimeError, OSError, ValueError) as exc:
         parser.error(str(exc))
     paths = write_report(res, args.out)
     if args.json:

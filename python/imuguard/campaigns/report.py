@@ -33,14 +33,25 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
              f"inertia within +-{100 * cfg.spread:g} %, gusts {cfg.gust_sigma:g} m/s, seed {cfg.seed}. "
              f"{result.simulated_seconds:.0f} vehicle-seconds in {result.wall_seconds:.1f} s "
              f"({result.simulated_seconds / max(result.wall_seconds, 1e-9):.0f} vehicle-seconds per second).", "",
-             "| preset | detection rate | isolation accuracy | false alarms / h | survival | time to isolate median (p95) |",
-             "|---|---|---|---|---|---|"]
+             "| preset | detection rate | isolation accuracy | false alarms / h | survival | time to detect "
+             "median (p95) | time to isolate median (p95) | recovery position error max, median (p95) | "
+             "recovery attitude error max, median |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def ms(a, b):
+        return "-" if a is None else f"{1000 * a:.0f} ms ({1000 * b:.0f} ms)"
+
     for p in presets:
         s = result.summary[p]
-        tti = "-" if s["time_to_isolate_median_s"] is None else (
-            f"{1000 * s['time_to_isolate_median_s']:.0f} ms ({1000 * s['time_to_isolate_p95_s']:.0f} ms)")
+        rec = "-" if s.get("recovery_position_error_max_median_m") is None else (
+            f"{100 * s['recovery_position_error_max_median_m']:.1f} cm "
+            f"({100 * s['recovery_position_error_max_p95_m']:.1f} cm), {s['recovered_runs']} runs")
+        att = "-" if s.get("recovery_attitude_error_max_median_deg") is None else (
+            f"{s['recovery_attitude_error_max_median_deg']:.1f} deg")
         lines.append(f"| {p} | {_fmt(s['detection_rate'], True)} | {_fmt(s['isolation_accuracy'], True)} | "
-                     f"{_fmt(s['false_alarms_per_hour'])} | {_fmt(s['survival_rate'], True)} | {tti} |")
+                     f"{_fmt(s['false_alarms_per_hour'])} | {_fmt(s['survival_rate'], True)} | "
+                     f"{ms(s.get('time_to_detect_median_s'), s.get('time_to_detect_p95_s'))} | "
+                     f"{ms(s['time_to_isolate_median_s'], s['time_to_isolate_p95_s'])} | {rec} | {att} |")
     lines += ["", "Per case: the fraction of runs that isolated the expected sensor (what was isolated "
               "otherwise), and the fraction that crashed.", "",
               "| case | expected | " + " | ".join(presets) + " |", "|---|---|" + "---|" * len(presets)]
@@ -118,7 +129,12 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
                if r["isolation_time"] is not None and (r["isolated"] or "") == (r["expect"] or "")]
         if tti:
             ax[0].hist(np.maximum(np.array(tti) * 1000, 0.5), bins=np.logspace(-0.3, 4, 30), histtype="step",
-                       label=p, lw=1.5, color=colour[p])
+                       label=f"{p}: isolate", lw=1.5, color=colour[p])
+        ttd = [r["first_detection_time"] - r["attack_start"] for r in rs
+               if r["first_detection_time"] is not None and r["first_detection_time"] >= r["attack_start"]]
+        if ttd:
+            ax[0].hist(np.maximum(np.array(ttd) * 1000, 0.5), bins=np.logspace(-0.3, 4, 30), histtype="step",
+                       label=f"{p}: detect", lw=1.0, ls=":", color=colour[p])
         err = [r["recovery_position_error_max"] for r in rs if r["recovery_position_error_max"] is not None
                and not r["crashed"]]
         if err:
@@ -127,10 +143,10 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
         surv = result.summary[p]["survival_rate"]
         ax[2].bar(k, 100 * surv, color=colour[p])
     ax[0].set_xscale("log")
-    ax[0].set_xlabel("time to isolate the right sensor (ms)")
+    ax[0].set_xlabel("time to detect (dotted) / isolate the right sensor (ms)")
     ax[0].set_ylabel("runs")
     if ax[0].get_legend_handles_labels()[0]:
-        ax[0].legend(fontsize=8)
+        ax[0].legend(fontsize=7)
     ax[1].set_xscale("log")
     ax[1].set_xlabel("recovery position error max (cm), survivors")
     if ax[1].get_legend_handles_labels()[0]:

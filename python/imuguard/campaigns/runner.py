@@ -33,7 +33,7 @@ SUITES = ("paper", "literature", "nominal", "ramps")
 FIELDS = ("preset", "case", "run", "seed", "attack", "expect", "scenario", "duration", "attack_start",
           "mass_scale", "first_detection_time", "isolated", "isolation_time", "false_alarm", "crashed",
           "crash_time", "recovery_active_from", "recovery_position_error_max", "recovery_position_error_rms",
-          "position_error_max", "peak_pre", "peak_post", "family", "magnitude", "stealth")
+          "recovery_attitude_error_max_deg", "position_error_max", "peak_pre", "peak_post", "family", "magnitude", "stealth")
 
 
 @dataclass(frozen=True)
@@ -222,6 +222,7 @@ def _task(args) -> List[dict]:
             "crash_time": s["crash_time"], "recovery_active_from": rec["active_from"],
             "recovery_position_error_max": rec["position_error_max"],
             "recovery_position_error_rms": rec["position_error_rms"],
+            "recovery_attitude_error_max_deg": rec["attitude_error_max_deg"],
             "position_error_max": s["position_error_max"],
             "family": case.family or "", "magnitude": case.magnitude,
             "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
@@ -258,7 +259,8 @@ def _read_rows(path: Path) -> List[dict]:
     with path.open() as f:
         for r in csv.DictReader(f):
             for k in ("first_detection_time", "isolation_time", "crash_time", "recovery_active_from",
-                      "recovery_position_error_max", "recovery_position_error_rms", "position_error_max",
+                      "recovery_position_error_max", "recovery_position_error_rms",
+                      "recovery_attitude_error_max_deg", "position_error_max",
                       "duration", "attack_start", "mass_scale", "peak_pre", "peak_post", "magnitude", "stealth"):
                 r[k] = None if r.get(k) in ("", None) else float(r[k])
             for k in ("false_alarm", "crashed"):
@@ -266,6 +268,29 @@ def _read_rows(path: Path) -> List[dict]:
             r["run"] = int(r["run"])
             out.append(r)
     return out
+
+
+#: What a results file must share with the campaign that resumes it (the presets may differ).
+RESUME_KEYS = ("suite", "runs", "vehicle", "spread", "gust_sigma", "noise_scale", "seed", "roc")
+
+
+def _check_resume(path: Path, cfg: CampaignConfig) -> None:
+    """A results file records its campaign's settings beside it (``<file>.json``); resuming
+    it with other settings would mix runs of two campaigns, so that is an error."""
+    import json
+
+    meta = path.with_name(path.name + ".json")
+    mine = {k: getattr(cfg, k) for k in RESUME_KEYS}
+    if path.exists() and meta.exists():
+        theirs = json.loads(meta.read_text())
+        diff = [f"{k}={theirs.get(k)!r}" for k in RESUME_KEYS if theirs.get(k) != mine[k]]
+        if diff:
+            raise ValueError(f"{path} holds a campaign with {', '.join(diff)}: resume it with those settings, "
+                             "or use another --out (or --force to start over)")
+    elif path.exists() and path.stat().st_size > 0:
+        raise ValueError(f"{path} exists but has no {meta.name}: not resuming it (use another --out or --force)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta.write_text(json.dumps(mine, indent=1))
 
 
 def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: bool = False,
@@ -278,6 +303,8 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
 
     suite = load_suite(cfg.suite)
     path = Path(results) if results else None
+    if path:
+        _check_resume(path, cfg)
     done_rows = _read_rows(path) if path else []
     done = {(r["preset"], r["case"]) for r in done_rows}
     # Stealthy cases get their size first: the one recorded in a resumed file, or searched now.
@@ -376,15 +403,21 @@ def roc(rows: Sequence[dict], preset: str, scales: Sequence[float] = ROC_SCALES)
 
 
 def _median(xs) -> Optional[float]:
+    return _quantile(xs, 50)
+
+
+def _quantile(xs, q: float) -> Optional[float]:
     v = [x for x in xs if x is not None and math.isfinite(x)]
-    return float(np.median(v)) if v else None
+    return float(np.percentile(v, q)) if v else None
 
 
 def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[str, dict]:
     """Per preset: detection rate and isolation accuracy over the attack runs, false alarms per
     flight hour (isolations before the onset or without any attack, over the attack-free flight
-    time), survival rate over all runs, time to isolate (median, p95) over correct isolations,
-    and the confusion of expected against isolated sensor."""
+    time), survival rate over all runs, time to detect (median, p95) over the detected attacks
+    and to isolate over the correct isolations, the recovery's largest position and attitude
+    errors over the recovered runs that survived, and the confusion of expected against
+    isolated sensor."""
     out: Dict[str, dict] = {}
     for p in presets:
         rs = [r for r in rows if r["preset"] == p]
@@ -397,6 +430,9 @@ def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[st
         nominal_s = sum(r["attack_start"] if r["attack"] else r["duration"] for r in rs)
         false_alarms = sum(1 for r in rs if r["false_alarm"])
         tti = [r["isolation_time"] - r["attack_start"] for r in correct if r["isolation_time"] is not None]
+        ttd = [r["first_detection_time"] - r["attack_start"] for r in detected]
+        # Recovery errors over the runs whose recovery ran and that did not crash.
+        rec = [r for r in rs if r.get("recovery_position_error_max") is not None and not r["crashed"]]
         confusion: Dict[str, Dict[str, int]] = {}
         for r in rs:
             e = r["expect"] or "none"
@@ -435,6 +471,13 @@ def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[st
             "survival_rate": sum(1 for r in rs if not r["crashed"]) / len(rs),
             "time_to_isolate_median_s": round(float(np.median(tti)), 6) if tti else None,
             "time_to_isolate_p95_s": round(float(np.percentile(tti, 95)), 6) if tti else None,
+            "time_to_detect_median_s": round(float(np.median(ttd)), 6) if ttd else None,
+            "time_to_detect_p95_s": round(float(np.percentile(ttd, 95)), 6) if ttd else None,
+            "recovered_runs": len(rec),
+            "recovery_position_error_max_median_m": _median([r["recovery_position_error_max"] for r in rec]),
+            "recovery_position_error_max_p95_m": _quantile([r["recovery_position_error_max"] for r in rec], 95),
+            "recovery_attitude_error_max_median_deg": _median([r.get("recovery_attitude_error_max_deg")
+                                                               for r in rec]),
             "runs": len(rs),
             "smallest_isolated_magnitude": smallest,
             "stealthy": stealthy,
