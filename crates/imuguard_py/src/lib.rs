@@ -1437,6 +1437,98 @@ impl PyGuard {
         Ok(())
     }
 
+    /// Run the guard of vehicle 0 over a recorded sequence (an offline replay), one tick per
+    /// row of `frames` (T, 20), in one call with the GIL released. Columns: t (0, s), gyro
+    /// (1-3, rad/s FRD), accel (4-6, m/s^2 specific force FRD), fused attitude (7-9, rad ZYX
+    /// roll, pitch, yaw), heading (10, rad), position (11-13, m NED), position measurement
+    /// time (14, s), motor commands of the previous tick (15-18, 0..1), fresh bits (19: 1 gyro,
+    /// 2 accel, 4 attitude, 8 heading, 16 position). Returns `(diag (T, 14), feedback (T, 7))`
+    /// with the columns of `step`. The first-detection, isolation and recovery times are
+    /// updated as `step` does.
+    #[allow(clippy::type_complexity)]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        frames: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+        use imuguard_core::{FeedbackSource, Frame};
+        let f = frames.as_array();
+        check_rows("frames", &f, FRAME, None)?;
+        let n = f.shape()[0];
+        let first = (
+            self.first_detection[0],
+            self.isolation[0],
+            self.active_from[0],
+        );
+        let g = self
+            .items
+            .get_mut(0)
+            .ok_or_else(|| PyValueError::new_err("the guard has no vehicles"))?;
+        let mut diag = vec![0.0f64; n * GUARD_DIAG];
+        let mut fb = vec![0.0f64; n * 7];
+        let times = py.detach(|| {
+            let (mut det, mut iso, mut act) = first;
+            for i in 0..n {
+                let c = |k: usize| f[[i, k]] as f32;
+                let bits = f[[i, 19]];
+                let fr = if bits.is_finite() && (0.0..=255.0).contains(&bits) {
+                    bits as u8
+                } else {
+                    0
+                };
+                let frame = Frame {
+                    t_us: to_us(f[[i, 0]]),
+                    gyro: [c(1), c(2), c(3)],
+                    accel: [c(4), c(5), c(6)],
+                    attitude: [c(7), c(8), c(9)],
+                    heading: c(10),
+                    position: [c(11), c(12), c(13)],
+                    position_time_us: to_us(f[[i, 14]]),
+                    fresh: fr,
+                    u_prev: [c(15), c(16), c(17), c(18)],
+                };
+                let out = g.step(&frame);
+                let row = &mut fb[i * 7..(i + 1) * 7];
+                row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
+                for k in 0..3 {
+                    row[1 + k] = out.feedback.attitude[k] as f64;
+                    row[4 + k] = out.feedback.rates[k] as f64;
+                }
+                let d = &mut diag[i * GUARD_DIAG..(i + 1) * GUARD_DIAG];
+                d[0] = out.state as u8 as f64;
+                d[1] = out.isolated as u8 as f64;
+                d[2] = out.anomaly as f64;
+                d[3] = out.chattering as f64;
+                d[4] = out.faults as f64;
+                for k in 0..5 {
+                    d[5 + k] = out.ratio[k] as f64;
+                }
+                for k in 0..3 {
+                    d[10 + k] = out.chatter[k] as f64;
+                }
+                d[13] = out.source as u8 as f64;
+                let t = f[[i, 0]];
+                if det.is_none() && out.anomaly != 0 {
+                    det = Some(t);
+                }
+                if iso.is_none() && d[1] != 0.0 {
+                    iso = Some(t);
+                }
+                if act.is_none() && out.source == FeedbackSource::Recovery {
+                    act = Some(t);
+                }
+            }
+            (det, iso, act)
+        });
+        self.first_detection[0] = times.0;
+        self.isolation[0] = times.1;
+        self.active_from[0] = times.2;
+        Ok((
+            to_array2(diag, GUARD_DIAG).into_pyarray(py),
+            to_array2(fb, 7).into_pyarray(py),
+        ))
+    }
+
     /// Per vehicle: the isolated sensor (`"imu"`, `"position"`, `"compass"` or None).
     fn isolated(&self) -> Vec<Option<&'static str>> {
         self.items
@@ -1472,6 +1564,8 @@ impl PyGuard {
 
 /// Columns of the simulator's sensor bus (see `Sim.physics`).
 const BUS: usize = 16;
+/// Columns of a recorded frame (`Guard.run`).
+const FRAME: usize = 20;
 
 /// Hover command of each motor for the parameter set.
 #[pyfunction]
@@ -1496,6 +1590,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GUARD_DIAG_COLUMNS", GUARD_DIAG)?;
     m.add("TRUTH_STATE_LEN", quadsim::NS)?;
     m.add("BUS_COLUMNS", BUS)?;
+    m.add("FRAME_COLUMNS", FRAME)?;
     m.add("WINDOW_CAPACITY", svsf_core::DEFAULT_WINDOW_CAPACITY)?;
     m.add("FIT_CAPACITY", FIT_CAP)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

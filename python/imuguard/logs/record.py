@@ -1,0 +1,158 @@
+"""The normalised flight record every reader produces.
+
+Conventions (docs/conventions.md): SI units, seconds from the record's first sample, world
+NED (m), body FRD, ZYX Euler angles (rad). Each stream has its own sample times (strictly
+increasing after :meth:`FlightRecord.validated`) and may be absent: a reader fills what the
+log has and says what it could not in ``notes``.
+
+Streams:
+
+- ``imu``: ``gyro`` (N, 3) rad/s FRD and ``accel`` (N, 3) m/s^2 specific force FRD (at rest
+  ``[0, 0, -9.81]``);
+- ``attitude``: the log's own attitude estimate ``roll, pitch, yaw`` (N, 3) rad, the
+  reference the recovered attitude is compared with, and the "fused attitude" the guard
+  watches;
+- ``position``: ``p`` (N, 3) m NED from the log's origin;
+- ``heading``: ``yaw`` (N,) rad, the compass heading (clockwise from north);
+- ``motors``: ``u`` (N, 4) motor commands in [0, 1], in the PX4 / ArduPilot quad-X order
+  (front right, back left, front left, back right).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+#: Stream name -> its value columns and their shapes per sample.
+STREAMS: Dict[str, Tuple[Tuple[str, int], ...]] = {
+    "imu": (("gyro", 3), ("accel", 3)),
+    "attitude": (("euler", 3),),
+    "position": (("p", 3),),
+    "heading": (("yaw", 1),),
+    "motors": (("u", 4),),
+}
+
+
+@dataclass(frozen=True)
+class Stream:
+    """One sensor stream: sample times ``t`` (N,) in s and named value arrays (N, k)."""
+
+    t: np.ndarray
+    values: Dict[str, np.ndarray]
+    #: where it came from in the log (topic or message and fields), for the report
+    source: str = ""
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.values[key]
+
+    @property
+    def rate_hz(self) -> float:
+        """Median sample rate (Hz); 0 for fewer than two samples."""
+        if len(self) < 2:
+            return 0.0
+        return float(1.0 / np.median(np.diff(self.t)))
+
+    def between(self, t0: float, t1: float) -> "Stream":
+        """The samples with ``t0 <= t < t1``."""
+        sel = (self.t >= t0) & (self.t < t1)
+        return Stream(self.t[sel], {k: v[sel] for k, v in self.values.items()}, self.source)
+
+
+@dataclass(frozen=True)
+class FlightRecord:
+    """A flight log in one shape: see the module docstring for streams, units and frames."""
+
+    path: str
+    format: str  # "ulog", "dataflash", "csv", "ansfl"
+    imu: Optional[Stream] = None
+    attitude: Optional[Stream] = None
+    position: Optional[Stream] = None
+    heading: Optional[Stream] = None
+    motors: Optional[Stream] = None
+    #: what the reader did or could not do (missing topics, substitutions), one line each
+    notes: Tuple[str, ...] = ()
+    #: events from the log worth reporting (mode changes, errors): (t, text)
+    events: Tuple[Tuple[float, str], ...] = ()
+    #: the time (s from the start of the log) the streams' zero corresponds to
+    t0_log: float = 0.0
+    meta: Dict[str, str] = field(default_factory=dict)
+
+    def streams(self) -> Dict[str, Stream]:
+        return {k: getattr(self, k) for k in STREAMS if getattr(self, k) is not None}
+
+    @property
+    def duration(self) -> float:
+        """From the first to the last sample of any stream (s)."""
+        ts = [s.t for s in self.streams().values() if len(s)]
+        if not ts:
+            return 0.0
+        return float(max(t[-1] for t in ts) - min(t[0] for t in ts))
+
+    @property
+    def samples(self) -> int:
+        """Samples over all streams."""
+        return sum(len(s) for s in self.streams().values())
+
+    def between(self, t0: float, t1: float) -> "FlightRecord":
+        """The record cut to ``t0 <= t < t1`` (s)."""
+        return replace(self, **{k: s.between(t0, t1) for k, s in self.streams().items()})
+
+    def validated(self) -> "FlightRecord":
+        """The record with every stream checked: value shapes as in :data:`STREAMS`, samples
+        with a non-finite time or value dropped, times sorted and strictly increasing
+        (repeated times keep their first sample). Raises ``ValueError`` naming the stream
+        when a value array has the wrong shape. Notes say how many samples were dropped."""
+        notes: List[str] = list(self.notes)
+        out = {}
+        for name, s in self.streams().items():
+            t = np.asarray(s.t, dtype=np.float64).reshape(-1)
+            vals = {}
+            for key, k in STREAMS[name]:
+                if key not in s.values:
+                    raise ValueError(f"{self.path}: stream {name} has no {key!r} values")
+                v = np.asarray(s.values[key], dtype=np.float64)
+                v = v.reshape(-1, k) if v.size == t.size * k else v
+                if v.shape != (t.size, k):
+                    raise ValueError(f"{self.path}: stream {name} {key} has shape {v.shape}, "
+                                     f"expected ({t.size}, {k})")
+                vals[key] = v
+            ok = np.isfinite(t)
+            for v in vals.values():
+                ok &= np.isfinite(v).all(axis=1)
+            order = np.argsort(t[ok], kind="stable")
+            tt = t[ok][order]
+            keep = np.concatenate(([True], np.diff(tt) > 0)) if tt.size else np.zeros(0, bool)
+            dropped = t.size - int(keep.sum())
+            if dropped:
+                notes.append(f"{name}: dropped {dropped} of {t.size} samples (non-finite or repeated times)")
+            out[name] = Stream(tt[keep], {k: v[ok][order][keep] for k, v in vals.items()}, s.source)
+        for name in STREAMS:
+            if name not in out:
+                out[name] = None
+        return replace(self, notes=tuple(notes), **out)
+
+    def summary(self) -> dict:
+        """Streams, their sample counts and median rates, the duration, and the notes."""
+        return {
+            "path": self.path,
+            "format": self.format,
+            "duration": self.duration,
+            "samples": self.samples,
+            "streams": {k: {"samples": len(s), "rate_hz": round(s.rate_hz, 2), "source": s.source}
+                        for k, s in self.streams().items()},
+            "notes": list(self.notes),
+        }
+
+
+def stream(t, source: str = "", **values) -> Stream:
+    """A :class:`Stream` from arrays (converted to float64)."""
+    return Stream(np.asarray(t, dtype=np.float64).reshape(-1),
+                  {k: np.asarray(v, dtype=np.float64) for k, v in values.items()}, source)
+
+
+__all__ = ["FlightRecord", "Stream", "STREAMS", "stream"]

@@ -1,0 +1,532 @@
+"""Offline replay of a real flight log: the attitude recovery against the log's own attitude,
+and the guard run over the log at its own rates, both calibrated on a nominal stretch first.
+
+Data flow: :class:`~imuguard.logs.FlightRecord` -> (attacks injected, optionally) ->
+nominal stretch (airborne, before any attack) split into a *calibration* part and a
+*held-out* part -> calibrations on the first -> results over the whole record, with false
+alarms counted on the held-out part (docs/logs.md).
+
+1. **Attitude recovery** (needs position and heading; the comparison needs the log's roll
+   and pitch). Roll and pitch from the thrust direction ``a - g + k v_h`` (``a`` from the
+   core's fixed-lag quadratic fit of the positions, ``k`` the rotor-drag coefficient per
+   unit mass on the horizontal velocity) and the heading (:func:`imuguard.attitude_from_thrust`).
+   Calibrated on the calibration part: the fit window (from ``windows``) and ``k`` that
+   match the log's attitude best. The fitted acceleration refers to the window's mean time
+   ``t_ref``; it is compared with the log's attitude at ``t_ref``.
+2. **The guard** (needs the IMU, the attitude, position, heading and motor commands). One
+   guard tick per IMU sample (``dt`` their median spacing); the other streams are held
+   between their samples and flagged fresh on the tick after a new one. Calibrated on the
+   calibration part: the model's parameter groups (online calibration, paper III-B;
+   :func:`imuguard.calibrate`), then the detector's nominal values and thresholds (the
+   procedure of :func:`imuguard.sim.calibrate_detector`, on the log). Then one replay over
+   the whole record, in one Rust call.
+
+Units: SI, seconds from the record's start, NED/FRD, rad (degrees only in the report).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .. import _core
+from ..attacks import AttackSet, parse
+from ..guard import GROUPS, DIAG_COLUMNS, DetectorConfig, GuardConfig
+from ..recovery import RecoveryConfig, accel_from_positions, attitude_from_thrust
+from .record import FlightRecord, Stream
+
+GRAVITY = 9.80665
+STATES = ("warmup", "nominal", "anomaly", "isolated")
+SENSOR_NAMES = (None, "imu", "position", "compass")
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """Settings of a replay. ``nominal``: the nominal stretch (s, from the record's start);
+    None finds the airborne stretch. Its first ``calibration_fraction`` calibrates, the rest
+    is held out for the false-alarm count. ``vehicle``: the preset whose model the online
+    calibration starts from."""
+
+    vehicle: str = "f450"
+    nominal: Optional[Tuple[float, float]] = None
+    calibration_fraction: float = field(default=0.5, metadata={"unit": "-"})
+    #: fit windows (position samples) the attitude calibration chooses from
+    windows: Tuple[int, ...] = (5, 7, 9, 11)
+    #: rotor-drag coefficient per unit mass allowed to the attitude calibration, 1/s
+    drag_range: Tuple[float, float] = field(default=(0.0, 1.5), metadata={"unit": "1/s"})
+    #: a constant wind is fitted only on calibration parts at least this long (on short
+    #: stretches of steady flight drag and wind cannot be told apart), s
+    wind_min_s: float = field(default=60.0, metadata={"unit": "s"})
+    max_span_s: float = field(default=1.5, metadata={"unit": "s"})
+    false_alarms_per_hour: float = field(default=0.01, metadata={"unit": "1/h"})
+    persist: int = field(default=3, metadata={"unit": "ticks"})
+    #: counts of the detector in seconds (converted to ticks at the log's rate)
+    warmup_s: float = field(default=2.0, metadata={"unit": "s"})
+    release_s: float = field(default=0.2, metadata={"unit": "s"})
+    confirm_s: float = field(default=0.05, metadata={"unit": "s"})
+    #: below this mean motor command the vehicle counts as on the ground
+    airborne_command: float = field(default=0.25, metadata={"unit": "-"})
+    #: trimmed from each end of the airborne stretch (take-off and landing transients), s
+    margin_s: float = field(default=3.0, metadata={"unit": "s"})
+
+    def __post_init__(self) -> None:
+        if not 0.05 <= self.calibration_fraction <= 1.0:
+            raise ValueError(f"calibration_fraction must be in [0.05, 1], got {self.calibration_fraction!r}")
+        if self.nominal is not None:
+            a, b = self.nominal
+            if not (math.isfinite(a) and math.isfinite(b) and b > a):
+                raise ValueError(f"nominal must be (t0, t1) with t1 > t0, got {self.nominal!r}")
+        if not self.windows or any(not (3 <= w <= 16) for w in self.windows):
+            raise ValueError(f"windows must be fit windows of 3 to 16 samples, got {self.windows!r}")
+
+
+# ---------------------------------------------------------------------------------------
+# attacks on recorded streams
+
+
+def inject(record: FlightRecord, attacks: Sequence[str], seed: int = 0) -> FlightRecord:
+    """The record with ``attacks`` (spec strings, :mod:`imuguard.attacks`; times in s from
+    the record's start) applied to its gyro, accelerometer, position and heading samples, in
+    time order, by the same code as the simulator's. Raises ``ValueError`` for a bad spec or
+    an attack on a channel the record does not have."""
+    specs = [parse(a) if isinstance(a, str) else a for a in attacks]
+    if not specs:
+        return record
+    aset = AttackSet.single(specs, seed)
+    need = {ch for s in specs for ch in s.channels}
+    have = {"gyro": record.imu, "accel": record.imu, "position": record.position, "heading": record.heading}
+    for s in specs:
+        # An attack needs its first channel (gyro-resonance with accel=0 needs no accelerometer).
+        if have[s.channels[0]] is None:
+            raise ValueError(f"attack {s}: the log has no {s.channels[0]} stream")
+    changes: Dict[str, Stream] = {}
+    if record.imu is not None and need & {"gyro", "accel"}:
+        g = record.imu["gyro"].copy()
+        a = record.imu["accel"].copy()
+        for i, t in enumerate(record.imu.t):
+            g[i] = aset.apply("gyro", t, g[i : i + 1])[0]
+            a[i] = aset.apply("accel", t, a[i : i + 1])[0]
+        changes["imu"] = Stream(record.imu.t, {"gyro": g, "accel": a}, record.imu.source + " (attacked)")
+    if record.position is not None and "position" in need:
+        p = record.position["p"].copy()
+        for i, t in enumerate(record.position.t):
+            p[i] = aset.apply("position", t, p[i : i + 1])[0]
+        changes["position"] = Stream(record.position.t, {"p": p}, record.position.source + " (attacked)")
+    if record.heading is not None and "heading" in need:
+        y = record.heading["yaw"][:, 0].copy()
+        for i, t in enumerate(record.heading.t):
+            y[i] = aset.apply("heading", t, y[i : i + 1])[0]
+        y = (y + np.pi) % (2 * np.pi) - np.pi
+        changes["heading"] = Stream(record.heading.t, {"yaw": y[:, None]}, record.heading.source + " (attacked)")
+    return replace(record, notes=record.notes + (f"attacks injected: {', '.join(str(s) for s in specs)}",),
+                   **changes)
+
+
+# ---------------------------------------------------------------------------------------
+# the nominal stretch
+
+
+def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, float, str]:
+    """The nominal stretch (t0, t1) and how it was chosen: ``cfg.nominal``; else the longest
+    stretch with the mean motor command above ``airborne_command`` (with a position), less
+    ``margin_s`` at each end; else, without motors, the whole record where a position and a
+    heading exist."""
+    if cfg.nominal is not None:
+        return float(cfg.nominal[0]), float(cfg.nominal[1]), "given"
+    if record.motors is not None and len(record.motors) > 10:
+        on = record.motors["u"].mean(axis=1) > cfg.airborne_command
+        t = record.motors.t
+        best, start = (0.0, 0.0), None
+        for i, flag in enumerate(np.append(on, False)):
+            if flag and start is None:
+                start = i
+            elif not flag and start is not None:
+                if t[i - 1] - t[start] > best[1] - best[0]:
+                    best = (t[start], t[i - 1])
+                start = None
+        a, b = best[0] + cfg.margin_s, best[1] - cfg.margin_s
+        if record.position is not None and len(record.position):
+            moved = np.flatnonzero(np.any(record.position["p"] != 0.0, axis=1))
+            if moved.size:
+                a = max(a, float(record.position.t[moved[0]]) + cfg.margin_s)
+        if b > a:
+            return float(a), float(b), (f"airborne: mean motor command above {cfg.airborne_command:g}, "
+                                        f"{cfg.margin_s:g} s trimmed at each end")
+    if record.meta.get("height_reference") == "takeoff" and record.position is not None and len(record.position):
+        # Heights above the take-off point: airborne above 1 m, the longest such stretch.
+        up = -record.position["p"][:, 2] > 1.0
+        t = record.position.t
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], up.astype(np.int8), [0]))))
+        runs = [(t[a], t[b - 1]) for a, b in zip(edges[::2], edges[1::2])]
+        if runs:
+            a, b = max(runs, key=lambda r: r[1] - r[0])
+            if b - a > 2 * cfg.margin_s:
+                return float(a + cfg.margin_s), float(b - cfg.margin_s), (
+                    f"airborne: more than 1 m above take-off, {cfg.margin_s:g} s trimmed at each end")
+    spans = [s.t for s in (record.position, record.heading) if s is not None and len(s)]
+    if not spans:
+        return 0.0, record.duration, "the whole record"
+    return float(max(t[0] for t in spans)), float(min(t[-1] for t in spans)), "the whole record (no motor channel)"
+
+
+def _split(t0: float, t1: float, cfg: ReplayConfig) -> float:
+    return t0 + cfg.calibration_fraction * (t1 - t0)
+
+
+# ---------------------------------------------------------------------------------------
+# attitude recovery
+
+
+def _angdiff(a, b):
+    return (np.asarray(a) - np.asarray(b) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _rms_deg(e: np.ndarray) -> Optional[float]:
+    return float(np.degrees(np.sqrt(np.mean(e**2)))) if e.size else None
+
+
+def attitude_recovery(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float]) -> dict:
+    """Roll and pitch from position + heading against the log's own attitude (module
+    docstring); calibrated on the first part of ``stretch``. Returns the report's
+    ``attitude_recovery`` block plus the time series under ``"series"``."""
+    from ..recovery import euler_to_thrust
+
+    P, H, A = record.position, record.heading, record.attitude
+    if P is None or H is None or len(P) < 3 or len(H) < 2:
+        missing = [n for n, s in (("position", P), ("heading", H)) if s is None or len(s) < 3]
+        return {"skipped": f"needs position and heading samples; the log has no {' or '.join(missing)}"}
+    t0, t1 = stretch
+    split = _split(t0, t1, cfg)
+    yaw_unwrapped = np.unwrap(H["yaw"][:, 0])
+    has_ref = A is not None and len(A) >= 2
+    wind_ok = (split - t0) >= cfg.wind_min_s
+
+    def fit(w):
+        f = accel_from_positions(P.t, P["p"], RecoveryConfig(window=w, max_span_s=cfg.max_span_s))
+        tr = np.where(f["valid"], f["t_ref"], P.t)
+        yaw = np.interp(tr, H.t, yaw_unwrapped)
+        return f, tr, yaw
+
+    def recover(f, yaw, k, c):
+        vh = f["vel"].copy()
+        vh[:, 2] = 0.0
+        thrust = f["accel"] - np.array([0.0, 0.0, GRAVITY]) + k * vh - np.array([c[0], c[1], 0.0])
+        r, p, ok = attitude_from_thrust(np.where(np.isfinite(thrust), thrust, 0.0), yaw)
+        return np.stack([r, p], 1), ok & f["valid"]
+
+    def reference(tr, yaw):
+        return np.stack([np.interp(tr, A.t, A["euler"][:, j]) for j in (0, 1)], 1)
+
+    def solve(f, tr, yaw, ref, sel):
+        """Least squares for the drag k and the wind term c (horizontal specific force) from
+        the log's thrust direction: a_h + k v_h - c = T b_h, T from the vertical balance."""
+        b = euler_to_thrust(ref[:, 0], ref[:, 1], yaw)
+        a, v = f["accel"], f["vel"]
+        thrust = (GRAVITY - a[:, 2]) / np.maximum(-b[:, 2], 0.3)
+        y = (thrust[:, None] * b[:, :2] - a[:, :2])[sel].reshape(-1)
+        cols = [np.stack([v[sel, 0], v[sel, 1]], 1).reshape(-1)]
+        if wind_ok:
+            m = int(sel.sum())
+            cols += [np.tile([-1.0, 0.0], m), np.tile([0.0, -1.0], m)]
+        X = np.stack(cols, 1)
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+        lo, hi = cfg.drag_range
+        k = float(np.clip(coef[0], lo, hi))
+        c = (float(coef[1]), float(coef[2])) if wind_ok else (0.0, 0.0)
+        return k, c
+
+    if not has_ref:
+        w, k, c = 7, 0.0, (0.0, 0.0)
+        note = "no reference attitude in the log: window 7, no drag or wind term, errors not computed"
+    else:
+        best = None
+        for w in cfg.windows:
+            f, tr, yaw = fit(w)
+            ref = reference(tr, yaw)
+            cal = f["valid"] & (tr >= t0) & (tr < split)
+            if cal.sum() < 10:
+                continue
+            k, c = solve(f, tr, yaw, ref, cal)
+            x, ok = recover(f, yaw, k, c)
+            s = ok & cal
+            if s.sum() < 10:
+                continue
+            m = float(np.mean(_angdiff(x[s], ref[s]) ** 2))
+            if best is None or m < best[0]:
+                best = (m, w, k, c)
+        if best is None:
+            return {"skipped": "too few valid samples in the calibration part of the nominal stretch"}
+        _, w, k, c = best
+        note = (f"window, drag{' and wind' if wind_ok else ''} fitted on {t0:.1f}-{split:.1f} s to the log's "
+                f"attitude{'' if wind_ok else f' (no wind term: the calibration part is under {cfg.wind_min_s:g} s)'}; "
+                f"errors over {t0:.1f}-{t1:.1f} s, held out {split:.1f}-{t1:.1f} s")
+    f, tr, yaw = fit(w)
+    x, ok = recover(f, yaw, k, c)
+    span = (tr >= t0) & (tr <= t1)
+    inside = ok & span
+    out = {
+        "valid_fraction": float(ok[span].mean()) if span.any() else 0.0,
+        "calibration": {"from": t0, "to": split, "window": int(w), "drag_per_s": round(k, 4),
+                        "wind_specific_force": [round(c[0], 4), round(c[1], 4)] if wind_ok else None},
+        "stretch": [t0, t1],
+        "note": note,
+        "roll_rms_deg": None,
+        "pitch_rms_deg": None,
+        "held_out": None,
+    }
+    series = {"t": tr[ok], "roll": x[ok, 0], "pitch": x[ok, 1]}
+    if has_ref:
+        ref = reference(tr, yaw)
+        e = _angdiff(x, ref)
+        out["roll_rms_deg"] = _rms_deg(e[inside, 0])
+        out["pitch_rms_deg"] = _rms_deg(e[inside, 1])
+        held = ok & (tr >= split) & (tr <= t1)
+        if held.sum() >= 10:
+            out["held_out"] = {"from": split, "to": t1, "roll_rms_deg": _rms_deg(e[held, 0]),
+                               "pitch_rms_deg": _rms_deg(e[held, 1]), "samples": int(held.sum())}
+        series.update(ref_roll=ref[ok, 0], ref_pitch=ref[ok, 1])
+    out["series"] = series
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# the guard over the log
+
+
+def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np.ndarray:
+    """Guard frames (T, ``_core.FRAME_COLUMNS``) on the IMU's sample times in [t_start,
+    t_end]: each stream's latest sample held, fresh on the first tick at or after a new one;
+    the motor command of the previous tick. Needs imu, attitude, position, heading, motors."""
+    imu = record.imu.between(t_start, t_end + 1e-9)
+    t = imu.t
+    n = t.size
+    fr = np.zeros((n, _core.FRAME_COLUMNS))
+    fr[:, 0] = t
+    fr[:, 1:4] = imu["gyro"]
+    fr[:, 4:7] = imu["accel"]
+    bits = np.full(n, 1 | 2, dtype=np.int64)
+
+    def held(s: Stream, key: str):
+        idx = np.searchsorted(s.t, t, side="right") - 1
+        ok = idx >= 0
+        idx = np.maximum(idx, 0)
+        vals = s[key][idx]
+        new = ok & np.concatenate(([True], idx[1:] != idx[:-1]))
+        new[~ok] = False
+        return vals, s.t[idx], new, ok
+
+    att, _, new, ok = held(record.attitude, "euler")
+    fr[:, 7:10] = att
+    bits[new] |= 4
+    hd, _, new, _ = held(record.heading, "yaw")
+    fr[:, 10] = hd[:, 0]
+    bits[new] |= 8
+    pos, pt, new, _ = held(record.position, "p")
+    fr[:, 11:14] = pos
+    fr[:, 14] = pt
+    bits[new] |= 16
+    u, _, _, _ = held(record.motors, "u")
+    fr[1:, 15:19] = u[:-1]
+    fr[0, 15:19] = u[0]
+    fr[:, 19] = bits
+    return fr
+
+
+def _guard(params, dt: float, detector: DetectorConfig, fdi: bool):
+    g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False)
+    svsf = replace(g.svsf, dt=dt)
+    return _core.Guard([params], svsf, detector, g.recovery_mode, list(g.gains), list(g.yaw_gains), g.window,
+                       g.max_span_s, g.min_specific_force, fdi, True, 1.0 / dt, False)
+
+
+def _online_calibration(params, frames: np.ndarray, dt: float):
+    """The model's parameter groups refined on ``frames`` (imuguard.calibrate)."""
+    from ..estimator import MASK, SvsfConfig, calibrate
+
+    n = frames.shape[0]
+    z = np.zeros((n, 12))
+    z[:, 0:3] = frames[:, 11:14]
+    z[:, 6:9] = frames[:, 7:10]
+    z[:, 9:12] = frames[:, 1:4]
+    bits = frames[:, 19].astype(np.int64)
+    fresh = np.full(n, MASK["rates"], dtype=np.int64)
+    fresh[(bits & 16) != 0] |= MASK["position"]
+    fresh[(bits & 4) != 0] |= MASK["roll_pitch"] | MASK["yaw"]
+    u = frames[:, 15:19]
+    return calibrate(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
+
+
+def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, fa_per_hour: float,
+                          warmup: int, release: int, confirm: int) -> Tuple[DetectorConfig, dict]:
+    """Nominal values and thresholds from a monitoring replay over ``frames`` (the
+    procedure of imuguard.sim.calibrate_detector, on the log)."""
+    from ..sim.calibration import _tail_threshold
+
+    base = DetectorConfig(persist=persist, warmup=warmup, release=release, confirm=confirm)
+    diag, _ = _guard(params, dt, base, fdi=False).run(frames)
+    r = diag[warmup:, 5:10]
+    if r.shape[0] < max(10, persist):
+        raise ValueError("the calibration part of the nominal stretch is too short for the detector")
+    seen = r.sum(axis=0) > 0
+    nominal = np.where(seen, r.mean(axis=0), 1.0)
+    nominal = np.where(nominal > 0, nominal, 1.0)
+    ratio = r / nominal
+    held = np.lib.stride_tricks.sliding_window_view(ratio, persist, axis=0).min(axis=-1)
+    per_s = max(1, int(round(1.0 / dt)))
+    m = held.shape[0] // per_s
+    maxima = held[: m * per_s].reshape(m, per_s, -1).max(axis=1) if m else held.max(axis=0, keepdims=True)
+    rate = fa_per_hour / 3600.0 / len(GROUPS)
+    thr, ev = [], {}
+    for k, name in enumerate(GROUPS):
+        if not seen[k]:
+            thr.append(1e30)
+            ev[name] = {"unused": True}
+            continue
+        x, e = _tail_threshold(maxima[:, k], rate)
+        thr.append(max(x, 1.0 + 1e-6))
+        ev[name] = e
+    d = DetectorConfig(nominal=tuple(float(v) for v in nominal), threshold=tuple(float(v) for v in thr),
+                       persist=persist, warmup=warmup, release=release, confirm=confirm)
+    return d, {"seconds": float(m), "evidence": ev}
+
+
+def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
+    """Each run of ticks with anomaly bits set: its start, end, the groups involved and the
+    largest ratio over threshold is not known here (ratios are raw), so the groups only."""
+    a = diag[:, 2].astype(np.int64)
+    out = []
+    k = 0
+    n = a.size
+    while k < n:
+        if a[k] == 0:
+            k += 1
+            continue
+        j = k
+        bits = 0
+        while j < n and a[j] != 0:
+            bits |= int(a[j])
+            j += 1
+        iso = int(diag[j - 1, 1])
+        out.append({"t": float(t[k]), "until": float(t[j - 1]),
+                    "groups": [g for b, g in enumerate(GROUPS) if bits & (1 << b)],
+                    "isolated": SENSOR_NAMES[iso] if 0 <= iso < len(SENSOR_NAMES) else None})
+        k = j
+    return out
+
+
+def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float]) -> dict:
+    """The guard over the whole record, calibrated on the first part of ``stretch``
+    (module docstring). Returns the report's ``guard`` block plus ``"series"``."""
+    from ..vehicles import load_preset
+
+    need = {"imu": record.imu, "attitude": record.attitude, "position": record.position,
+            "heading": record.heading, "motors": record.motors}
+    missing = [k for k, s in need.items() if s is None or len(s) < 2]
+    if missing:
+        return {"skipped": f"the detector needs the {', '.join(missing)} stream{'s' if len(missing) > 1 else ''}, "
+                           "which the log does not have"}
+    dt = float(np.median(np.diff(record.imu.t)))
+    t_start = max(s.t[0] for s in need.values())
+    t_end = record.imu.t[-1]
+    frames = frames_from_record(record, t_start, t_end)
+    if frames.shape[0] < 100:
+        return {"skipped": "fewer than 100 IMU samples with every stream present"}
+    t = frames[:, 0]
+    t0, t1 = stretch
+    split = _split(t0, t1, cfg)
+    cal = (t >= t0) & (t < split)
+    if cal.sum() < 200:
+        return {"skipped": f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) has "
+                           f"{int(cal.sum())} IMU samples; at least 200 are needed"}
+    ticks = lambda s: max(1, int(round(s / dt)))  # noqa: E731
+    warm, rel, conf = ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s)
+    preset = load_preset(cfg.vehicle)
+    base = preset.model_params()
+    calib = _online_calibration(base, frames[cal], dt)
+    params = calib.params
+    detector, evidence = _detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
+                                               warm, rel, conf)
+    # Replay from the start of the calibration part (the estimator converges over its warm-up
+    # there) to the end of the record.
+    run_sel = t >= t0
+    g = _guard(params, dt, detector, fdi=True)
+    diag, fb = g.run(frames[run_sel])
+    tr = t[run_sel]
+    onsets = _onsets(diag, tr)
+    held_out = [o for o in onsets if split <= o["t"] < t1]
+    in_cal = [o for o in onsets if t0 <= o["t"] < split]
+    iso = g.isolated()[0]
+    ratio_over = diag[:, 5:10] / np.asarray(detector.threshold)
+    return {
+        "rate_hz": round(1.0 / dt, 2),
+        "ticks": int(run_sel.sum()),
+        "from": float(tr[0]),
+        "to": float(tr[-1]),
+        "vehicle_model": cfg.vehicle,
+        "online_calibration": {"refined": list(calib.refined), "relative": [round(x, 4) for x in calib.relative]},
+        "detector": {"nominal": list(detector.nominal), "threshold": list(detector.threshold),
+                     "calibration_seconds": evidence["seconds"], "persist": cfg.persist,
+                     "false_alarms_per_hour_target": cfg.false_alarms_per_hour},
+        "detections": onsets,
+        "false_alarms_held_out": len(held_out),
+        "held_out": [split, t1],
+        "detections_in_calibration": len(in_cal),
+        "isolated": iso,
+        "isolation_time": g.isolation_time()[0],
+        "series": {"t": tr, "ratio_over_threshold": ratio_over, "state": diag[:, 0], "source": diag[:, 13]},
+    }
+
+
+# ---------------------------------------------------------------------------------------
+# the whole replay
+
+
+def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Sequence[str] = ()) -> dict:
+    """Replay ``record`` (module docstring): returns the JSON report (without time series)
+    and, under ``"_series"``, the arrays for the plot."""
+    stretch_t0, stretch_t1, how = nominal_stretch(record, cfg)
+    starts = [parse(a).start for a in attacks]
+    if starts and min(starts) < _split(stretch_t0, stretch_t1, cfg):
+        raise ValueError(f"the attack starts at {min(starts):g} s, inside the calibration part of the nominal "
+                         f"stretch ({stretch_t0:.1f}-{_split(stretch_t0, stretch_t1, cfg):.1f} s): start it later")
+    if starts:
+        stretch_t1 = min(stretch_t1, min(starts))  # nothing after the onset is nominal
+    rec = inject(record, attacks) if attacks else record
+    att = attitude_recovery(rec, cfg, (stretch_t0, stretch_t1))
+    grd = guard_replay(rec, cfg, (stretch_t0, stretch_t1))
+    series = {"attitude": att.pop("series", None), "guard": grd.pop("series", None)}
+    skipped = {k: v["skipped"] for k, v in (("attitude_recovery", att), ("guard", grd)) if "skipped" in v}
+    report = {
+        "log": record.path,
+        "format": record.format,
+        "samples": record.samples,
+        "duration": round(record.duration, 3),
+        "streams": record.summary()["streams"],
+        "nominal_stretch": {"from": stretch_t0, "to": stretch_t1, "chosen": how,
+                            "calibration_until": _split(stretch_t0, stretch_t1, cfg)},
+        "detections": grd.get("detections", []),
+        "isolated": grd.get("isolated"),
+        "attitude_recovery": att if "skipped" not in att else None,
+        "guard": {k: v for k, v in grd.items() if k != "detections"} if "skipped" not in grd else None,
+        "skipped": skipped,
+        "notes": list(rec.notes),
+        "events": [{"t": t, "text": s} for t, s in record.events],
+    }
+    if attacks:
+        onset = min(starts)
+        after = [d for d in report["detections"] if d["t"] >= onset]
+        first = after[0] if after else None
+        report["attack"] = {"specs": list(attacks), "start": onset,
+                            "detected_at": None if first is None else first["t"],
+                            "delay_s": None if first is None else first["t"] - onset,
+                            "groups": None if first is None else first["groups"],
+                            "isolated": grd.get("isolated")}
+    report["_series"] = series
+    return report
+
+
+__all__ = ["ReplayConfig", "replay", "inject", "nominal_stretch", "attitude_recovery", "guard_replay",
+           "frames_from_record"]
