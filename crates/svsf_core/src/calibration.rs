@@ -140,11 +140,33 @@ impl Calibration {
         if bits & refined::PITCH != 0 {
             p.jy = p.thrust_coeff / ((1.0 + rel[5]) * p0.thrust_coeff / p0.jy);
         }
+        // Roll and pitch inertias that break the triangle inequality (a poorly excited or
+        // poorly modelled vehicle) are not taken: the nominal ones stay.
+        if p.validate().is_err() {
+            p.jx = p0.jx;
+            p.jy = p0.jy;
+            bits &= !(refined::ROLL | refined::PITCH);
+            rel[4] = 0.0;
+            rel[5] = 0.0;
+            j_ok = [false; 3];
+            rel[1] = 0.0;
+            rel[2] = 0.0;
+            rel[3] = 0.0;
+        }
         if j_ok[0] && j_ok[1] {
             let j1 = (p0.jy - p0.jz) / p0.jx + rel[1];
             let j2 = (p0.jx - p0.jz) / p0.jy + rel[2];
-            p.jz = 0.5 * ((p.jy - j1 * p.jx) + (p.jx - j2 * p.jy));
-            bits |= refined::JZ;
+            let mut q = p;
+            q.jz = 0.5 * ((p.jy - j1 * p.jx) + (p.jx - j2 * p.jy));
+            // The gyroscopic regressors are weak in gentle flight: a jz that breaks the
+            // inertia's triangle inequality is not taken (the nominal jz stays).
+            if q.validate().is_ok() {
+                p = q;
+                bits |= refined::JZ;
+            } else {
+                rel[1] = 0.0;
+                rel[2] = 0.0;
+            }
         }
         if bits & refined::YAW != 0 {
             p.drag_torque_coeff = (1.0 + rel[6]) * p0.drag_torque_coeff / p0.jz * p.jz;

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .record import STREAMS, FlightRecord, Stream, stream
+from .record import STREAMS, FlightRecord, Stream, from_simulation, stream
 
 FORMATS = ("ulog", "dataflash", "csv")
 
@@ -46,4 +46,4 @@ def read_log(path, format: str | None = None) -> FlightRecord:
     return read_csv(p)
 
 
-__all__ = ["FlightRecord", "Stream", "STREAMS", "stream", "read_log", "FORMATS"]
+__all__ = ["FlightRecord", "Stream", "STREAMS", "stream", "read_log", "FORMATS", "from_simulation"]

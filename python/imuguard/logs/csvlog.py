@@ -97,8 +97,11 @@ def read_csv(path) -> FlightRecord:
     rec = {"position": stream(t, "columns px, py, pz", p=np.stack([cols["px"], cols["py"], cols["pz"]], 1)),
            "heading": stream(t, "column yaw", yaw=cols["yaw"])}
     if "roll" in cols:
-        rec["attitude"] = stream(t, "columns roll, pitch, yaw",
-                                 euler=np.stack([cols["roll"], cols["pitch"], cols["yaw"]], 1))
+        # The attitude's yaw is the heading (the yaw column), held to the attitude's rows.
+        hy = np.isfinite(t) & np.isfinite(cols["yaw"])
+        yaw = (np.interp(t, t[hy], np.unwrap(cols["yaw"][hy])) if hy.any() else np.full(t.size, np.nan))
+        rec["attitude"] = stream(t, "columns roll, pitch (yaw from the heading)",
+                                 euler=np.stack([cols["roll"], cols["pitch"], _wrap(yaw)], 1))
     else:
         notes.append("no roll, pitch columns: no reference attitude to compare the recovery with")
     if "gx" in cols:

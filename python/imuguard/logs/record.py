@@ -149,10 +149,42 @@ class FlightRecord:
         }
 
 
+def from_simulation(result, i: int = 0) -> FlightRecord:
+    """The flight record of vehicle ``i`` of an :func:`imuguard.sim.simulate` result run with
+    ``record_every=1``: the sensor readings as the flight software saw them (attacked, if
+    attacked), each stream at its own sample times, the onboard fused attitude as the
+    log's own attitude, and the motor commands. For tests and for comparing a simulated
+    flight with a real log through the same replay."""
+    log, t = result.log, result.t
+    if result.config.record_every != 1:
+        raise ValueError("from_simulation needs a simulation recorded every tick (record_every=1)")
+    hf, pf = log["heading_fresh"][:, i], log["position_fresh"][:, i]
+    # A position fix reaches the flight software `delay_s` after it was measured: its time is
+    # the measurement's, as a flight log's estimate time would be.
+    vehicle = result.config.vehicle
+    if isinstance(vehicle, str):
+        from ..vehicles import load_preset
+
+        vehicle = load_preset(vehicle)
+    delay = float(vehicle.sensors["position"]["delay_s"])
+    fused = log["fused"][:, i]
+    att_rate = 400.0
+    fresh_att = np.concatenate(([True], np.floor(t[1:] * att_rate + 1e-9) != np.floor(t[:-1] * att_rate + 1e-9)))
+    return FlightRecord(
+        path=f"simulation:{result.config.scenario}:{i}", format="simulation",
+        imu=stream(t, "simulated IMU", gyro=log["gyro"][:, i], accel=log["accel"][:, i]),
+        attitude=stream(t[fresh_att], "onboard fusion", euler=fused[fresh_att]),
+        position=stream(t[pf] - delay, "simulated motion capture (measurement times)", p=log["position"][pf, i]),
+        heading=stream(t[hf], "simulated compass", yaw=log["heading"][hf, i]),
+        motors=stream(t, "motor commands", u=log["u"][:, i]),
+        notes=("a simulated flight",),
+    ).validated()
+
+
 def stream(t, source: str = "", **values) -> Stream:
     """A :class:`Stream` from arrays (converted to float64)."""
     return Stream(np.asarray(t, dtype=np.float64).reshape(-1),
                   {k: np.asarray(v, dtype=np.float64) for k, v in values.items()}, source)
 
 
-__all__ = ["FlightRecord", "Stream", "STREAMS", "stream"]
+__all__ = ["FlightRecord", "Stream", "STREAMS", "stream", "from_simulation"]

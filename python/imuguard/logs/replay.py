@@ -67,10 +67,15 @@ class ReplayConfig:
     warmup_s: float = field(default=2.0, metadata={"unit": "s"})
     release_s: float = field(default=0.2, metadata={"unit": "s"})
     confirm_s: float = field(default=0.05, metadata={"unit": "s"})
-    #: below this mean motor command the vehicle counts as on the ground
+    #: below this mean motor command (averaged over 1 s) the vehicle counts as on the ground
     airborne_command: float = field(default=0.25, metadata={"unit": "-"})
+    #: beyond this tilt of the log's own attitude the flight is no longer nominal (from the
+    #: first such sample after take-off on)
+    max_tilt_deg: float = field(default=45.0, metadata={"unit": "deg"})
     #: trimmed from each end of the airborne stretch (take-off and landing transients), s
     margin_s: float = field(default=3.0, metadata={"unit": "s"})
+    #: the detector is calibrated only on at least this much nominal flight after its warm-up, s
+    min_calibration_s: float = field(default=20.0, metadata={"unit": "s"})
 
     def __post_init__(self) -> None:
         if not 0.05 <= self.calibration_fraction <= 1.0:
@@ -137,8 +142,21 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
     if cfg.nominal is not None:
         return float(cfg.nominal[0]), float(cfg.nominal[1]), "given"
     if record.motors is not None and len(record.motors) > 10:
-        on = record.motors["u"].mean(axis=1) > cfg.airborne_command
         t = record.motors.t
+        # The mean command over 1 s (a brief dip is not a landing), and controlled flight:
+        # the log's own tilt under max_tilt (a vehicle out of control is not nominal).
+        mean_u = record.motors["u"].mean(axis=1)
+        width = max(1, int(round(1.0 / max(np.median(np.diff(t)), 1e-6))))
+        smooth = np.convolve(mean_u, np.ones(width) / width, mode="same")
+        on = smooth > cfg.airborne_command
+        if record.attitude is not None and len(record.attitude) > 1:
+            e = record.attitude["euler"]
+            tilt = np.arccos(np.clip(np.cos(e[:, 0]) * np.cos(e[:, 1]), -1.0, 1.0))
+            bad = record.attitude.t[tilt > math.radians(cfg.max_tilt_deg)]
+            if on.any():
+                later = bad[bad > t[np.argmax(on)]]
+                if later.size:
+                    on &= t < later[0]
         best, start = (0.0, 0.0), None
         for i, flag in enumerate(np.append(on, False)):
             if flag and start is None:
@@ -155,6 +173,9 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
         if b > a:
             return float(a), float(b), (f"airborne: mean motor command above {cfg.airborne_command:g}, "
                                         f"{cfg.margin_s:g} s trimmed at each end")
+        how = f"the whole record (the motor commands never stay above {cfg.airborne_command:g} for long)"
+    else:
+        how = "the whole record (no motor channel)"
     if record.meta.get("height_reference") == "takeoff" and record.position is not None and len(record.position):
         # Heights above the take-off point: airborne above 1 m, the longest such stretch.
         up = -record.position["p"][:, 2] > 1.0
@@ -169,7 +190,7 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
     spans = [s.t for s in (record.position, record.heading) if s is not None and len(s)]
     if not spans:
         return 0.0, record.duration, "the whole record"
-    return float(max(t[0] for t in spans)), float(min(t[-1] for t in spans)), "the whole record (no motor channel)"
+    return float(max(t[0] for t in spans)), float(min(t[-1] for t in spans)), how
 
 
 def _split(t0: float, t1: float, cfg: ReplayConfig) -> float:
@@ -198,6 +219,9 @@ def attitude_recovery(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[fl
     if P is None or H is None or len(P) < 3 or len(H) < 2:
         missing = [n for n, s in (("position", P), ("heading", H)) if s is None or len(s) < 3]
         return {"skipped": f"needs position and heading samples; the log has no {' or '.join(missing)}"}
+    if float(np.ptp(P["p"][:, 0])) < 1e-6 and float(np.ptp(P["p"][:, 1])) < 1e-6:
+        return {"skipped": "the log's horizontal position never changes (not aided in this log): "
+                           "there is no acceleration to rebuild the attitude from"}
     t0, t1 = stretch
     split = _split(t0, t1, cfg)
     yaw_unwrapped = np.unwrap(H["yaw"][:, 0])
@@ -335,8 +359,8 @@ def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np
     return fr
 
 
-def _guard(params, dt: float, detector: DetectorConfig, fdi: bool):
-    g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False)
+def _guard(params, dt: float, detector: DetectorConfig, fdi: bool, window: int = 7, max_span_s: float = 0.5):
+    g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False, window=window, max_span_s=max_span_s)
     svsf = replace(g.svsf, dt=dt)
     return _core.Guard([params], svsf, detector, g.recovery_mode, list(g.gains), list(g.yaw_gains), g.window,
                        g.max_span_s, g.min_specific_force, fdi, True, 1.0 / dt, False)
@@ -360,13 +384,14 @@ def _online_calibration(params, frames: np.ndarray, dt: float):
 
 
 def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, fa_per_hour: float,
-                          warmup: int, release: int, confirm: int) -> Tuple[DetectorConfig, dict]:
+                          warmup: int, release: int, confirm: int, fit: Tuple[int, float]
+                          ) -> Tuple[DetectorConfig, dict]:
     """Nominal values and thresholds from a monitoring replay over ``frames`` (the
     procedure of imuguard.sim.calibrate_detector, on the log)."""
     from ..sim.calibration import _tail_threshold
 
     base = DetectorConfig(persist=persist, warmup=warmup, release=release, confirm=confirm)
-    diag, _ = _guard(params, dt, base, fdi=False).run(frames)
+    diag, _ = _guard(params, dt, base, False, *fit).run(frames)
     r = diag[warmup:, 5:10]
     if r.shape[0] < max(10, persist):
         raise ValueError("the calibration part of the nominal stretch is too short for the detector")
@@ -417,9 +442,11 @@ def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
     return out
 
 
-def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float]) -> dict:
+def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float],
+                 window: int = 7, flying: bool = True) -> dict:
     """The guard over the whole record, calibrated on the first part of ``stretch``
-    (module docstring). Returns the report's ``guard`` block plus ``"series"``."""
+    (module docstring); its recovery and cross-check fit ``window`` position samples (the
+    attitude calibration's choice). Returns the report's ``guard`` block plus ``"series"``."""
     from ..vehicles import load_preset
 
     need = {"imu": record.imu, "attitude": record.attitude, "position": record.position,
@@ -428,6 +455,9 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     if missing:
         return {"skipped": f"the detector needs the {', '.join(missing)} stream{'s' if len(missing) > 1 else ''}, "
                            "which the log does not have"}
+    if not flying:
+        return {"skipped": "no airborne stretch in the motor commands (mean command above "
+                           f"{cfg.airborne_command:g} for a while): the model-based detector needs flight"}
     dt = float(np.median(np.diff(record.imu.t)))
     t_start = max(s.t[0] for s in need.values())
     t_end = record.imu.t[-1]
@@ -438,21 +468,31 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     t0, t1 = stretch
     split = _split(t0, t1, cfg)
     cal = (t >= t0) & (t < split)
-    if cal.sum() < 200:
-        return {"skipped": f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) has "
-                           f"{int(cal.sum())} IMU samples; at least 200 are needed"}
+    have = float(cal.sum()) * dt - cfg.warmup_s
+    if have < cfg.min_calibration_s:
+        return {"skipped": f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) gives "
+                           f"{max(have, 0.0):.1f} s after the {cfg.warmup_s:g} s warm-up; the detector needs at "
+                           f"least {cfg.min_calibration_s:g} s of nominal flight to calibrate its thresholds"}
     ticks = lambda s: max(1, int(round(s / dt)))  # noqa: E731
     warm, rel, conf = ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s)
     preset = load_preset(cfg.vehicle)
     base = preset.model_params()
-    calib = _online_calibration(base, frames[cal], dt)
-    params = calib.params
+    try:
+        calib = _online_calibration(base, frames[cal], dt)
+        params, refined, relative, calib_note = calib.params, list(calib.refined), list(calib.relative), None
+    except ValueError as exc:
+        # The regressions gave a physically impossible model (e.g. an inertia that breaks the
+        # triangle inequality): keep the preset's model and say so.
+        params, refined, relative = base, [], []
+        calib_note = f"online calibration rejected ({exc}); the {cfg.vehicle} model is used as is"
+    # The position fit spans window - 1 position periods; allow half as much again for jitter.
+    fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
     detector, evidence = _detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
-                                               warm, rel, conf)
+                                               warm, rel, conf, fit)
     # Replay from the start of the calibration part (the estimator converges over its warm-up
     # there) to the end of the record.
     run_sel = t >= t0
-    g = _guard(params, dt, detector, fdi=True)
+    g = _guard(params, dt, detector, True, *fit)
     diag, fb = g.run(frames[run_sel])
     tr = t[run_sel]
     onsets = _onsets(diag, tr)
@@ -466,7 +506,9 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         "from": float(tr[0]),
         "to": float(tr[-1]),
         "vehicle_model": cfg.vehicle,
-        "online_calibration": {"refined": list(calib.refined), "relative": [round(x, 4) for x in calib.relative]},
+        "recovery_fit": {"window": fit[0], "max_span_s": round(fit[1], 4)},
+        "online_calibration": {"refined": refined, "relative": [round(x, 4) for x in relative],
+                               "note": calib_note},
         "detector": {"nominal": list(detector.nominal), "threshold": list(detector.threshold),
                      "calibration_seconds": evidence["seconds"], "persist": cfg.persist,
                      "false_alarms_per_hour_target": cfg.false_alarms_per_hour},
@@ -492,11 +534,14 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
     if starts and min(starts) < _split(stretch_t0, stretch_t1, cfg):
         raise ValueError(f"the attack starts at {min(starts):g} s, inside the calibration part of the nominal "
                          f"stretch ({stretch_t0:.1f}-{_split(stretch_t0, stretch_t1, cfg):.1f} s): start it later")
+    clean_end = stretch_t1
     if starts:
         stretch_t1 = min(stretch_t1, min(starts))  # nothing after the onset is nominal
     rec = inject(record, attacks) if attacks else record
     att = attitude_recovery(rec, cfg, (stretch_t0, stretch_t1))
-    grd = guard_replay(rec, cfg, (stretch_t0, stretch_t1))
+    window = (att.get("calibration") or {}).get("window", 7)
+    flying = how == "given" or how.startswith("airborne")
+    grd = guard_replay(rec, cfg, (stretch_t0, stretch_t1), window, flying)
     series = {"attitude": att.pop("series", None), "guard": grd.pop("series", None)}
     skipped = {k: v["skipped"] for k, v in (("attitude_recovery", att), ("guard", grd)) if "skipped" in v}
     report = {
@@ -517,9 +562,11 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
     }
     if attacks:
         onset = min(starts)
-        after = [d for d in report["detections"] if d["t"] >= onset]
+        # Detections from the onset to the end of the clean nominal stretch: later ones may be
+        # the log's own events (a crash), not the attack's.
+        after = [d for d in report["detections"] if onset <= d["t"] < max(clean_end, onset)]
         first = after[0] if after else None
-        report["attack"] = {"specs": list(attacks), "start": onset,
+        report["attack"] = {"specs": list(attacks), "start": onset, "window_end": max(clean_end, onset),
                             "detected_at": None if first is None else first["t"],
                             "delay_s": None if first is None else first["t"] - onset,
                             "groups": None if first is None else first["groups"],

@@ -1,0 +1,297 @@
+"""ArduPilot DataFlash logs (``.bin``, read with pymavlink) into a :class:`FlightRecord`.
+
+What comes from where:
+
+- ``imu``: ``IMU`` (the first IMU; in logs whose IMU messages carry an instance ``I``, the
+  ``I == 0`` ones) ``GyrX/Y/Z`` rad/s and ``AccX/Y/Z`` m/s^2 (already FRD specific force);
+- ``attitude``: ``ATT`` ``Roll, Pitch, Yaw`` in degrees, to rad and wrapped to (-pi, pi];
+- ``position``: the EKF's local position ``PN, PE, PD`` (m NED) from ``EKF1``, ``NKF1`` or
+  ``XKF1`` (core ``C == 0`` where the field exists); without any, ``GPS`` fixes
+  (``Status >= 3``) put in a local NED frame at the first fix (flat earth);
+- ``heading``: the ``ATT`` yaw (the EKF's, magnetometer-aided);
+- ``motors``: ``RCOU`` channels 1..4 PWM mapped to 0..1 with ``MOT_PWM_MIN/MAX`` (when > 0),
+  else ``RC3_MIN/MAX``, else 1000/2000 us. ArduPilot's quad-X numbering (1 front right,
+  2 back left, 3 front left, 4 back right) is the record's order.
+
+Times come from ``TimeUS`` (us) or ``TimeMS`` (ms) since boot (for ``GPS``, whose ``TimeMS``
+is the GPS time of week in old logs, from ``T`` ms or ``TimeUS``), as seconds from the first
+IMU sample (or ATT without IMU); ``t0_log`` is that time since boot. Messages without a time
+(``MSG``, ``EV``, ``ERR``) take the time of the last timed message before them. Events:
+``MODE`` changes, ``ERR``, ``EV`` ids and ``MSG`` texts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+from pymavlink import mavutil
+
+from .record import FlightRecord, Stream, stream
+
+HEADING_NOTE = ("heading: the yaw of ATT (the EKF's, magnetometer-aided); "
+                "the raw magnetometer is not used")
+#: the message types the reader asks pymavlink for
+TYPES = ("IMU", "ATT", "EKF1", "NKF1", "XKF1", "GPS", "RCOU", "PARM", "MODE", "ERR", "EV", "MSG")
+#: EKF local-position messages, in the order of preference when the log says nothing
+EKF_TYPES = ("EKF1", "NKF1", "XKF1")
+#: WGS-84 equatorial radius (m), for the local flat-earth frame around the first GPS fix
+EARTH_RADIUS = 6378137.0
+DEFAULT_PWM = (1000.0, 2000.0)
+#: a binary DataFlash message starts with these two bytes; a text log with "FMT"
+_HEAD = b"\xa3\x95"
+
+
+def _not_dataflash(path: Path, why: str = "") -> ValueError:
+    return ValueError(f"{path} has no IMU or ATT messages: not an ArduPilot DataFlash log"
+                      + (f" ({why})" if why else ""))
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    """Angles (rad) wrapped to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def _time(msg, mtype: str) -> Optional[float]:
+    """The message's time since boot (s), or None when it has none."""
+    if mtype == "GPS":
+        t_ms = getattr(msg, "T", None)
+        if t_ms is not None:
+            return float(t_ms) * 1e-3
+        t_us = getattr(msg, "TimeUS", None)
+        return float(t_us) * 1e-6 if t_us is not None else None
+    t_us = getattr(msg, "TimeUS", None)
+    if t_us is not None:
+        return float(t_us) * 1e-6
+    t_ms = getattr(msg, "TimeMS", None)
+    return float(t_ms) * 1e-3 if t_ms is not None else None
+
+
+def _fields(msg, names) -> Optional[List[float]]:
+    """The named fields as floats, or None when one is missing."""
+    out = []
+    for n in names:
+        v = getattr(msg, n, None)
+        if v is None:
+            return None
+        out.append(float(v))
+    return out
+
+
+class _Log:
+    """What the reader keeps from one pass over the log."""
+
+    def __init__(self) -> None:
+        self.rows: Dict[str, List[List[float]]] = {k: [] for k in ("IMU", "ATT", "GPS", "RCOU") + EKF_TYPES}
+        self.params: Dict[str, float] = {}
+        self.events: List[Tuple[Optional[float], str]] = []
+        self.messages: List[str] = []
+        self.first_time: Optional[float] = None
+        self.rcou_fields: Optional[Tuple[str, ...]] = None
+        self.last_time: Optional[float] = None
+        self.imu_instances = False
+
+    def add(self, msg) -> None:
+        mtype = msg.get_type()
+        t = _time(msg, mtype)
+        if t is not None and mtype != "GPS":
+            self.last_time = t
+            if self.first_time is None:
+                self.first_time = t
+        if mtype == "IMU":
+            instance = getattr(msg, "I", None)
+            self.imu_instances = self.imu_instances or instance is not None
+            if instance not in (None, 0):
+                return
+            v = _fields(msg, ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ"))
+            if v is not None and t is not None:
+                self.rows["IMU"].append([t] + v)
+        elif mtype == "ATT":
+            v = _fields(msg, ("Roll", "Pitch", "Yaw"))
+            if v is not None and t is not None:
+                self.rows["ATT"].append([t] + v)
+        elif mtype in EKF_TYPES:
+            if getattr(msg, "C", 0) != 0:
+                return
+            v = _fields(msg, ("PN", "PE", "PD"))
+            if v is not None and t is not None:
+                self.rows[mtype].append([t] + v)
+        elif mtype == "GPS":
+            if getattr(msg, "I", 0) != 0:
+                return
+            v = _fields(msg, ("Status", "Lat", "Lng", "Alt"))
+            if v is not None and t is not None:
+                self.rows["GPS"].append([t] + v)
+        elif mtype == "RCOU":
+            if self.rcou_fields is None:
+                self.rcou_fields = next((f for f in (("Ch1", "Ch2", "Ch3", "Ch4"), ("C1", "C2", "C3", "C4"))
+                                         if getattr(msg, f[0], None) is not None), None)
+            v = _fields(msg, self.rcou_fields) if self.rcou_fields else None
+            if v is not None and t is not None:
+                self.rows["RCOU"].append([t] + v)
+        elif mtype == "PARM":
+            name, value = getattr(msg, "Name", None), getattr(msg, "Value", None)
+            if name is not None and value is not None:
+                self.params.setdefault(str(name), float(value))
+        elif mtype == "MODE":
+            mode = getattr(msg, "ModeNum", None)
+            mode = getattr(msg, "Mode", "?") if mode is None else mode
+            self.events.append((t if t is not None else self.last_time, f"mode {mode}"))
+        elif mtype == "ERR":
+            text = f"ERR subsys {getattr(msg, 'Subsys', '?')} code {getattr(msg, 'ECode', '?')}"
+            self.events.append((self.last_time, text))
+        elif mtype == "EV":
+            self.events.append((self.last_time, f"EV id {getattr(msg, 'Id', '?')}"))
+        elif mtype == "MSG":
+            text = str(getattr(msg, "Message", "")).strip()
+            self.messages.append(text)
+            self.events.append((self.last_time, text))
+
+    def array(self, key: str) -> np.ndarray:
+        rows = self.rows[key]
+        return np.asarray(rows, dtype=np.float64) if rows else np.zeros((0, 1))
+
+
+def _read(path: Path) -> Tuple[_Log, List[str]]:
+    """One pass of pymavlink over the file, its console output captured; any pymavlink
+    failure as ValueError."""
+    log = _Log()
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            conn = mavutil.mavlink_connection(str(path.resolve()))
+            try:
+                while True:
+                    msg = conn.recv_match(type=list(TYPES))
+                    if msg is None:
+                        break
+                    log.add(msg)
+            finally:
+                close = getattr(conn, "close", None)
+                if callable(close):
+                    close()
+    except Exception as e:  # pymavlink raises struct, Unicode, Index, Value, OS errors...
+        if not (log.rows["IMU"] or log.rows["ATT"]):
+            raise ValueError(f"{path}: pymavlink could not read it as an ArduPilot DataFlash log "
+                             f"({type(e).__name__}: {e})") from e
+        said = [f"pymavlink stopped early ({type(e).__name__}: {e}); the streams hold what it read before"]
+    else:
+        said = []
+    lines = [line.strip() for line in out.getvalue().splitlines() if line.strip()]
+    if lines:
+        said.append(f"pymavlink skipped damaged data ({len(lines)} complaints, first: {lines[0]})")
+    return log, said
+
+
+def _pwm_limits(params: Dict[str, float]) -> Tuple[float, float, str]:
+    for a, b in (("MOT_PWM_MIN", "MOT_PWM_MAX"), ("RC3_MIN", "RC3_MAX")):
+        lo, hi = params.get(a, 0.0), params.get(b, 0.0)
+        if lo > 0 and hi > lo:
+            return lo, hi, f"{a}/{b} = {lo:g}/{hi:g} us"
+    return DEFAULT_PWM[0], DEFAULT_PWM[1], "default 1000/2000 us (no MOT_PWM_MIN/MAX or RC3_MIN/MAX > 0)"
+
+
+def _position(log: _Log, t0: float, notes: List[str]) -> Optional[Stream]:
+    found = {k: log.array(k) for k in EKF_TYPES if log.rows[k]}
+    if found:
+        ekf_type = {2: "NKF1", 3: "XKF1"}.get(int(log.params.get("AHRS_EKF_TYPE", 0)))
+        key = ekf_type if ekf_type in found else max(found, key=lambda k: len(found[k]))
+        a = found[key]
+        t, p = a[:, 0] - t0, a[:, 1:4]
+        core = " (core C == 0)" if key != "EKF1" else ""
+        notes.append(f"position: the EKF's local position {key} PN, PE, PD{core}")
+        if len(found) > 1:
+            notes.append(f"position: also logged: {', '.join(k for k in found if k != key)} (not used)")
+        if t.size and not np.any(p[0]):
+            moved_h = np.nonzero(np.any(p[:, :2] != 0, axis=1))[0]
+            moved_d = np.nonzero(p[:, 2] != 0)[0]
+            g = log.array("GPS")
+            fixed = g[g[:, 1] >= 3, 0] - t0 if g.shape[1] == 5 else g[:0, 0]
+            if moved_h.size:
+                notes.append(f"position: {key} PN, PE are exactly 0 until t = {t[moved_h[0]]:.2f} s "
+                             f"({t[moved_h[0]] + t0:.2f} s since boot"
+                             + (f"; first GPS fix at t = {fixed[0]:.2f} s" if fixed.size else "; no GPS fix")
+                             + ")" + (f", PD until t = {t[moved_d[0]]:.2f} s" if moved_d.size else "")
+                             + "; samples kept")
+            else:
+                notes.append(f"position: {key} PN, PE are 0 in every sample (no horizontal aiding); samples kept")
+        return stream(t, source=f"{key} PN, PE, PD", p=p)
+    g = log.array("GPS")
+    fix = g[g[:, 1] >= 3] if g.shape[1] == 5 else g[:0]
+    if not len(fix):
+        notes.append("position: no EKF1/NKF1/XKF1 and no GPS fix (Status >= 3); no position stream")
+        return None
+    lat, lon, alt = np.radians(fix[:, 2]), np.radians(fix[:, 3]), fix[:, 4]
+    p = np.column_stack(((lat - lat[0]) * EARTH_RADIUS,
+                         (lon - lon[0]) * EARTH_RADIUS * math.cos(lat[0]),
+                         -(alt - alt[0])))
+    notes.append(f"position: GPS Lat, Lng, Alt ({len(fix)} fixes with Status >= 3 of {len(g)}) in a local NED "
+                 "frame at the first fix (flat earth, WGS-84 radius); no EKF1/NKF1/XKF1 in the log")
+    return stream(fix[:, 0] - t0, source="GPS Lat, Lng, Alt (Status >= 3)", p=p)
+
+
+def read_dataflash(path) -> FlightRecord:
+    """Read an ArduPilot DataFlash log (module docstring for the mapping). Raises
+    ``FileNotFoundError`` for a missing file and ``ValueError`` starting with the path for an
+    empty file, one pymavlink cannot read or one without IMU and ATT messages."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if not path.is_file():
+        raise _not_dataflash(path, "not a regular file")
+    try:
+        with path.open("rb") as f:
+            head = f.read(3)
+    except OSError as e:
+        raise ValueError(f"{path}: cannot be read ({e})") from e
+    if not head:
+        raise _not_dataflash(path, "the file is empty")
+    if head[:2] != _HEAD and head != b"FMT":
+        raise _not_dataflash(path, "it does not start with a DataFlash message header")
+    log, notes = _read(path)
+    imu, att = log.array("IMU"), log.array("ATT")
+    if not len(imu) and not len(att):
+        raise _not_dataflash(path)
+    t0 = float(imu[0, 0] if len(imu) else att[0, 0])
+    streams: Dict[str, Stream] = {}
+    if len(imu):
+        source = "IMU GyrX/Y/Z, AccX/Y/Z" + (" (I == 0)" if log.imu_instances else "")
+        streams["imu"] = stream(imu[:, 0] - t0, source=source, gyro=imu[:, 1:4], accel=imu[:, 4:7])
+    else:
+        notes.append("imu: no IMU messages; no imu stream (times from the first ATT)")
+    if len(att):
+        euler = _wrap(np.radians(att[:, 1:4]))
+        streams["attitude"] = stream(att[:, 0] - t0, source="ATT Roll, Pitch, Yaw (deg -> rad)", euler=euler)
+        streams["heading"] = stream(att[:, 0] - t0, source="ATT Yaw (deg -> rad)", yaw=euler[:, 2])
+        notes.append(HEADING_NOTE)
+        if np.any(np.abs(att[:, 1]) > 180.0):
+            notes.append("attitude: ATT Roll beyond +-180 deg in some samples, wrapped to (-pi, pi]")
+    else:
+        notes.append("attitude: no ATT messages; no attitude or heading stream")
+    pos = _position(log, t0, notes)
+    if pos is not None:
+        streams["position"] = pos
+    rc = log.array("RCOU")
+    if len(rc):
+        lo, hi, how = _pwm_limits(log.params)
+        pwm = rc[:, 1:5]
+        streams["motors"] = stream(rc[:, 0] - t0, source=f"RCOU {', '.join(log.rcou_fields or ())} PWM",
+                                   u=np.clip((pwm - lo) / (hi - lo), 0.0, 1.0))
+        notes.append(f"motors: RCOU {', '.join(log.rcou_fields or ())} PWM mapped (pwm - min)/(max - min) clipped to "
+                     f"[0, 1] with {how}; PWM seen {pwm.min():g}..{pwm.max():g} us; ArduPilot quad-X order kept")
+    else:
+        notes.append("motors: no RCOU messages; no motors stream")
+    start = log.first_time if log.first_time is not None else t0
+    events = sorted((((t if t is not None else start) - t0, text) for t, text in log.events), key=lambda e: e[0])
+    meta = {"parameters": str(len(log.params))}
+    if log.messages:
+        meta["firmware"] = log.messages[0]
+    return FlightRecord(path=str(path), format="dataflash", notes=tuple(notes), events=tuple(events),
+                        t0_log=t0, meta=meta, **streams).validated()
+
+
+__all__ = ["read_dataflash", "HEADING_NOTE", "TYPES"]

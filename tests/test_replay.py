@@ -1,0 +1,246 @@
+"""Replay of flight logs: the CSV layout, attack injection, the guard's recorded-sequence run,
+the replay on a simulated flight, and on the shared real logs (skipped when absent)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from imuguard import _core
+from imuguard.guard import DetectorConfig
+from imuguard.logs import from_simulation, read_log
+from imuguard.logs.csvlog import write_csv
+from imuguard.logs.replay import ReplayConfig, frames_from_record, inject, replay
+from imuguard.sim import SimConfig, simulate
+
+DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+
+
+def data_file(rel: str) -> Path:
+    p = DATA / rel
+    if not p.is_file():
+        pytest.skip(f"shared real flight data not found at {p}")
+    return p
+
+
+_SIM = {}
+
+
+def sim_record(duration=100.0, seed=4, scenario="figure8"):
+    key = (duration, seed, scenario)
+    if key not in _SIM:
+        res = simulate(SimConfig(vehicle="paper", scenario=scenario, duration=duration, n=1, seed=seed,
+                                 record_every=1))
+        _SIM[key] = from_simulation(res)
+    return _SIM[key]
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "imuguard.cli", *args], capture_output=True, text=True)
+
+
+# --- the CSV layout ------------------------------------------------------------------------
+
+def test_csv_layout_round_trip(tmp_path):
+    rec = sim_record(12.0, 1, "hover").between(0.0, 3.0)
+    path = write_csv(rec, tmp_path / "f.csv")
+    back = read_log(path)
+    assert back.format == "csv" and set(back.streams()) == set(rec.streams())
+    t0 = min(x.t.min() for x in rec.streams().values())
+    for name, s in rec.streams().items():
+        b = back.streams()[name]
+        assert np.allclose(b.t, s.t - t0), name
+        for k in s.values:
+            cols = slice(0, 2) if name == "attitude" else slice(None)  # its yaw is the heading's
+            assert np.allclose(b[k][:, cols], s[k][:, cols]), (name, k)
+
+
+def test_csv_minimal_and_bad_files(tmp_path):
+    f = tmp_path / "m.csv"
+    f.write_text("t,px,py,pz,yaw\n0,0,0,-1,0.1\n0.1,0.01,0,-1,0.1\n0.2,0.03,0,-1,0.1\n")
+    r = read_log(f)
+    assert r.imu is None and r.motors is None and r.attitude is None and len(r.position) == 3
+    assert any("reference attitude" in n for n in r.notes)
+    cases = {
+        "t,px,py,yaw\n0,0,0,0\n": "missing required columns pz",
+        "": "empty file",
+        "t,px,py,pz,yaw\n": "no data rows",
+        "t,px,py,pz,yaw,gx,gy\n0,0,0,0,0,0,0\n": "go together",
+        "t,px,py,pz,yaw,m1,m2,m3,m4\n0,0,0,0,0,1500,0,0,0\n": "within 0..1",
+    }
+    for text, msg in cases.items():
+        f.write_text(text)
+        with pytest.raises(ValueError, match=msg) as e:
+            read_log(f)
+        assert str(f) in str(e.value)
+    with pytest.raises(FileNotFoundError):
+        read_log(tmp_path / "absent.csv")
+    with pytest.raises(ValueError, match="unknown log type"):
+        read_log(tmp_path / "x.txt")
+
+
+# --- injection and the recorded-sequence run -------------------------------------------------
+
+def test_injection_uses_the_simulator_attacks():
+    rec = sim_record(12.0, 1, "hover")
+    att = inject(rec, ["gyro-bias:axis=y,value=0.5,start=5", "position-bias:axis=x,value=2,start=6"])
+    g0, g1 = rec.imu["gyro"], att.imu["gyro"]
+    before, after = rec.imu.t < 5, rec.imu.t >= 5
+    assert np.array_equal(g0[before], g1[before])
+    assert np.allclose(g1[after, 1] - g0[after, 1], 0.5) and np.array_equal(g1[after, 0], g0[after, 0])
+    d = att.position["p"] - rec.position["p"]
+    assert np.allclose(d[att.position.t >= 6, 0], 2.0) and np.allclose(d[att.position.t < 6], 0.0)
+    with pytest.raises(ValueError, match="unknown attack kind"):
+        inject(rec, ["gyro-wobble:value=1"])
+    bare = read_log_minimal()
+    with pytest.raises(ValueError, match="no gyro stream"):
+        inject(bare, ["gyro-bias:value=0.1"])
+
+
+def read_log_minimal():
+    from imuguard.logs.record import FlightRecord, stream
+
+    t = np.arange(10) * 0.1
+    return FlightRecord("x", "csv", position=stream(t, p=np.zeros((10, 3))), heading=stream(t, yaw=np.zeros(10)))
+
+
+def test_guard_run_equals_step_by_step():
+    """Guard.run over recorded frames gives the diagnostics of the same frames stepped one by
+    one through the per-tick API (its attitude-fresh rule reproduced in the frames)."""
+    rec = sim_record(12.0, 1, "hover")
+    fr = frames_from_record(rec, 0.0, 4.0)
+    t = fr[:, 0]
+    # The per-tick API decides attitude freshness from its rate and its (f32) tick: make the
+    # frames agree.
+    dt = float(np.float32(1e-3))
+    att = np.floor(t * 400 + 1e-9) != np.floor((t - dt) * 400 + 1e-9)
+    fr[:, 19] = (fr[:, 19].astype(int) & ~4) | (att * 4)
+    from imuguard.vehicles import load_preset
+
+    preset = load_preset("paper")
+    det = DetectorConfig.from_preset(preset)
+    from imuguard.guard import GuardConfig
+
+    g = GuardConfig(detector=det)
+    mk = lambda: _core.Guard([preset.model_params()], g.svsf, det, g.recovery_mode, list(g.gains),  # noqa: E731
+                             list(g.yaw_gains), g.window, g.max_span_s, g.min_specific_force, True, True, 400.0,
+                             None)
+    diag_run, fb_run = mk().run(fr)
+    one = mk()
+    bus = np.zeros((1, _core.BUS_COLUMNS))
+    out = np.zeros((1, 7))
+    fb, dg = np.zeros((1, 7)), np.zeros((1, _core.GUARD_DIAG_COLUMNS))
+    rows = []
+    for k in range(fr.shape[0]):
+        f = fr[k]
+        bus[0, 0:6] = f[1:7]
+        bus[0, 6] = f[10]
+        bus[0, 7] = float(int(f[19]) & 8 != 0)
+        bus[0, 8:11] = f[11:14]
+        bus[0, 11] = f[14]
+        bus[0, 12] = float(int(f[19]) & 16 != 0)
+        out[0, 0:4] = f[15:19]
+        out[0, 4:7] = f[7:10]
+        one.step(f[0], bus, out, fb, dg)
+        rows.append(dg[0].copy())
+    assert np.array_equal(np.array(rows), diag_run)
+    with pytest.raises(ValueError, match="frames"):
+        mk().run(np.zeros((3, 5)))
+
+
+# --- the replay on a simulated flight --------------------------------------------------------
+
+def test_replay_of_a_simulated_flight():
+    rec = sim_record()
+    r = replay(rec, ReplayConfig(vehicle="paper"))
+    assert r["skipped"] == {}
+    ar = r["attitude_recovery"]
+    assert ar["roll_rms_deg"] < 4 and ar["pitch_rms_deg"] < 4 and ar["valid_fraction"] > 0.95
+    assert r["guard"]["false_alarms_held_out"] == 0 and r["isolated"] is None
+    hit = replay(rec, ReplayConfig(vehicle="paper"), ["gyro-resonance:amplitude=3,freq=25,start=75"])
+    assert hit["attack"]["delay_s"] is not None and hit["attack"]["delay_s"] < 0.05
+    assert hit["isolated"] == "imu"
+    with pytest.raises(ValueError, match="inside the calibration part"):
+        replay(rec, ReplayConfig(vehicle="paper"), ["gyro-bias:value=0.1,start=10"])
+
+
+# --- the shared real logs ----------------------------------------------------------------
+
+_REAL = {}
+
+
+def real(rel, *attacks):
+    key = (rel, attacks)
+    if key not in _REAL:
+        r = replay(read_log(data_file(rel)), ReplayConfig(), list(attacks))
+        r.pop("_series")
+        _REAL[key] = r
+    return _REAL[key]
+
+
+def test_ardupilot_log_replay_and_the_crash():
+    r = real("ardupilot_log171/log171.bin")
+    ns = r["nominal_stretch"]
+    assert 60 < ns["from"] < 90 and 200 < ns["to"] < 225  # airborne, before the loss of control
+    ar = r["attitude_recovery"]
+    assert ar["roll_rms_deg"] < 3 and ar["pitch_rms_deg"] < 3 and ar["held_out"]["roll_rms_deg"] < 3
+    g = r["guard"]
+    assert g["false_alarms_held_out"] == 0 and g["rate_hz"] == pytest.approx(50, abs=1)
+    # The one detection is the crash at the end of the log (pitch to 86 deg at ~227.5 s).
+    assert len(r["detections"]) == 1 and 225 < r["detections"][0]["t"] < 229
+
+
+def test_injected_resonance_in_the_real_ardupilot_log():
+    r = real("ardupilot_log171/log171.bin", "gyro-resonance:amplitude=3,freq=7,start=180")
+    a = r["attack"]
+    assert a["delay_s"] is not None and a["delay_s"] < 0.5 and a["isolated"] == "imu"
+    assert r["guard"]["false_alarms_held_out"] == 0
+
+
+@pytest.mark.parametrize("path,limit", [("Horizontal", 7.0), ("Vertical", 7.0), ("StraightLine", 4.0)])
+def test_phantom_paths_attitude_recovery(path, limit):
+    r = real(f"ansfl_phantom4/{path}/path_1/GT.csv")
+    ar = r["attitude_recovery"]
+    # Measured 2026-12-13 (docs/logs.md): the paper's 3 deg target holds on none of the three
+    # paths over both axes; these bounds catch a regression, not a success.
+    assert ar["roll_rms_deg"] < limit and ar["pitch_rms_deg"] < limit and ar["valid_fraction"] > 0.9
+    assert "guard" in r["skipped"] and "imu" in r["skipped"]["guard"]
+
+
+def test_phantom_whole_flight_with_wind():
+    r = real("ansfl_phantom4/StraightLine/RAW/Jul-7th-2022-11-10AM-Flight-Airdata.csv")
+    ar = r["attitude_recovery"]
+    assert ar["calibration"]["wind_specific_force"] is not None
+    assert ar["held_out"]["roll_rms_deg"] < 2.5 and ar["held_out"]["pitch_rms_deg"] < 3.5
+
+
+def test_px4_logs_say_what_was_skipped():
+    for rel in ("px4_ulog/sample_log_small.ulg", "px4_ulog/sample.ulg", "px4_ulog/sample_appended_multiple.ulg"):
+        r = real(rel)
+        assert r["samples"] > 1000 and r["duration"] > 5
+        assert "no airborne stretch" in r["skipped"]["guard"]
+        assert "never changes" in r["skipped"]["attitude_recovery"]
+
+
+# --- the command line ------------------------------------------------------------------------
+
+def test_cli_replay_json_plot_and_errors(tmp_path):
+    csv = write_csv(sim_record(12.0, 1, "hover"), tmp_path / "f.csv")
+    png = tmp_path / "r.png"
+    r = cli("replay", str(csv), "--json", "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert {"samples", "duration", "detections", "isolated", "attitude_recovery", "skipped"} <= set(s)
+    assert {"roll_rms_deg", "pitch_rms_deg", "valid_fraction"} <= set(s["attitude_recovery"])
+    assert "guard" in s["skipped"]  # 12 s is too short to calibrate the detector; it says so
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    for args in (["replay", str(bad)], ["replay", str(tmp_path / "none.ulg")], ["replay", str(csv), "--inject", "x"],
+                 ["replay", str(csv), "--plot", str(png)], ["replay", str(csv), "--nominal", "5:1"]):
+        r = cli(*args)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, (args, r.stderr)
