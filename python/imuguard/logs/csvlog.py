@@ -115,12 +115,26 @@ def read_csv(path) -> FlightRecord:
     return FlightRecord(str(path), "csv", notes=tuple(notes), t0_log=t0, **rec).validated()
 
 
+def _need(path: Path, cols, names, layout: str) -> None:
+    missing = [c for c in names if c not in cols]
+    if missing:
+        raise ValueError(f"{path}: looks like {layout} but has no {', '.join(missing)} column")
+
+
 def _ansfl(path: Path, cols) -> FlightRecord:
-    t = cols["time"] - np.nanmin(cols["time"])
+    # GT.csv has `time` in s; GTExtended.csv `time(millisecond)`.
+    if "time" in cols:
+        t = cols["time"]
+    elif "time(millisecond)" in cols:
+        t = cols["time(millisecond)"] / 1000.0
+    else:
+        raise ValueError(f"{path}: looks like an ANSFL Phantom 4 file but has no time column")
+    _need(path, cols, ("North", "East", "Down", "roll(degrees)", "pitch(degrees)"), "an ANSFL Phantom 4 file")
+    t = t - np.nanmin(t)
     yaw = _wrap(np.radians(cols["compass_heading(degrees)"]))
     p = np.stack([cols["North"], cols["East"], cols["Down"]], 1)
     att = np.stack([np.radians(cols["roll(degrees)"]), np.radians(cols["pitch(degrees)"]), yaw], 1)
-    notes = ("ANSFL Phantom 4 GT.csv: position North/East/Down (from the flight log's GNSS), the DJI flight "
+    notes = ("ANSFL Phantom 4 GT file: position North/East/Down (from the flight log's GNSS), the DJI flight "
              "controller's roll, pitch and compass heading, 10 Hz",
              "heading: the flight controller's compass heading (its fused yaw)",
              "no IMU or motor channels in this file (the Xsens IMUs beside it have an undocumented mounting)")
@@ -131,6 +145,8 @@ def _ansfl(path: Path, cols) -> FlightRecord:
 
 
 def _airdata(path: Path, cols) -> FlightRecord:
+    _need(path, cols, ("longitude", "height_above_takeoff(meters)", "roll(degrees)", "pitch(degrees)"),
+          "an Airdata export")
     t = cols["time(millisecond)"] / 1000.0
     t = t - np.nanmin(t)
     lat, lon = np.radians(cols["latitude"]), np.radians(cols["longitude"])
