@@ -24,7 +24,7 @@ def plot_replay(report: dict, path: str) -> str:
     for a in ax:
         a.axvspan(ns["from"], ns["calibration_until"], color="0.92", lw=0)
         a.axvspan(ns["calibration_until"], ns["to"], color="#e8f2e8", lw=0)
-    title = report["log"].split("/")[-1]
+    title = "/".join(report["log"].split("/")[-3:])
     if att is not None:
         for k, (name, a) in enumerate(zip(("roll", "pitch"), ax[:2])):
             if f"ref_{name}" in att:
