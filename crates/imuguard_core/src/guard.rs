@@ -371,6 +371,8 @@ pub struct Guard<const W: usize, const H: usize> {
     isolation_us: Option<u32>,
     run: u16,
     trust: [[f32; 6]; TRUST],
+    /// The IMU feedback's last finite attitude (3) and rates (3).
+    last_imu: [f32; 6],
     trust_head: usize,
     trust_len: usize,
     recovering: bool,
@@ -433,6 +435,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             isolation_us: None,
             run: 0,
             trust: [[0.0; 6]; TRUST],
+            last_imu: [0.0; 6],
             trust_head: 0,
             trust_len: 0,
             recovering: false,
@@ -460,6 +463,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.isolation_us = None;
         self.run = 0;
         self.trust_len = 0;
+        self.last_imu = [0.0; 6];
         self.trust_head = 0;
         self.recovering = false;
         self.held = [0.0; 3];
@@ -590,9 +594,21 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             out.source = FeedbackSource::Held;
         } else {
             out.source = FeedbackSource::Imu;
+            // The IMU's own feedback, passed through; a non-finite component (a sensor fault,
+            // reported in `faults`) is replaced by its last finite value, so the controller
+            // never reads NaN or an infinity.
+            for k in 0..3 {
+                if fmath::finite(f.attitude[k]) {
+                    self.last_imu[k] = f.attitude[k];
+                }
+                if fmath::finite(f.gyro[k]) {
+                    self.last_imu[3 + k] = f.gyro[k];
+                }
+            }
+            let l = &self.last_imu;
             out.feedback = Feedback {
-                attitude: f.attitude,
-                rates: f.gyro,
+                attitude: [l[0], l[1], l[2]],
+                rates: [l[3], l[4], l[5]],
                 valid: ok & (fresh::ATTITUDE | fresh::GYRO) != 0,
             };
             if self.isolated != Sensor::Imu && ok & fresh::ATTITUDE != 0 && ok & fresh::GYRO != 0 {

@@ -1,0 +1,81 @@
+//! The guard's step on arbitrary frame sequences, through the Rust API: every output finite,
+//! the estimator's state finite (or, after a non-finite input was rejected, unchanged), and
+//! identical outputs from the C ABI on the same frames.
+#![no_main]
+
+mod common;
+
+use core::mem::MaybeUninit;
+
+use imuguard::*;
+use imuguard_core::{DefaultGuard, DetectorConfig, DetectorKind, Frame, GuardConfig, Output};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if data.len() < 3 {
+        return;
+    }
+    let (sel, rest) = (data[0], &data[2..]);
+    let mut p = MaybeUninit::<ImuguardParams>::uninit();
+    let mut c = MaybeUninit::<ImuguardConfig>::uninit();
+    // SAFETY: valid out-pointers.
+    let (p, mut c) = unsafe {
+        assert_eq!(imuguard_params_paper(p.as_mut_ptr()), IMUGUARD_OK);
+        assert_eq!(imuguard_config_default(c.as_mut_ptr()), IMUGUARD_OK);
+        (p.assume_init(), c.assume_init())
+    };
+    c.detector = sel % 3;
+    c.recovery_mode = (sel >> 2) & 1;
+    c.fdi = (sel >> 3) & 1;
+    c.recover = (sel >> 4) & 1;
+    c.chattering = (sel >> 5) & 1;
+    c.warmup = data[1] as u32; // reach the tests, the isolation and the recovery quickly
+    let detector = DetectorConfig {
+        kind: [DetectorKind::Innovation, DetectorKind::Paper, DetectorKind::ResidualOnly][c.detector as usize],
+        nominal: c.nominal,
+        threshold: c.threshold,
+        chatter_band: c.chatter_band,
+        persist: c.persist,
+        release: c.release,
+        confirm: c.confirm,
+        warmup: c.warmup,
+    };
+    let mut cfg = if c.detector == IMUGUARD_DETECTOR_PAPER {
+        GuardConfig::paper(c.dt, detector)
+    } else {
+        GuardConfig::improved(c.dt, detector)
+    };
+    cfg.detector.kind = detector.kind; // `improved` sets its own rule
+    cfg.recovery_mode = if c.recovery_mode == IMUGUARD_RECOVERY_PAPER {
+        imuguard_core::RecoveryMode::Paper
+    } else {
+        imuguard_core::RecoveryMode::Observer
+    };
+    cfg.fdi = c.fdi == 1;
+    cfg.recover = c.recover == 1;
+    cfg.svsf.chattering.enabled = c.chattering == 1 || c.detector == IMUGUARD_DETECTOR_PAPER;
+    c.chattering = cfg.svsf.chattering.enabled as u8;
+    let mut g = DefaultGuard::new(p.to_vehicle_params().unwrap(), cfg).expect("the paper preset is valid");
+    let mut storage = MaybeUninit::<ImuguardStorage>::uninit();
+    // SAFETY: valid pointers; the storage is ours alone.
+    let st = unsafe { imuguard_init(storage.as_mut_ptr(), &p, &c) };
+    assert_eq!(st, IMUGUARD_OK);
+
+    // Raw frames (every bit pattern) or a hovering vehicle with perturbations, chosen by sel.
+    let raw = sel & 0x40 != 0;
+    let frames: Box<dyn Iterator<Item = Frame>> = if raw {
+        Box::new(rest.chunks_exact(common::FRAME_BYTES).map(common::frame))
+    } else {
+        Box::new(rest.chunks_exact(5).enumerate().map(|(k, b)| common::near_hover(k as u32 + 1, b)))
+    };
+    for f in frames {
+        let a = g.step(&f);
+        let mut b = Output::default();
+        // SAFETY: initialised storage, valid pointers.
+        let status = unsafe { imuguard_step(storage.as_mut_ptr(), &f, &mut b) };
+        common::check(&a, status);
+        assert_eq!(a, b, "C ABI and Rust API differ");
+        let x = g.svsf().x_post();
+        assert!(x.iter().all(|v| v.is_finite()), "estimator state not finite: {x:?}");
+    }
+});
