@@ -1255,6 +1255,8 @@ const GUARD_DIAG: usize = 14;
 #[pyclass(name = "Guard", module = "imuguard._core")]
 struct PyGuard {
     items: Vec<imuguard_core::DefaultGuard>,
+    /// The frames of the last `step` (a buffer reused between calls).
+    frames: Vec<imuguard_core::Frame>,
     attitude_rate_hz: f64,
     dt: f64,
     first_detection: Vec<Option<f64>>,
@@ -1316,6 +1318,7 @@ impl PyGuard {
             .collect::<PyResult<Vec<_>>>()?;
         let n = items.len();
         Ok(PyGuard {
+            frames: Vec::with_capacity(n),
             items,
             attitude_rate_hz,
             dt: svsf.dt as f64,
@@ -1367,33 +1370,34 @@ impl PyGuard {
         let t_us = to_us(t);
         let r = self.attitude_rate_hz;
         let att_fresh = ((t * r + 1e-9).floor() != ((t - self.dt) * r + 1e-9).floor()) as u8;
-        let frames: Vec<Frame> = (0..n)
-            .map(|i| {
-                let mut fr = fresh::GYRO | fresh::ACCEL | (att_fresh * fresh::ATTITUDE);
-                if b[[i, 7]] != 0.0 {
-                    fr |= fresh::HEADING;
-                }
-                if b[[i, 12]] != 0.0 {
-                    fr |= fresh::POSITION;
-                }
-                Frame {
-                    t_us,
-                    gyro: row3(&b, i),
-                    accel: [b[[i, 3]] as f32, b[[i, 4]] as f32, b[[i, 5]] as f32],
-                    attitude: [o[[i, 4]] as f32, o[[i, 5]] as f32, o[[i, 6]] as f32],
-                    heading: b[[i, 6]] as f32,
-                    position: [b[[i, 8]] as f32, b[[i, 9]] as f32, b[[i, 10]] as f32],
-                    position_time_us: to_us(b[[i, 11]]),
-                    fresh: fr,
-                    u_prev: [
-                        o[[i, 0]] as f32,
-                        o[[i, 1]] as f32,
-                        o[[i, 2]] as f32,
-                        o[[i, 3]] as f32,
-                    ],
-                }
-            })
-            .collect();
+        // The frames go into a buffer kept between calls (no allocation per tick).
+        let mut frames = core::mem::take(&mut self.frames);
+        frames.clear();
+        frames.extend((0..n).map(|i| {
+            let mut fr = fresh::GYRO | fresh::ACCEL | (att_fresh * fresh::ATTITUDE);
+            if b[[i, 7]] != 0.0 {
+                fr |= fresh::HEADING;
+            }
+            if b[[i, 12]] != 0.0 {
+                fr |= fresh::POSITION;
+            }
+            Frame {
+                t_us,
+                gyro: row3(&b, i),
+                accel: [b[[i, 3]] as f32, b[[i, 4]] as f32, b[[i, 5]] as f32],
+                attitude: [o[[i, 4]] as f32, o[[i, 5]] as f32, o[[i, 6]] as f32],
+                heading: b[[i, 6]] as f32,
+                position: [b[[i, 8]] as f32, b[[i, 9]] as f32, b[[i, 10]] as f32],
+                position_time_us: to_us(b[[i, 11]]),
+                fresh: fr,
+                u_prev: [
+                    o[[i, 0]] as f32,
+                    o[[i, 1]] as f32,
+                    o[[i, 2]] as f32,
+                    o[[i, 3]] as f32,
+                ],
+            }
+        }));
         let mut rows: Vec<_> = self
             .items
             .iter_mut()
@@ -1422,6 +1426,7 @@ impl PyGuard {
                 }
             })
         });
+        self.frames = frames;
         for i in 0..n {
             let d = &dg[i * GUARD_DIAG..(i + 1) * GUARD_DIAG];
             if self.first_detection[i].is_none() && d[2] != 0.0 {

@@ -211,7 +211,10 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     sim = _core.Sim(truth, model, suite, cfg.gains, DT, p0, np.zeros(n), seeds)
 
     ticks = int(round(cfg.duration / DT))
-    ref = reference(cfg.scenario, (np.arange(ticks) + 1) * DT, (0.0, 0.0, 0.0))
+    # The reference trajectory, computed a block of ticks at a time (memory does not grow
+    # with the flight's length).
+    block = 10_000
+    ref = None
     # The sensor bus (N, 16), written in place by the core (columns: see _core.Sim.physics).
     bus = np.zeros((n, _core.BUS_COLUMNS))
     truth_x = np.zeros((n, 17))
@@ -277,10 +280,13 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
             o = override(t, bus, out)
             if o is not None:
                 feedback = o
+        if k % block == 0:
+            ref = reference(cfg.scenario, (np.arange(k, min(k + block, ticks)) + 1) * DT, (0.0, 0.0, 0.0))
+        j = k % block
         if n == 1:
-            rk = ref[k : k + 1]
+            rk = ref[j : j + 1]
         else:
-            ref_n[:] = ref[k]
+            ref_n[:] = ref[j]
             rk = ref_n
         sim.control(bus, rk, feedback, out)
         if (k + 1) % cfg.record_every == 0 or k == ticks - 1:
