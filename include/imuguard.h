@@ -299,6 +299,9 @@ typedef struct ImuguardOutput {
   // Channels of this frame that were non-finite (bits of [`fresh`]): sensor faults; they
   // were treated as stale.
   uint8_t faults;
+  // Channels without a good sample for longer than their timeout ([`STALE_US`]; bits of
+  // [`fresh`]): a sensor that stopped (or time that jumped), reported, not acted on.
+  uint8_t stale;
   // Mean squared innovation over nominal, per group (1 on average in nominal flight).
   float ratio[IMUGUARD_GROUPS];
   // `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.

@@ -89,3 +89,25 @@ def test_saturated_and_non_finite_motor_commands():
     fr[720:730, 17] = -1e30
     diag, fb = guard(warmup=100).run(fr)
     assert np.isfinite(fb).all() and np.isfinite(diag).all()
+
+
+@pytest.mark.parametrize("bit,cols,limit_ms", [(1, [1, 2, 3], 50), (2, [4, 5, 6], 50), (4, [7, 8, 9], 250),
+                                               (8, [10], 500), (16, [11, 12, 13], 500)])
+def test_a_sensor_that_stops_is_reported_stale(bit, cols, limit_ms):
+    """A channel without a good sample (stopped, or only non-finite values) for longer than
+    its timeout is reported in the stale column; it clears with the next good sample."""
+    fr = hover(4000)
+    fr[1000:2000, 19] = fr[1000:2000, 19].astype(int) & ~bit          # stopped for 1 s
+    fr[2500:3500, cols] = np.nan                                       # non-finite for 1 s
+    diag, fb = guard(warmup=100).run(fr)
+    stale = (diag[:, 14].astype(int) & bit) != 0
+    for a, b in ((1000, 2000), (2500, 3500)):
+        on = np.flatnonzero(stale[a - 30:b + 30]) + a - 30
+        assert on.size, "never reported"
+        # From the last good sample before the stop, the timeout (ms at 1 kHz), then until
+        # the first good sample after it (the slowest channel comes every 20 ticks).
+        assert 0 <= on[0] - a <= limit_ms + 1 and b - 1 <= on[-1] <= b + 20
+    assert not stale[:1000].any() and not stale[2100:2500].any()
+    # Only that channel.
+    assert ((diag[:, 14].astype(int) & ~bit) == 0).all()
+    assert np.isfinite(fb).all()

@@ -42,7 +42,7 @@ DIAG_COLUMNS = (
     "state", "isolated", "anomaly", "chattering", "faults",
     "ratio_position", "ratio_roll_pitch", "ratio_heading", "ratio_rates", "ratio_cross_check",
     "ch_p", "ch_q", "ch_r",
-    "source",
+    "source", "stale",
 )
 #: Values of the ``source`` column: where the controller's feedback came from.
 SOURCES = ("imu", "recovery", "held")

@@ -108,6 +108,11 @@ pub struct Frame {
     pub u_prev: [f32; 4],
 }
 
+/// How long each channel may go without a good (fresh, finite) sample before it is reported
+/// in [`Output::stale`], us: gyro, accelerometer, fused attitude, heading, position (the bit
+/// order of [`fresh`]). Generous for logs at 50 Hz IMU and 10 Hz position rates.
+pub const STALE_US: [u32; 5] = [50_000, 50_000, 250_000, 500_000, 500_000];
+
 /// Index of the position group in [`Output::ratio`] and the anomaly bits.
 pub const GROUP_POSITION: usize = 0;
 /// Index of the roll/pitch group.
@@ -331,6 +336,9 @@ pub struct Output {
     /// Channels of this frame that were non-finite (bits of [`fresh`]): sensor faults; they
     /// were treated as stale.
     pub faults: u8,
+    /// Channels without a good sample for longer than their timeout ([`STALE_US`]; bits of
+    /// [`fresh`]): a sensor that stopped (or time that jumped), reported, not acted on.
+    pub stale: u8,
     /// Mean squared innovation over nominal, per group (1 on average in nominal flight).
     pub ratio: [f32; GROUPS],
     /// `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
@@ -360,6 +368,8 @@ pub struct Guard<const W: usize, const H: usize> {
     recovery: Recovery<H>,
     cfg: Settings,
     ticks: u32,
+    /// Time of each channel's last good sample, us (bit order of [`fresh`]).
+    last_good_us: [u32; 5],
     over: [u16; GROUPS],
     under: [u16; GROUPS],
     anomaly: u8,
@@ -424,6 +434,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 recover: cfg.recover,
             },
             ticks: 0,
+            last_good_us: [0; 5],
             over: [0; GROUPS],
             under: [0; GROUPS],
             anomaly: 0,
@@ -494,6 +505,25 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             & f.fresh;
         ok &= !faults;
         out.faults = faults;
+
+        // Timeouts: a channel is stale when its last good sample is older than its limit
+        // (wrapping microseconds; a jump back in time reads as very old).
+        if self.ticks == 0 {
+            self.last_good_us = [f.t_us; 5];
+        }
+        let mut stale = 0u8;
+        for (i, (last, limit)) in self
+            .last_good_us
+            .iter_mut()
+            .zip(STALE_US.iter())
+            .enumerate()
+        {
+            if ok & (1 << i) != 0 {
+                *last = f.t_us;
+            }
+            stale |= ((f.t_us.wrapping_sub(*last) > *limit) as u8) << i;
+        }
+        out.stale = stale;
 
         self.ticks = self.ticks.saturating_add(1);
         // The estimator and its statistics. Not while recovering: the estimator's IMU inputs

@@ -1249,7 +1249,7 @@ impl PyDetector {
 const SENSOR_NAMES: [Option<&str>; 4] = [None, Some("imu"), Some("position"), Some("compass")];
 
 /// Columns of the guard's diagnostics array (see `Guard.step`).
-const GUARD_DIAG: usize = 14;
+const GUARD_DIAG: usize = 15;
 
 /// A batch of guards (`imuguard_core::guard`), one per vehicle, stepped once per tick for all.
 #[pyclass(name = "Guard", module = "imuguard._core")]
@@ -1335,10 +1335,10 @@ impl PyGuard {
     /// One tick at `t` (s) for every vehicle: reads the simulator `bus` (N, 16) and `out`
     /// (N, 7) (the motor commands sent last tick and the fused attitude, as `Sim.control`
     /// wrote them); writes `[use, roll, pitch, yaw, p, q, r]` into `feedback` (N, 7) (`use` 1
-    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, 14) the columns
+    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, 15) the columns
     /// `[state, isolated, anomaly bits, chattering bits, fault bits, ratio position,
     /// ratio roll/pitch, ratio heading, ratio rates, ratio cross-check, CH_p, CH_q, CH_r,
-    /// feedback source]`
+    /// feedback source, stale bits]`
     /// (source 0 IMU, 1 recovery, 2 held: IMU isolated without recovery).
     fn step<'py>(
         &mut self,
@@ -1409,6 +1409,7 @@ impl PyGuard {
                 // The controller takes the guard's feedback whenever it is not the IMU's own.
                 row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
                 d[13] = out.source as u8 as f64;
+                d[14] = out.stale as f64;
                 for k in 0..3 {
                     row[1 + k] = out.feedback.attitude[k] as f64;
                     row[4 + k] = out.feedback.rates[k] as f64;
@@ -1447,8 +1448,8 @@ impl PyGuard {
     /// (1-3, rad/s FRD), accel (4-6, m/s^2 specific force FRD), fused attitude (7-9, rad ZYX
     /// roll, pitch, yaw), heading (10, rad), position (11-13, m NED), position measurement
     /// time (14, s), motor commands of the previous tick (15-18, 0..1), fresh bits (19: 1 gyro,
-    /// 2 accel, 4 attitude, 8 heading, 16 position). Returns `(diag (T, 14), feedback (T, 7))`
-    /// with the columns of `step`. The first-detection, isolation and recovery times are
+    /// 2 accel, 4 attitude, 8 heading, 16 position). Returns `(diag (T, 15), feedback (T, 7))`
+    /// (15 columns, as `step`). The first-detection, isolation and recovery times are
     /// updated as `step` does.
     #[allow(clippy::type_complexity)]
     fn run<'py>(
@@ -1512,6 +1513,7 @@ impl PyGuard {
                     d[10 + k] = out.chatter[k] as f64;
                 }
                 d[13] = out.source as u8 as f64;
+                d[14] = out.stale as f64;
                 let t = f[[i, 0]];
                 if det.is_none() && out.anomaly != 0 {
                     det = Some(t);

@@ -182,7 +182,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     and rate feedback per vehicle instead, rows ``[use, roll, pitch, yaw, p, q, r]`` (the
     controller does not know where its feedback comes from). It sees the sensor bus after the
     attacks and ``out`` (N, 7): the motor commands sent last tick and the onboard fused
-    attitude. ``monitor(t, diag)`` is called every tick with the guard's diagnostics (N, 14)
+    attitude. ``monitor(t, diag)`` is called every tick with the guard's diagnostics (N, 15)
     (columns: :data:`imuguard.guard.DIAG_COLUMNS`), e.g. for threshold calibration."""
     cfg = config
     if cfg.scenario not in SCENARIOS:
