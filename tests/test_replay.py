@@ -166,6 +166,14 @@ def test_replay_of_a_simulated_flight():
     assert hit["isolated"] == "imu"
     with pytest.raises(ValueError, match="inside the calibration part"):
         replay(rec, ReplayConfig(vehicle="paper"), ["gyro-bias:value=0.1,start=10"])
+    with pytest.raises(TypeError, match="FlightRecord"):
+        replay({"t": [0.0]})
+    with pytest.raises(TypeError, match="ReplayConfig"):
+        replay(rec, {"vehicle": "paper"})
+    with pytest.raises(TypeError, match="not one string"):
+        inject(rec, "gyro-bias:value=1")
+    with pytest.raises(ValueError, match="calibration_fraction"):
+        ReplayConfig(calibration_fraction=0.0)
 
 
 # --- the shared real logs ----------------------------------------------------------------

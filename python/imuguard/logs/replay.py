@@ -97,7 +97,13 @@ def inject(record: FlightRecord, attacks: Sequence[str], seed: int = 0) -> Fligh
     the record's start) applied to its gyro, accelerometer, position and heading samples, in
     time order, by the same code as the simulator's. Raises ``ValueError`` for a bad spec or
     an attack on a channel the record does not have."""
+    _check_record(record)
+    if isinstance(attacks, (str, bytes)):
+        raise TypeError("attacks must be a list of attack specs, not one string")
     specs = [parse(a) if isinstance(a, str) else a for a in attacks]
+    for s in specs:
+        if not hasattr(s, "channels"):
+            raise TypeError(f"attacks must be spec strings or AttackSpec, got {type(s).__name__}")
     if not specs:
         return record
     aset = AttackSet.single(specs, seed)
@@ -526,9 +532,19 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
 # the whole replay
 
 
+def _check_record(record) -> None:
+    if not isinstance(record, FlightRecord):
+        raise TypeError(f"record must be a FlightRecord (imuguard.logs.read_log), got {type(record).__name__}")
+
+
 def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Sequence[str] = ()) -> dict:
     """Replay ``record`` (module docstring): returns the JSON report (without time series)
     and, under ``"_series"``, the arrays for the plot."""
+    _check_record(record)
+    if not isinstance(cfg, ReplayConfig):
+        raise TypeError(f"cfg must be a ReplayConfig, got {type(cfg).__name__}")
+    if isinstance(attacks, (str, bytes)):
+        raise TypeError("attacks must be a list of attack specs, not one string")
     stretch_t0, stretch_t1, how = nominal_stretch(record, cfg)
     starts = [parse(a).start for a in attacks]
     if starts and min(starts) < _split(stretch_t0, stretch_t1, cfg):
