@@ -34,12 +34,11 @@ import numpy as np
 
 from .. import _core
 from ..attacks import AttackSet, parse
-from ..guard import GROUPS, DIAG_COLUMNS, DetectorConfig, GuardConfig
+from ..guard import GROUPS, DetectorConfig, GuardConfig
 from ..recovery import RecoveryConfig, accel_from_positions, attitude_from_thrust
 from .record import FlightRecord, Stream
 
 GRAVITY = 9.80665
-STATES = ("warmup", "nominal", "anomaly", "isolated")
 SENSOR_NAMES = (None, "imu", "position", "compass")
 
 
@@ -425,8 +424,8 @@ def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, f
 
 
 def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
-    """Each run of ticks with anomaly bits set: its start, end, the groups involved and the
-    largest ratio over threshold is not known here (ratios are raw), so the groups only."""
+    """Each run of ticks with anomaly bits set: its start and end (s), the groups that were
+    anomalous during it, and the sensor isolated by its end (None if none)."""
     a = diag[:, 2].astype(np.int64)
     out = []
     k = 0
