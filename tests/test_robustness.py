@@ -105,7 +105,8 @@ def test_a_sensor_that_stops_is_reported_stale(bit, cols, limit_ms):
         assert on.size, "never reported"
         # From the last good sample before the stop, the timeout (ms at 1 kHz), then until
         # the first good sample after it (the slowest channel comes every 20 ticks).
-        assert 0 <= on[0] - a <= limit_ms + 1 and b - 1 <= on[-1] <= b + 20
+        # (One channel is checked per tick, in turn: up to 4 ticks late.)
+        assert 0 <= on[0] - a <= limit_ms + 5 and b - 1 <= on[-1] <= b + 25
     assert not stale[:1000].any() and not stale[2100:2500].any()
     # Only that channel.
     assert ((diag[:, 14].astype(int) & ~bit) == 0).all()

@@ -109,8 +109,9 @@ pub struct Frame {
 }
 
 /// How long each channel may go without a good (fresh, finite) sample before it is reported
-/// in [`Output::stale`], us: gyro, accelerometer, fused attitude, heading, position (the bit
-/// order of [`fresh`]). Generous for logs at 50 Hz IMU and 10 Hz position rates.
+/// in [`Output::stale`] (within 4 ticks more), us: gyro, accelerometer, fused attitude,
+/// heading, position (the bit order of [`fresh`]). Generous for logs at 50 Hz IMU and 10 Hz
+/// position rates.
 pub const STALE_US: [u32; 5] = [50_000, 50_000, 250_000, 500_000, 500_000];
 
 /// Index of the position group in [`Output::ratio`] and the anomaly bits.
@@ -368,8 +369,12 @@ pub struct Guard<const W: usize, const H: usize> {
     recovery: Recovery<H>,
     cfg: Settings,
     ticks: u32,
-    /// Time of each channel's last good sample, us (bit order of [`fresh`]).
+    /// Time of each channel's last good sample, us (bit order of [`fresh`]), as of its last
+    /// check; good samples since then (bits), the stale bits, the channel checked next.
     last_good_us: [u32; 5],
+    seen: u8,
+    stale: u8,
+    stale_next: u8,
     over: [u16; GROUPS],
     under: [u16; GROUPS],
     anomaly: u8,
@@ -435,6 +440,9 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             },
             ticks: 0,
             last_good_us: [0; 5],
+            seen: 0,
+            stale: 0,
+            stale_next: 0,
             over: [0; GROUPS],
             under: [0; GROUPS],
             anomaly: 0,
@@ -507,23 +515,32 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.faults = faults;
 
         // Timeouts: a channel is stale when its last good sample is older than its limit
-        // (wrapping microseconds; a jump back in time reads as very old).
+        // (wrapping microseconds; a jump back in time reads as very old). One channel is
+        // checked per tick, in turn: the good samples since its last check move its time on.
+        // A stop is reported a few ticks after its timeout (at most 4, and one more for each
+        // position fix in between), for a fifth of the work.
         if self.ticks == 0 {
             self.last_good_us = [f.t_us; 5];
+            self.seen = 0;
+            self.stale = 0;
+            self.stale_next = 0;
         }
-        let mut stale = 0u8;
-        for (i, (last, limit)) in self
-            .last_good_us
-            .iter_mut()
-            .zip(STALE_US.iter())
-            .enumerate()
-        {
-            if ok & (1 << i) != 0 {
-                *last = f.t_us;
+        self.seen |= ok;
+        // Not on a position fix's tick, the heaviest one (the estimator's correction).
+        if ok & fresh::POSITION == 0 {
+            let i = self.stale_next as usize;
+            let bit = 1u8 << (i & 7);
+            if let (Some(last), Some(limit)) = (self.last_good_us.get_mut(i), STALE_US.get(i)) {
+                if self.seen & bit != 0 {
+                    *last = f.t_us;
+                    self.seen &= !bit;
+                }
+                let over = f.t_us.wrapping_sub(*last) > *limit;
+                self.stale = (self.stale & !bit) | ((over as u8) << (i & 7));
             }
-            stale |= ((f.t_us.wrapping_sub(*last) > *limit) as u8) << i;
+            self.stale_next = if i >= 4 { 0 } else { i as u8 + 1 };
         }
-        out.stale = stale;
+        out.stale = self.stale;
 
         self.ticks = self.ticks.saturating_add(1);
         // The estimator and its statistics. Not while recovering: the estimator's IMU inputs
