@@ -1,3 +1,6 @@
+import os
+from pathlib import Path
+
 import pytest
 
 import imuguard
@@ -18,3 +21,15 @@ def fly(params, n, amp=0.1):
 
 
 _FLIGHTS = {}
+
+
+#: The shared real flight logs (../shared/data beside the repository, or $IMUGUARD_DATA).
+DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+
+
+def data_file(rel: str) -> Path:
+    """A shared real flight log; the test is skipped, saying where it looked, without it."""
+    p = DATA / rel
+    if not p.is_file():
+        pytest.skip(f"shared real flight data not found at {p}")
+    return p

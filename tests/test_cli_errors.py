@@ -5,11 +5,10 @@ never a traceback; existing output files are not overwritten without --force
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+from conftest import DATA
 
 
 @pytest.fixture(scope="module")

@@ -2,10 +2,8 @@
 the replay on a simulated flight, and on the shared real logs (skipped when absent)."""
 
 import json
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,14 +15,7 @@ from imuguard.logs.csvlog import write_csv
 from imuguard.logs.replay import ReplayConfig, frames_from_record, inject, replay
 from imuguard.sim import SimConfig, simulate
 
-DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
-
-
-def data_file(rel: str) -> Path:
-    p = DATA / rel
-    if not p.is_file():
-        pytest.skip(f"shared real flight data not found at {p}")
-    return p
+from conftest import data_file  # the shared real logs
 
 
 _SIM = {}

@@ -66,12 +66,25 @@ pub fn near_hover(k: u32, b: &[u8]) -> Frame {
 
 /// Everything the controller reads must be finite, whatever came in.
 pub fn check(out: &Output, status: i32) {
-    assert!(status == imuguard::IMUGUARD_OK || status == imuguard::IMUGUARD_INPUT_FAULT, "status {status}");
-    for x in out.feedback.attitude.iter().chain(out.feedback.rates.iter()) {
+    assert!(
+        status == imuguard::IMUGUARD_OK || status == imuguard::IMUGUARD_INPUT_FAULT,
+        "status {status}"
+    );
+    for x in out
+        .feedback
+        .attitude
+        .iter()
+        .chain(out.feedback.rates.iter())
+    {
         assert!(x.is_finite(), "non-finite feedback {:?}", out.feedback);
     }
     for x in out.ratio.iter().chain(out.chatter.iter()) {
-        assert!(x.is_finite(), "non-finite diagnostics {:?} {:?}", out.ratio, out.chatter);
+        assert!(
+            x.is_finite(),
+            "non-finite diagnostics {:?} {:?}",
+            out.ratio,
+            out.chatter
+        );
     }
     assert!(out.faults & !0b1_1111 == 0);
 }

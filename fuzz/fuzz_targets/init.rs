@@ -46,9 +46,15 @@ fuzz_target!(|data: &[u8]| {
     let mut storage = MaybeUninit::<ImuguardStorage>::uninit();
     // SAFETY: valid pointers.
     let st = unsafe { imuguard_init(storage.as_mut_ptr(), &p, &c) };
-    assert!(st == IMUGUARD_OK || st == IMUGUARD_ERR_CONFIG, "init returned {st}");
+    assert!(
+        st == IMUGUARD_OK || st == IMUGUARD_ERR_CONFIG,
+        "init returned {st}"
+    );
     let mut out = Output::default();
-    for chunk in data[1 + np + nc..].chunks_exact(common::FRAME_BYTES).take(256) {
+    for chunk in data[1 + np + nc..]
+        .chunks_exact(common::FRAME_BYTES)
+        .take(256)
+    {
         let f = common::frame(chunk);
         // SAFETY: storage either initialised or invalidated by the failed init.
         let s = unsafe { imuguard_step(storage.as_mut_ptr(), &f, &mut out) };

@@ -8,7 +8,7 @@ mod common;
 use core::mem::MaybeUninit;
 
 use imuguard::*;
-use imuguard_core::{DefaultGuard, DetectorConfig, DetectorKind, Frame, GuardConfig, Output};
+use imuguard_core::{DefaultGuard, Frame, Output};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -30,32 +30,9 @@ fuzz_target!(|data: &[u8]| {
     c.recover = (sel >> 4) & 1;
     c.chattering = (sel >> 5) & 1;
     c.warmup = data[1] as u32; // reach the tests, the isolation and the recovery quickly
-    let detector = DetectorConfig {
-        kind: [DetectorKind::Innovation, DetectorKind::Paper, DetectorKind::ResidualOnly][c.detector as usize],
-        nominal: c.nominal,
-        threshold: c.threshold,
-        chatter_band: c.chatter_band,
-        persist: c.persist,
-        release: c.release,
-        confirm: c.confirm,
-        warmup: c.warmup,
-    };
-    let mut cfg = if c.detector == IMUGUARD_DETECTOR_PAPER {
-        GuardConfig::paper(c.dt, detector)
-    } else {
-        GuardConfig::improved(c.dt, detector)
-    };
-    cfg.detector.kind = detector.kind; // `improved` sets its own rule
-    cfg.recovery_mode = if c.recovery_mode == IMUGUARD_RECOVERY_PAPER {
-        imuguard_core::RecoveryMode::Paper
-    } else {
-        imuguard_core::RecoveryMode::Observer
-    };
-    cfg.fdi = c.fdi == 1;
-    cfg.recover = c.recover == 1;
-    cfg.svsf.chattering.enabled = c.chattering == 1 || c.detector == IMUGUARD_DETECTOR_PAPER;
-    c.chattering = cfg.svsf.chattering.enabled as u8;
-    let mut g = DefaultGuard::new(p.to_vehicle_params().unwrap(), cfg).expect("the paper preset is valid");
+                               // The guard the C ABI builds from this configuration, stepped through the Rust API.
+    let (params, cfg) = to_core(&p, &c).expect("a valid configuration");
+    let mut g = DefaultGuard::new(params, cfg).expect("the paper preset is valid");
     let mut storage = MaybeUninit::<ImuguardStorage>::uninit();
     // SAFETY: valid pointers; the storage is ours alone.
     let st = unsafe { imuguard_init(storage.as_mut_ptr(), &p, &c) };
@@ -66,7 +43,11 @@ fuzz_target!(|data: &[u8]| {
     let frames: Box<dyn Iterator<Item = Frame>> = if raw {
         Box::new(rest.chunks_exact(common::FRAME_BYTES).map(common::frame))
     } else {
-        Box::new(rest.chunks_exact(5).enumerate().map(|(k, b)| common::near_hover(k as u32 + 1, b)))
+        Box::new(
+            rest.chunks_exact(5)
+                .enumerate()
+                .map(|(k, b)| common::near_hover(k as u32 + 1, b)),
+        )
     };
     for f in frames {
         let a = g.step(&f);
@@ -76,6 +57,9 @@ fuzz_target!(|data: &[u8]| {
         common::check(&a, status);
         assert_eq!(a, b, "C ABI and Rust API differ");
         let x = g.svsf().x_post();
-        assert!(x.iter().all(|v| v.is_finite()), "estimator state not finite: {x:?}");
+        assert!(
+            x.iter().all(|v| v.is_finite()),
+            "estimator state not finite: {x:?}"
+        );
     }
 });

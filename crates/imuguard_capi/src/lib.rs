@@ -229,7 +229,9 @@ fn layout(code: u8) -> Option<MotorLayout> {
     }
 }
 
-fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, GuardConfig)> {
+/// The core's parameters and guard settings of a C configuration, as `imuguard_init` builds
+/// them (not validated here; `DefaultGuard::new` validates), or None for an unknown code.
+pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, GuardConfig)> {
     let params = p.to_vehicle_params()?;
     let kind = match c.detector {
         IMUGUARD_DETECTOR_INNOVATION => DetectorKind::Innovation,

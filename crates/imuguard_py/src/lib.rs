@@ -1405,26 +1405,7 @@ impl PyGuard {
             .collect();
         py.detach(|| {
             par_rows(&mut rows, |i, (g, (row, d))| {
-                let out = g.step(&frames[i]);
-                // The controller takes the guard's feedback whenever it is not the IMU's own.
-                row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
-                d[13] = out.source as u8 as f64;
-                d[14] = out.stale as f64;
-                for k in 0..3 {
-                    row[1 + k] = out.feedback.attitude[k] as f64;
-                    row[4 + k] = out.feedback.rates[k] as f64;
-                }
-                d[0] = out.state as u8 as f64;
-                d[1] = out.isolated as u8 as f64;
-                d[2] = out.anomaly as f64;
-                d[3] = out.chattering as f64;
-                d[4] = out.faults as f64;
-                for k in 0..5 {
-                    d[5 + k] = out.ratio[k] as f64;
-                }
-                for k in 0..3 {
-                    d[10 + k] = out.chatter[k] as f64;
-                }
+                write_output(&g.step(&frames[i]), row, d);
             })
         });
         self.frames = frames;
@@ -1494,26 +1475,8 @@ impl PyGuard {
                     u_prev: [c(15), c(16), c(17), c(18)],
                 };
                 let out = g.step(&frame);
-                let row = &mut fb[i * 7..(i + 1) * 7];
-                row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
-                for k in 0..3 {
-                    row[1 + k] = out.feedback.attitude[k] as f64;
-                    row[4 + k] = out.feedback.rates[k] as f64;
-                }
                 let d = &mut diag[i * GUARD_DIAG..(i + 1) * GUARD_DIAG];
-                d[0] = out.state as u8 as f64;
-                d[1] = out.isolated as u8 as f64;
-                d[2] = out.anomaly as f64;
-                d[3] = out.chattering as f64;
-                d[4] = out.faults as f64;
-                for k in 0..5 {
-                    d[5 + k] = out.ratio[k] as f64;
-                }
-                for k in 0..3 {
-                    d[10 + k] = out.chatter[k] as f64;
-                }
-                d[13] = out.source as u8 as f64;
-                d[14] = out.stale as f64;
+                write_output(&out, &mut fb[i * 7..(i + 1) * 7], d);
                 let t = f[[i, 0]];
                 if det.is_none() && out.anomaly != 0 {
                     det = Some(t);
@@ -1571,6 +1534,31 @@ impl PyGuard {
 
 /// Columns of the simulator's sensor bus (see `Sim.physics`).
 const BUS: usize = 16;
+
+/// One guard output as a feedback row `[use, roll, pitch, yaw, p, q, r]` (`use` 1 where the
+/// controller takes the guard's feedback, not the IMU's own) and a diagnostics row (the
+/// columns `Guard.step` documents).
+fn write_output(out: &imuguard_core::Output, row: &mut [f64], d: &mut [f64]) {
+    use imuguard_core::FeedbackSource;
+    row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
+    for k in 0..3 {
+        row[1 + k] = out.feedback.attitude[k] as f64;
+        row[4 + k] = out.feedback.rates[k] as f64;
+    }
+    d[0] = out.state as u8 as f64;
+    d[1] = out.isolated as u8 as f64;
+    d[2] = out.anomaly as f64;
+    d[3] = out.chattering as f64;
+    d[4] = out.faults as f64;
+    for k in 0..5 {
+        d[5 + k] = out.ratio[k] as f64;
+    }
+    for k in 0..3 {
+        d[10 + k] = out.chatter[k] as f64;
+    }
+    d[13] = out.source as u8 as f64;
+    d[14] = out.stale as f64;
+}
 /// Columns of a recorded frame (`Guard.run`).
 const FRAME: usize = 20;
 

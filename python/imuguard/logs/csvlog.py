@@ -130,25 +130,30 @@ def _ansfl(path: Path, cols) -> FlightRecord:
     else:
         raise ValueError(f"{path}: looks like an ANSFL Phantom 4 file but has no time column")
     _need(path, cols, ("North", "East", "Down", "roll(degrees)", "pitch(degrees)"), "an ANSFL Phantom 4 file")
-    t = t - np.nanmin(t)
-    yaw = _wrap(np.radians(cols["compass_heading(degrees)"]))
     p = np.stack([cols["North"], cols["East"], cols["Down"]], 1)
-    att = np.stack([np.radians(cols["roll(degrees)"]), np.radians(cols["pitch(degrees)"]), yaw], 1)
     notes = ("ANSFL Phantom 4 GT file: position North/East/Down (from the flight log's GNSS), the DJI flight "
              "controller's roll, pitch and compass heading, 10 Hz",
-             "heading: the flight controller's compass heading (its fused yaw)",
              "no IMU or motor channels in this file (the Xsens IMUs beside it have an undocumented mounting)")
-    return FlightRecord(str(path), "ansfl", position=stream(t, "North, East, Down", p=p),
+    return _dji(path, "ansfl", cols, t, p, "North, East, Down", notes)
+
+
+def _dji(path: Path, fmt: str, cols, t, p, position_source: str, notes, meta=None) -> FlightRecord:
+    """A DJI flight controller's record: positions ``p`` (N, 3, NED m) at ``t`` (s), and its
+    roll, pitch and compass heading in degrees from ``cols``."""
+    t = t - np.nanmin(t)
+    yaw = _wrap(np.radians(cols["compass_heading(degrees)"]))
+    att = np.stack([np.radians(cols["roll(degrees)"]), np.radians(cols["pitch(degrees)"]), yaw], 1)
+    notes = tuple(notes) + ("heading: the flight controller's compass heading (its fused yaw)",)
+    return FlightRecord(str(path), fmt, position=stream(t, position_source, p=p),
                         heading=stream(t, "compass_heading(degrees)", yaw=yaw),
                         attitude=stream(t, "roll(degrees), pitch(degrees), compass_heading(degrees)", euler=att),
-                        notes=notes).validated()
+                        notes=notes, meta=dict(meta or {})).validated()
 
 
 def _airdata(path: Path, cols) -> FlightRecord:
     _need(path, cols, ("longitude", "height_above_takeoff(meters)", "roll(degrees)", "pitch(degrees)"),
           "an Airdata export")
     t = cols["time(millisecond)"] / 1000.0
-    t = t - np.nanmin(t)
     lat, lon = np.radians(cols["latitude"]), np.radians(cols["longitude"])
     ok = np.isfinite(lat) & np.isfinite(lon) & (np.abs(lat) > 1e-9)
     if not ok.any():
@@ -159,16 +164,11 @@ def _airdata(path: Path, cols) -> FlightRecord:
     down = -(cols["height_above_takeoff(meters)"])
     p = np.stack([north, east, down], 1)
     p[~ok] = np.nan
-    yaw = _wrap(np.radians(cols["compass_heading(degrees)"]))
-    att = np.stack([np.radians(cols["roll(degrees)"]), np.radians(cols["pitch(degrees)"]), yaw], 1)
     notes = ("Airdata export: latitude/longitude to local north/east (flat earth at the first fix), down from "
              "height_above_takeoff (0.1 m steps), the flight controller's roll, pitch and compass heading, 10 Hz",
-             "heading: the flight controller's compass heading (its fused yaw)",
              "no IMU or motor channels in this file")
-    return FlightRecord(str(path), "airdata", position=stream(t, "latitude, longitude, height_above_takeoff", p=p),
-                        heading=stream(t, "compass_heading(degrees)", yaw=yaw),
-                        attitude=stream(t, "roll(degrees), pitch(degrees), compass_heading(degrees)", euler=att),
-                        notes=notes, meta={"height_reference": "takeoff"}).validated()
+    return _dji(path, "airdata", cols, t, p, "latitude, longitude, height_above_takeoff", notes,
+                {"height_reference": "takeoff"})
 
 
 def write_csv(record: FlightRecord, path) -> str:
