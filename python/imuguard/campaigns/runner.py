@@ -336,6 +336,17 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
         if new:
             writer.writeheader()
     bar = tqdm(total=len(tasks), desc=f"campaign {suite.name}", unit="batch", disable=not progress)
+
+    def record(batch: List[dict]) -> None:
+        """A finished batch: counted, kept, appended to the results file, on the bar."""
+        nonlocal simulated
+        simulated += sum(r["duration"] for r in batch)
+        rows.extend(batch)
+        if writer:
+            writer.writerows(batch)
+            fh.flush()
+        bar.update()
+
     try:
         if scheduler is not None:
             try:
@@ -343,35 +354,15 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
             except ImportError:
                 raise RuntimeError('--scheduler needs Dask: pip install "imuguard[dask]"') from None
             with Client(scheduler) as client:
-                futs = client.map(_task, tasks, pure=False)
-                for fut in dask_completed(futs):
-                    batch = fut.result()
-                    simulated += sum(r["duration"] for r in batch)
-                    rows.extend(batch)
-                    if writer:
-                        writer.writerows(batch)
-                        fh.flush()
-                    bar.update()
+                for fut in dask_completed(client.map(_task, tasks, pure=False)):
+                    record(fut.result())
         elif workers <= 1 or len(tasks) <= 1:
-            results_iter = (_task(t) for t in tasks)
-            for batch in results_iter:
-                simulated += sum(r["duration"] for r in batch)
-                rows.extend(batch)
-                if writer:
-                    writer.writerows(batch)
-                    fh.flush()
-                bar.update()
+            for t in tasks:
+                record(_task(t))
         else:
             with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread) as ex:
-                futs = [ex.submit(_task, t) for t in tasks]
-                for fut in as_completed(futs):
-                    batch = fut.result()
-                    simulated += sum(r["duration"] for r in batch)
-                    rows.extend(batch)
-                    if writer:
-                        writer.writerows(batch)
-                        fh.flush()
-                    bar.update()
+                for fut in as_completed([ex.submit(_task, t) for t in tasks]):
+                    record(fut.result())
     finally:
         bar.close()
         if fh:
