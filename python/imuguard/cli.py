@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
         "calibrate",
         help="calibrate the detector thresholds of a vehicle on nominal simulated flight",
         description="Fly the cases of a nominal campaign suite (default: nominal, hover, waypoints "
-        "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 %% and the "
+        "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 % and the "
         "guard monitoring, and set each threshold where a peaks-over-threshold fit of the "
         "per-second maxima predicts the target false-alarm rate (docs/fdi.md). Prints the "
         "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds.",
