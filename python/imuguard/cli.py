@@ -187,6 +187,18 @@ def _demo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     return 0
 
 
+def _guard_config(args: argparse.Namespace, preset, parser: argparse.ArgumentParser):
+    """The guard of ``simulate``'s flags: --detector, --recovery-mode, --fdi/--no-fdi and
+    --recovery/--no-recovery, with the thresholds calibrated for ``preset``."""
+    from .guard import DetectorConfig, GuardConfig
+
+    try:
+        detector = DetectorConfig.from_preset(preset, args.detector)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return GuardConfig(detector=detector, recovery_mode=args.recovery_mode, fdi=args.fdi, recover=args.recovery)
+
+
 def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from .attacks import parse
     from .sim import SimConfig, simulate
@@ -203,15 +215,10 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             parser.error(f"{path} exists (use --force to overwrite)")
     if args.log and not args.log.endswith((".npz", ".csv")):
         parser.error(f"--log must end in .npz or .csv, got {args.log!r}")
-    from .guard import GuardConfig, DetectorConfig
     from .vehicles import load_preset
 
     preset = load_preset(args.vehicle)
-    try:
-        detector = DetectorConfig.from_preset(preset, args.detector)
-    except ValueError as exc:
-        parser.error(str(exc))
-    guard = GuardConfig(detector=detector, recovery_mode=args.recovery_mode, fdi=args.fdi, recover=args.recovery)
+    guard = _guard_config(args, preset, parser)
     result = simulate(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
                                 seed=args.seed, attacks=specs, guard=guard))
     if args.plot:

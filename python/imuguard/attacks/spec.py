@@ -75,7 +75,7 @@ class AttackSpec:
 
     @property
     def end(self) -> float:
-        return self.start + self.duration
+        return _window_end(self.start, self.duration)
 
     @property
     def channels(self) -> Tuple[str, ...]:
@@ -106,6 +106,12 @@ class AttackSpec:
             "axis": self.axis,
             **dict(self.params),
         }
+
+
+def _window_end(start: float, duration: float) -> float:
+    """The end of an attack's window (s): start + duration (a function, so that mutation
+    testing reaches it; mutmut skips properties)."""
+    return start + duration
 
 
 def _fmt(v: float) -> str:

@@ -447,6 +447,24 @@ def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
     return out
 
 
+def _held_out(onsets: List[dict], t0: float, t1: float) -> List[dict]:
+    """The detections that start in [t0, t1) (the held-out part: false alarms)."""
+    return [o for o in onsets if t0 <= o["t"] < t1]
+
+
+def _attack_verdict(detections: List[dict], attacks: Sequence[str], onset: float, clean_end: float,
+                    isolated: Optional[str]) -> dict:
+    """The report's ``attack`` block: the first detection from the onset to the end of the
+    clean nominal stretch (later ones may be the log's own events, a crash, not the attack's)."""
+    after = [d for d in detections if onset <= d["t"] < max(clean_end, onset)]
+    first = after[0] if after else None
+    return {"specs": list(attacks), "start": onset, "window_end": max(clean_end, onset),
+            "detected_at": None if first is None else first["t"],
+            "delay_s": None if first is None else first["t"] - onset,
+            "groups": None if first is None else first["groups"],
+            "isolated": isolated}
+
+
 def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float],
                  window: int = 7, flying: bool = True) -> dict:
     """The guard over the whole record, calibrated on the first part of ``stretch``
@@ -501,8 +519,8 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     diag, fb = g.run(frames[run_sel])
     tr = t[run_sel]
     onsets = _onsets(diag, tr)
-    held_out = [o for o in onsets if split <= o["t"] < t1]
-    in_cal = [o for o in onsets if t0 <= o["t"] < split]
+    held_out = _held_out(onsets, split, t1)
+    in_cal = _held_out(onsets, t0, split)
     iso = g.isolated()[0]
     ratio_over = diag[:, 5:10] / np.asarray(detector.threshold)
     return {
@@ -576,16 +594,8 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
         "events": [{"t": t, "text": s} for t, s in record.events],
     }
     if attacks:
-        onset = min(starts)
-        # Detections from the onset to the end of the clean nominal stretch: later ones may be
-        # the log's own events (a crash), not the attack's.
-        after = [d for d in report["detections"] if onset <= d["t"] < max(clean_end, onset)]
-        first = after[0] if after else None
-        report["attack"] = {"specs": list(attacks), "start": onset, "window_end": max(clean_end, onset),
-                            "detected_at": None if first is None else first["t"],
-                            "delay_s": None if first is None else first["t"] - onset,
-                            "groups": None if first is None else first["groups"],
-                            "isolated": grd.get("isolated")}
+        report["attack"] = _attack_verdict(report["detections"], attacks, min(starts), clean_end,
+                                           grd.get("isolated"))
     report["_series"] = series
     return report
 
