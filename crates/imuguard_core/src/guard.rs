@@ -913,3 +913,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.recovering
     }
 }
+
+#[cfg(test)]
+#[path = "guard_tests.rs"]
+mod tests;

@@ -1,0 +1,1044 @@
+//! The guard's decisions, pinned one by one (white-box: the detector's counters and rules are
+//! driven directly where a flight could not set them exactly). Every expected value here is
+//! written from the rules as the module docs and docs/fdi.md state them, not read back from
+//! the code. The closed-loop behaviour is in `tests/guard_loop.rs`.
+
+extern crate std;
+
+use super::*;
+use crate::recovery::RecoveryMode;
+use std::vec::Vec;
+use svsf_core::{MotorLayout, VehicleParams};
+
+const P: usize = GROUP_POSITION;
+const RP: usize = GROUP_ROLL_PITCH;
+const HD: usize = GROUP_HEADING;
+const RT: usize = GROUP_RATES;
+const CR: usize = GROUP_CROSS;
+
+fn params() -> VehicleParams {
+    VehicleParams {
+        mass: 0.125,
+        jx: 6.0e-5,
+        jy: 6.5e-5,
+        jz: 1.02e-4,
+        arm_length: 0.05,
+        thrust_coeff: 0.8,
+        drag_torque_coeff: 0.0064,
+        motor_time_constant: 0.02,
+        linear_drag: 0.046,
+        rotational_drag: 1e-4,
+        gravity: 9.80665,
+        layout: MotorLayout::QuadX,
+    }
+}
+
+/// Small, distinct counts so that an off-by-one in any of them shows.
+fn detector(kind: DetectorKind) -> DetectorConfig {
+    DetectorConfig {
+        kind,
+        nominal: [1.0; GROUPS],
+        threshold: [10.0, 20.0, 30.0, 40.0, 50.0],
+        chatter_band: [1.0e30; 3],
+        persist: 3,
+        release: 5,
+        confirm: 4,
+        warmup: 10,
+    }
+}
+
+/// The improved guard with the rule `kind` (the presets set their own rule).
+fn guard(kind: DetectorKind) -> DefaultGuard {
+    let mut cfg = GuardConfig::improved(1e-3, detector(kind));
+    cfg.detector.kind = kind;
+    DefaultGuard::new(params(), cfg).unwrap()
+}
+
+fn bits(groups: &[usize]) -> u8 {
+    groups.iter().fold(0, |a, g| a | (1 << g))
+}
+
+/// `isolate` with the anomaly bits of `groups` and the chattering bits `ch`.
+fn isolate_with(g: &mut DefaultGuard, groups: &[usize], ch: u8) -> Sensor {
+    g.anomaly = bits(groups);
+    g.isolate(ch)
+}
+
+// ---------------------------------------------------------------- the innovation rule
+
+#[test]
+fn innovation_rule_names_the_sensor_of_each_group() {
+    // docs/fdi.md: rates -> IMU first, then position, then heading; each anomaly alone and
+    // with the lower-priority ones beside it.
+    let cases: &[(&[usize], Sensor)] = &[
+        (&[RT], Sensor::Imu),
+        (&[RT, P], Sensor::Imu),
+        (&[RT, P, HD, RP, CR], Sensor::Imu),
+        (&[P], Sensor::Position),
+        (&[P, HD], Sensor::Position),
+        (&[P, RP, CR], Sensor::Position),
+        (&[HD], Sensor::Compass),
+        (&[HD, RP], Sensor::Compass),
+        (&[HD, RP, CR], Sensor::Compass),
+        (&[RP], Sensor::None),
+        (&[CR], Sensor::None),
+        (&[], Sensor::None),
+    ];
+    for (groups, want) in cases {
+        let mut g = guard(DetectorKind::Innovation);
+        assert_eq!(isolate_with(&mut g, groups, 0), *want, "{groups:?}");
+        // The chattering is not read by this rule.
+        let mut g = guard(DetectorKind::Innovation);
+        assert_eq!(
+            isolate_with(&mut g, groups, 0b111),
+            *want,
+            "{groups:?} chattering"
+        );
+    }
+}
+
+#[test]
+fn innovation_rule_needs_roll_pitch_and_cross_check_for_confirm_ticks() {
+    let mut g = guard(DetectorKind::Innovation);
+    let confirm = g.cfg.detector.confirm;
+    for k in 1..confirm {
+        assert_eq!(isolate_with(&mut g, &[RP, CR], 0), Sensor::None, "tick {k}");
+    }
+    assert_eq!(isolate_with(&mut g, &[RP, CR], 0), Sensor::Imu);
+
+    // An interruption (roll/pitch alone, or nothing) starts the count again.
+    for interruption in [&[RP][..], &[CR][..], &[][..]] {
+        let mut g = guard(DetectorKind::Innovation);
+        for _ in 1..confirm {
+            assert_eq!(isolate_with(&mut g, &[RP, CR], 0), Sensor::None);
+        }
+        assert_eq!(isolate_with(&mut g, interruption, 0), Sensor::None);
+        for k in 1..confirm {
+            assert_eq!(
+                isolate_with(&mut g, &[RP, CR], 0),
+                Sensor::None,
+                "{interruption:?}: tick {k} after the interruption"
+            );
+        }
+        assert_eq!(isolate_with(&mut g, &[RP, CR], 0), Sensor::Imu);
+    }
+}
+
+// ---------------------------------------------------------------- the paper's rule
+
+#[test]
+fn paper_rule_chattering_names_the_imu_at_once() {
+    for ch in [0b001, 0b010, 0b100, 0b111] {
+        for groups in [&[P][..], &[HD][..], &[RP][..], &[RT][..]] {
+            let mut g = guard(DetectorKind::Paper);
+            assert_eq!(
+                isolate_with(&mut g, groups, ch),
+                Sensor::Imu,
+                "{groups:?} {ch}"
+            );
+        }
+    }
+    // Chattering without a residual anomaly isolates nothing, nor does the cross-check (the
+    // paper's rule reads the estimator's residuals only).
+    let mut g = guard(DetectorKind::Paper);
+    assert_eq!(isolate_with(&mut g, &[], 0b111), Sensor::None);
+    let mut g = guard(DetectorKind::Paper);
+    assert_eq!(isolate_with(&mut g, &[CR], 0b111), Sensor::None);
+}
+
+#[test]
+fn paper_rule_without_chattering_decides_after_confirm_ticks() {
+    // Heading alone -> compass; anything else with no chattering -> position sensor.
+    let cases: &[(&[usize], Sensor)] = &[
+        (&[HD], Sensor::Compass),
+        (&[HD, CR], Sensor::Compass),
+        (&[HD, RP], Sensor::Compass),
+        (&[HD, RT], Sensor::Compass),
+        (&[P], Sensor::Position),
+        (&[P, HD], Sensor::Position),
+        (&[RP], Sensor::Position),
+        (&[RT], Sensor::Position),
+    ];
+    for (groups, want) in cases {
+        let mut g = guard(DetectorKind::Paper);
+        let confirm = g.cfg.detector.confirm;
+        for k in 1..confirm {
+            assert_eq!(
+                isolate_with(&mut g, groups, 0),
+                Sensor::None,
+                "{groups:?} tick {k}"
+            );
+        }
+        assert_eq!(isolate_with(&mut g, groups, 0), *want, "{groups:?}");
+    }
+    // Chattering late in the watch still names the IMU.
+    let mut g = guard(DetectorKind::Paper);
+    for _ in 1..g.cfg.detector.confirm {
+        assert_eq!(isolate_with(&mut g, &[P], 0), Sensor::None);
+    }
+    assert_eq!(isolate_with(&mut g, &[P], 0b010), Sensor::Imu);
+    // The watch restarts when the anomaly clears.
+    let mut g = guard(DetectorKind::Paper);
+    for _ in 1..g.cfg.detector.confirm {
+        isolate_with(&mut g, &[P], 0);
+    }
+    assert_eq!(isolate_with(&mut g, &[], 0), Sensor::None);
+    assert_eq!(isolate_with(&mut g, &[P], 0), Sensor::None);
+}
+
+// ---------------------------------------------------------------- the residual-only rule
+
+#[test]
+fn residual_only_rule_each_group_names_its_own_sensor() {
+    let cases: &[(usize, Sensor)] = &[
+        (P, Sensor::Position),
+        (RP, Sensor::Imu),
+        (HD, Sensor::Compass),
+        (RT, Sensor::Imu),
+    ];
+    for (grp, want) in cases {
+        let mut g = guard(DetectorKind::ResidualOnly);
+        g.ratio = [0.0; GROUPS];
+        g.ratio[*grp] = 100.0;
+        assert_eq!(isolate_with(&mut g, &[*grp], 0), *want, "group {grp}");
+        // And the chattering changes nothing.
+        assert_eq!(isolate_with(&mut g, &[*grp], 0b111), *want, "group {grp}");
+    }
+    // The cross-check is not one of its groups.
+    let mut g = guard(DetectorKind::ResidualOnly);
+    g.ratio = [0.0, 0.0, 0.0, 0.0, 1.0e6];
+    assert_eq!(isolate_with(&mut g, &[CR], 0), Sensor::None);
+    assert_eq!(isolate_with(&mut g, &[], 0), Sensor::None);
+}
+
+#[test]
+fn residual_only_rule_the_largest_ratio_over_its_threshold_wins() {
+    // Thresholds 10, 20, 30, 40: position at 3x its threshold beats heading at 2x although
+    // heading's ratio is the larger one.
+    let mut g = guard(DetectorKind::ResidualOnly);
+    g.ratio = [30.0, 0.0, 60.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P, HD], 0), Sensor::Position);
+    g.ratio = [30.0, 0.0, 120.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P, HD], 0), Sensor::Compass);
+    // Rates over position, roll/pitch over heading.
+    g.ratio = [20.0, 0.0, 0.0, 200.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P, RT], 0), Sensor::Imu);
+    g.ratio = [0.0, 100.0, 90.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[RP, HD], 0), Sensor::Imu);
+    g.ratio = [0.0, 40.0, 150.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[RP, HD], 0), Sensor::Compass);
+    // A group whose bit is not set does not compete, however large its ratio.
+    g.ratio = [15.0, 0.0, 1.0e6, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P], 0), Sensor::Position);
+    // A tie goes to the first group in order (position, roll/pitch, heading, rates).
+    g.ratio = [20.0, 0.0, 60.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P, HD], 0), Sensor::Position);
+    // A ratio below its threshold while the (held) bit is still set still competes.
+    g.ratio = [5.0, 0.0, 0.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P], 0), Sensor::Position);
+}
+
+// ---------------------------------------------------------------- anomaly bits
+
+#[test]
+fn anomaly_bit_rises_after_persist_ticks_strictly_over_the_threshold() {
+    for grp in 0..GROUPS {
+        let mut g = guard(DetectorKind::Innovation);
+        let thr = g.cfg.detector.threshold[grp];
+        let persist = g.cfg.detector.persist;
+        // At the threshold exactly: not over.
+        g.ratio[grp] = thr;
+        for _ in 0..10 {
+            g.update_anomaly();
+        }
+        assert_eq!(g.anomaly, 0, "group {grp} at threshold");
+        g.ratio[grp] = thr * 1.01;
+        for k in 1..persist {
+            g.update_anomaly();
+            assert_eq!(g.anomaly, 0, "group {grp} tick {k}");
+        }
+        g.update_anomaly();
+        assert_eq!(g.anomaly, 1 << grp, "group {grp}");
+        // A dip below the threshold restarts the count.
+        let mut g = guard(DetectorKind::Innovation);
+        g.ratio[grp] = thr * 2.0;
+        for _ in 1..persist {
+            g.update_anomaly();
+        }
+        g.ratio[grp] = thr * 0.9;
+        g.update_anomaly();
+        g.ratio[grp] = thr * 2.0;
+        for _ in 1..persist {
+            g.update_anomaly();
+        }
+        assert_eq!(g.anomaly, 0, "group {grp}: count restarted");
+        g.update_anomaly();
+        assert_eq!(g.anomaly, 1 << grp);
+    }
+}
+
+#[test]
+fn anomaly_bit_clears_after_release_ticks_below_half_the_threshold() {
+    for grp in 0..GROUPS {
+        let mut g = guard(DetectorKind::Innovation);
+        let thr = g.cfg.detector.threshold[grp];
+        let (persist, release) = (g.cfg.detector.persist, g.cfg.detector.release);
+        g.ratio[grp] = thr * 2.0;
+        for _ in 0..persist {
+            g.update_anomaly();
+        }
+        assert_eq!(g.anomaly, 1 << grp);
+        // Between half and the whole threshold: held however long.
+        g.ratio[grp] = thr * 0.75;
+        for _ in 0..(3 * release) {
+            g.update_anomaly();
+        }
+        assert_eq!(g.anomaly, 1 << grp, "group {grp}: hysteresis");
+        // At half exactly: not below.
+        g.ratio[grp] = thr * 0.5;
+        for _ in 0..(3 * release) {
+            g.update_anomaly();
+        }
+        assert_eq!(g.anomaly, 1 << grp, "group {grp}: at half");
+        g.ratio[grp] = thr * 0.4;
+        for k in 1..release {
+            g.update_anomaly();
+            assert_eq!(g.anomaly, 1 << grp, "group {grp} release tick {k}");
+        }
+        // The count restarts on a tick in the hysteresis band, and on one over.
+        for back in [0.75, 2.0] {
+            g.ratio[grp] = thr * back;
+            g.update_anomaly();
+            g.ratio[grp] = thr * 0.4;
+            for k in 1..release {
+                g.update_anomaly();
+                assert_eq!(g.anomaly, 1 << grp, "group {grp} after {back}: tick {k}");
+            }
+        }
+        g.update_anomaly();
+        assert_eq!(g.anomaly, 0, "group {grp} released");
+    }
+}
+
+#[test]
+fn groups_are_independent_and_the_run_counts_anomalous_ticks() {
+    let mut g = guard(DetectorKind::Innovation);
+    g.ratio = [0.0, 100.0, 0.0, 100.0, 0.0];
+    for k in 1..=3u16 {
+        g.update_anomaly();
+        assert_eq!(g.run, k);
+    }
+    assert_eq!(g.anomaly, bits(&[RP, RT]));
+    g.ratio = [0.0; GROUPS];
+    // Still anomalous (held) for release - 1 ticks: the run goes on.
+    for k in 4..=(3 + g.cfg.detector.release - 1) {
+        g.update_anomaly();
+        assert_eq!(g.run, k);
+    }
+    g.update_anomaly();
+    assert_eq!(g.anomaly, 0);
+    assert_eq!(g.run, 0);
+    // Over the threshold but not yet persistent counts too.
+    g.ratio[P] = 100.0;
+    g.update_anomaly();
+    assert_eq!((g.anomaly, g.run), (0, 1));
+}
+
+// ---------------------------------------------------------------- the step: warm-up, state, events
+
+fn hover_frame(k: u32) -> Frame {
+    Frame {
+        t_us: k * 1000,
+        gyro: [0.0; 3],
+        accel: [0.0, 0.0, -9.80665],
+        attitude: [0.0; 3],
+        heading: 0.0,
+        position: [0.0, 0.0, -1.0],
+        position_time_us: (k * 1000).wrapping_sub(20_000),
+        fresh: fresh::GYRO
+            | fresh::ACCEL
+            | fresh::ATTITUDE
+            | if k.is_multiple_of(10) {
+                fresh::HEADING
+            } else {
+                0
+            }
+            | if k.is_multiple_of(20) {
+                fresh::POSITION
+            } else {
+                0
+            },
+        u_prev: [params().hover_command(); 4],
+    }
+}
+
+/// The paper vehicle's calibrated detector (`paper.toml`), for flights of synthetic frames.
+fn calibrated(kind: DetectorKind) -> DetectorConfig {
+    DetectorConfig {
+        kind,
+        nominal: [
+            1.52805e-06,
+            1.82679e-08,
+            0.000199904,
+            1.52066e-05,
+            0.00324129,
+        ],
+        threshold: [13.0108, 19.1908, 26.6157, 3.11936, 13.2076],
+        chatter_band: [0.00076319, 0.000772066, 0.00238082],
+        ..DetectorConfig::default()
+    }
+}
+
+struct Run {
+    guard: DefaultGuard,
+    outs: Vec<Output>,
+}
+
+/// Fly synthetic hover frames for `ticks`, `edit(k, frame)` attacking them.
+fn run(cfg: GuardConfig, ticks: u32, edit: impl Fn(u32, &mut Frame)) -> Run {
+    let mut g = DefaultGuard::new(params(), cfg).unwrap();
+    let mut outs = Vec::with_capacity(ticks as usize);
+    for k in 1..=ticks {
+        let mut f = hover_frame(k);
+        edit(k, &mut f);
+        outs.push(g.step(&f));
+    }
+    Run { guard: g, outs }
+}
+
+fn improved(kind: DetectorKind) -> GuardConfig {
+    let mut cfg = GuardConfig::improved(1e-3, calibrated(kind));
+    cfg.detector.kind = kind;
+    cfg
+}
+
+#[test]
+fn warmup_lasts_exactly_the_configured_ticks() {
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.detector.warmup = 300;
+    let r = run(cfg, 400, |_, _| {});
+    for (k, o) in r.outs.iter().enumerate() {
+        let want = if k < 300 {
+            DetectionState::Warmup
+        } else {
+            DetectionState::Nominal
+        };
+        assert_eq!(o.state, want, "tick {}", k + 1);
+    }
+    // An attack 10 ticks before the end of warm-up is not tested until it ends; its windowed
+    // statistic is then counted from tick 301 and isolated `persist` (3) ticks later.
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.detector.warmup = 300;
+    let r = run(cfg, 400, |k, f| {
+        if k > 290 {
+            f.gyro[1] = 2.0;
+        }
+    });
+    assert!(r.outs[..300].iter().all(|o| o.isolated == Sensor::None
+        && o.anomaly == 0
+        && o.state == DetectionState::Warmup));
+    assert!(
+        r.outs[290].ratio[RT] > 100.0,
+        "the statistics run during warm-up"
+    );
+    assert_eq!(r.guard.first_detection_us(), Some(303_000));
+    assert_eq!(r.guard.isolation_us(), Some(303_000));
+    assert_eq!(r.outs[301].state, DetectionState::Nominal);
+    assert_eq!(r.outs[302].state, DetectionState::Isolated);
+}
+
+/// Gyro bias of 2 rad/s on q from tick 1501.
+fn gyro_attack(k: u32, f: &mut Frame) {
+    if k > 1500 {
+        f.gyro[1] = 2.0;
+    }
+}
+
+#[test]
+fn an_imu_isolation_hands_the_feedback_to_the_recovery_at_that_tick() {
+    let r = run(improved(DetectorKind::Innovation), 2500, gyro_attack);
+    let ti = r.guard.isolation_us().expect("isolated") / 1000;
+    let td = r.guard.first_detection_us().unwrap() / 1000;
+    assert_eq!(r.guard.isolated(), Sensor::Imu);
+    // Measured: detected and isolated on the same tick, 3 ticks after the onset (persist).
+    assert_eq!(td, ti);
+    assert!((1503..=1510).contains(&ti), "isolated at tick {ti}");
+    for (k, o) in r.outs.iter().enumerate() {
+        let k = k as u32 + 1;
+        if k < ti {
+            assert_eq!(o.source, FeedbackSource::Imu, "tick {k}");
+            assert_eq!(o.isolated, Sensor::None, "tick {k}");
+            assert!(matches!(
+                o.state,
+                DetectionState::Nominal | DetectionState::Anomaly | DetectionState::Warmup
+            ));
+        } else {
+            assert_eq!(o.source, FeedbackSource::Recovery, "tick {k}");
+            assert_eq!(o.isolated, Sensor::Imu, "tick {k}");
+            assert_eq!(o.state, DetectionState::Isolated, "tick {k}");
+        }
+    }
+    // The state before the isolation: anomaly raised on the isolation tick only (the rates
+    // rule isolates as soon as the bit is up), nominal before it.
+    assert_eq!(r.outs[(ti - 2) as usize].state, DetectionState::Nominal);
+    assert!(r.guard.recovering());
+    // The recovery starts from the trusted attitude (level) with the trusted rates (zero),
+    // not from the attacked gyro: its first feedback has no 2 rad/s in it.
+    let first = r.outs[(ti - 1) as usize].feedback;
+    assert!(first.rates[1].abs() < 0.05, "{first:?}");
+    assert!(first.attitude.iter().all(|a| a.abs() < 0.01), "{first:?}");
+    // It becomes valid once a fitted fix refers to a time its history covers: fit lag plus
+    // the 20 ms delay (measured: 98 ticks after the isolation).
+    let valid_from = r.outs[(ti - 1) as usize..]
+        .iter()
+        .position(|o| o.feedback.valid)
+        .expect("never valid");
+    assert!(
+        (50..=200).contains(&valid_from),
+        "valid after {valid_from} ticks"
+    );
+    assert!(r.outs[(ti - 1) as usize + valid_from..]
+        .iter()
+        .all(|o| o.feedback.valid));
+}
+
+#[test]
+fn monitor_only_reports_the_anomaly_and_isolates_nothing() {
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.fdi = false;
+    let r = run(cfg, 2500, gyro_attack);
+    assert_eq!(r.guard.isolated(), Sensor::None);
+    assert_eq!(r.guard.isolation_us(), None);
+    let td = r.guard.first_detection_us().expect("detected") / 1000;
+    assert!((1503..=1510).contains(&td), "detected at {td}");
+    let o = &r.outs[1509];
+    assert_eq!(o.state, DetectionState::Anomaly);
+    // (The estimator's attitude follows the attacked gyro: roll/pitch rises beside the rates.)
+    assert_eq!(o.anomaly, bits(&[RP, RT]));
+    assert!(r
+        .outs
+        .iter()
+        .all(|o| o.source == FeedbackSource::Imu && o.isolated == Sensor::None));
+    // The IMU's own (attacked) rates go through: the guard is transparent.
+    assert_eq!(o.feedback.rates[1], 2.0);
+    assert!(o.feedback.valid);
+    // Unlatched: once the estimator has followed the step, the rates bit is released (window
+    // 20 ticks, then `release` 200 ticks below half the threshold); the estimator's attitude,
+    // integrating the attacked gyro against a level fused attitude, keeps roll/pitch up.
+    let last = r.outs.last().unwrap();
+    assert_eq!(
+        (last.state, last.anomaly),
+        (DetectionState::Anomaly, bits(&[RP]))
+    );
+}
+
+#[test]
+fn without_recovery_an_imu_isolation_holds_the_trusted_attitude_invalid() {
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.recover = false;
+    let r = run(cfg, 2500, |k, f| {
+        // Level and steady before the attack, tilted fused attitude after it (the attack
+        // bends what the IMU reports): the held attitude is the level one.
+        f.attitude = [0.01, -0.02, 0.03];
+        if k > 1500 {
+            f.gyro[1] = 2.0;
+            f.attitude = [0.5, 0.4, 0.3];
+        }
+    });
+    assert_eq!(r.guard.isolated(), Sensor::Imu);
+    assert!(!r.guard.recovering());
+    let ti = (r.guard.isolation_us().unwrap() / 1000) as usize;
+    for o in &r.outs[ti - 1..] {
+        assert_eq!(o.source, FeedbackSource::Held);
+        assert_eq!(o.state, DetectionState::Isolated);
+        assert!(!o.feedback.valid);
+        assert_eq!(o.feedback.rates, [0.0; 3]);
+        assert_eq!(o.feedback.attitude, [0.01, -0.02, 0.03]);
+    }
+    assert_eq!(r.outs[ti - 2].source, FeedbackSource::Imu);
+}
+
+#[test]
+fn a_position_or_compass_isolation_keeps_the_imus_feedback() {
+    type Attack = fn(u32, &mut Frame);
+    let cases: [(Attack, Sensor); 2] = [
+        (
+            |k, f| {
+                if k > 1500 {
+                    f.position[0] += 0.5;
+                }
+            },
+            Sensor::Position,
+        ),
+        (
+            |k, f| {
+                if k > 1500 {
+                    f.heading += 0.5;
+                }
+            },
+            Sensor::Compass,
+        ),
+    ];
+    for (attack, want) in cases {
+        let r = run(improved(DetectorKind::Innovation), 2500, |k, f| {
+            f.attitude = [0.01, 0.02, 0.0];
+            attack(k, f);
+        });
+        assert_eq!(r.guard.isolated(), want);
+        let ti = r.guard.isolation_us().unwrap() / 1000;
+        // Measured: 1521 (position: the first fix after the onset, 1520, plus the fix's
+        // tick) and 1531 (compass: 100 Hz); bound 100 ms.
+        assert!((1501..1600).contains(&ti), "{want:?} at {ti}");
+        assert!(!r.guard.recovering());
+        let last = r.outs.last().unwrap();
+        assert_eq!(last.source, FeedbackSource::Imu);
+        assert_eq!(last.state, DetectionState::Isolated);
+        assert_eq!(last.isolated, want);
+        assert!(last.feedback.valid);
+        assert_eq!(last.feedback.attitude, [0.01, 0.02, 0.0]);
+    }
+}
+
+/// What an accelerometer attack does to the fused attitude in these frames: it tilts it by
+/// 0.25 rad in roll, with a 1 mrad jitter (the attitude filter fighting the attacked
+/// accelerometer), while the gyro and the position say the vehicle is level.
+fn tilt_attack(k: u32, f: &mut Frame) {
+    if k > 1500 {
+        let jitter = if k.is_multiple_of(2) { 1.0e-3 } else { -1.0e-3 };
+        f.attitude[0] = 0.25 + jitter;
+    }
+}
+
+#[test]
+fn an_accelerometer_attack_is_isolated_through_the_cross_check() {
+    // Roll/pitch rises at once, the cross-check once the position fit shows the vehicle is
+    // level; the innovation rule isolates the IMU `confirm` ticks after both are up.
+    let r = run(improved(DetectorKind::Innovation), 3000, tilt_attack);
+    assert_eq!(r.guard.isolated(), Sensor::Imu);
+    let ti = r.guard.isolation_us().unwrap() / 1000;
+    let td = r.guard.first_detection_us().unwrap() / 1000;
+    assert_eq!(td, 1503, "roll/pitch: onset + persist");
+    // The cross-check's bit: the first tick it is up, then `confirm` (50) ticks of both.
+    let cross_up = r
+        .outs
+        .iter()
+        .position(|o| o.anomaly & (1 << CR) != 0)
+        .unwrap() as u32
+        + 1;
+    assert_eq!(
+        ti,
+        cross_up + 49,
+        "cross-check up at {cross_up}, isolated at {ti}"
+    );
+    // Measured: the cross-check is up at tick 1711 (fit lag, delay and ~10 smoothed fixes).
+    assert!(
+        (1600..=1900).contains(&cross_up),
+        "cross-check up at {cross_up}"
+    );
+    for o in &r.outs[cross_up as usize - 1..ti as usize - 1] {
+        assert_eq!(o.state, DetectionState::Anomaly);
+        assert_eq!(o.anomaly, bits(&[RP, CR]), "{:b}", o.anomaly);
+    }
+    // The cross-check ratio: (0.25 rad)^2 over its nominal, approached by the smoothing.
+    let want = 0.25f32 * 0.25 / 0.00324129;
+    let got = r.outs[ti as usize - 2].ratio[CR];
+    assert!(
+        got > 13.2076 && got < want * 1.02,
+        "cross ratio {got}, limit {want}"
+    );
+
+    // The residual-only rule names the IMU as soon as roll/pitch is up.
+    let r = run(improved(DetectorKind::ResidualOnly), 3000, tilt_attack);
+    assert_eq!(r.guard.isolated(), Sensor::Imu);
+    assert_eq!(r.guard.isolation_us(), Some(1_503_000));
+
+    // The paper's rule: no chattering (a level gyro), so after `confirm` ticks it blames the
+    // position sensor (docs/fdi.md: "accelerometer bias: paper blames the position sensor").
+    let mut cfg = GuardConfig::paper(1e-3, calibrated(DetectorKind::Paper));
+    cfg.recover = false;
+    let r = run(cfg, 3000, tilt_attack);
+    assert_eq!(r.guard.isolated(), Sensor::Position);
+    assert_eq!(r.guard.first_detection_us(), Some(1_503_000));
+    assert_eq!(r.guard.isolation_us(), Some(1_552_000));
+}
+
+#[test]
+fn a_roll_pitch_anomaly_without_the_cross_check_is_not_isolated() {
+    // The same attack with the cross-check made blind (its nominal huge): roll/pitch alone is
+    // what a hard manoeuvre also raises, so the innovation rule isolates nothing.
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.detector.nominal[CR] = 1.0e6;
+    let r = run(cfg, 3000, tilt_attack);
+    assert_eq!(r.guard.isolated(), Sensor::None);
+    let last = r.outs.last().unwrap();
+    assert_eq!(last.state, DetectionState::Anomaly);
+    assert_eq!(last.anomaly, bits(&[RP]));
+    assert_eq!(r.guard.first_detection_us(), Some(1_503_000));
+}
+
+#[test]
+fn isolations_latch_until_reset_and_reset_forgets_everything() {
+    let mut g = DefaultGuard::new(params(), improved(DetectorKind::Innovation)).unwrap();
+    for k in 1..=2000 {
+        let mut f = hover_frame(k);
+        gyro_attack(k, &mut f);
+        if k > 1600 {
+            f.gyro[1] = 0.0; // the attack stops
+        }
+        g.step(&f);
+    }
+    assert_eq!(g.isolated(), Sensor::Imu);
+    let ti = g.isolation_us().unwrap();
+    for k in 2001..=3000 {
+        let o = g.step(&hover_frame(k));
+        assert_eq!(o.isolated, Sensor::Imu);
+        assert_eq!(o.source, FeedbackSource::Recovery);
+    }
+    assert_eq!(
+        g.isolation_us(),
+        Some(ti),
+        "the isolation time does not move"
+    );
+    g.reset();
+    assert_eq!(g.isolated(), Sensor::None);
+    assert_eq!(g.isolation_us(), None);
+    assert_eq!(g.first_detection_us(), None);
+    assert!(!g.recovering());
+    // A new flight: warm-up again, then nominal, from the IMU.
+    let warm = g.detector().warmup;
+    for k in 1..=warm + 500 {
+        let o = g.step(&hover_frame(k));
+        let want = if k <= warm {
+            DetectionState::Warmup
+        } else {
+            DetectionState::Nominal
+        };
+        assert_eq!(o.state, want, "tick {k}");
+        assert_eq!(o.source, FeedbackSource::Imu);
+        assert_eq!(o.anomaly, 0);
+    }
+}
+
+#[test]
+fn the_recovery_starts_from_the_sample_before_the_anomalous_run() {
+    // Fused attitude and gyro carry a tick counter in the trusted ring: the recovery must start
+    // from the entry TRUST_MARGIN + run + 1 ticks back, before the attack lifted the statistic.
+    let mut g = guard(DetectorKind::Innovation);
+    for k in 0..20u32 {
+        let mut f = hover_frame(k + 1);
+        f.attitude = [k as f32 * 1e-3, 0.0, 0.0];
+        f.gyro = [0.0, 0.0, k as f32 * 1e-3];
+        g.push_trust(&f);
+    }
+    // Newest entry is k = 19. run = 2 -> back = 2 + 1 + 4 = 7 -> k = 13.
+    g.run = 2;
+    let (att, rates) = g.trusted();
+    let v = |k: u32| k as f32 * 1e-3;
+    assert_eq!(att, [v(13), 0.0, 0.0]);
+    assert_eq!(rates, [0.0, 0.0, v(13)]);
+    g.run = 0;
+    assert_eq!(g.trusted().0[0], v(15));
+    // A run longer than the ring: its oldest entry (k = 12).
+    g.run = 100;
+    assert_eq!(g.trusted().0[0], v(12));
+    // Fewer entries than that: the oldest one.
+    let mut g = guard(DetectorKind::Innovation);
+    for k in 0..3u32 {
+        let mut f = hover_frame(k + 1);
+        f.attitude = [(k + 1) as f32, 0.0, 0.0];
+        g.push_trust(&f);
+    }
+    g.run = 0;
+    assert_eq!(g.trusted().0[0], 1.0);
+    // Nothing trusted: the estimator's attitude, zero rates.
+    let g = guard(DetectorKind::Innovation);
+    let (att, rates) = g.trusted();
+    let x = g.svsf.x_post();
+    assert_eq!(att, [x[6], x[7], x[8]]);
+    assert_eq!(rates, [0.0; 3]);
+}
+
+// ---------------------------------------------------------------- the statistics
+
+/// A deterministic noise source (xorshift), so every state's innovation is non-zero.
+struct Noise(u32);
+impl Noise {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 17;
+        self.0 ^= self.0 << 5;
+        (self.0 as f32 / u32::MAX as f32) - 0.5
+    }
+}
+
+#[test]
+fn each_ratio_is_its_groups_windowed_innovation_over_its_nominal() {
+    // Distinct nominals per group, so a group summed over the wrong states or divided by
+    // another group's nominal shows.
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.detector.nominal = [1.0e-6, 2.0e-8, 3.0e-4, 4.0e-5, 5.0e-3];
+    cfg.detector.warmup = 100_000; // statistics only
+    let mut g = DefaultGuard::new(params(), cfg).unwrap();
+    let mut n = Noise(12345);
+    let mut checked = 0;
+    for k in 1..=600 {
+        let mut f = hover_frame(k);
+        f.gyro = [n.next() * 0.02, n.next() * 0.03, n.next() * 0.04];
+        f.attitude = [n.next() * 0.01, n.next() * 0.012, n.next() * 0.014];
+        f.heading = n.next() * 0.05;
+        f.position = [n.next() * 0.01, n.next() * 0.02, -1.0 + n.next() * 0.03];
+        let o = g.step(&f);
+        if k < 100 {
+            continue;
+        }
+        let s = g.svsf().residual().sums();
+        let c = g.svsf().residual().counts();
+        let c = |i: usize| c[i] as f32;
+        let nom = cfg.detector.nominal;
+        let want = [
+            (s[0] + s[1] + s[2]) / ((c(0) + c(1) + c(2)) * nom[0]),
+            (s[6] + s[7]) / ((c(6) + c(7)) * nom[1]),
+            s[8] / (c(8) * nom[2]),
+            (s[9] + s[10] + s[11]) / ((c(9) + c(10) + c(11)) * nom[3]),
+        ];
+        for (grp, (got, want)) in o.ratio.iter().zip(want).enumerate() {
+            let rel = (got - want).abs() / want.abs().max(1e-30);
+            assert!(rel < 1e-5, "tick {k} group {grp}: {got} vs {want}");
+            assert!(want > 0.0);
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 501);
+}
+
+#[test]
+fn chattering_bits_follow_the_band_for_one_residual_window() {
+    // The paper's rule reads the chattering, so the guard runs its estimator whatever the
+    // SVSF setting says (GuardConfig::improved turns it off).
+    let mut g = guard(DetectorKind::Paper);
+    let w = g.cfg.window as u32;
+    assert_eq!(w, 20);
+    // A band of zero on q only (any CH_q beyond it) until tick 100, then a huge one: the q
+    // bit stays for the window's remaining ticks, p and r never rise.
+    g.cfg.detector.chatter_band = [1.0e30, 0.0, 1.0e30];
+    let mut n = Noise(99);
+    for k in 1..=200u32 {
+        if k == 101 {
+            g.cfg.detector.chatter_band = [1.0e30; 3];
+        }
+        let mut f = hover_frame(k);
+        f.gyro = [n.next() * 0.02, n.next() * 0.02, n.next() * 0.02];
+        f.attitude = [n.next() * 0.01, n.next() * 0.01, 0.0];
+        let o = g.step(&f);
+        assert_eq!(o.chattering & 0b101, 0, "tick {k}");
+        if k == 100 {
+            assert!(o.chatter[1] != 0.0, "the chattering estimator runs");
+        }
+        if (50..=100).contains(&k) || (101..100 + w).contains(&k) {
+            assert_eq!(o.chattering, 0b010, "tick {k}");
+        }
+        if k >= 100 + w {
+            assert_eq!(o.chattering, 0, "tick {k}");
+        }
+    }
+    // Without the paper's rule the estimator is off (improved) and never chatters.
+    let mut g = guard(DetectorKind::Innovation);
+    g.cfg.detector.chatter_band = [0.0; 3];
+    for k in 1..=100u32 {
+        let o = g.step(&hover_frame(k));
+        assert_eq!(o.chatter, [0.0; 3]);
+        assert_eq!(o.chattering, 0);
+    }
+}
+
+// ---------------------------------------------------------------- configuration
+
+#[test]
+fn the_presets_are_what_the_docs_say() {
+    let d = detector(DetectorKind::ResidualOnly);
+    let p = GuardConfig::paper(2e-3, d);
+    assert_eq!(p.detector.kind, DetectorKind::Paper);
+    assert_eq!(p.recovery_mode, RecoveryMode::Paper);
+    assert!(p.svsf.chattering.enabled);
+    assert!(p.fdi && p.recover);
+    assert_eq!((p.svsf.dt, p.recovery.dt), (2e-3, 2e-3));
+    assert_eq!(p.detector.threshold, d.threshold);
+    let i = GuardConfig::improved(2e-3, d);
+    assert_eq!(i.detector.kind, DetectorKind::Innovation);
+    assert_eq!(i.recovery_mode, RecoveryMode::Observer);
+    assert!(!i.svsf.chattering.enabled);
+    assert!(i.fdi && i.recover);
+    assert_eq!((i.svsf.dt, i.recovery.dt), (2e-3, 2e-3));
+    assert_eq!(i.detector.nominal, d.nominal);
+    assert_eq!(i.detector.confirm, d.confirm);
+    // The guard keeps the mode it was given.
+    let g = DefaultGuard::new(params(), GuardConfig::paper(1e-3, d)).unwrap();
+    assert_eq!(g.recovery().mode(), RecoveryMode::Paper);
+    assert_eq!(*g.detector(), GuardConfig::paper(1e-3, d).detector);
+    let g = DefaultGuard::new(params(), GuardConfig::improved(1e-3, d)).unwrap();
+    assert_eq!(g.recovery().mode(), RecoveryMode::Observer);
+}
+
+#[test]
+fn every_bad_detector_field_is_named() {
+    type Edit = fn(&mut DetectorConfig);
+    let cases: [(Edit, &str); 12] = [
+        (|d| d.nominal[4] = 0.0, "nominal"),
+        (|d| d.nominal[0] = f32::NAN, "nominal"),
+        (|d| d.nominal[2] = -1.0, "nominal"),
+        (|d| d.threshold[3] = 0.0, "threshold"),
+        (|d| d.threshold[0] = f32::INFINITY, "threshold"),
+        (|d| d.threshold[1] = -2.0, "threshold"),
+        (|d| d.chatter_band[2] = 0.0, "chatter_band"),
+        (|d| d.chatter_band[0] = f32::NAN, "chatter_band"),
+        (|d| d.persist = 0, "persist"),
+        (|d| d.release = 0, "release"),
+        (|d| d.confirm = 0, "confirm"),
+        (|d| d.chatter_band[1] = -1.0, "chatter_band"),
+    ];
+    let good = detector(DetectorKind::Innovation);
+    assert_eq!(good.validate(), Ok(()));
+    for (edit, name) in cases {
+        let mut d = good;
+        edit(&mut d);
+        assert_eq!(d.validate(), Err(Error::InvalidConfig(name)));
+        let cfg = GuardConfig::improved(1e-3, d);
+        assert!(matches!(
+            DefaultGuard::new(params(), cfg),
+            Err(Error::InvalidConfig(n)) if n == name
+        ));
+    }
+    // The smallest legal values are legal.
+    let mut d = good;
+    d.persist = 1;
+    d.release = 1;
+    d.confirm = 1;
+    d.warmup = 0;
+    d.nominal = [f32::MIN_POSITIVE; GROUPS];
+    assert_eq!(d.validate(), Ok(()));
+    // The estimator's and the recovery's tick must agree.
+    let mut cfg = GuardConfig::improved(1e-3, good);
+    cfg.recovery.dt = 2e-3;
+    assert!(DefaultGuard::new(params(), cfg).is_err());
+}
+
+// ---------------------------------------------------------------- inputs: faults, stale, pass-through
+
+#[test]
+fn a_non_finite_fresh_channel_is_a_fault_of_that_channel_only() {
+    type Edit = fn(&mut Frame);
+    let cases: [(Edit, u8); 6] = [
+        (|f| f.gyro[2] = f32::NAN, fresh::GYRO),
+        (|f| f.accel[0] = f32::INFINITY, fresh::ACCEL),
+        (|f| f.attitude[1] = f32::NEG_INFINITY, fresh::ATTITUDE),
+        (|f| f.heading = f32::NAN, fresh::HEADING),
+        (|f| f.position[2] = f32::NAN, fresh::POSITION),
+        (
+            |f| {
+                f.gyro[0] = f32::NAN;
+                f.position[0] = f32::INFINITY;
+            },
+            fresh::GYRO | fresh::POSITION,
+        ),
+    ];
+    for (edit, want) in cases {
+        let mut g = guard(DetectorKind::Innovation);
+        // Tick 20: every channel fresh.
+        for k in 1..20 {
+            g.step(&hover_frame(k));
+        }
+        let mut f = hover_frame(20);
+        assert_eq!(f.fresh, 31);
+        edit(&mut f);
+        let o = g.step(&f);
+        assert_eq!(o.faults, want);
+        assert!(o.ratio.iter().all(|r| r.is_finite()));
+        // Not fresh: not read, so not a fault.
+        let mut f = hover_frame(21);
+        edit(&mut f);
+        f.fresh = 0;
+        assert_eq!(g.step(&f).faults, 0);
+    }
+}
+
+#[test]
+fn the_imu_feedback_passes_through_and_holds_its_last_finite_value() {
+    let mut g = guard(DetectorKind::Innovation);
+    let mut f = hover_frame(1);
+    f.attitude = [0.1, -0.2, 0.3];
+    f.gyro = [0.4, -0.5, 0.6];
+    let o = g.step(&f);
+    assert_eq!(o.source, FeedbackSource::Imu);
+    assert_eq!(o.feedback.attitude, [0.1, -0.2, 0.3]);
+    assert_eq!(o.feedback.rates, [0.4, -0.5, 0.6]);
+    assert!(o.feedback.valid);
+    let mut f = hover_frame(2);
+    f.attitude = [0.7, f32::NAN, 0.8];
+    f.gyro = [f32::INFINITY, 0.9, 1.0];
+    let o = g.step(&f);
+    assert_eq!(o.feedback.attitude, [0.7, -0.2, 0.8]);
+    assert_eq!(o.feedback.rates, [0.4, 0.9, 1.0]);
+    // Valid while the attitude or the gyro brought a good sample this tick.
+    for (fr, valid) in [
+        (fresh::GYRO, true),
+        (fresh::ATTITUDE, true),
+        (fresh::ACCEL | fresh::HEADING | fresh::POSITION, false),
+        (0, false),
+    ] {
+        let mut f = hover_frame(3);
+        f.fresh = fr;
+        assert_eq!(g.step(&f).feedback.valid, valid, "fresh {fr:b}");
+    }
+    // Fresh but non-finite is not a good sample.
+    let mut f = hover_frame(4);
+    f.fresh = fresh::GYRO;
+    f.gyro[0] = f32::NAN;
+    assert!(!g.step(&f).feedback.valid);
+}
+
+#[test]
+fn a_channel_that_stops_is_stale_after_its_timeout_and_clears_with_the_next_sample() {
+    // Channel i stops after tick 1000 and comes back at tick 2000 (position every 20 ticks,
+    // heading every 10, the others every tick).
+    for (i, bit) in [
+        fresh::GYRO,
+        fresh::ACCEL,
+        fresh::ATTITUDE,
+        fresh::HEADING,
+        fresh::POSITION,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let limit = STALE_US[i] / 1000;
+        let mut g = guard(DetectorKind::Innovation);
+        let mut first = None;
+        let mut last = None;
+        for k in 1..=3000u32 {
+            let mut f = hover_frame(k);
+            if (1001..2000).contains(&k) {
+                f.fresh &= !bit;
+            }
+            let o = g.step(&f);
+            assert_eq!(o.stale & !bit, 0, "channel {i} tick {k}: only that channel");
+            if o.stale & bit != 0 {
+                first.get_or_insert(k);
+                last = Some(k);
+            }
+        }
+        let (first, last) = (first.expect("never stale"), last.unwrap());
+        // The last good sample: tick 1000. Stale once it is more than `limit` ms old; late by
+        // the 5-tick check rotation twice at most (the sample is timed at its channel's next
+        // check, the timeout seen at a later one), plus one per position tick skipped
+        // (measured: 1 to 9 ticks late).
+        assert!(
+            (1000 + limit + 1..=1000 + limit + 10).contains(&first),
+            "channel {i}: stale from {first}"
+        );
+        // Cleared within the rotation after its first sample back (tick 2000).
+        assert!(
+            (2000..=2006).contains(&last),
+            "channel {i}: stale until {last}"
+        );
+    }
+}
