@@ -219,3 +219,268 @@ fn default_thresholds_are_the_paper_presets() {
     assert_eq!(read("threshold"), c.threshold.to_vec());
     assert_eq!(read("chatter_band"), c.chatter_band.to_vec());
 }
+
+/// The ABI's numbers, written out by hand (a firmware build compiled against an older header
+/// relies on them): a change here is a breaking change of the C interface.
+#[test]
+fn the_abi_numbers_are_the_published_ones() {
+    assert_eq!(
+        [
+            IMUGUARD_OK,
+            IMUGUARD_INPUT_FAULT,
+            IMUGUARD_ERR_NULL,
+            IMUGUARD_ERR_CONFIG,
+            IMUGUARD_ERR_NOT_INITIALISED
+        ],
+        [0, 1, -1, -2, -3]
+    );
+    assert_eq!(
+        (IMUGUARD_STORAGE_BYTES, IMUGUARD_STORAGE_WORDS),
+        (4096, 512)
+    );
+    assert_eq!(
+        core::mem::size_of::<ImuguardStorage>(),
+        IMUGUARD_STORAGE_BYTES
+    );
+    assert_eq!(
+        [
+            IMUGUARD_FRESH_GYRO,
+            IMUGUARD_FRESH_ACCEL,
+            IMUGUARD_FRESH_ATTITUDE,
+            IMUGUARD_FRESH_HEADING,
+            IMUGUARD_FRESH_POSITION
+        ],
+        [1, 2, 4, 8, 16]
+    );
+    assert_eq!(
+        [
+            IMUGUARD_GROUP_POSITION,
+            IMUGUARD_GROUP_ROLL_PITCH,
+            IMUGUARD_GROUP_HEADING,
+            IMUGUARD_GROUP_RATES,
+            IMUGUARD_GROUP_CROSS,
+            IMUGUARD_GROUPS
+        ],
+        [0, 1, 2, 3, 4, 5]
+    );
+    assert_eq!(
+        [
+            IMUGUARD_DETECTOR_INNOVATION,
+            IMUGUARD_DETECTOR_PAPER,
+            IMUGUARD_DETECTOR_RESIDUAL_ONLY
+        ],
+        [0, 1, 2]
+    );
+    assert_eq!(
+        [IMUGUARD_RECOVERY_PAPER, IMUGUARD_RECOVERY_OBSERVER],
+        [0, 1]
+    );
+    assert_eq!([IMUGUARD_LAYOUT_QUAD_X, IMUGUARD_LAYOUT_QUAD_PLUS], [0, 1]);
+    assert_eq!(
+        [Sensor::None, Sensor::Imu, Sensor::Position, Sensor::Compass].map(|s| s as u8),
+        [0, 1, 2, 3]
+    );
+    assert_eq!(
+        [
+            FeedbackSource::Imu,
+            FeedbackSource::Recovery,
+            FeedbackSource::Held
+        ]
+        .map(|s| s as u8),
+        [0, 1, 2]
+    );
+    // The state fits the storage, and is the guard's (not an empty shell).
+    let n = imuguard_state_bytes();
+    assert!(n <= IMUGUARD_STORAGE_BYTES);
+    assert!(
+        n >= core::mem::size_of::<imuguard_core::DefaultGuard>() + 4,
+        "{n}"
+    );
+}
+
+/// The core configuration each C setting stands for, written out independently of `to_core`.
+fn expected(
+    c: &ImuguardConfig,
+    kind: imuguard_core::DetectorKind,
+    mode: imuguard_core::RecoveryMode,
+) -> (svsf_core::VehicleParams, imuguard_core::GuardConfig) {
+    let params = svsf_core::VehicleParams {
+        mass: 0.125,
+        jx: 6.0e-5,
+        jy: 6.5e-5,
+        jz: 1.02e-4,
+        arm_length: 0.05,
+        thrust_coeff: 0.8,
+        drag_torque_coeff: 0.0064,
+        motor_time_constant: 0.02,
+        linear_drag: 0.046,
+        rotational_drag: 1e-4,
+        gravity: 9.80665,
+        layout: svsf_core::MotorLayout::QuadX,
+    };
+    let mut svsf = svsf_core::SvsfConfig::paper(c.dt);
+    svsf.chattering.enabled = c.chattering != 0;
+    let cfg = imuguard_core::GuardConfig {
+        svsf,
+        detector: imuguard_core::DetectorConfig {
+            kind,
+            nominal: c.nominal,
+            threshold: c.threshold,
+            chatter_band: c.chatter_band,
+            persist: c.persist,
+            release: c.release,
+            confirm: c.confirm,
+            warmup: c.warmup,
+        },
+        recovery: imuguard_core::RecoveryConfig {
+            dt: c.dt,
+            ..Default::default()
+        },
+        recovery_mode: mode,
+        fdi: c.fdi != 0,
+        recover: c.recover != 0,
+    };
+    (params, cfg)
+}
+
+#[test]
+fn each_c_setting_maps_to_the_core_setting_it_names() {
+    use imuguard_core::{DetectorKind as K, RecoveryMode as M};
+    let (_, p, c0) = setup();
+    // The default configuration is the documented one: innovation, observer, FDI and
+    // recovery on, chattering off, 1 kHz, the paper preset's thresholds.
+    assert_eq!(
+        (
+            c0.dt,
+            c0.detector,
+            c0.recovery_mode,
+            c0.fdi,
+            c0.recover,
+            c0.chattering
+        ),
+        (1e-3, 0, 1, 1, 1, 0)
+    );
+    assert_eq!(
+        (c0.persist, c0.release, c0.confirm, c0.warmup),
+        (3, 200, 50, 1000)
+    );
+    for (code, kind) in [(0u8, K::Innovation), (1, K::Paper), (2, K::ResidualOnly)] {
+        for (rcode, mode) in [(0u8, M::Paper), (1, M::Observer)] {
+            for flags in 0..8u8 {
+                let mut c = c0;
+                c.detector = code;
+                c.recovery_mode = rcode;
+                c.fdi = flags & 1;
+                c.recover = (flags >> 1) & 1;
+                c.chattering = (flags >> 2) & 1;
+                c.dt = 2.5e-3;
+                c.persist = 7;
+                c.release = 11;
+                c.confirm = 13;
+                c.warmup = 17;
+                let got = to_core(&p, &c);
+                assert_eq!(
+                    got,
+                    Some(expected(&c, kind, mode)),
+                    "{code} {rcode} {flags}"
+                );
+            }
+        }
+    }
+    // Quad +; unknown codes and flags beyond 1 are refused.
+    let mut q = p;
+    q.layout = 1;
+    assert_eq!(
+        to_core(&q, &c0).unwrap().0.layout,
+        svsf_core::MotorLayout::QuadPlus
+    );
+    for edit in [
+        |c: &mut ImuguardConfig| c.detector = 3,
+        |c: &mut ImuguardConfig| c.recovery_mode = 2,
+        |c: &mut ImuguardConfig| c.fdi = 2,
+        |c: &mut ImuguardConfig| c.recover = 2,
+        |c: &mut ImuguardConfig| c.chattering = 2,
+    ] {
+        let mut c = c0;
+        edit(&mut c);
+        assert_eq!(to_core(&p, &c), None);
+    }
+    q.layout = 2;
+    assert_eq!(to_core(&q, &c0), None);
+    assert_eq!(q.to_vehicle_params(), None);
+}
+
+#[test]
+fn every_detector_and_recovery_mode_through_the_c_abi_is_the_rust_guard() {
+    use imuguard_core::{DetectorKind as K, RecoveryMode as M};
+    let (mut s, p, c0) = setup();
+    let mut isolated = Vec::new();
+    for (code, kind) in [(0u8, K::Innovation), (1, K::Paper), (2, K::ResidualOnly)] {
+        for (rcode, mode) in [(0u8, M::Paper), (1, M::Observer)] {
+            let mut c = c0;
+            c.detector = code;
+            c.recovery_mode = rcode;
+            c.chattering = 1;
+            let (params, cfg) = expected(&c, kind, mode);
+            let mut g = imuguard_core::DefaultGuard::new(params, cfg).unwrap();
+            let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+            unsafe { assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK) };
+            let hover = params.hover_command();
+            for k in 1..=2600u32 {
+                let mut f = frame(k, hover);
+                if k > 2000 {
+                    // A gyro resonance: every rule isolates something, each its own way.
+                    f.gyro[1] = if k % 2 == 0 { 0.5 } else { -0.5 };
+                }
+                let r = g.step(&f);
+                let status = unsafe { imuguard_step(&mut *s, &f, &mut out) };
+                assert_eq!(status, IMUGUARD_OK);
+                assert_eq!(r, out, "{code} {rcode} tick {k}");
+            }
+            let (mut a, mut da, mut b, mut db) = (0u32, 0u8, 0u32, 0u8);
+            unsafe { imuguard_events(&mut *s, &mut a, &mut da, &mut b, &mut db) };
+            assert_eq!((da != 0, db != 0), (true, true), "{code} {rcode}");
+            assert_eq!(Some(a), g.first_detection_us());
+            assert_eq!(Some(b), g.isolation_us());
+            assert!((2_001_000..2_100_000).contains(&b), "{code} {rcode}: {b}");
+            isolated.push((code, rcode, out.isolated, out.source));
+        }
+    }
+    // The innovation and residual-only rules name the IMU for this 500 Hz gyro oscillation,
+    // and the recovery takes over in either mode; the paper's rule sees no chattering beyond
+    // its band and blames the position sensor, so the IMU's feedback stays (as for the 250 Hz
+    // sinusoids of the literature campaign, docs/campaigns.md).
+    for (code, rcode, sensor, source) in isolated {
+        let want = if code == 1 {
+            (Sensor::Position, FeedbackSource::Imu)
+        } else {
+            (Sensor::Imu, FeedbackSource::Recovery)
+        };
+        assert_eq!((sensor, source), want, "{code} {rcode}");
+    }
+}
+
+#[test]
+fn a_non_finite_motor_command_alone_is_an_input_fault() {
+    let (mut s, p, c) = setup();
+    let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+    unsafe {
+        assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+        let hover = (p.mass * p.gravity / (4.0 * p.thrust_coeff)).sqrt();
+        for i in 0..4 {
+            let mut f = frame(1 + i as u32, hover);
+            f.u_prev[i] = f32::NAN;
+            assert_eq!(imuguard_step(&mut *s, &f, &mut out), IMUGUARD_INPUT_FAULT);
+            assert_eq!(out.faults, 0);
+        }
+        // A fault in the frame alone, too.
+        let mut f = frame(10, hover);
+        f.accel[2] = f32::INFINITY;
+        assert_eq!(imuguard_step(&mut *s, &f, &mut out), IMUGUARD_INPUT_FAULT);
+        assert_eq!(out.faults, IMUGUARD_FRESH_ACCEL);
+        assert_eq!(
+            imuguard_step(&mut *s, &frame(11, hover), &mut out),
+            IMUGUARD_OK
+        );
+    }
+}

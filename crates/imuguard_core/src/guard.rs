@@ -658,7 +658,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 rates: [l[3], l[4], l[5]],
                 valid: ok & (fresh::ATTITUDE | fresh::GYRO) != 0,
             };
-            if self.isolated != Sensor::Imu && ok & fresh::ATTITUDE != 0 && ok & fresh::GYRO != 0 {
+            // (Here the IMU is not isolated: its samples are trusted.)
+            if ok & fresh::ATTITUDE != 0 && ok & fresh::GYRO != 0 {
                 self.push_trust(f);
             }
         }

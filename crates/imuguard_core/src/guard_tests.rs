@@ -1042,3 +1042,122 @@ fn a_channel_that_stops_is_stale_after_its_timeout_and_clears_with_the_next_samp
         );
     }
 }
+
+// ---------------------------------------------------------------- only fresh samples are read
+
+/// Garbage in every channel that is not fresh this tick (the frame's contract: a channel's
+/// value is read only on the ticks its bit is set), except the IMU feedback's own attitude
+/// and gyro, which are passed through as the frame holds them.
+fn garbage_when_stale(f: &mut Frame, k: u32) {
+    if f.fresh & fresh::POSITION == 0 {
+        f.position = [5.0 + k as f32, -3.0, 7.0];
+        f.position_time_us = f.t_us.wrapping_add(123_456);
+    }
+    if f.fresh & fresh::HEADING == 0 {
+        f.heading = 2.0;
+    }
+    if f.fresh & fresh::ACCEL == 0 {
+        f.accel = [50.0; 3];
+    }
+}
+
+#[test]
+fn channels_that_are_not_fresh_are_not_read() {
+    // The fused attitude comes at 250 Hz, the gyro every tick; a gyro bias from tick 1501
+    // isolates the IMU and the recovery flies on position + heading. The same flight with
+    // garbage in the stale channels gives the same decisions, statistics and recovery.
+    let frames = |garbage: bool| {
+        move |k: u32, f: &mut Frame| {
+            if !k.is_multiple_of(4) {
+                f.fresh &= !fresh::ATTITUDE;
+                if garbage {
+                    f.attitude = [0.3, -0.3, 1.0];
+                }
+            }
+            gyro_attack(k, f);
+            if garbage {
+                garbage_when_stale(f, k);
+            }
+        }
+    };
+    let clean = run(improved(DetectorKind::Innovation), 2500, frames(false));
+    let dirty = run(improved(DetectorKind::Innovation), 2500, frames(true));
+    assert_eq!(clean.guard.isolated(), Sensor::Imu);
+    for (k, (a, b)) in clean.outs.iter().zip(dirty.outs.iter()).enumerate() {
+        let k = k + 1;
+        assert_eq!(
+            (a.state, a.isolated, a.anomaly, a.source, a.stale, a.faults),
+            (b.state, b.isolated, b.anomaly, b.source, b.stale, b.faults),
+            "tick {k}"
+        );
+        assert_eq!(a.ratio, b.ratio, "tick {k}");
+        if a.source == FeedbackSource::Recovery {
+            assert_eq!(a.feedback, b.feedback, "tick {k}");
+        }
+    }
+    // The recovery started from a trusted (fresh) sample, not from the garbage attitude.
+    let ti = dirty.guard.isolation_us().unwrap() / 1000;
+    let fb = dirty.outs[ti as usize - 1].feedback;
+    assert!(fb.attitude.iter().all(|a| a.abs() < 0.01), "{fb:?}");
+}
+
+#[test]
+fn the_cross_check_takes_the_heading_from_the_compass_not_the_imu() {
+    // The vehicle heads east (yaw pi/2) and is pushed north by a constant horizontal thrust
+    // of 1 m/s^2 against its linear drag (velocity (A m/c)(1 - exp(-c t/m))): its thrust
+    // direction a - g + (c/m) v is constant and tilted toward north, which at yaw pi/2 is a
+    // roll of -asin(1/|thrust|) and no pitch. The fused
+    // attitude says exactly that, but its own yaw is wrong (0): the cross-check must read
+    // the compass (IMU-independent), and then agrees with the fused roll and pitch.
+    let g0 = 9.80665f32;
+    let n = (1.0 + g0 * g0).sqrt();
+    let roll = -(1.0 / n).asin();
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.detector.warmup = 100_000;
+    let flight = |fused_roll: f32, fused_pitch: f32| {
+        run(cfg, 3000, move |_, f| {
+            let t = f.position_time_us as f32 * 1e-6;
+            let c = params().linear_drag / params().mass;
+            f.position = [(1.0 / c) * (t - (1.0 - (-c * t).exp()) / c), 0.0, -1.0];
+            f.heading = core::f32::consts::FRAC_PI_2;
+            f.attitude = [fused_roll, fused_pitch, 0.0];
+        })
+    };
+    let r = flight(roll, 0.0);
+    let cross = r.outs.last().unwrap().ratio[CR];
+    // (roll error)^2 / nominal: the fit is exact on this path (recovered roll -0.10162 rad
+    // against -0.10162), measured below 1e-4.
+    assert!(cross < 1e-3, "agreeing attitude: cross ratio {cross}");
+    // The same fused roll as a pitch (what yaw 0 would give): 2 (0.1015 rad)^2 / nominal.
+    let r = flight(0.0, roll);
+    let cross = r.outs.last().unwrap().ratio[CR];
+    let want = 2.0 * roll * roll / 0.00324129;
+    assert!(
+        (cross / want - 1.0).abs() < 0.05,
+        "cross ratio {cross}, want {want}"
+    );
+}
+
+#[test]
+fn a_channel_is_stale_only_when_older_than_its_limit() {
+    // At the check of channel 0 (the gyro): exactly STALE_US old is not stale, 1 us more is.
+    let mut g = guard(DetectorKind::Innovation);
+    g.step(&hover_frame(1));
+    for (age, stale) in [(STALE_US[0], false), (STALE_US[0] + 1, true)] {
+        g.last_good_us[0] = 1_000_000;
+        g.seen = 0;
+        g.stale_next = 0;
+        let mut f = hover_frame(2);
+        f.t_us = 1_000_000 + age;
+        f.fresh = 0;
+        assert_eq!(g.step(&f).stale & fresh::GYRO != 0, stale, "age {age}");
+    }
+    // Wrapping time: a sample just before the wrap and a check just after it is fresh.
+    g.last_good_us[0] = u32::MAX - 10;
+    g.seen = 0;
+    g.stale_next = 0;
+    let mut f = hover_frame(2);
+    f.t_us = 100;
+    f.fresh = 0;
+    assert_eq!(g.step(&f).stale & fresh::GYRO, 0);
+}

@@ -102,13 +102,16 @@ fn fly(mode: RecoveryMode, seconds: f64, mass_scale: f64) -> Option<f64> {
 #[test]
 fn observer_holds_hover_without_the_imu() {
     let worst = fly(RecoveryMode::Observer, 20.0, 1.0).expect("lost with the observer");
-    assert!(worst < 0.05, "max position error {worst}");
+    // Measured 6.6 mm.
+    assert!(worst < 0.015, "max position error {worst}");
 }
 
 #[test]
 fn observer_tolerates_a_ten_percent_mass_error() {
     let worst = fly(RecoveryMode::Observer, 15.0, 1.1).expect("lost with a 10 % mass error");
-    assert!(worst < 0.2, "max position error {worst}");
+    // Measured 12.3 cm (the thrust model is 10 % off: a transient in height).
+    assert!(worst < 0.25, "max position error {worst}");
+    assert!(worst > 0.03, "a 10 % mass error must show: {worst}");
 }
 
 #[test]

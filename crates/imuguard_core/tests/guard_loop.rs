@@ -147,10 +147,11 @@ fn gyro_bias_isolates_the_imu_and_the_recovery_holds_the_hover() {
     });
     assert_eq!(f.isolated, Sensor::Imu);
     let ti = f.isolation_s.unwrap();
-    assert!((5.0..5.05).contains(&ti), "isolated at {ti}");
+    // Measured 5.002 s (persist: 3 ticks) and 5.1 mm over the 10 s after it.
+    assert!((5.001..5.006).contains(&ti), "isolated at {ti}");
     assert!(f.survived && f.recovering);
     assert!(
-        f.max_error_after_attack < 0.1,
+        f.max_error_after_attack < 0.015,
         "{}",
         f.max_error_after_attack
     );
@@ -181,7 +182,9 @@ fn position_bias_isolates_the_position_sensor() {
         }
     });
     assert_eq!(f.isolated, Sensor::Position);
-    assert!((5.0..6.0).contains(&f.isolation_s.unwrap()));
+    // Measured 5.007 s: the first fix after the onset, delivered 7 ms later.
+    let ti = f.isolation_s.unwrap();
+    assert!((5.004..5.020).contains(&ti), "isolated at {ti}");
     assert!(f.survived && !f.recovering);
 }
 
@@ -234,7 +237,7 @@ fn warmup_then_nominal_then_bad_samples_are_faults_not_nan() {
         f.fresh |= fresh::POSITION;
         let out = g.step(&f);
         assert!(out.ratio.iter().all(|x| x.is_finite()));
-        assert!(out.feedback.attitude.iter().all(|x| x.is_finite()) || v.abs() > 1e29);
+        assert!(out.feedback.attitude.iter().all(|x| x.is_finite()));
     }
 }
 
@@ -298,4 +301,197 @@ fn thresholds_here_are_the_presets() {
         read("chatter_band"),
         detector(DetectorKind::Paper).chatter_band.to_vec()
     );
+}
+
+/// What each detector preset isolates for the README's attacks (onset 5 s), how fast, and
+/// what the vehicle does then: the decision table of README and docs/fdi.md, in the closed
+/// loop with the simulator's own attitude filter (an accelerometer attack bends the fused
+/// attitude). Bounds: 2-3x the values measured on seeds 1 and 2 (in the comments).
+#[test]
+fn each_preset_isolates_what_the_docs_say() {
+    let residual_only = {
+        let mut c = improved();
+        c.detector.kind = DetectorKind::ResidualOnly;
+        c
+    };
+    let paper = GuardConfig::paper(1e-3, detector(DetectorKind::Paper));
+    type Attack = fn(f64, &mut Readings);
+    let gyro: Attack = |t, r| {
+        if t >= 5.0 {
+            r.gyro[1] += 0.5
+        }
+    };
+    let position: Attack = |t, r| {
+        if t >= 5.0 && r.position_fresh {
+            r.position[0] += 0.5
+        }
+    };
+    let accel: Attack = |t, r| {
+        if t >= 5.0 {
+            r.accel[0] += 5.0
+        }
+    };
+    let heading: Attack = |t, r| {
+        if t >= 5.0 && r.heading_fresh {
+            r.heading += 0.5
+        }
+    };
+    // (preset, attack, isolated, isolation after onset s (lo, hi), survives, error max m (lo, hi))
+    type Row = (&'static str, Attack, Sensor, (f64, f64), bool, (f64, f64));
+    let rows: [(GuardConfig, Row); 12] = [
+        // default: measured 2 ms, 5-12 mm.
+        (
+            improved(),
+            (
+                "gyro",
+                gyro,
+                Sensor::Imu,
+                (0.001, 0.006),
+                true,
+                (0.0, 0.035),
+            ),
+        ),
+        // 7 ms (the first fix after the onset); the vehicle follows the spoofed fix
+        // (no second position source): 0.54-0.55 m.
+        (
+            improved(),
+            (
+                "position",
+                position,
+                Sensor::Position,
+                (0.004, 0.020),
+                true,
+                (0.4, 1.1),
+            ),
+        ),
+        // Through the cross-check: 478 ms (it needs the fit and `confirm` ticks; never under
+        // 50 ms); 0.25-0.26 m moved before it.
+        (
+            improved(),
+            ("accel", accel, Sensor::Imu, (0.05, 1.0), true, (0.05, 0.6)),
+        ),
+        // 2 ms, 8-11 mm.
+        (
+            improved(),
+            (
+                "heading",
+                heading,
+                Sensor::Compass,
+                (0.001, 0.006),
+                true,
+                (0.0, 0.035),
+            ),
+        ),
+        // residual-only: as default, but the accelerometer attack at once through roll/pitch
+        // (7 ms, 6-12 mm).
+        (
+            residual_only,
+            (
+                "gyro",
+                gyro,
+                Sensor::Imu,
+                (0.001, 0.006),
+                true,
+                (0.0, 0.035),
+            ),
+        ),
+        (
+            residual_only,
+            (
+                "position",
+                position,
+                Sensor::Position,
+                (0.004, 0.020),
+                true,
+                (0.4, 1.1),
+            ),
+        ),
+        (
+            residual_only,
+            (
+                "accel",
+                accel,
+                Sensor::Imu,
+                (0.004, 0.020),
+                true,
+                (0.0, 0.035),
+            ),
+        ),
+        (
+            residual_only,
+            (
+                "heading",
+                heading,
+                Sensor::Compass,
+                (0.001, 0.006),
+                true,
+                (0.0, 0.035),
+            ),
+        ),
+        // paper: chattering names the IMU for the gyro bias (7 ms), but also for the position
+        // (8-9 ms) and heading (12-14 ms) biases; the accelerometer attack shows no
+        // chattering and is put on the position sensor after `confirm` (56 ms), the vehicle
+        // pushed 0.84-0.85 m. Its plain recovery loses the vehicle every time.
+        (
+            paper,
+            (
+                "gyro",
+                gyro,
+                Sensor::Imu,
+                (0.003, 0.020),
+                false,
+                (0.0, 1.0e9),
+            ),
+        ),
+        (
+            paper,
+            (
+                "position",
+                position,
+                Sensor::Imu,
+                (0.004, 0.025),
+                false,
+                (0.0, 1.0e9),
+            ),
+        ),
+        (
+            paper,
+            (
+                "accel",
+                accel,
+                Sensor::Position,
+                (0.050, 0.150),
+                true,
+                (0.5, 2.0),
+            ),
+        ),
+        (
+            paper,
+            (
+                "heading",
+                heading,
+                Sensor::Imu,
+                (0.005, 0.040),
+                false,
+                (0.0, 1.0e9),
+            ),
+        ),
+    ];
+    for (cfg, (name, attack, sensor, (t_lo, t_hi), survives, (e_lo, e_hi))) in rows {
+        let kind = cfg.detector.kind;
+        let f = fly(cfg, 8.0, 1, attack);
+        let what = format!("{kind:?} {name}");
+        assert_eq!(f.isolated, sensor, "{what}");
+        let after = f.isolation_s.unwrap() - 5.0;
+        assert!(
+            (t_lo..=t_hi).contains(&after),
+            "{what}: isolated {after} s after the onset"
+        );
+        assert_eq!(f.survived, survives, "{what}");
+        assert_eq!(f.recovering, sensor == Sensor::Imu, "{what}");
+        if survives {
+            let e = f.max_error_after_attack;
+            assert!((e_lo..=e_hi).contains(&e), "{what}: error max {e} m");
+        }
+    }
 }

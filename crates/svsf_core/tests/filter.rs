@@ -338,12 +338,16 @@ fn bad_samples_are_flagged_and_never_poison_the_state() {
         1e-40,
         0.0,
     ];
+    let mut fed = [0usize; 7];
+    let mut rejected = 0usize;
     for k in 0..5000usize {
         let mut z = [0.0f32; 12];
         z[2] = -1.0;
-        for v in z.iter_mut() {
+        for (j, v) in z.iter_mut().enumerate() {
             if rng.next() > 0.7 {
-                *v = specials[(k * 7 + 3) % specials.len()];
+                let s = (k * 7 + j * 3) % specials.len();
+                fed[s] += 1;
+                *v = specials[s];
             }
         }
         let mut u = [p.hover_command(); 4];
@@ -357,11 +361,17 @@ fn bad_samples_are_flagged_and_never_poison_the_state() {
                 fresh: (k as u16).wrapping_mul(2654) & mask::ALL,
             },
         );
-        for j in 0..12 {
-            if rep.rejected & (1 << j) != 0 {
-                assert!(!z[j].is_finite());
-            }
+        // Rejected exactly when fresh and not finite.
+        let fresh = (k as u16).wrapping_mul(2654) & mask::ALL;
+        for (j, v) in z.iter().enumerate() {
+            let want = fresh & (1 << j) != 0 && !v.is_finite();
+            assert_eq!(
+                rep.rejected & (1 << j) != 0,
+                want,
+                "tick {k} state {j}: {v}"
+            );
         }
+        rejected += rep.rejected.count_ones() as usize;
         assert!(f.x_post().iter().all(|v| v.is_finite()), "tick {k}");
         assert!(f.ch().iter().all(|v| v.is_finite()));
         assert!(f
@@ -370,6 +380,9 @@ fn bad_samples_are_flagged_and_never_poison_the_state() {
             .iter()
             .all(|v| v.is_finite() && *v >= 0.0));
     }
+    // Every special value was fed, and the non-finite ones were rejected many times.
+    assert!(fed.iter().all(|&n| n > 500), "{fed:?}");
+    assert!(rejected > 1000, "{rejected}");
 }
 
 #[test]
