@@ -27,9 +27,17 @@ _FLIGHTS = {}
 DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
 
 
+#: IMUGUARD_REQUIRE_DATA=1 (CI with the data mounted): a missing log fails the test instead.
+REQUIRE_DATA = os.environ.get("IMUGUARD_REQUIRE_DATA", "") not in ("", "0")
+
+
 def data_file(rel: str) -> Path:
-    """A shared real flight log; the test is skipped, saying where it looked, without it."""
+    """A shared real flight log; the test is skipped, saying where it looked, without it (or
+    fails, with IMUGUARD_REQUIRE_DATA=1)."""
     p = DATA / rel
     if not p.is_file():
-        pytest.skip(f"shared real flight data not found at {p}")
+        msg = f"shared real flight data not found at {p}"
+        if REQUIRE_DATA:
+            pytest.fail(msg + " (IMUGUARD_REQUIRE_DATA is set)", pytrace=False)
+        pytest.skip(msg)
     return p

@@ -29,13 +29,17 @@ def run(spec, clean, channel="gyro"):
     return np.stack([a.apply(channel, t, clean[k]) for k, t in enumerate(T)])
 
 
-def window(spec):
-    return (T >= spec.start) & (T < spec.end)
+def window(start, duration):
+    """The attack's window, from the inputs the spec was made of (not from the spec's own
+    ``end``, the code under test): [start, start + duration), to the end without a duration."""
+    end = math.inf if duration is None else start + duration
+    return (T >= start) & (T < end)
 
 
-def split(out, clean, spec):
-    """Rows inside/outside the window, attacked axes / other axes."""
-    w = window(spec)
+def split(out, clean, spec, start=None, duration=None):
+    """Rows inside/outside the window, attacked axes / other axes. ``start``/``duration``: the
+    inputs (default: the spec's own start, to the end)."""
+    w = window(spec.start if start is None else start, duration)
     other = [i for i in range(3) if i not in AXIS[spec.axis]]
     np.testing.assert_array_equal(out[~w], clean[~w])
     np.testing.assert_array_equal(out[w][..., other], clean[w][..., other])
@@ -57,7 +61,7 @@ def test_bias(kind, value, start, duration, axis, seed):
     ch = spec.channels[0]
     clean = stream(seed)
     out = run(spec, clean, ch)
-    w = split(out, clean, spec)
+    w = split(out, clean, spec, start, duration)
     ax = AXIS[axis]
     np.testing.assert_allclose(out[w][..., ax], clean[w][..., ax] + value, atol=1e-12)
 
@@ -69,7 +73,7 @@ def test_ramps(kind, rate, start, duration, axis, seed):
     spec = make(kind, rate=rate, **kw(start, duration, axis))
     clean = stream(seed)
     out = run(spec, clean, spec.channels[0])
-    w = split(out, clean, spec)
+    w = split(out, clean, spec, start, duration)
     ax = AXIS[axis]
     want = clean[w][..., ax] + rate * (T[w] - start)[:, None, None]
     np.testing.assert_allclose(out[w][..., ax], want, atol=1e-9)
@@ -83,7 +87,7 @@ def test_resonance_on_gyro_and_accel(amp, freq, accel, start, duration, axis, se
     clean = stream(seed)
     for ch, a in (("gyro", amp), ("accel", accel)):
         out = run(spec, clean, ch)
-        w = split(out, clean, spec)
+        w = split(out, clean, spec, start, duration)
         ax = AXIS[axis]
         wave = a * np.sin(2 * np.pi * freq * (T[w] - start))[:, None, None]
         np.testing.assert_allclose(out[w][..., ax], clean[w][..., ax] + wave, atol=1e-9)
@@ -97,7 +101,7 @@ def test_imu_rocking_two_tones_on_both_sensors():
     p = spec.params
     for ch, a in (("gyro", p["amplitude"]), ("accel", p["accel"])):
         out = run(spec, clean, ch)
-        w = split(out, clean, spec)
+        w = split(out, clean, spec, 1.0, None)
         tau = T[w] - 1
         wave = a * 0.5 * (np.sin(2 * np.pi * p["low"] * tau) + np.sin(2 * np.pi * p["high"] * tau))
         np.testing.assert_allclose(out[w], clean[w] + wave[:, None, None], atol=1e-9)
@@ -110,13 +114,13 @@ def test_stuck_and_zero(start, duration, axis, seed):
     ax = AXIS[axis]
     spec = make("gyro-stuck", **kw(start, duration, axis))
     out = run(spec, clean)
-    w = split(out, clean, spec)
+    w = split(out, clean, spec, start, duration)
     if w.any():
         k0 = np.flatnonzero(w)[0]
         np.testing.assert_array_equal(out[w][..., ax], np.broadcast_to(clean[k0][..., ax], out[w][..., ax].shape))
     spec = make("gyro-zero", **kw(start, duration, axis))
     out = run(spec, clean)
-    w = split(out, clean, spec)
+    w = split(out, clean, spec, start, duration)
     assert np.all(out[w][..., ax] == 0)
 
 
@@ -126,7 +130,7 @@ def test_replay_is_the_delayed_stream(delay, start, duration, axis, seed):
     spec = make("gyro-replay", delay=delay, **kw(start, duration, axis))
     clean = stream(seed)
     out = run(spec, clean)
-    w = split(out, clean, spec)
+    w = split(out, clean, spec, start, duration)
     ax = AXIS[axis]
     for k in np.flatnonzero(w):
         # The newest genuine sample at least `delay` old (the oldest one kept before that).
@@ -138,7 +142,7 @@ def test_noise_has_the_stated_sigma():
     spec = parse("gyro-noise:sigma=0.3,start=1,axis=z")
     clean = np.zeros((len(T), 50, 3))
     out = run(spec, clean)
-    w = split(out, clean, spec)
+    w = split(out, clean, spec, 1.0, None)
     assert out[w][..., 2].std() == pytest.approx(0.3, rel=0.03)
 
 

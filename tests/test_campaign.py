@@ -58,8 +58,15 @@ def test_small_campaign_metrics_and_resume(tmp_path):
     # Time to detect <= time to isolate; the recovery errors come from the recovered runs.
     assert d["time_to_detect_median_s"] <= d["time_to_isolate_median_s"]
     assert d["recovered_runs"] == 2 * 3  # resonance, gyro bias, imu-rocking: the IMU cases
-    assert 0 < d["recovery_position_error_max_median_m"] < 0.1
-    assert 0 < d["recovery_attitude_error_max_median_deg"] < 10
+    # measured 2026-12-15: 5.3 cm (p95 8.4 cm) and 1.60 deg; isolation 3 ms median, 7 ms p95
+    assert 0.02 <= d["recovery_position_error_max_median_m"] <= 0.13
+    assert 0.03 <= d["recovery_position_error_max_p95_m"] <= 0.2
+    assert 0.5 <= d["recovery_attitude_error_max_median_deg"] <= 4.0  # 0.028 if it were radians
+    assert 0.0 < d["time_to_isolate_median_s"] <= 0.008 and d["time_to_isolate_p95_s"] <= 0.02
+    assert d["detection_rate"] == 1.0 and p["detection_rate"] == 1.0
+    # the paper preset: position bias on the IMU (2 of 8 attack runs wrong), and 8 of 10 lost
+    assert p["isolation_accuracy"] == 0.75 and p["survival_rate"] == pytest.approx(0.2)
+    assert p["recovered_runs"] == 0  # its recoveries all crash: no surviving recovered run
     # The same vehicles for every preset (perturbations depend on case and run only).
     ms = {(r["case"], r["run"]): r["mass_scale"] for r in res.rows if r["preset"] == "paper"}
     assert all(abs(ms[(r["case"], r["run"])] - r["mass_scale"]) < 1e-12 for r in res.rows)

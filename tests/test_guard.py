@@ -32,18 +32,27 @@ def acceptance():
 def test_resonance_isolates_the_imu_within_50_ms_and_recovery_holds_within_10_cm(acceptance):
     s = acceptance.summary(0)
     assert s["isolated"] == "imu"
-    assert 5.0 <= s["isolation_time"] <= 5.05
+    # The bound is 50 ms; measured 3 ms.
+    assert 5.0 < s["isolation_time"] <= 5.008
     assert not s["crashed"] and not s["false_alarm"]
     rec = s["recovery"]
-    assert rec["active_from"] == pytest.approx(s["isolation_time"])
-    assert rec["position_error_max"] <= 0.10
-    assert rec["attitude_error_max_deg"] < 5.0
+    assert rec["active_from"] == s["isolation_time"]
+    # The bound is 10 cm; measured 1.44 cm max, 0.18 cm RMS over the 60 s of recovery
+    # (a recovery started from the wrong sample measured 5.0 cm). The roll/pitch estimate:
+    # measured 1.53 deg max (0.027 if it were reported in radians: the lower bound).
+    assert 0.004 <= rec["position_error_max"] <= 0.03
+    assert 0.0005 <= rec["position_error_rms"] <= 0.005
+    assert 0.5 <= rec["attitude_error_max_deg"] <= 3.5
 
 
 def test_gyro_bias_isolates_the_imu_and_position_bias_the_position_sensor(acceptance):
     g, p = acceptance.summary(1), acceptance.summary(2)
-    assert g["isolated"] == "imu" and 5.0 <= g["isolation_time"] <= 6.0 and not g["crashed"]
-    assert p["isolated"] == "position" and 5.0 <= p["isolation_time"] <= 6.0 and not p["crashed"]
+    # measured 2 ms and 7 ms after the onset
+    assert g["isolated"] == "imu" and 5.0 < g["isolation_time"] <= 5.006 and not g["crashed"]
+    assert p["isolated"] == "position" and 5.0 < p["isolation_time"] <= 5.015 and not p["crashed"]
+    # The gyro bias recovered: measured 0.63 cm max, 1.46 deg.
+    rec = g["recovery"]
+    assert 0.002 <= rec["position_error_max"] <= 0.015 and 0.5 <= rec["attitude_error_max_deg"] <= 3.5
     # No recovery for a position isolation: the IMU's feedback stays.
     assert p["recovery"]["active_from"] is None
 
@@ -60,7 +69,7 @@ def test_without_recovery_the_isolated_imu_leaves_the_vehicle_falling():
     r = simulate(SimConfig(duration=12.0, attacks=[RESONANCE], guard=default_guard(recover=False)))
     s = r.summary()
     assert s["isolated"] == "imu" and s["recovery"]["active_from"] is None
-    assert s["crashed"] and s["crash_time"] < 8.0
+    assert s["crashed"] and 5.4 < s["crash_time"] < 6.8  # measured 6.08 s (1.08 s after the onset)
     src = r.log["guard"][:, 0, COL["source"]]
     assert (src[r.t > 5.1] == 2).all()  # held feedback
 
@@ -71,7 +80,7 @@ def test_the_papers_plain_recovery_is_lost_in_this_loop():
     r = simulate(SimConfig(duration=10.0, attacks=[RESONANCE], guard=GuardConfig.preset("paper", PAPER)))
     s = r.summary()
     assert s["isolated"] == "imu" and s["crashed"]
-    assert s["crash_time"] - s["isolation_time"] < 2.0
+    assert 0.2 < s["crash_time"] - s["isolation_time"] < 1.2  # measured 0.61 s
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +135,7 @@ def test_monitor_only_reports_detection_but_never_isolates():
     r = simulate(SimConfig(duration=7.0, attacks=[RESONANCE], guard=default_guard(fdi=False)))
     s = r.summary()
     assert s["isolated"] is None and s["isolation_time"] is None
-    assert s["first_detection_time"] is not None and 5.0 <= s["first_detection_time"] < 5.05
+    assert s["first_detection_time"] is not None and 5.0 < s["first_detection_time"] <= 5.008  # measured 3 ms
     assert s["recovery"]["active_from"] is None
 
 
@@ -165,8 +174,12 @@ def test_every_preset_has_a_calibrated_detector():
 
     for name in PRESETS:
         d = DetectorConfig.from_preset(load_preset(name))
-        assert all(1.0 < t < 1e3 for t in d.threshold)
-        assert all(0 < b < 1 for b in d.chatter_band)
+        # Thresholds as ratios to nominal, per group (position, roll/pitch, heading, rates,
+        # cross-check): measured 13.0, 19.2, 26.6, 3.12, 13.2 (paper) and 13.0, 22.0, 26.6, 3.12,
+        # 13.3 (f450); chatter bands 0.73e-3 .. 2.4e-3 rad/s per tick.
+        lo, hi = (6.0, 9.0, 13.0, 1.5, 6.0), (26.0, 45.0, 55.0, 6.5, 27.0)
+        assert all(a < t < b for a, t, b in zip(lo, d.threshold, hi)), d.threshold
+        assert all(3e-4 < b < 5e-3 for b in d.chatter_band), d.chatter_band
 
 
 def test_stored_thresholds_are_the_nominal_suite_calibration():
@@ -181,3 +194,28 @@ def test_stored_thresholds_are_the_nominal_suite_calibration():
     for a, b in zip(res.nominal + res.threshold + res.chatter_band,
                     stored.nominal + stored.threshold + stored.chatter_band):
         assert a == pytest.approx(b, rel=1e-5)
+
+
+#: The guard's statistics on one fixed nominal flight (paper vehicle, figure-8, seeds 0 and 1,
+#: 10 s, the paper preset monitoring so that chattering is computed too), over t > 2 s, as
+#: measured 2026-12-15: (mean |value|, max |value|) over both vehicles. The calibration
+#: comparison above catches a stale table; this catches a change that shifts the statistics
+#: themselves (a window, a scaling, a nominal value).
+NOMINAL_STATS = {
+    "ratio_position": (0.924, 5.40), "ratio_roll_pitch": (0.866, 2.40), "ratio_heading": (0.986, 7.24),
+    "ratio_rates": (0.998, 1.97), "ratio_cross_check": (1.239, 3.62),
+    "ch_p": (1.81e-5, 1.36e-4), "ch_q": (1.61e-5, 7.54e-5), "ch_r": (2.48e-4, 1.15e-3),
+}
+
+
+def test_statistics_on_a_fixed_nominal_flight():
+    g = replace(GuardConfig.preset("paper", PAPER), fdi=False)
+    r = simulate(SimConfig(duration=10.0, n=2, seed=0, scenario="figure8", guard=g))
+    d = r.log["guard"][r.t > 2.0]
+    assert r.first_detection_time == [None, None]
+    for name, (mean, peak) in NOMINAL_STATS.items():
+        x = np.abs(d[:, :, COL[name]])
+        # Deterministic for a seed; 10 % (mean) and 25 % (peak) leave room for another
+        # platform's float rounding, not for a statistic off by a factor.
+        assert x.mean() == pytest.approx(mean, rel=0.10), (name, x.mean())
+        assert x.max() == pytest.approx(peak, rel=0.25), (name, x.max())

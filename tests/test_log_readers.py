@@ -1,9 +1,6 @@
 """The PX4 ULog and ArduPilot DataFlash readers on the shared real flight logs (skipped when the
 shared data folder is absent) and on damaged files made from them."""
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -11,19 +8,13 @@ from imuguard.logs.ardupilot import read_dataflash
 from imuguard.logs.px4 import HEADING_NOTE, quat_to_euler, read_ulog
 from imuguard.logs.record import FlightRecord
 
-DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+from conftest import data_file  # skips without the shared data, fails with IMUGUARD_REQUIRE_DATA=1
+
 SMALL = "px4_ulog/sample_log_small.ulg"
 SAMPLE = "px4_ulog/sample.ulg"
 APPENDED = "px4_ulog/sample_appended_multiple.ulg"
 LOG171 = "ardupilot_log171/log171.bin"
 G = 9.81
-
-
-def data_file(rel: str) -> Path:
-    p = DATA / rel
-    if not p.is_file():
-        pytest.skip(f"shared real flight data not found at {p}")
-    return p
 
 
 _CACHE = {}
@@ -92,7 +83,7 @@ def test_small_ulog_rest_gravity_and_angles():
     assert rest["accel"][:, 2].mean() < -9.0  # FRD specific force: z up is negative
     assert np.abs(rest["gyro"]).max() < 0.5
     e = r.attitude["euler"]
-    assert np.all(np.abs(e[:, :2]) <= np.pi) and np.all(np.abs(e[:, :2]) < np.radians(10))
+    assert np.all(np.abs(e[:, 1]) <= np.pi / 2) and np.all(np.abs(e[:, :2]) < np.radians(10))
     assert np.allclose(r.heading["yaw"][:, 0], e[:, 2])
     assert HEADING_NOTE in r.notes
     # despite "Takeoff detected" at 2.4 s the IMU never leaves rest (no vibration, no climb):
@@ -157,7 +148,8 @@ def test_log171_streams_and_rates():
     assert 47 < mean_rate(r.imu) < 51 and 235 < r.duration < 250
     assert abs(r.t0_log - 11.46) < 0.01  # the first IMU sample, s since boot
     assert len(r.attitude) > 2000 and len(r.position) > 2000 and len(r.heading) == len(r.attitude)
-    assert np.all(np.abs(r.attitude["euler"]) <= np.pi)
+    e = r.attitude["euler"]
+    assert np.all(np.abs(e) <= np.pi) and np.all(np.abs(e[:, 1]) <= np.pi / 2)  # ZYX: pitch within +-90 deg
     u = r.motors["u"]
     assert u.min() >= 0 and u.max() <= 1 and len(r.motors) == len(r.imu)
     assert any("RC3_MIN/RC3_MAX = 1000/1900" in n for n in r.notes)

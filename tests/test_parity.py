@@ -18,7 +18,8 @@ def test_model_matches_reference(quad, layout):
     x0[9:12] = [0.2, -0.1, 0.05]
     rust = imuguard.propagate(params, x0, u)
     ref = reference.propagate(params, x0, u)
-    np.testing.assert_allclose(rust, ref, atol=2e-4, rtol=1e-4)
+    # measured max |error| 7.3e-6 (x) and 9.5e-6 (+) over the 500 steps (f32 against float64)
+    np.testing.assert_allclose(rust, ref, atol=3e-5, rtol=0)
 
 
 def test_attitude_matches_float64_reference():

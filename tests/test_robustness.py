@@ -71,13 +71,24 @@ def test_guard_outputs_stay_finite_on_arbitrary_inputs(n, cells, kind, mode, fdi
 @given(gap=st.integers(1, 5_000_000), stale=st.integers(10, 3000))
 def test_long_gaps_and_stale_channels(gap, stale):
     """A sensor gap of up to 5000 s (times jump) and ticks where every channel is stale:
-    finite outputs, and the guard keeps working afterwards (no anomaly in clean hover)."""
-    fr = hover(3000)
+    finite outputs, and the guard keeps working afterwards: no anomaly in the clean hover
+    around it, back to nominal with fresh channels and the IMU's feedback, and a gyro attack
+    after it is still detected (measured: 2 ticks) and isolated on the IMU."""
+    fr = hover(5500)
     fr[1500:, 0] += gap * 1e-3
     fr[1500:, 14] += gap * 1e-3
-    fr[1000:1000 + stale, 19] = 0
+    fr[1000:1000 + stale, 19] = 0  # stale until row 4000 at most
     diag, fb = guard(warmup=200).run(fr)
     assert np.isfinite(fb).all() and np.isfinite(diag).all()
+    assert not diag[:, 2].any() and not diag[:, 1].any()  # no anomaly, nothing isolated
+    tail = diag[4500:]
+    assert (tail[:, 0] == 1).all() and not tail[:, 14].any() and not tail[:, 13].any()  # nominal, fresh, imu
+    fr[5000:, 2] += 0.5  # q gyro bias from row 5000
+    diag, fb = guard(warmup=200).run(fr)
+    assert np.isfinite(fb).all()
+    first = int(np.flatnonzero(diag[:, 2])[0])
+    assert 5000 <= first <= 5010, first
+    assert (diag[-1, 1] == 1) and not diag[:5000, 1].any()  # the IMU, and only after the attack
 
 
 def test_saturated_and_non_finite_motor_commands():
