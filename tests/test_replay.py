@@ -150,11 +150,13 @@ def test_replay_of_a_simulated_flight():
     r = replay(rec, ReplayConfig(vehicle="paper"))
     assert r["skipped"] == {}
     ar = r["attitude_recovery"]
-    assert ar["roll_rms_deg"] < 4 and ar["pitch_rms_deg"] < 4 and ar["valid_fraction"] > 0.95
+    # measured 2026-12-15: 2.55 deg roll, 1.68 deg pitch RMS, all valid; bounds 1.5x above, a
+    # third below (an error near zero would mean the log's own attitude leaked into the estimate)
+    assert 0.85 <= ar["roll_rms_deg"] <= 3.8 and 0.55 <= ar["pitch_rms_deg"] <= 2.5 and ar["valid_fraction"] > 0.95
     assert r["guard"]["false_alarms_held_out"] == 0 and r["isolated"] is None
     hit = replay(rec, ReplayConfig(vehicle="paper"), ["gyro-resonance:amplitude=3,freq=25,start=75"])
-    assert hit["attack"]["delay_s"] is not None and hit["attack"]["delay_s"] < 0.05
-    assert hit["isolated"] == "imu"
+    assert hit["attack"]["delay_s"] is not None and 0.0 <= hit["attack"]["delay_s"] <= 0.008  # measured 3 ms
+    assert hit["isolated"] == "imu" and hit["attack"]["isolated"] == "imu"
     with pytest.raises(ValueError, match="inside the calibration part"):
         replay(rec, ReplayConfig(vehicle="paper"), ["gyro-bias:value=0.1,start=10"])
     with pytest.raises(TypeError, match="FlightRecord"):
@@ -186,7 +188,9 @@ def test_ardupilot_log_replay_and_the_crash():
     ns = r["nominal_stretch"]
     assert 60 < ns["from"] < 90 and 200 < ns["to"] < 225  # airborne, before the loss of control
     ar = r["attitude_recovery"]
-    assert ar["roll_rms_deg"] < 3 and ar["pitch_rms_deg"] < 3 and ar["held_out"]["roll_rms_deg"] < 3
+    # measured 2026-12-15: 1.31 / 1.73 deg (held out 1.13 / 1.35); 1.5x above, a third below
+    assert 0.43 <= ar["roll_rms_deg"] <= 2.0 and 0.57 <= ar["pitch_rms_deg"] <= 2.6
+    assert 0.37 <= ar["held_out"]["roll_rms_deg"] <= 1.7 and 0.45 <= ar["held_out"]["pitch_rms_deg"] <= 2.0
     g = r["guard"]
     assert g["false_alarms_held_out"] == 0 and g["rate_hz"] == pytest.approx(50, abs=1)
     # The one detection is the crash at the end of the log (pitch to 86 deg at ~227.5 s).
@@ -196,17 +200,26 @@ def test_ardupilot_log_replay_and_the_crash():
 def test_injected_resonance_in_the_real_ardupilot_log():
     r = real("ardupilot_log171/log171.bin", "gyro-resonance:amplitude=3,freq=7,start=180")
     a = r["attack"]
-    assert a["delay_s"] is not None and a["delay_s"] < 0.5 and a["isolated"] == "imu"
+    # measured 0.137 s (the log's 50 Hz IMU sees a 7 Hz tone late)
+    assert a["delay_s"] is not None and 0.0 <= a["delay_s"] <= 0.3 and a["isolated"] == "imu"
     assert r["guard"]["false_alarms_held_out"] == 0
 
 
-@pytest.mark.parametrize("path,limit", [("Horizontal", 7.0), ("Vertical", 7.0), ("StraightLine", 4.0)])
-def test_phantom_paths_attitude_recovery(path, limit):
+#: measured 2026-12-15 (roll, pitch RMS deg): Horizontal 5.43 / 3.66, Vertical 5.69 / 5.48,
+#: StraightLine 2.53 / 2.20 (docs/logs.md); the bounds sit 1.3x above (the old 7 deg allowed
+#: 1.9x on Horizontal's pitch) and a third below.
+PHANTOM = {"Horizontal": (5.43, 3.66), "Vertical": (5.69, 5.48), "StraightLine": (2.53, 2.20)}
+
+
+@pytest.mark.parametrize("path", sorted(PHANTOM))
+def test_phantom_paths_attitude_recovery(path):
     r = real(f"ansfl_phantom4/{path}/path_1/GT.csv")
     ar = r["attitude_recovery"]
-    # Measured 2026-12-13 (docs/logs.md): the paper's 3 deg target holds on none of the three
-    # paths over both axes; these bounds catch a regression, not a success.
-    assert ar["roll_rms_deg"] < limit and ar["pitch_rms_deg"] < limit and ar["valid_fraction"] > 0.9
+    # The paper's 3 deg target holds on none of the three paths over both axes; these bounds
+    # catch a regression, not a success.
+    roll, pitch = PHANTOM[path]
+    assert roll / 3 <= ar["roll_rms_deg"] <= 1.3 * roll and pitch / 3 <= ar["pitch_rms_deg"] <= 1.3 * pitch, ar
+    assert ar["valid_fraction"] > 0.9
     assert "guard" in r["skipped"] and "imu" in r["skipped"]["guard"]
 
 
@@ -214,7 +227,8 @@ def test_phantom_whole_flight_with_wind():
     r = real("ansfl_phantom4/StraightLine/RAW/Jul-7th-2022-11-10AM-Flight-Airdata.csv")
     ar = r["attitude_recovery"]
     assert ar["calibration"]["wind_specific_force"] is not None
-    assert ar["held_out"]["roll_rms_deg"] < 2.5 and ar["held_out"]["pitch_rms_deg"] < 3.5
+    # measured 2026-12-15: held out 1.88 / 2.90 deg (1.3x and 1.2x below the bounds)
+    assert 0.6 <= ar["held_out"]["roll_rms_deg"] < 2.5 and 0.95 <= ar["held_out"]["pitch_rms_deg"] < 3.5
 
 
 def test_px4_logs_say_what_was_skipped():
