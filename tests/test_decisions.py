@@ -236,6 +236,14 @@ def test_false_alarm_rule(times, want):
     assert [r.summary(i)["false_alarm"] for i in range(2)] == want
 
 
+def test_vehicle_zero_is_the_default():
+    r = hand_result(isolation_time=[0.75, 0.25], recovery_active_from=[0.625, 0.375],
+                    isolated=["imu", "imu"], first_detection_time=[0.5, 0.25])
+    assert r.attack_start() == 0.5 and r.false_alarm() is False and r.false_alarm(1) is True
+    assert r.recovery_metrics() == r.recovery_metrics(0) != r.recovery_metrics(1)
+    assert r.summary() == r.summary(0) != r.summary(1)
+
+
 def test_false_alarm_without_a_guard():
     r = hand_result()  # isolation_time empty: no guard in the loop
     assert r.false_alarm(0) is False and r.false_alarm(1) is False
@@ -375,6 +383,7 @@ def test_attack_set_active_and_first_start():
     a = AttackSet([["gyro-bias:value=1,start=2,duration=1", "position-bias:value=1,start=1.5,duration=0.25"], [],
                    ["heading-bias:value=0.1,start=4"]])
     assert a.first_start().tolist() == [1.5, math.inf, 4.0]
+    assert a.active(0.0).dtype == bool and a.active(0.0).shape == (3,)
     assert a.active(1.5).tolist() == [True, False, False]
     assert a.active(1.75).tolist() == [False, False, False]
     assert a.active(2.0).tolist() == [True, False, False]
@@ -437,7 +446,7 @@ def row(preset="default", attack="gyro-bias:value=1,start=5", expect="imu", isol
 
 def test_summarize_counts_every_metric():
     rows = [
-        row(det=5.01, iso=5.02, rec_max=0.02, rec_att=1.0),
+        row(det=5.0100004, iso=5.0200004, rec_max=0.02, rec_att=1.0),
         row(det=5.03, iso=5.05, rec_max=0.04, rec_att=2.0),
         row(det=5.0, iso=5.5, rec_max=0.9, rec_att=40.0, crashed=True),     # crashed: not a recovered run
         row(det=4.0, iso=4.5, fa=True, isolated="position"),                # detected before the onset
@@ -445,29 +454,35 @@ def test_summarize_counts_every_metric():
         row(attack="", expect="", isolated="imu", start=None, det=3.0, iso=3.0, fa=True, duration=10.0),
         row(expect="position", isolated="position", det=None, iso=6.0),     # isolated, never 'detected'
         row(preset="other", det=5.0, iso=5.1),
+        # attacks that should isolate nothing, and isolated nothing: correct (None and "" alike)
+        row(expect=None, isolated="", det=None, iso=None),
+        row(expect="", isolated=None, det=None, iso=None),
     ]
-    s = summarize(rows, ("default", "absent"))
+    s = summarize(rows, ("absent", "default"))
     assert set(s) == {"default"}
     d = s["default"]
-    assert d["runs"] == 7
-    # 5 attack runs; detected at or after the onset: 3
-    assert d["detection_rate"] == pytest.approx(3 / 5)
-    assert d["isolation_accuracy"] == pytest.approx(4 / 5)
-    # attack-free time: 5 s before each of the 5 onsets + 20 s + 10 s = 55 s; 2 false alarms
-    assert d["false_alarms_per_hour"] == pytest.approx(2 / (55 / 3600))
-    assert d["survival_rate"] == pytest.approx(6 / 7)
-    # time to isolate over the correct isolations: 0.02, 0.05, 0.5, 1.0
-    tti = [0.02, 0.05, 0.5, 1.0]
-    assert d["time_to_isolate_median_s"] == pytest.approx(np.median(tti), abs=1e-6)
-    assert d["time_to_isolate_p95_s"] == pytest.approx(np.percentile(tti, 95), abs=1e-6)
-    ttd = [0.01, 0.03, 0.0]
-    assert d["time_to_detect_median_s"] == pytest.approx(0.01, abs=1e-6)
-    assert d["time_to_detect_p95_s"] == pytest.approx(np.percentile(ttd, 95), abs=1e-6)
+    assert d["runs"] == 9
+    # 7 attack runs; detected at or after the onset: 3
+    assert d["detection_rate"] == pytest.approx(3 / 7)
+    assert d["isolation_accuracy"] == pytest.approx(6 / 7)
+    # attack-free time: 5 s before each of the 7 onsets + 20 s + 10 s = 65 s; 2 false alarms
+    assert d["false_alarms_per_hour"] == pytest.approx(2 / (65 / 3600))
+    assert d["survival_rate"] == pytest.approx(8 / 9)
+    # time to isolate over the correct isolations: 0.0200004, 0.05, 0.5, 1.0 (rounded to the us)
+    tti = [0.0200004, 0.05, 0.5, 1.0]
+    assert d["time_to_isolate_median_s"] == round(float(np.median(tti)), 6)
+    assert d["time_to_isolate_p95_s"] == round(float(np.percentile(tti, 95)), 6)
+    ttd = [0.0100004, 0.03, 0.0]
+    assert d["time_to_detect_median_s"] == 0.01
+    assert d["time_to_detect_p95_s"] == round(float(np.percentile(ttd, 95)), 6)
+    one = summarize([row(det=5.0200004, iso=5.0200004)], ("default",))["default"]
+    assert one["time_to_isolate_median_s"] == 0.02 and one["time_to_isolate_p95_s"] == 0.02
+    assert one["time_to_detect_median_s"] == 0.02 and one["time_to_detect_p95_s"] == 0.02
     assert d["recovered_runs"] == 2
     assert d["recovery_position_error_max_median_m"] == pytest.approx(0.03)
     assert d["recovery_position_error_max_p95_m"] == pytest.approx(np.percentile([0.02, 0.04], 95))
     assert d["recovery_attitude_error_max_median_deg"] == pytest.approx(1.5)
-    assert d["confusion"] == {"imu": {"imu": 3, "position": 1}, "none": {"none": 1, "imu": 1},
+    assert d["confusion"] == {"imu": {"imu": 3, "position": 1}, "none": {"none": 3, "imu": 1},
                               "position": {"position": 1}}
     assert d["smallest_isolated_magnitude"] == {} and d["stealthy"] == {}
 
@@ -482,26 +497,41 @@ def test_summarize_without_attacks_or_time():
     assert d["recovered_runs"] == 0 and d["recovery_position_error_max_median_m"] is None
     d = summarize([row(attack="", expect="", isolated="", start=None, det=None, iso=None)], ("default",))["default"]
     assert d["false_alarms_per_hour"] == 0.0
+    # Half a second of attack-free flight, one false alarm: 7200 per hour.
+    d = summarize([row(start=0.5, fa=True, det=0.25, iso=0.25)], ("default",))["default"]
+    assert d["false_alarms_per_hour"] == pytest.approx(7200.0)
 
 
 def test_summarize_stealthy_and_families():
     rows = ([row(case="s", stealth=0.99, magnitude=0.3, det=5.1, iso=None, isolated="", pos_max=m, crashed=c)
              for m, c in ((0.5, False), (0.7, True), (0.9, False))]
-            + [row(case="s", stealth=0.99, magnitude=0.3, det=4.0, iso=6.0, isolated="imu", pos_max=None)])
+            + [row(case="s", stealth=0.99, magnitude=0.3, det=4.0, iso=6.0, isolated="imu", pos_max=None)]
+            + [row(case="t", stealth=0.5, magnitude=0.1, det=5.0, iso=None, isolated="", expect=None)])
     st = summarize(rows, ("default",))["default"]["stealthy"]
     assert st == {"s": {"magnitude": 0.3, "level": 0.99, "detection_rate": 0.75, "isolation_rate": 0.25,
-                        "position_error_max_median_m": 0.7, "survival_rate": 0.75}}
+                        "position_error_max_median_m": 0.7, "survival_rate": 0.75},
+                  # one run, detected at the onset itself, rightly isolating nothing
+                  "t": {"magnitude": 0.1, "level": 0.5, "detection_rate": 1.0, "isolation_rate": 1.0,
+                        "position_error_max_median_m": 0.01, "survival_rate": 1.0}}
     fam = [row(family="f", magnitude=m, isolated="imu" if ok else "") for m, ok in
            [(2.0, True)] * 9 + [(2.0, False)] + [(3.0, True)] * 10 + [(1.0, True)] * 8 + [(1.0, False)] * 2]
     assert summarize(fam, ("default",))["default"]["smallest_isolated_magnitude"] == {"f": 2.0}
     fam = [row(family="f", magnitude=1.0, isolated="")]
     assert summarize(fam, ("default",))["default"]["smallest_isolated_magnitude"] == {"f": None}
+    # expecting nothing and isolating nothing counts as right
+    fam = [row(family="g", magnitude=1.0, isolated="", expect=None), row(family="g", magnitude=1.0, isolated=None,
+                                                                         expect="")]
+    assert summarize(fam, ("default",))["default"]["smallest_isolated_magnitude"] == {"g": 1.0}
 
 
 def test_roc_counts_peaks_over_each_scale():
     rows = [row(peak_pre=0.5, peak_post=3.0), row(peak_pre=1.5, peak_post=1.0),
             row(attack="", start=None, duration=10.0, peak_pre=2.5, peak_post=None),
-            row(peak_pre=None, peak_post=9.0), row(preset="other", peak_pre=9.0, peak_post=9.0)]
+            row(peak_pre=None, peak_post=9.0), row(preset="other", peak_pre=9.0, peak_post=9.0),
+            # an attack run without a post-onset peak counts for the false alarms only
+            row(peak_pre=0.1, peak_post=None, start=0.0),
+            # a peak_post on an attack-free run (not written by the campaign) is not a detection
+            row(attack="", start=None, duration=0.0, peak_pre=0.1, peak_post=9.0)]
     pts = roc(rows, "default", scales=(0.5, 1.0, 2.0, 3.0))
     hours = (5 + 5 + 10) / 3600
     assert [p["scale"] for p in pts] == [0.5, 1.0, 2.0, 3.0]
@@ -547,6 +577,8 @@ def test_guard_presets_use_the_calibrated_table():
     part = replace(PAPER, detector={"threshold": (2.0,) * 5})
     d = DetectorConfig.from_preset(part)
     assert d.threshold == (2.0,) * 5 and d.nominal == DetectorConfig().nominal and d.persist == 3
+    with pytest.raises(ValueError, match="guard preset must be 'paper', 'default' or 'residual-only', got 'fancy'"):
+        GuardConfig.preset("fancy", PAPER)
     with pytest.raises(ValueError, match="vehicle 'paper' has no calibrated"):
         DetectorConfig.from_preset(replace(PAPER, detector=None))
 
@@ -630,6 +662,8 @@ def test_onsets_group_anomaly_runs():
         {"t": 0.0, "until": 0.0, "groups": ["position"], "isolated": "position"},
         {"t": 2.0, "until": 2.0, "groups": ["position"], "isolated": None}]
     d2[2, 1] = -1
+    assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] is None
+    d2[2, 1] = 4  # one past the last sensor code
     assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] is None
     assert _onsets(np.zeros((4, 15)), np.arange(4.0)) == []
 
