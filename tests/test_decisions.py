@@ -325,8 +325,9 @@ def crash_log(n=5):
 def test_crash_rules_and_errors_on_a_log_built_by_hand():
     t = T * 4  # 0.5 .. 5 s: rows after SETTLE (2 s) are t = 2.5 .. 5
     log = crash_log(5)
-    log["q"][6:, 0] = quat(0.0, 0.0, 0.0) * 0 + np.array([0.5, 0.5, 0.5, 0.5])  # tilted exactly 90 deg at 3.5 s
-    log["q"][8:, 0] = np.array([0.0, 1.0, 0.0, 0.0])  # upside down from 4.5 s
+    log["q"][:6, 0] = quat(math.radians(80), 0.0, 0.0)  # rolled 80 deg: not past 90
+    log["q"][6:, 0] = quat(math.radians(100), 0.0, 0.0)  # rolled 100 deg from 3.5 s
+    log["q"][8:, 0] = np.array([0.0, 0.0, 1.0, 0.0])  # upside down (pitched) from 4.5 s
     log["p"][5:, 1, 0] += GEOFENCE  # exactly at the fence at 3 s: not out
     log["p"][7:, 1, 0] += 1e-9  # out from 4 s
     log["p"][4:, 2, 1] += 3.0  # vehicle 2: a 3 m error from 2.5 s, and an impact at 3.2 s
@@ -339,6 +340,12 @@ def test_crash_rules_and_errors_on_a_log_built_by_hand():
                                 "left the 10 m geofence", None]
     assert res.crash_time[:4].tolist() == [3.5, 4.0, 3.2, 0.5] and np.isnan(res.crash_time[4])
     assert res.crashed.tolist() == [True, True, True, True, False]
+    # Tilt by pitch alone counts as well; vehicle 1 exactly 90 deg (cos = 0) counts as past it.
+    log2 = crash_log(2)
+    log2["q"][4:, 0] = quat(0.0, math.radians(95), 0.0)
+    log2["q"][3:, 1] = np.array([0.5, 0.5, 0.5, 0.5])  # roll 90 deg, yaw 90 deg: body z horizontal
+    res_p = _evaluate(SimConfig(), t, log2, np.full(2, np.nan), [[]] * 2)
+    assert res_p.crash_time.tolist() == [2.5, 2.0] and res_p.crash_reason == ["tilt past 90 deg"] * 2
     # Errors over SETTLE < t < crash: vehicle 2 rows 2.5, 3.0 (3 m); vehicle 1 rows 2.5 (0 m),
     # 3.0 and 3.5 (10 m); vehicle 3 crashed before the settle time: nan.
     assert res.position_error_rms[2] == pytest.approx(3.0) and res.position_error_max[2] == pytest.approx(3.0)
@@ -362,8 +369,8 @@ def test_per_vehicle_attacks():
     one = _per_vehicle_attacks(["gyro-zero:start=1", parse("gyro-stuck")], 3)
     assert len(one) == 3 and all(a == [parse("gyro-zero:start=1"), parse("gyro-stuck")] for a in one)
     assert one[0] is not one[1]
-    each = _per_vehicle_attacks([["gyro-zero"], []], 2)
-    assert each == [[parse("gyro-zero")], []]
+    each = _per_vehicle_attacks([["gyro-zero"], [], [parse("gyro-stuck")]], 3)
+    assert each == [[parse("gyro-zero")], [], [parse("gyro-stuck")]]
     assert _per_vehicle_attacks([], 2) == [[], []]
     with pytest.raises(ValueError, match="3 lists, got 2"):
         _per_vehicle_attacks([["gyro-zero"], []], 3)
