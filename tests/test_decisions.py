@@ -357,6 +357,12 @@ def test_crash_rules_and_errors_on_a_log_built_by_hand():
     assert res.attitude_error_rms_deg[4] == pytest.approx(math.degrees(0.01), rel=1e-9)
     assert res.attitude_error_rms_deg[2] == pytest.approx(math.degrees(0.01), rel=1e-9)
     assert res.position_error_max[4] == 0.0
+    # Along y: the reference roll is atan(1/g); flown 0.01 rad more roll and 0.02 rad pitch.
+    log3 = crash_log(1)
+    log3["ref"][:, 0, 7] = 1.0
+    log3["q"][:, 0] = quat(math.atan2(1.0, 9.80665) + 0.01, 0.02, 0.0)
+    res3 = _evaluate(SimConfig(), t, log3, np.array([np.nan]), [[]])
+    assert res3.attitude_error_rms_deg[0] == pytest.approx(math.degrees(math.hypot(0.01, 0.02)), rel=1e-6)
     # Rows at exactly t = SETTLE are not counted: a spike there changes nothing.
     t2 = np.array([1.0, SETTLE, 3.0])
     log2 = {k: v[:3, :1].copy() for k, v in crash_log(1).items()}
@@ -584,6 +590,14 @@ def test_guard_presets_use_the_calibrated_table():
     part = replace(PAPER, detector={"threshold": (2.0,) * 5})
     d = DetectorConfig.from_preset(part)
     assert d.threshold == (2.0,) * 5 and d.nominal == DetectorConfig().nominal and d.persist == 3
+    full = replace(PAPER, detector=dict(PAPER.detector, persist=7, release=300, confirm=40, warmup=500))
+    d = DetectorConfig.from_preset(full, "paper")
+    assert (d.kind, d.persist, d.release, d.confirm, d.warmup) == ("paper", 7, 300, 40, 500)
+    # An object without a detector table at all: the same error as an empty table.
+    from types import SimpleNamespace
+    msg = r"vehicle 'bare' has no calibrated \[detector\] table; run imuguard.sim.calibrate_detector for it"
+    with pytest.raises(ValueError, match=msg):
+        DetectorConfig.from_preset(SimpleNamespace(name="bare"))
     with pytest.raises(ValueError, match="guard preset must be 'paper', 'default' or 'residual-only', got 'fancy'"):
         GuardConfig.preset("fancy", PAPER)
     with pytest.raises(ValueError, match="vehicle 'paper' has no calibrated"):
