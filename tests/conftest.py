@@ -7,6 +7,16 @@ import imuguard
 from imuguard._flight import closed_loop
 
 
+if os.environ.get("IMUGUARD_MUTATION"):
+    # The mutation run (scripts/mutation-python): a failing property test is a killed mutant,
+    # so stop at the first failing example instead of shrinking it (shrinking cost ~1 min per
+    # mutant), and keep no example database between mutants.
+    from hypothesis import Phase, settings
+
+    settings.register_profile("mutation", phases=[Phase.explicit, Phase.generate], database=None, deadline=None)
+    settings.load_profile("mutation")
+
+
 @pytest.fixture(scope="session")
 def quad():
     return imuguard.VehicleParams.example_125g()
