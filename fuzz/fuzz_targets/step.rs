@@ -8,7 +8,9 @@ mod common;
 use core::mem::MaybeUninit;
 
 use imuguard::*;
-use imuguard_core::{DefaultGuard, Frame, Output};
+use imuguard_core::{
+    DefaultGuard, DetectorConfig, DetectorKind, Frame, GuardConfig, Output, RecoveryMode,
+};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -30,8 +32,46 @@ fuzz_target!(|data: &[u8]| {
     c.recover = (sel >> 4) & 1;
     c.chattering = (sel >> 5) & 1;
     c.warmup = data[1] as u32; // reach the tests, the isolation and the recovery quickly
-                               // The guard the C ABI builds from this configuration, stepped through the Rust API.
-    let (params, cfg) = to_core(&p, &c).expect("a valid configuration");
+                               // The same guard built through the Rust API, independently of the C ABI's mapping
+                               // (`to_core`): the paper vehicle written out, the Rust preset with the selected rule,
+                               // mode and switches.
+    let params = svsf_core::VehicleParams {
+        mass: 0.125,
+        jx: 6.0e-5,
+        jy: 6.5e-5,
+        jz: 1.02e-4,
+        arm_length: 0.05,
+        thrust_coeff: 0.8,
+        drag_torque_coeff: 0.0064,
+        motor_time_constant: 0.02,
+        linear_drag: 0.046,
+        rotational_drag: 1e-4,
+        gravity: 9.80665,
+        layout: svsf_core::MotorLayout::QuadX,
+    };
+    let mut cfg = GuardConfig::improved(
+        1e-3,
+        DetectorConfig {
+            nominal: c.nominal,
+            threshold: c.threshold,
+            chatter_band: c.chatter_band,
+            warmup: c.warmup,
+            ..DetectorConfig::default()
+        },
+    );
+    cfg.detector.kind = [
+        DetectorKind::Innovation,
+        DetectorKind::Paper,
+        DetectorKind::ResidualOnly,
+    ][(sel % 3) as usize];
+    cfg.recovery_mode = if (sel >> 2) & 1 == 0 {
+        RecoveryMode::Paper
+    } else {
+        RecoveryMode::Observer
+    };
+    cfg.fdi = (sel >> 3) & 1 == 1;
+    cfg.recover = (sel >> 4) & 1 == 1;
+    cfg.svsf.chattering.enabled = (sel >> 5) & 1 == 1;
     let mut g = DefaultGuard::new(params, cfg).expect("the paper preset is valid");
     let mut storage = MaybeUninit::<ImuguardStorage>::uninit();
     // SAFETY: valid pointers; the storage is ours alone.

@@ -750,11 +750,20 @@ fn the_recovery_starts_from_the_sample_before_the_anomalous_run() {
     }
     g.run = 0;
     assert_eq!(g.trusted().0[0], 1.0);
-    // Nothing trusted: the estimator's attitude, zero rates.
-    let g = guard(DetectorKind::Innovation);
+    // Nothing trusted (no tick with both a fused attitude and a gyro sample): the
+    // estimator's attitude, zero rates.
+    let mut g = guard(DetectorKind::Innovation);
+    for k in 1..=50 {
+        let mut f = hover_frame(k);
+        f.fresh = fresh::GYRO;
+        f.gyro = [0.5, -0.3, 0.2];
+        g.step(&f);
+    }
+    assert_eq!(g.trust_len, 0);
     let (att, rates) = g.trusted();
     let x = g.svsf.x_post();
     assert_eq!(att, [x[6], x[7], x[8]]);
+    assert!(att[0] > 0.01 && att[1] < -0.01, "{att:?}");
     assert_eq!(rates, [0.0; 3]);
 }
 
@@ -1046,8 +1055,8 @@ fn a_channel_that_stops_is_stale_after_its_timeout_and_clears_with_the_next_samp
 // ---------------------------------------------------------------- only fresh samples are read
 
 /// Garbage in every channel that is not fresh this tick (the frame's contract: a channel's
-/// value is read only on the ticks its bit is set), except the IMU feedback's own attitude
-/// and gyro, which are passed through as the frame holds them.
+/// value is read only on the ticks its bit is set; the IMU feedback passes the frame's
+/// attitude and gyro through as they are, flagged invalid when neither is fresh).
 fn garbage_when_stale(f: &mut Frame, k: u32) {
     if f.fresh & fresh::POSITION == 0 {
         f.position = [5.0 + k as f32, -3.0, 7.0];
@@ -1058,6 +1067,9 @@ fn garbage_when_stale(f: &mut Frame, k: u32) {
     }
     if f.fresh & fresh::ACCEL == 0 {
         f.accel = [50.0; 3];
+    }
+    if f.fresh & fresh::GYRO == 0 {
+        f.gyro = [9.0, -9.0, 9.0];
     }
 }
 
@@ -1075,6 +1087,9 @@ fn channels_that_are_not_fresh_are_not_read() {
                 }
             }
             gyro_attack(k, f);
+            if k.is_multiple_of(7) {
+                f.fresh &= !fresh::GYRO;
+            }
             if garbage {
                 garbage_when_stale(f, k);
             }
@@ -1114,27 +1129,37 @@ fn the_cross_check_takes_the_heading_from_the_compass_not_the_imu() {
     let roll = -(1.0 / n).asin();
     let mut cfg = improved(DetectorKind::Innovation);
     cfg.detector.warmup = 100_000;
-    let flight = |fused_roll: f32, fused_pitch: f32| {
+    let flight = |heading: f32, fused_roll: f32, fused_pitch: f32| {
         run(cfg, 3000, move |_, f| {
             let t = f.position_time_us as f32 * 1e-6;
             let c = params().linear_drag / params().mass;
             f.position = [(1.0 / c) * (t - (1.0 - (-c * t).exp()) / c), 0.0, -1.0];
-            f.heading = core::f32::consts::FRAC_PI_2;
+            f.heading = heading;
             f.attitude = [fused_roll, fused_pitch, 0.0];
         })
     };
-    let r = flight(roll, 0.0);
-    let cross = r.outs.last().unwrap().ratio[CR];
+    let cross = |r: Run| r.outs.last().unwrap().ratio[CR];
+    let east = core::f32::consts::FRAC_PI_2;
     // (roll error)^2 / nominal: the fit is exact on this path (recovered roll -0.10162 rad
     // against -0.10162), measured below 1e-4.
-    assert!(cross < 1e-3, "agreeing attitude: cross ratio {cross}");
-    // The same fused roll as a pitch (what yaw 0 would give): 2 (0.1015 rad)^2 / nominal.
-    let r = flight(0.0, roll);
-    let cross = r.outs.last().unwrap().ratio[CR];
+    let c = cross(flight(east, roll, 0.0));
+    assert!(c < 1e-3, "agreeing attitude: cross ratio {c}");
+    // The same fused roll as a pitch (what yaw 0 would give): 2 (0.1016 rad)^2 / nominal.
     let want = 2.0 * roll * roll / 0.00324129;
+    let c = cross(flight(east, 0.0, roll));
     assert!(
-        (cross / want - 1.0).abs() < 0.05,
-        "cross ratio {cross}, want {want}"
+        (c / want - 1.0).abs() < 0.05,
+        "cross ratio {c}, want {want}"
+    );
+    // Heading north, the same push is a pitch (nose down) and no roll: agreeing again.
+    let c = cross(flight(0.0, 0.0, roll));
+    assert!(c < 1e-3, "agreeing attitude heading north: cross ratio {c}");
+    // Sign errors show: the opposite roll is (2 x 0.1016 rad)^2 off.
+    let c = cross(flight(east, -roll, 0.0));
+    let want = 4.0 * roll * roll / 0.00324129;
+    assert!(
+        (c / want - 1.0).abs() < 0.05,
+        "cross ratio {c}, want {want}"
     );
 }
 
