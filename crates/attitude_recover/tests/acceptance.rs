@@ -14,7 +14,8 @@ fn only_accepted_and_restarted_fixes_count() {
 #[test]
 fn each_fix_gets_the_status_the_rules_give_it() {
     let mut f = AccelFit::<16>::new(AccelFitConfig::default()).unwrap();
-    assert!(f.is_empty() && f.len() == 0 && f.newest_t_us().is_none());
+    assert!(f.is_empty() && f.newest_t_us().is_none());
+    assert_eq!(f.len(), 0);
     assert_eq!(f.push(1_000_000, [0.0, 0.0, -1.0]), PushStatus::Accepted);
     assert!(!f.is_empty());
     assert_eq!((f.len(), f.newest_t_us()), (1, Some(1_000_000)));

@@ -39,6 +39,9 @@ struct Flight {
     survived: bool,
     max_error_after_attack: f64,
     recovering: bool,
+    /// Per group, the mean and the largest ratio over the ticks after 2 s.
+    ratio_mean: [f64; 5],
+    ratio_max: [f64; 5],
 }
 
 /// Fly `seconds` hovering at 1 m with the guard in the loop; `attack(t, readings)` edits the
@@ -65,6 +68,7 @@ fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Read
     let mut last = quadsim::sim::ControlOut::default();
     let mut worst: f64 = 0.0;
     let mut survived = true;
+    let (mut ratio_sum, mut ratio_max, mut n_ratio) = ([0.0f64; 5], [0.0f64; 5], 0usize);
     for k in 1..=(seconds * 1000.0) as u64 {
         let t = k as f64 * 1e-3;
         let mut r = l.physics(&[0.0; 3]);
@@ -93,6 +97,13 @@ fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Read
             u_prev: last.u.map(|x| x as f32),
         };
         let out = g.step(&frame);
+        if t > 2.0 {
+            for (i, r) in out.ratio.iter().enumerate() {
+                ratio_sum[i] += *r as f64;
+                ratio_max[i] = ratio_max[i].max(*r as f64);
+            }
+            n_ratio += 1;
+        }
         assert!(out
             .feedback
             .attitude
@@ -122,6 +133,8 @@ fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Read
         survived,
         max_error_after_attack: worst,
         recovering: g.recovering(),
+        ratio_mean: ratio_sum.map(|v| v / n_ratio.max(1) as f64),
+        ratio_max,
     }
 }
 
@@ -135,6 +148,35 @@ fn nominal_flight_isolates_nothing() {
         let f = fly(improved(), 20.0, seed, |_, _| {});
         assert_eq!(f.isolated, Sensor::None, "seed {seed}");
         assert!(f.survived && !f.recovering);
+    }
+}
+
+#[test]
+fn the_nominal_statistics_are_what_the_calibration_found() {
+    // The thresholds were calibrated (docs/fdi.md) so that each group's ratio averages 1 in
+    // nominal flight and its peak stays under the threshold. On fixed flights (seeds 11-13,
+    // 20 s) the statistics themselves are pinned: a bug that shifts them (a wrong window,
+    // count, group or nominal) moves the mean off 1 or the peak out of its band.
+    // The hover is gentler than the calibration suite (its figure-eights and waypoints bend
+    // the fused attitude more): roll/pitch and the cross-check average below 1 here.
+    // Measured means 0.98-1.04, 0.26-0.30, 0.98-1.02, 1.00, 0.46-0.48; peaks 4.8-6.2,
+    // 0.74-0.90, 8.9-9.8, 1.9-2.2, 1.36-1.40.
+    let mean_band = [(0.7, 1.4), (0.15, 0.5), (0.7, 1.4), (0.8, 1.25), (0.3, 0.7)];
+    let peak_low = [2.0, 0.3, 4.0, 1.3, 0.7];
+    for seed in [11, 12, 13] {
+        let f = fly(improved(), 20.0, seed, |_, _| {});
+        for g in 0..5 {
+            let (m, p) = (f.ratio_mean[g], f.ratio_max[g]);
+            let (lo, hi) = mean_band[g];
+            assert!((lo..=hi).contains(&m), "seed {seed} group {g}: mean {m}");
+            // Under the threshold (no false alarm), and not collapsed.
+            let thr = THRESHOLD[g] as f64;
+            assert!(
+                p >= peak_low[g] && p < thr,
+                "seed {seed} group {g}: peak {p} (threshold {thr})"
+            );
+        }
+        assert_eq!(f.isolated, Sensor::None);
     }
 }
 
