@@ -58,9 +58,9 @@ def test_simulate_json_has_the_guard_keys():
     assert s["first_detection_time"] <= s["isolation_time"] and s["false_alarm"] is False
     rec = s["recovery"]
     assert set(rec) == {"active_from", "position_error_rms", "position_error_max", "attitude_error_max_deg"}
-    # measured 1.83 cm max, 1.17 deg over the 2 s of recovery (see test_decisions.py)
-    assert rec["active_from"] == s["isolation_time"] and 0.006 <= rec["position_error_max"] <= 0.05
-    assert 0.4 <= rec["attitude_error_max_deg"] <= 3.5
+    # measured 1.36 cm max, 1.44 deg over the 2 s of recovery
+    assert rec["active_from"] == s["isolation_time"] and 0.0045 <= rec["position_error_max"] <= 0.035
+    assert 0.48 <= rec["attitude_error_max_deg"] <= 3.6
 
 
 def test_simulate_no_fdi_and_paper_detector():
