@@ -4,8 +4,9 @@ vehicle does about it (recovery mode, --no-recovery, --no-fdi), and the metrics 
 verdicts). Fast on purpose: the mutation run (scripts/mutation-python) reruns these per mutant.
 
 Bounds on simulated values sit at two to three times the value measured (the comment names it,
-measured 2026-12-15 on this code, vehicle `paper`, seed 0, hover, attacks at 5 s), with a lower
-bound where a value could collapse (a metric in radians, a recovery that never ran).
+measured 2026-12-15 on this code, vehicle `paper`, hover, attacks at 5 s, vehicle i of a batch
+on seed i), with a lower bound where a value could collapse (a metric in radians, a recovery
+that never ran).
 Everything built by hand is checked exactly."""
 
 import json
