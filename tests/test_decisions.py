@@ -444,6 +444,11 @@ def test_ramp_stuck_replay_noise_by_hand():
     n = AttackSet.single(["gyro-noise:sigma=2,axis=x"], seed=3)
     x = np.concatenate([n.apply("gyro", 0.0, np.zeros((1, 3))) for _ in range(400)])
     assert x[:, 1:].tolist() == np.zeros((400, 2)).tolist() and 1.8 < x[:, 0].std() < 2.2
+    # The noise is added to the genuine reading: exactly the seeded draws, one per vehicle and axis.
+    n = AttackSet([["gyro-noise:sigma=0.5"]] * 2, seed=11)
+    clean = np.arange(6.0).reshape(2, 3)
+    want = clean + 0.5 * np.random.default_rng(11).standard_normal((2, 3))
+    assert n.apply("gyro", 0.0, clean) == pytest.approx(want, abs=1e-12)
 
 
 # --- campaign metrics, on rows built by hand -----------------------------------------------------
