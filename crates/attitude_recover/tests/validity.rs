@@ -49,6 +49,8 @@ fn valid_above_the_minimum_thrust_only() {
     let m = MIN_THRUST_NORM;
     for (t, valid) in [
         ([0.0, 0.0, -1.01 * m], true),
+        // Exactly the minimum is not below it.
+        ([0.0, 0.0, -m], true),
         ([0.0, 0.0, -0.99 * m], false),
         // The norm, not the largest component: |(0.6, 0, 0.79)| = 0.994, |(0.6, 0, 0.81)| = 1.008.
         ([0.6 * m, 0.0, -0.79 * m], false),

@@ -1134,7 +1134,12 @@ fn the_cross_check_takes_the_heading_from_the_compass_not_the_imu() {
             let t = f.position_time_us as f32 * 1e-6;
             let c = params().linear_drag / params().mass;
             f.position = [(1.0 / c) * (t - (1.0 - (-c * t).exp()) / c), 0.0, -1.0];
-            f.heading = heading;
+            // The compass at 100 Hz; between its samples the field holds garbage (not read).
+            f.heading = if f.fresh & fresh::HEADING != 0 {
+                heading
+            } else {
+                heading + 1.0
+            };
             f.attitude = [fused_roll, fused_pitch, 0.0];
         })
     };
@@ -1185,4 +1190,32 @@ fn a_channel_is_stale_only_when_older_than_its_limit() {
     f.t_us = 100;
     f.fresh = 0;
     assert_eq!(g.step(&f).stale & fresh::GYRO, 0);
+}
+
+#[test]
+fn only_ticks_with_a_fresh_attitude_and_gyro_are_trusted() {
+    let mut g = guard(DetectorKind::Innovation);
+    for (k, (fr, pushed)) in [
+        (fresh::GYRO | fresh::ATTITUDE, true),
+        (fresh::GYRO, false),
+        (fresh::ATTITUDE, false),
+        (fresh::ACCEL | fresh::HEADING, false),
+        (fresh::GYRO | fresh::ATTITUDE | fresh::ACCEL, true),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let before = g.trust_len;
+        let mut f = hover_frame(k as u32 + 1);
+        f.fresh = fr;
+        g.step(&f);
+        assert_eq!(g.trust_len, before + pushed as usize, "fresh {fr:b}");
+    }
+    // A fresh but non-finite gyro sample is not trusted either.
+    let before = g.trust_len;
+    let mut f = hover_frame(9);
+    f.fresh = fresh::GYRO | fresh::ATTITUDE;
+    f.gyro[2] = f32::NAN;
+    g.step(&f);
+    assert_eq!(g.trust_len, before);
 }
