@@ -150,3 +150,108 @@ fn the_history_keeps_one_entry_per_spacing_in_a_ring() {
     r.clear_history();
     assert_eq!(r.attitude_at(at(111)), None);
 }
+
+#[test]
+fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_time() {
+    // The observer starts 0.1 rad off in roll and -0.05 in pitch over a level hover; each
+    // fitted fix corrects it by e (recovered minus the history at the fit's reference time
+    // t_ref). The history recorded between t_ref and now must then read shifted by
+    // (l1 + l2 s + l3 s^2 / 2) e, s its time since t_ref (module docs), and not before t_ref.
+    let [l1, l2, l3] = RecoveryConfig::default().gains;
+    let mut r = recovery(RecoveryMode::Observer);
+    let hover = params().hover_command();
+    for k in 0..10u32 {
+        r.feed((k * 20_000, [0.0, 0.0, -1.0]));
+    }
+    r.start(200_000, [0.1, -0.05, 0.0], [0.0; 3], [hover; 4]);
+    let mut corrections = 0;
+    for tick in 201..=700u32 {
+        let t_us = tick * 1000;
+        let pos = tick
+            .is_multiple_of(20)
+            .then_some((t_us - 25_000, [0.0, 0.0, -1.0]));
+        // History entries are 2 ms apart (the 1.9 ms spacing at 1 ms ticks), at even ms.
+        let probes: Vec<u32> = (t_us.saturating_sub(110_000)..t_us - 1000)
+            .step_by(2000)
+            .filter(|t| *t >= 200_000 && t % 2000 == 0)
+            .collect();
+        let before: Vec<[f32; 2]> = probes.iter().map(|t| r.attitude_at(*t).unwrap()).collect();
+        let bias0 = r.bias();
+        r.step(&[hover; 4], t_us, pos, None);
+        let bias1 = r.bias();
+        if bias1 == bias0 {
+            // No correction this tick: the history reads the same.
+            for (t, b) in probes.iter().zip(&before) {
+                assert_eq!(r.attitude_at(*t).unwrap(), *b, "tick {tick} t {t}");
+            }
+            continue;
+        }
+        corrections += 1;
+        let e = [(bias1[0] - bias0[0]) / l3, (bias1[1] - bias0[1]) / l3];
+        if corrections == 1 {
+            // The first fit that the history reaches: the whole start error, opposed.
+            assert!(
+                (e[0] + 0.1).abs() < 1e-5 && (e[1] - 0.05).abs() < 1e-5,
+                "{e:?}"
+            );
+            assert_eq!(tick, 301, "fit lag, delay and the first entry at the start");
+        }
+        let (t_ref, _) = r.fit_thrust().unwrap();
+        for (t, b) in probes.iter().zip(&before) {
+            let a = r.attitude_at(*t).unwrap();
+            let shift = if *t >= t_ref {
+                let s = (t - t_ref) as f32 * 1e-6;
+                l1 + l2 * s + 0.5 * l3 * s * s
+            } else {
+                0.0
+            };
+            for i in 0..2 {
+                let want = b[i] + shift * e[i];
+                assert!(
+                    (a[i] - want).abs() < 2e-6,
+                    "tick {tick} t {t} axis {i}: {} want {want} (t_ref {t_ref})",
+                    a[i]
+                );
+            }
+        }
+    }
+    // One correction per fix once the history reaches back to the fits' reference times.
+    // (Measured: 20, every 20 ms from tick 301 to 681.)
+    assert_eq!(corrections, 20);
+}
+
+#[test]
+fn the_compass_steers_the_yaw() {
+    let hover = params().hover_command();
+    // Observer: gains 0.2 per sample on the yaw, 1.0 /s on the yaw rate.
+    let mut r = recovery(RecoveryMode::Observer);
+    r.start(0, [0.0; 3], [0.0; 3], [hover; 4]);
+    let mut fb = r.step(&[hover; 4], 1000, None, Some(0.5));
+    // The first sample: yaw 0.2 x 0.5, rate 1.0 x 0.5 (then one tick of it).
+    assert!((fb.attitude[2] - 0.1).abs() < 1e-3, "{fb:?}");
+    assert!((fb.rates[2] - 0.5).abs() < 0.05, "{fb:?}");
+    for k in 2..=3000u32 {
+        let h = k.is_multiple_of(10).then_some(0.5);
+        fb = r.step(&[hover; 4], k * 1000, None, h);
+    }
+    assert!((fb.attitude[2] - 0.5).abs() < 0.01, "{fb:?}");
+    assert!(fb.rates[2].abs() < 0.05, "{fb:?}");
+    // Across +-pi: the short way round.
+    let mut r = recovery(RecoveryMode::Observer);
+    r.start(0, [0.0, 0.0, 3.0], [0.0; 3], [hover; 4]);
+    let fb = r.step(&[hover; 4], 1000, None, Some(-3.0));
+    let e = 2.0 * core::f32::consts::PI - 6.0; // +0.283 rad
+    assert!((fb.attitude[2] - (3.0 + 0.2 * e)).abs() < 1e-3, "{fb:?}");
+    // Paper: the compass's yaw as it is, the yaw rate from differencing two samples.
+    let mut r = recovery(RecoveryMode::Paper);
+    r.start(0, [0.0; 3], [0.0; 3], [hover; 4]);
+    let fb = r.step(&[hover; 4], 10_000, None, Some(0.5));
+    assert_eq!(fb.attitude[2], 0.5);
+    assert_eq!(fb.rates[2], 0.0);
+    let fb = r.step(&[hover; 4], 20_000, None, Some(0.6));
+    assert_eq!(fb.attitude[2], 0.6);
+    assert!((fb.rates[2] - 10.0).abs() < 1e-3, "{fb:?}");
+    // A non-finite sample is ignored.
+    let fb = r.step(&[hover; 4], 30_000, None, Some(f32::NAN));
+    assert_eq!(fb.attitude[2], 0.6);
+}
