@@ -255,3 +255,57 @@ fn the_compass_steers_the_yaw() {
     let fb = r.step(&[hover; 4], 30_000, None, Some(f32::NAN));
     assert_eq!(fb.attitude[2], 0.6);
 }
+
+#[test]
+fn the_papers_recovery_feeds_back_each_recovered_attitude_and_its_difference_rate() {
+    // A vehicle whose northward acceleration grows (jerk 2 m/s^3) and eastward one shrinks:
+    // the recovered pitch and roll change from fit to fit.
+    let path = |t_us: u32| {
+        let t = t_us as f32 * 1e-6;
+        [t * t * t / 3.0, -t * t * t / 6.0, -1.0]
+    };
+    let mut r = recovery(RecoveryMode::Paper);
+    let hover = params().hover_command();
+    for k in 0..10u32 {
+        r.feed((k * 20_000, path(k * 20_000)));
+    }
+    r.start(200_000, [0.0; 3], [0.0; 3], [hover; 4]);
+    let mut last: Option<(u32, f32, f32)> = None;
+    let mut shown = 0;
+    let mut prev = r.step(&[hover; 4], 200_000, None, None);
+    for tick in 201..=800u32 {
+        let t_us = tick * 1000;
+        let pos = tick
+            .is_multiple_of(20)
+            .then(|| (t_us - 25_000, path(t_us - 25_000)));
+        let fb = r.step(&[hover; 4], t_us, pos, None);
+        if fb.attitude != prev.attitude {
+            // A correction: the attitude the fit gives (yaw 0, no compass), as it is.
+            let (t_ref, roll, pitch) = r.fit_attitude(0.0).unwrap();
+            assert!(fb.valid);
+            assert_eq!(
+                (fb.attitude[0], fb.attitude[1]),
+                (roll, pitch),
+                "tick {tick}"
+            );
+            match last {
+                Some((t0, r0, p0)) => {
+                    let dt = (t_ref - t0) as f32 * 1e-6;
+                    assert!(dt > 0.01, "{dt}");
+                    assert!((fb.rates[0] - (roll - r0) / dt).abs() < 1e-4, "tick {tick}");
+                    assert!(
+                        (fb.rates[1] - (pitch - p0) / dt).abs() < 1e-4,
+                        "tick {tick}"
+                    );
+                    assert!(fb.rates[0].abs() > 1e-3 && fb.rates[1].abs() > 1e-3);
+                }
+                None => assert_eq!(fb.rates, [0.0; 3]),
+            }
+            last = Some((t_ref, roll, pitch));
+            shown += 1;
+        }
+        prev = fb;
+    }
+    // One per fix from the first on: 600 ms of fixes every 20 ms.
+    assert!((29..=31).contains(&shown), "{shown}");
+}
