@@ -399,3 +399,44 @@ fn construction_errors_name_the_field() {
     c.residual_window = 1000;
     assert!(DefaultSvsf::new(VehicleParams::example_125g(), c).is_err());
 }
+
+#[test]
+fn ch_of_each_rate_is_its_estimate_times_its_regressor() {
+    // Eq. 6 for p, q, r (what the paper's rule compares with its band): CH = dt (theta . phi)
+    // with this tick's regressor and estimate, both read back from the estimator.
+    let truth = VehicleParams::example_125g();
+    let (xs, us) = fly(&truth, 3000, 0.3);
+    let mut cfg = SvsfConfig::paper(DT);
+    cfg.chattering.enabled = true;
+    let mut f = DefaultSvsf::new(truth, cfg).unwrap();
+    let mut rng = Rng(5);
+    let noise = [
+        1e-3, 1e-3, 1e-3, 0., 0., 0., 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3,
+    ];
+    let mut checked = 0;
+    for (k, (x, u)) in xs.iter().zip(us.iter()).enumerate() {
+        let fresh = mask::RATES | if k % 10 == 0 { mask::ALL } else { 0 };
+        f.step(u, &meas(x, fresh, &noise, &mut rng));
+        let ch = f.ch();
+        let c = f.chattering();
+        for axis in 0..3 {
+            let s = c.last_samples()[1 + axis];
+            if !s.valid {
+                continue;
+            }
+            let th = c.rate_rls(axis).unwrap().theta();
+            let want = DT * (th[0] * s.phi[0] + th[1] * s.phi[1]);
+            let got = ch[[CH_P, CH_Q, CH_R][axis]];
+            assert!(
+                (got - want).abs() <= 1e-6 * want.abs().max(1e-12),
+                "tick {k} axis {axis}: {got} vs {want}"
+            );
+            // Both terms matter on this excited flight.
+            if k > 1000 {
+                assert!((th[1] * s.phi[1]).abs() > 0.0 && (th[0] * s.phi[0]).abs() > 0.0);
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 8000, "{checked}");
+}

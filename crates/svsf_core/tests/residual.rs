@@ -1,0 +1,77 @@
+//! The windowed residual of eq. 5, the statistic every detector decision reads: exact sums and
+//! counts over the last N ticks, unmeasured ticks counted out, reset, the ring.
+
+use svsf_core::residual::Residual;
+use svsf_core::NX;
+
+fn e(v: f32) -> [f32; NX] {
+    [v; NX]
+}
+
+#[test]
+fn the_window_sums_the_last_n_measured_squares() {
+    let mut r = Residual::<20>::new(5).unwrap();
+    assert_eq!(r.window(), 5);
+    assert!(!r.is_full());
+    // State 0 measured every tick, state 1 every other tick, state 2 never.
+    for k in 1..=12u32 {
+        let mask = 0b001 | if k % 2 == 0 { 0b010 } else { 0 };
+        r.push(&e(k as f32), mask);
+        assert_eq!(r.is_full(), k >= 5, "tick {k}");
+        // The last min(k, 5) ticks.
+        let lo = k.saturating_sub(4).max(1);
+        let want0: f32 = (lo..=k).map(|i| (i * i) as f32).sum();
+        let want1: f32 = (lo..=k)
+            .filter(|i| i % 2 == 0)
+            .map(|i| (i * i) as f32)
+            .sum();
+        let n1 = (lo..=k).filter(|i| i % 2 == 0).count() as u16;
+        assert_eq!(r.sums()[0], want0, "tick {k}");
+        assert_eq!(r.sums()[1], want1, "tick {k}");
+        assert_eq!(r.sums()[2], 0.0);
+        assert_eq!(r.counts()[0], (k - lo + 1) as u16, "tick {k}");
+        assert_eq!(r.counts()[1], n1, "tick {k}");
+        assert_eq!(r.counts()[2], 0);
+    }
+    r.reset();
+    assert!(!r.is_full());
+    assert_eq!(r.window(), 5);
+    assert!(r.sums().iter().all(|s| *s == 0.0) && r.counts().iter().all(|c| *c == 0));
+    r.push(&e(3.0), 0b1);
+    assert_eq!((r.sums()[0], r.counts()[0]), (9.0, 1));
+}
+
+#[test]
+fn a_window_must_fit_its_capacity() {
+    assert!(Residual::<20>::new(0).is_err());
+    assert!(Residual::<20>::new(21).is_err());
+    assert!(Residual::<20>::new(20).is_ok());
+    assert!(Residual::<20>::new(1).is_ok());
+    // A window of 1 is the last tick alone.
+    let mut r = Residual::<20>::new(1).unwrap();
+    r.push(&e(2.0), 0b1);
+    r.push(&e(3.0), 0b1);
+    assert_eq!((r.sums()[0], r.counts()[0]), (9.0, 1));
+    r.push(&e(5.0), 0);
+    assert_eq!((r.sums()[0], r.counts()[0]), (0.0, 0));
+}
+
+#[test]
+fn wild_samples_saturate_and_the_sum_is_exact_again_within_a_window() {
+    let mut r = Residual::<20>::new(3).unwrap();
+    r.push(&e(1.0e20), 0b1);
+    assert_eq!(r.sums()[0], svsf_core::residual::MAX_SQUARE);
+    assert_eq!(r.counts()[0], 1);
+    // The saturated square swamps the running sum: when it leaves the window the running
+    // sum has lost the small values beside it (it reads 1 where the window holds 2, then 3):
+    // an undercount for less than one window (20 ms at 1 kHz), until the sum restarted at
+    // the ring's wrap replaces it.
+    let mut sums = [0.0f32; 6];
+    for s in sums.iter_mut() {
+        r.push(&e(1.0), 0b1);
+        *s = r.sums()[0];
+    }
+    assert_eq!(sums, [1.0e30, 1.0e30, 1.0, 1.0, 3.0, 3.0]);
+    assert_eq!(r.counts()[0], 3);
+    assert!(r.sums().iter().all(|v| v.is_finite() && *v >= 0.0));
+}
