@@ -34,7 +34,19 @@ fn valid_up_to_the_maximum_tilt_only() {
         let (s, c) = yaw.sin_cos();
         // Rotate the northward tilt by the yaw: still max - 1e-3 from the vertical.
         let ty = [c * t[0], s * t[0], t[2]];
-        assert!(attitude_from_thrust(ty, yaw).valid, "{yaw}");
+        let r = attitude_from_thrust(ty, yaw);
+        assert!(r.valid, "{yaw}");
+        // The same attitude relative to the heading: nose down by the tilt, no roll.
+        assert!((r.pitch as f64 + (max - 1e-3)).abs() < 1e-4, "{yaw}: {r:?}");
+        assert!(r.roll.abs() < 1e-4, "{yaw}: {r:?}");
+        // Tilted to the right of the heading instead: a roll to the right, no pitch.
+        let right = [-s * 2.0, c * 2.0, -9.8];
+        let r = attitude_from_thrust(right, yaw);
+        assert!(
+            (r.roll - (2.0f32 / 9.8).atan()).abs() < 1e-5,
+            "{yaw}: {r:?}"
+        );
+        assert!(r.pitch.abs() < 1e-5, "{yaw}: {r:?}");
         let t = tilted(max + 1e-3, 9.8);
         assert!(!attitude_from_thrust([c * t[0], s * t[0], t[2]], yaw).valid);
     }
@@ -85,4 +97,18 @@ fn sine_and_cosine_must_be_of_one_angle() {
     assert!(!attitude_from_thrust_sc(t, f32::NAN, c).valid);
     assert!(!attitude_from_thrust(t, f32::INFINITY).valid);
     assert!(!attitude_from_thrust([f32::NAN, 0.0, -9.8], 0.0).valid);
+}
+
+#[test]
+fn a_level_attitude_is_positive_zero() {
+    // Negative-zero components (e.g. -0.0 from a negated zero acceleration) give +0, not -0:
+    // downstream sign tests and logs see a level vehicle as level.
+    for t in [[-0.0, -0.0, -9.8], [0.0, -0.0, -9.8], [-0.0, 0.0, -1.0]] {
+        for yaw in [0.0f32, -0.0] {
+            let r = attitude_from_thrust(t, yaw);
+            assert!(r.valid);
+            assert_eq!(r.roll.to_bits(), 0, "{t:?} {yaw}: roll {}", r.roll);
+            assert_eq!(r.pitch.to_bits(), 0, "{t:?} {yaw}: pitch {}", r.pitch);
+        }
+    }
 }

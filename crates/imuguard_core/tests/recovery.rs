@@ -171,10 +171,8 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
             .is_multiple_of(20)
             .then_some((t_us - 25_000, [0.0, 0.0, -1.0]));
         // History entries are 2 ms apart (the 1.9 ms spacing at 1 ms ticks), at even ms.
-        let probes: Vec<u32> = (t_us.saturating_sub(110_000)..t_us - 1000)
-            .step_by(2000)
-            .filter(|t| *t >= 200_000 && t % 2000 == 0)
-            .collect();
+        let from = (t_us.saturating_sub(110_000) / 2000 * 2000).max(200_000);
+        let probes: Vec<u32> = (from..t_us - 1000).step_by(2000).collect();
         let before: Vec<[f32; 2]> = probes.iter().map(|t| r.attitude_at(*t).unwrap()).collect();
         let bias0 = r.bias();
         r.step(&[hover; 4], t_us, pos, None);
@@ -197,6 +195,13 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
             assert_eq!(tick, 301, "fit lag, delay and the first entry at the start");
         }
         let (t_ref, _) = r.fit_thrust().unwrap();
+        // Entries on both sides of t_ref are probed (every entry of the last 110 ms).
+        assert!(probes.len() >= 50, "tick {tick}: {} probes", probes.len());
+        assert!(
+            probes.iter().filter(|t| **t >= t_ref).count() >= 30,
+            "tick {tick}"
+        );
+        assert!(probes.iter().any(|t| *t < t_ref), "tick {tick}");
         for (t, b) in probes.iter().zip(&before) {
             let a = r.attitude_at(*t).unwrap();
             let shift = if *t >= t_ref {
