@@ -165,6 +165,7 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
     }
     r.start(200_000, [0.1, -0.05, 0.0], [0.0; 3], [hover; 4]);
     let mut corrections = 0;
+    let mut last_fb = r.step(&[hover; 4], 200_000, None, None);
     for tick in 201..=700u32 {
         let t_us = tick * 1000;
         let pos = tick
@@ -175,7 +176,9 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
         let probes: Vec<u32> = (from..t_us - 1000).step_by(2000).collect();
         let before: Vec<[f32; 2]> = probes.iter().map(|t| r.attitude_at(*t).unwrap()).collect();
         let bias0 = r.bias();
-        r.step(&[hover; 4], t_us, pos, None);
+        let fb0 = last_fb;
+        let fb = r.step(&[hover; 4], t_us, pos, None);
+        last_fb = fb;
         let bias1 = r.bias();
         if bias1 == bias0 {
             // No correction this tick: the history reads the same.
@@ -195,6 +198,27 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
             assert_eq!(tick, 301, "fit lag, delay and the first entry at the start");
         }
         let (t_ref, _) = r.fit_thrust().unwrap();
+        // The state itself, carried forward from t_ref to now (s): angle + shift(s) e, rate
+        // + (l2 + l3 s) e, on top of one tick of the model (hover: the torque bias, and the
+        // angle moving with the rate; the rotational drag, c/J |rate| dt, is below 1e-3 here:
+        // measured 4e-4 at 0.31 rad/s).
+        let s_now = (t_us - t_ref) as f32 * 1e-6;
+        let dt = 1e-3;
+        for i in 0..2 {
+            let want = fb0.rates[i] + dt * bias0[i] + (l2 + l3 * s_now) * e[i];
+            let got = fb.rates[i];
+            assert!(
+                (got - want).abs() < 1.5e-3,
+                "tick {tick} rate {i}: {got} want {want}"
+            );
+            let shift = l1 + l2 * s_now + 0.5 * l3 * s_now * s_now;
+            let want = fb0.attitude[i] + dt * fb0.rates[i] + shift * e[i];
+            let got = fb.attitude[i];
+            assert!(
+                (got - want).abs() < 1e-4,
+                "tick {tick} angle {i}: {got} want {want}"
+            );
+        }
         // Entries on both sides of t_ref are probed (every entry of the last 110 ms).
         assert!(probes.len() >= 50, "tick {tick}: {} probes", probes.len());
         assert!(
@@ -256,9 +280,13 @@ fn the_compass_steers_the_yaw() {
     let fb = r.step(&[hover; 4], 20_000, None, Some(0.6));
     assert_eq!(fb.attitude[2], 0.6);
     assert!((fb.rates[2] - 10.0).abs() < 1e-3, "{fb:?}");
+    // A second sample at the same time moves the yaw but gives no rate (no division by 0).
+    let fb = r.step(&[hover; 4], 20_000, None, Some(0.7));
+    assert_eq!(fb.attitude[2], 0.7);
+    assert!((fb.rates[2] - 10.0).abs() < 1e-3, "{fb:?}");
     // A non-finite sample is ignored.
     let fb = r.step(&[hover; 4], 30_000, None, Some(f32::NAN));
-    assert_eq!(fb.attitude[2], 0.6);
+    assert_eq!(fb.attitude[2], 0.7);
 }
 
 #[test]
