@@ -110,7 +110,7 @@ fn observer_holds_hover_without_the_imu() {
 fn observer_tolerates_a_ten_percent_mass_error() {
     let worst = fly(RecoveryMode::Observer, 15.0, 1.1).expect("lost with a 10 % mass error");
     // Measured 12.3 cm (the thrust model is 10 % off: a transient in height).
-    assert!(worst < 0.25, "max position error {worst}");
+    assert!(worst < 0.2, "max position error {worst}");
     assert!(worst > 0.03, "a 10 % mass error must show: {worst}");
 }
 
