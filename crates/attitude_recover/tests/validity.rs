@@ -103,7 +103,12 @@ fn sine_and_cosine_must_be_of_one_angle() {
 fn a_level_attitude_is_positive_zero() {
     // Negative-zero components (e.g. -0.0 from a negated zero acceleration) give +0, not -0:
     // downstream sign tests and logs see a level vehicle as level.
-    for t in [[-0.0, -0.0, -9.8], [0.0, -0.0, -9.8], [-0.0, 0.0, -1.0]] {
+    for t in [
+        [-0.0, -0.0, -9.8],
+        [0.0, -0.0, -9.8],
+        [-0.0, 0.0, -1.0],
+        [0.0, 0.0, -9.8],
+    ] {
         for yaw in [0.0f32, -0.0] {
             let r = attitude_from_thrust(t, yaw);
             assert!(r.valid);
