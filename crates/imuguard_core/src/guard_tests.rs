@@ -8,30 +8,16 @@ extern crate std;
 use super::*;
 use crate::recovery::RecoveryMode;
 use std::vec::Vec;
-use svsf_core::{MotorLayout, VehicleParams};
+// The paper preset's parameters, shared with the integration tests.
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::params;
 
 const P: usize = GROUP_POSITION;
 const RP: usize = GROUP_ROLL_PITCH;
 const HD: usize = GROUP_HEADING;
 const RT: usize = GROUP_RATES;
 const CR: usize = GROUP_CROSS;
-
-fn params() -> VehicleParams {
-    VehicleParams {
-        mass: 0.125,
-        jx: 6.0e-5,
-        jy: 6.5e-5,
-        jz: 1.02e-4,
-        arm_length: 0.05,
-        thrust_coeff: 0.8,
-        drag_torque_coeff: 0.0064,
-        motor_time_constant: 0.02,
-        linear_drag: 0.046,
-        rotational_drag: 1e-4,
-        gravity: 9.80665,
-        layout: MotorLayout::QuadX,
-    }
-}
 
 /// Small, distinct counts so that an off-by-one in any of them shows.
 fn detector(kind: DetectorKind) -> DetectorConfig {
