@@ -1,4 +1,4 @@
-"""Simulator throughput (issue 3's benchmark). Run: python3 benches/sim_throughput.py
+"""Simulator throughput. Run: python3 benches/sim_throughput.py
 
 Prints simulated seconds per wall second for one vehicle and vehicle-seconds per wall second
 for a batch of 1,000 (median of three runs each; this machine is noisy), and a JSON line.

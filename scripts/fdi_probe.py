@@ -1,4 +1,4 @@
-"""First look at the paper's FDI claim with the simulator (groundwork for the guard, issue 4).
+"""First look at the paper's FDI claim with the simulator (groundwork for the guard).
 
 Flies the `paper` vehicle (hover, no FDI) under the attacks of the paper's
 fig:isolation_sim_result, runs the paper-preset SVSF offline on the flight software's own

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A long simulated flight with the guard in the loop (issue 8): no growth of memory and no
+"""A long simulated flight with the guard in the loop: no growth of memory and no
 drift into false alarms.
 
     python scripts/long_run.py [--hours 1] [--scenario figure8] [--vehicles 2] [--json]

@@ -1,4 +1,4 @@
-"""The guard in the simulator's loop: the issue's acceptance cases, the paper's claims as they
+"""The guard in the simulator's loop: the acceptance cases (README), the paper's claims as they
 hold (or do not) in this implementation, and the guard's configuration contract.
 
 Vehicle `paper`, default noise and delay, hover; attacks at 5 s. Thresholds: the preset's
@@ -32,12 +32,12 @@ def acceptance():
 def test_resonance_isolates_the_imu_within_50_ms_and_recovery_holds_within_10_cm(acceptance):
     s = acceptance.summary(0)
     assert s["isolated"] == "imu"
-    # The issue's bound is 50 ms; measured 3 ms.
+    # The acceptance bound is 50 ms; measured 3 ms.
     assert 5.0 < s["isolation_time"] <= 5.008
     assert not s["crashed"] and not s["false_alarm"]
     rec = s["recovery"]
     assert rec["active_from"] == s["isolation_time"]
-    # The issue's bound is 10 cm; measured 1.44 cm max, 0.18 cm RMS over the 60 s of recovery
+    # The acceptance bound is 10 cm; measured 1.44 cm max, 0.18 cm RMS over the 60 s of recovery
     # (a recovery started from the wrong sample measured 5.0 cm). The roll/pitch estimate:
     # measured 1.53 deg max (0.027 if it were reported in radians: the lower bound).
     assert 0.004 <= rec["position_error_max"] <= 0.03

@@ -20,7 +20,7 @@ def test_observer_recovers_the_issue_4_resonance_case():
     # The acceptance attack of the guard issue, 15 s of recovery here (60 s in the note).
     s, err = fly("observer", "gyro-resonance:amplitude=3,freq=25,accel=5,start=5", 20)
     assert not s["crashed"]
-    # measured 1.26 cm (the issue's bound: 10 cm); a third below
+    # measured 1.26 cm (the acceptance bound: 10 cm); a third below
     assert 0.004 <= err.max() <= 0.03, err.max()
 
 

@@ -3,7 +3,7 @@
 //!
 //! The `paper` vehicle hovers at 1 m in the simulator's Rust core (quadsim: truth, sensors,
 //! fusion, cascade PD) with the guard in the loop through the C ABI (the same code the
-//! firmware runs), for 1.5 s nominal, then the gyro-resonance attack of the guard issue
+//! firmware runs), for 1.5 s nominal, then the README's gyro-resonance acceptance attack
 //! (3 rad/s at 25 Hz on the gyro, 5 m/s^2 on the accelerometer): the IMU is isolated and the
 //! recovery flies the vehicle to the end (4 s in all).
 //!

@@ -35,8 +35,8 @@
 //! pitch at the time a position fit refers to and the attitude recovered from that fit (paper
 //! eq. 7-9, the recovery's own computation), smoothed over about five fixes.
 //!
-//! divided by its nominal value ([`DetectorConfig::nominal`]): the *ratio*, 1 on average in
-//! nominal flight. A ratio above its threshold for [`DetectorConfig::persist`] consecutive
+//! Each group's statistic is divided by its nominal value ([`DetectorConfig::nominal`]): the
+//! *ratio*, 1 on average in nominal flight. A ratio above its threshold for [`DetectorConfig::persist`] consecutive
 //! ticks raises the group's anomaly bit; the bit clears after [`DetectorConfig::release`]
 //! consecutive ticks below half the threshold (hysteresis). The chattering signals
 //! `CH_p, CH_q, CH_r` (eq. 6) are compared with their band: a sample beyond it counts as
@@ -201,7 +201,7 @@ pub struct DetectorConfig {
 
 impl Default for DetectorConfig {
     /// The thresholds calibrated for the `paper` vehicle preset at its default sensor noise
-    /// (see docs/fdi.md and `imuguard.fdi.calibrate`); other vehicles need their own.
+    /// (see docs/fdi.md and `imuguard calibrate`); other vehicles need their own.
     fn default() -> Self {
         DetectorConfig {
             kind: DetectorKind::Innovation,

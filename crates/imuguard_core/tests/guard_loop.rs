@@ -205,7 +205,7 @@ fn without_recovery_the_isolated_imu_attack_is_only_reported() {
     cfg.recover = false;
     let f = fly(cfg, 8.0, 1, |t, r| {
         if t >= 5.0 {
-            // A 25 Hz resonance of 3 rad/s on the gyro (the acceptance attack).
+            // A 25 Hz resonance of 3 rad/s on the gyro (the README's acceptance attack).
             let s = (2.0 * core::f64::consts::PI * 25.0 * t).sin();
             for v in r.gyro.iter_mut() {
                 *v += 3.0 * s;

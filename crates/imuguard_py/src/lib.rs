@@ -1204,7 +1204,7 @@ impl PyRecovery {
     }
 }
 
-/// Detector settings, read from the `DetectorConfig` dataclass of `imuguard.fdi`.
+/// Detector settings, read from the `DetectorConfig` dataclass of `imuguard.guard`.
 #[derive(FromPyObject)]
 struct PyDetector {
     kind: String,
