@@ -10,6 +10,8 @@ __version__: str
 WINDOW_CAPACITY: int
 TRUTH_STATE_LEN: int
 BUS_COLUMNS: int
+#: The row layouts: {name: [(field, first column, width), ...]} (see imuguard.layout).
+LAYOUTS: Dict[str, List[Tuple[str, int, int]]]
 FRAME_COLUMNS: int
 FIT_CAPACITY: int
 

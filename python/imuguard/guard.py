@@ -31,18 +31,19 @@ from typing import Optional, Tuple, Union
 
 from ._validate import finite_number, integer
 from .estimator import SvsfConfig
+from .layout import DIAG
 
 DETECTORS = ("innovation", "paper", "residual-only")
 RECOVERY_MODES = ("observer", "paper")
 GROUPS = ("position", "roll_pitch", "heading", "rates", "cross_check")
 SENSORS = ("imu", "position", "compass")
 STATES = ("warmup", "nominal", "anomaly", "isolated")
-#: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``).
-DIAG_COLUMNS = (
-    "state", "isolated", "anomaly", "chattering", "faults",
-    "ratio_position", "ratio_roll_pitch", "ratio_heading", "ratio_rates", "ratio_cross_check",
-    "ch_p", "ch_q", "ch_r",
-    "source", "stale",
+#: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``; the layout
+#: :data:`imuguard.layout.DIAG`), one name per column.
+DIAG_COLUMNS = tuple(
+    name if n == 1 else f"{name}_{part}"
+    for name, _at, n in DIAG.fields
+    for part in ({"ratio": GROUPS, "ch": ("p", "q", "r")}[name] if n > 1 else (None,))
 )
 #: Values of the ``source`` column: where the controller's feedback came from.
 SOURCES = ("imu", "recovery", "held")

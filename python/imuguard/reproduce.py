@@ -23,7 +23,8 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from .guard import GuardConfig
+from .guard import DIAG_COLUMNS, GuardConfig
+from .layout import FEEDBACK, REFERENCE
 from .sim import Gains, SimConfig, simulate
 from .sim.runner import SimResult, euler_of
 from .vehicles import load_preset
@@ -186,15 +187,17 @@ def _fig_isolation(vehicle, seed, path):
     sel = t > 3.0
     e = np.degrees(euler_of(res.log["q"]))
     d = res.log["guard"]
+    col = {name: k for k, name in enumerate(DIAG_COLUMNS)}
     band = g.detector.chatter_band[1]
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
     for i, (lab, c) in enumerate(zip(labels, ("C0", "C3"))):
         ax[0, 0].plot(t[sel], res.log["p"][sel, i, 0], c, label=lab)
         ax[0, 1].plot(t[sel], e[sel, i, 1], c, label=lab)
-        ax[1, 0].semilogy(t[sel], d[sel, i, 5], c, lw=0.8, label=f"{lab}: position")
-        ax[1, 0].semilogy(t[sel], d[sel, i, 6], c, lw=0.8, ls="--", label=f"{lab}: roll/pitch")
-        ax[1, 0].semilogy(t[sel], d[sel, i, 8], c, lw=0.8, ls=":", label=f"{lab}: rates")
-        ax[1, 1].plot(t[sel], d[sel, i, 11], c, lw=0.7, label=lab)
+        ax[1, 0].semilogy(t[sel], d[sel, i, col["ratio_position"]], c, lw=0.8, label=f"{lab}: position")
+        ax[1, 0].semilogy(t[sel], d[sel, i, col["ratio_roll_pitch"]], c, lw=0.8, ls="--",
+                          label=f"{lab}: roll/pitch")
+        ax[1, 0].semilogy(t[sel], d[sel, i, col["ratio_rates"]], c, lw=0.8, ls=":", label=f"{lab}: rates")
+        ax[1, 1].plot(t[sel], d[sel, i, col["ch_q"]], c, lw=0.7, label=lab)
     ax[0, 0].set_ylabel("x (m, north)")
     ax[0, 0].set_title("(a) flight path")
     ax[0, 1].set_ylabel("pitch (deg)")
@@ -231,7 +234,7 @@ def _fig_recovery(vehicle, seed, path):
         t = res.t
         e = np.degrees(euler_of(res.log["q"][:, 0]))
         fb = np.degrees(res.log["feedback"][:, 0])
-        use = res.log["feedback"][:, 0, 0] > 0
+        use = res.log["feedback"][:, 0, FEEDBACK.use] > 0
         end = res.crash_time[0] if res.crashed[0] else t[-1]
         keep = t <= end + 0.3
         for k, n in enumerate("xyz"):
@@ -244,7 +247,7 @@ def _fig_recovery(vehicle, seed, path):
         ax[0, col].set_title(f"{title}: {extra}")
         for k, (n, c) in enumerate(zip(("roll", "pitch"), ("C0", "C1"))):
             ax[1, col].plot(t[keep], e[keep, k], c, lw=1.0, label=f"{n} truth")
-            ax[1, col].plot(t[keep & use], fb[keep & use, 1 + k], c, lw=0.0, marker=".", ms=1.5,
+            ax[1, col].plot(t[keep & use], fb[keep & use, FEEDBACK.attitude.start + k], c, lw=0.0, marker=".", ms=1.5,
                             label=f"{n} feedback (guard)")
         ax[1, col].set_ylabel("attitude (deg)")
         ax[1, col].set_ylim(-45, 45)
@@ -315,11 +318,11 @@ def _fig_comparison(vehicle, seed, path):
         s = res.summary()
         end = res.crash_time[0] if res.crashed[0] else t[-1]
         keep = (t >= 4.0) & (t <= end)
-        perr = np.linalg.norm(res.log["p"][keep, 0] - res.log["ref"][keep, 0, :3], axis=-1)
+        perr = np.linalg.norm(res.log["p"][keep, 0] - res.log["ref"][keep, 0, REFERENCE.p], axis=-1)
         e = euler_of(res.log["q"][keep, 0])
         fb = res.log["feedback"][keep, 0]
-        use = fb[:, 0] > 0
-        aerr = np.degrees(np.abs(fb[:, 1:3] - e[:, 0:2]).max(axis=1))
+        use = fb[:, FEEDBACK.use] > 0
+        aerr = np.degrees(np.abs(fb[:, FEEDBACK.attitude][:, 0:2] - e[:, 0:2]).max(axis=1))
         lab = f"{name}: " + (f"lost {s['crash_time'] - s['recovery']['active_from']:.2f} s after the switch"
                                       if s["crashed"] else f"max {100 * s['recovery']['position_error_max']:.1f} cm")
         ax[0].semilogy(t[keep], np.maximum(perr, 1e-4), c, label=lab)

@@ -12,6 +12,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+mod layout;
+use layout::{bus, cols, control, diag, feedback, frame, reference};
+
 use attitude_recover::{
     attitude_from_thrust as core_attitude, AccelFit, AccelFitConfig, AttitudeRecovery,
     AttitudeRecoveryConfig,
@@ -229,7 +232,17 @@ fn out_slice<'a, T>(
 }
 
 fn row3(a: &ArrayView2<f64>, i: usize) -> [f32; 3] {
-    [a[[i, 0]] as f32, a[[i, 1]] as f32, a[[i, 2]] as f32]
+    cols3(a, i, 0).map(|v| v as f32)
+}
+
+/// Columns `at..at + 3` of row `i` (a field of a [`layout`]).
+fn cols3(a: &ArrayView2<f64>, i: usize, at: usize) -> [f64; 3] {
+    [a[[i, at]], a[[i, at + 1]], a[[i, at + 2]]]
+}
+
+/// Columns `at..at + 4` of row `i`, as f32 (motor commands).
+fn cols4f(a: &ArrayView2<f64>, i: usize, at: usize) -> [f32; 4] {
+    [a[[i, at]], a[[i, at + 1]], a[[i, at + 2]], a[[i, at + 3]]].map(|v| v as f32)
 }
 
 /// Seconds (float64, any origin) to the core's wrapping u32 microseconds.
@@ -925,7 +938,7 @@ impl PySim {
                 sensors[i].to_core(),
                 g,
                 dt,
-                [p0[[i, 0]], p0[[i, 1]], p0[[i, 2]]],
+                cols3(&p0, i, 0),
                 yaw0[i],
                 seeds[i],
             )
@@ -955,7 +968,12 @@ impl PySim {
         let wind = wind.as_array();
         check_rows("wind", &wind, 3, Some(n))?;
         let wv: Vec<[f64; 3]> = rows(&wind);
-        let b = out_slice("bus", bus.as_slice_mut(), BUS * n, &format!("({n}, {BUS})"))?;
+        let b = out_slice(
+            "bus",
+            bus.as_slice_mut(),
+            bus::WIDTH * n,
+            &format!("({n}, {})", bus::WIDTH),
+        )?;
         let tx = out_slice(
             "truth",
             truth.as_slice_mut(),
@@ -965,21 +983,21 @@ impl PySim {
         let mut rows: Vec<_> = self
             .loops
             .iter_mut()
-            .zip(b.chunks_mut(BUS).zip(tx.chunks_mut(quadsim::NS)))
+            .zip(b.chunks_mut(bus::WIDTH).zip(tx.chunks_mut(quadsim::NS)))
             .collect();
         py.detach(|| {
             par_rows(&mut rows, |i, (l, (bo, to))| {
                 let r = l.physics(&wv[i]);
-                bo[0..3].copy_from_slice(&r.gyro);
-                bo[3..6].copy_from_slice(&r.accel);
-                bo[6] = r.heading;
-                bo[7] = r.heading_fresh as u8 as f64;
-                bo[8..11].copy_from_slice(&r.position);
-                bo[11] = r.position_time;
-                bo[12] = r.position_fresh as u8 as f64;
-                bo[13] = r.on_ground as u8 as f64;
-                bo[14] = r.impact_speed;
-                bo[15] = l.time();
+                bo[cols(bus::GYRO, 3)].copy_from_slice(&r.gyro);
+                bo[cols(bus::ACCEL, 3)].copy_from_slice(&r.accel);
+                bo[bus::HEADING] = r.heading;
+                bo[bus::HEADING_FRESH] = r.heading_fresh as u8 as f64;
+                bo[cols(bus::POSITION, 3)].copy_from_slice(&r.position);
+                bo[bus::POSITION_TIME] = r.position_time;
+                bo[bus::POSITION_FRESH] = r.position_fresh as u8 as f64;
+                bo[bus::ON_GROUND] = r.on_ground as u8 as f64;
+                bo[bus::IMPACT_SPEED] = r.impact_speed;
+                bo[bus::TIME] = l.time();
                 to.copy_from_slice(l.truth());
             })
         });
@@ -1000,10 +1018,15 @@ impl PySim {
     ) -> PyResult<()> {
         let n = self.loops.len();
         let (b, rf, fb) = (bus.as_array(), reference.as_array(), feedback.as_array());
-        check_rows("bus", &b, BUS, Some(n))?;
-        check_rows("reference", &rf, 10, Some(n))?;
-        check_rows("feedback", &fb, 7, Some(n))?;
-        let o = out_slice("out", out.as_slice_mut(), 7 * n, &format!("({n}, 7)"))?;
+        check_rows("bus", &b, bus::WIDTH, Some(n))?;
+        check_rows("reference", &rf, reference::WIDTH, Some(n))?;
+        check_rows("feedback", &fb, feedback::WIDTH, Some(n))?;
+        let o = out_slice(
+            "out",
+            out.as_slice_mut(),
+            control::WIDTH * n,
+            &format!("({n}, {})", control::WIDTH),
+        )?;
         let inputs: Vec<(
             quadsim::sim::Readings,
             quadsim::sim::Reference,
@@ -1011,36 +1034,40 @@ impl PySim {
         )> = (0..n)
             .map(|i| {
                 let r = quadsim::sim::Readings {
-                    gyro: [b[[i, 0]], b[[i, 1]], b[[i, 2]]],
-                    accel: [b[[i, 3]], b[[i, 4]], b[[i, 5]]],
-                    heading: b[[i, 6]],
-                    heading_fresh: b[[i, 7]] != 0.0,
-                    position: [b[[i, 8]], b[[i, 9]], b[[i, 10]]],
-                    position_time: b[[i, 11]],
-                    position_fresh: b[[i, 12]] != 0.0,
+                    gyro: cols3(&b, i, bus::GYRO),
+                    accel: cols3(&b, i, bus::ACCEL),
+                    heading: b[[i, bus::HEADING]],
+                    heading_fresh: b[[i, bus::HEADING_FRESH]] != 0.0,
+                    position: cols3(&b, i, bus::POSITION),
+                    position_time: b[[i, bus::POSITION_TIME]],
+                    position_fresh: b[[i, bus::POSITION_FRESH]] != 0.0,
                     on_ground: false,
                     impact_speed: 0.0,
                 };
                 let reference = quadsim::sim::Reference {
-                    p: [rf[[i, 0]], rf[[i, 1]], rf[[i, 2]]],
-                    v: [rf[[i, 3]], rf[[i, 4]], rf[[i, 5]]],
-                    a: [rf[[i, 6]], rf[[i, 7]], rf[[i, 8]]],
-                    yaw: rf[[i, 9]],
+                    p: cols3(&rf, i, reference::P),
+                    v: cols3(&rf, i, reference::V),
+                    a: cols3(&rf, i, reference::A),
+                    yaw: rf[[i, reference::YAW]],
                 };
-                let o = (fb[[i, 0]] != 0.0).then(|| quadsim::sim::Override {
-                    attitude: [fb[[i, 1]], fb[[i, 2]], fb[[i, 3]]],
-                    rates: [fb[[i, 4]], fb[[i, 5]], fb[[i, 6]]],
+                let o = (fb[[i, feedback::USE]] != 0.0).then(|| quadsim::sim::Override {
+                    attitude: cols3(&fb, i, feedback::ATTITUDE),
+                    rates: cols3(&fb, i, feedback::RATES),
                 });
                 (r, reference, o)
             })
             .collect();
-        let mut rows: Vec<_> = self.loops.iter_mut().zip(o.chunks_mut(7)).collect();
+        let mut rows: Vec<_> = self
+            .loops
+            .iter_mut()
+            .zip(o.chunks_mut(control::WIDTH))
+            .collect();
         py.detach(|| {
             par_rows(&mut rows, |i, (l, row)| {
                 let (r, rf, ov) = &inputs[i];
                 let c = l.control(r, rf, ov.as_ref());
-                row[0..4].copy_from_slice(&c.u);
-                row[4..7].copy_from_slice(&c.fused);
+                row[cols(control::U, 4)].copy_from_slice(&c.u);
+                row[cols(control::FUSED, 3)].copy_from_slice(&c.fused);
             })
         });
         Ok(())
@@ -1116,15 +1143,8 @@ impl PyRecovery {
         let t_us = to_us(t);
         for i in 0..n {
             if m[i] {
-                let f3 =
-                    |v: &ArrayView2<f64>| [v[[i, 0]] as f32, v[[i, 1]] as f32, v[[i, 2]] as f32];
-                let rot = [
-                    w[[i, 0]] as f32,
-                    w[[i, 1]] as f32,
-                    w[[i, 2]] as f32,
-                    w[[i, 3]] as f32,
-                ];
-                self.items[i].start(t_us, f3(&a), f3(&r), rot);
+                let rot = cols4f(&w, i, 0);
+                self.items[i].start(t_us, row3(&a, i), row3(&r, i), rot);
                 self.active[i] = true;
             }
         }
@@ -1149,35 +1169,29 @@ impl PyRecovery {
     ) -> PyResult<()> {
         let n = self.items.len();
         let (b, u) = (bus.as_array(), u.as_array());
-        check_rows("bus", &b, BUS, Some(n))?;
+        check_rows("bus", &b, bus::WIDTH, Some(n))?;
         check_rows("u", &u, 4, Some(n))?;
-        let fb = out_slice(
-            "feedback",
-            feedback.as_slice_mut(),
-            7 * n,
-            &format!("({n}, 7)"),
-        )?;
+        let fb = feedback_rows(feedback.as_slice_mut(), n)?;
         let t_us = to_us(t);
         let inputs: Vec<_> = (0..n)
             .map(|i| {
-                let pos = (b[[i, 12]] != 0.0).then(|| {
+                let pos = (b[[i, bus::POSITION_FRESH]] != 0.0).then(|| {
                     (
-                        to_us(b[[i, 11]]),
-                        [b[[i, 8]] as f32, b[[i, 9]] as f32, b[[i, 10]] as f32],
+                        to_us(b[[i, bus::POSITION_TIME]]),
+                        cols3(&b, i, bus::POSITION).map(|v| v as f32),
                     )
                 });
-                let hd = (b[[i, 7]] != 0.0).then(|| b[[i, 6]] as f32);
-                let ui = [
-                    u[[i, 0]] as f32,
-                    u[[i, 1]] as f32,
-                    u[[i, 2]] as f32,
-                    u[[i, 3]] as f32,
-                ];
+                let hd = (b[[i, bus::HEADING_FRESH]] != 0.0).then(|| b[[i, bus::HEADING]] as f32);
+                let ui = cols4f(&u, i, 0);
                 (ui, pos, hd)
             })
             .collect();
         let active = &self.active;
-        let mut rows: Vec<_> = self.items.iter_mut().zip(fb.chunks_mut(7)).collect();
+        let mut rows: Vec<_> = self
+            .items
+            .iter_mut()
+            .zip(fb.chunks_mut(feedback::WIDTH))
+            .collect();
         py.detach(|| {
             par_rows(&mut rows, |i, (rec, row)| {
                 let (ui, pos, hd) = &inputs[i];
@@ -1185,7 +1199,7 @@ impl PyRecovery {
                     if let Some(p) = pos {
                         rec.feed(*p);
                     }
-                    row[0] = 0.0;
+                    row[feedback::USE] = 0.0;
                     return;
                 }
                 let f = rec.step(ui, t_us, *pos, *hd);
@@ -1193,11 +1207,7 @@ impl PyRecovery {
                 // it is the model propagated from the start state (observer) or the held
                 // start attitude (paper).
                 let _ = f.valid;
-                row[0] = 1.0;
-                for k in 0..3 {
-                    row[1 + k] = f.attitude[k] as f64;
-                    row[4 + k] = f.rates[k] as f64;
-                }
+                write_feedback(row, true, &f);
             })
         });
         Ok(())
@@ -1247,9 +1257,6 @@ impl PyDetector {
 
 /// Names of `imuguard_core::Sensor` (index = the enum's value).
 const SENSOR_NAMES: [Option<&str>; 4] = [None, Some("imu"), Some("position"), Some("compass")];
-
-/// Columns of the guard's diagnostics array (see `Guard.step`).
-const GUARD_DIAG: usize = 15;
 
 /// A batch of guards (`imuguard_core::guard`), one per vehicle, stepped once per tick for all.
 #[pyclass(name = "Guard", module = "imuguard._core")]
@@ -1353,19 +1360,14 @@ impl PyGuard {
         use imuguard_core::{FeedbackSource, Frame};
         let n = self.items.len();
         let (b, o) = (bus.as_array(), out.as_array());
-        check_rows("bus", &b, BUS, Some(n))?;
-        check_rows("out", &o, 7, Some(n))?;
-        let fb = out_slice(
-            "feedback",
-            feedback.as_slice_mut(),
-            7 * n,
-            &format!("({n}, 7)"),
-        )?;
+        check_rows("bus", &b, bus::WIDTH, Some(n))?;
+        check_rows("out", &o, control::WIDTH, Some(n))?;
+        let fb = feedback_rows(feedback.as_slice_mut(), n)?;
         let dg = out_slice(
             "diag",
             diag.as_slice_mut(),
-            GUARD_DIAG * n,
-            &format!("({n}, {GUARD_DIAG})"),
+            diag::WIDTH * n,
+            &format!("({n}, {})", diag::WIDTH),
         )?;
         let t_us = to_us(t);
         let r = self.attitude_rate_hz;
@@ -1375,33 +1377,31 @@ impl PyGuard {
         frames.clear();
         frames.extend((0..n).map(|i| {
             let mut fr = fresh::GYRO | fresh::ACCEL | (att_fresh * fresh::ATTITUDE);
-            if b[[i, 7]] != 0.0 {
+            if b[[i, bus::HEADING_FRESH]] != 0.0 {
                 fr |= fresh::HEADING;
             }
-            if b[[i, 12]] != 0.0 {
+            if b[[i, bus::POSITION_FRESH]] != 0.0 {
                 fr |= fresh::POSITION;
             }
             Frame {
                 t_us,
-                gyro: row3(&b, i),
-                accel: [b[[i, 3]] as f32, b[[i, 4]] as f32, b[[i, 5]] as f32],
-                attitude: [o[[i, 4]] as f32, o[[i, 5]] as f32, o[[i, 6]] as f32],
-                heading: b[[i, 6]] as f32,
-                position: [b[[i, 8]] as f32, b[[i, 9]] as f32, b[[i, 10]] as f32],
-                position_time_us: to_us(b[[i, 11]]),
+                gyro: cols3(&b, i, bus::GYRO).map(|v| v as f32),
+                accel: cols3(&b, i, bus::ACCEL).map(|v| v as f32),
+                attitude: cols3(&o, i, control::FUSED).map(|v| v as f32),
+                heading: b[[i, bus::HEADING]] as f32,
+                position: cols3(&b, i, bus::POSITION).map(|v| v as f32),
+                position_time_us: to_us(b[[i, bus::POSITION_TIME]]),
                 fresh: fr,
-                u_prev: [
-                    o[[i, 0]] as f32,
-                    o[[i, 1]] as f32,
-                    o[[i, 2]] as f32,
-                    o[[i, 3]] as f32,
-                ],
+                u_prev: cols4f(&o, i, control::U),
             }
         }));
         let mut rows: Vec<_> = self
             .items
             .iter_mut()
-            .zip(fb.chunks_mut(7).zip(dg.chunks_mut(GUARD_DIAG)))
+            .zip(
+                fb.chunks_mut(feedback::WIDTH)
+                    .zip(dg.chunks_mut(diag::WIDTH)),
+            )
             .collect();
         py.detach(|| {
             par_rows(&mut rows, |i, (g, (row, d))| {
@@ -1410,14 +1410,16 @@ impl PyGuard {
         });
         self.frames = frames;
         for i in 0..n {
-            let d = &dg[i * GUARD_DIAG..(i + 1) * GUARD_DIAG];
-            if self.first_detection[i].is_none() && d[2] != 0.0 {
+            let d = &dg[i * diag::WIDTH..(i + 1) * diag::WIDTH];
+            if self.first_detection[i].is_none() && d[diag::ANOMALY] != 0.0 {
                 self.first_detection[i] = Some(t);
             }
-            if self.isolation[i].is_none() && d[1] != 0.0 {
+            if self.isolation[i].is_none() && d[diag::ISOLATED] != 0.0 {
                 self.isolation[i] = Some(t);
             }
-            if self.active_from[i].is_none() && d[13] == FeedbackSource::Recovery as u8 as f64 {
+            if self.active_from[i].is_none()
+                && d[diag::SOURCE] == FeedbackSource::Recovery as u8 as f64
+            {
                 self.active_from[i] = Some(t);
             }
         }
@@ -1440,7 +1442,7 @@ impl PyGuard {
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
         use imuguard_core::{FeedbackSource, Frame};
         let f = frames.as_array();
-        check_rows("frames", &f, FRAME, None)?;
+        check_rows("frames", &f, frame::WIDTH, None)?;
         let n = f.shape()[0];
         let first = (
             self.first_detection[0],
@@ -1451,37 +1453,38 @@ impl PyGuard {
             .items
             .get_mut(0)
             .ok_or_else(|| PyValueError::new_err("the guard has no vehicles"))?;
-        let mut diag = vec![0.0f64; n * GUARD_DIAG];
-        let mut fb = vec![0.0f64; n * 7];
+        let mut dg = vec![0.0f64; n * diag::WIDTH];
+        let mut fb = vec![0.0f64; n * feedback::WIDTH];
         let times = py.detach(|| {
             let (mut det, mut iso, mut act) = first;
             for i in 0..n {
-                let c = |k: usize| f[[i, k]] as f32;
-                let bits = f[[i, 19]];
+                let c3 = |at: usize| cols3(&f, i, at).map(|v| v as f32);
+                let bits = f[[i, frame::FRESH]];
                 let fr = if bits.is_finite() && (0.0..=255.0).contains(&bits) {
                     bits as u8
                 } else {
                     0
                 };
                 let frame = Frame {
-                    t_us: to_us(f[[i, 0]]),
-                    gyro: [c(1), c(2), c(3)],
-                    accel: [c(4), c(5), c(6)],
-                    attitude: [c(7), c(8), c(9)],
-                    heading: c(10),
-                    position: [c(11), c(12), c(13)],
-                    position_time_us: to_us(f[[i, 14]]),
+                    t_us: to_us(f[[i, frame::T]]),
+                    gyro: c3(frame::GYRO),
+                    accel: c3(frame::ACCEL),
+                    attitude: c3(frame::ATTITUDE),
+                    heading: f[[i, frame::HEADING]] as f32,
+                    position: c3(frame::POSITION),
+                    position_time_us: to_us(f[[i, frame::POSITION_TIME]]),
                     fresh: fr,
-                    u_prev: [c(15), c(16), c(17), c(18)],
+                    u_prev: cols4f(&f, i, frame::U_PREV),
                 };
                 let out = g.step(&frame);
-                let d = &mut diag[i * GUARD_DIAG..(i + 1) * GUARD_DIAG];
-                write_output(&out, &mut fb[i * 7..(i + 1) * 7], d);
-                let t = f[[i, 0]];
+                let d = &mut dg[i * diag::WIDTH..(i + 1) * diag::WIDTH];
+                let w = feedback::WIDTH;
+                write_output(&out, &mut fb[i * w..(i + 1) * w], d);
+                let t = f[[i, frame::T]];
                 if det.is_none() && out.anomaly != 0 {
                     det = Some(t);
                 }
-                if iso.is_none() && d[1] != 0.0 {
+                if iso.is_none() && d[diag::ISOLATED] != 0.0 {
                     iso = Some(t);
                 }
                 if act.is_none() && out.source == FeedbackSource::Recovery {
@@ -1494,8 +1497,8 @@ impl PyGuard {
         self.isolation[0] = times.1;
         self.active_from[0] = times.2;
         Ok((
-            to_array2(diag, GUARD_DIAG).into_pyarray(py),
-            to_array2(fb, 7).into_pyarray(py),
+            to_array2(dg, diag::WIDTH).into_pyarray(py),
+            to_array2(fb, feedback::WIDTH).into_pyarray(py),
         ))
     }
 
@@ -1532,35 +1535,45 @@ impl PyGuard {
     }
 }
 
-/// Columns of the simulator's sensor bus (see `Sim.physics`).
-const BUS: usize = 16;
-
 /// One guard output as a feedback row `[use, roll, pitch, yaw, p, q, r]` (`use` 1 where the
 /// controller takes the guard's feedback, not the IMU's own) and a diagnostics row (the
 /// columns `Guard.step` documents).
 fn write_output(out: &imuguard_core::Output, row: &mut [f64], d: &mut [f64]) {
     use imuguard_core::FeedbackSource;
-    row[0] = (out.source != FeedbackSource::Imu) as u8 as f64;
-    for k in 0..3 {
-        row[1 + k] = out.feedback.attitude[k] as f64;
-        row[4 + k] = out.feedback.rates[k] as f64;
+    write_feedback(row, out.source != FeedbackSource::Imu, &out.feedback);
+    d[diag::STATE] = out.state as u8 as f64;
+    d[diag::ISOLATED] = out.isolated as u8 as f64;
+    d[diag::ANOMALY] = out.anomaly as f64;
+    d[diag::CHATTERING] = out.chattering as f64;
+    d[diag::FAULTS] = out.faults as f64;
+    for (v, r) in d[cols(diag::RATIO, 5)].iter_mut().zip(out.ratio) {
+        *v = r as f64;
     }
-    d[0] = out.state as u8 as f64;
-    d[1] = out.isolated as u8 as f64;
-    d[2] = out.anomaly as f64;
-    d[3] = out.chattering as f64;
-    d[4] = out.faults as f64;
-    for k in 0..5 {
-        d[5 + k] = out.ratio[k] as f64;
+    for (v, c) in d[cols(diag::CH, 3)].iter_mut().zip(out.chatter) {
+        *v = c as f64;
     }
-    for k in 0..3 {
-        d[10 + k] = out.chatter[k] as f64;
-    }
-    d[13] = out.source as u8 as f64;
-    d[14] = out.stale as f64;
+    d[diag::SOURCE] = out.source as u8 as f64;
+    d[diag::STALE] = out.stale as f64;
 }
-/// Columns of a recorded frame (`Guard.run`).
-const FRAME: usize = 20;
+
+/// A feedback row: `use`, the attitude and the rates.
+fn write_feedback(row: &mut [f64], used: bool, f: &imuguard_core::Feedback) {
+    row[feedback::USE] = used as u8 as f64;
+    for k in 0..3 {
+        row[feedback::ATTITUDE + k] = f.attitude[k] as f64;
+        row[feedback::RATES + k] = f.rates[k] as f64;
+    }
+}
+
+/// The `feedback` output array of `n` vehicles, checked.
+fn feedback_rows(a: Result<&mut [f64], numpy::AsSliceError>, n: usize) -> PyResult<&mut [f64]> {
+    out_slice(
+        "feedback",
+        a,
+        feedback::WIDTH * n,
+        &format!("({n}, {})", feedback::WIDTH),
+    )
+}
 
 /// Hover command of each motor for the parameter set.
 #[pyfunction]
@@ -1582,10 +1595,16 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySim>()?;
     m.add_class::<PyRecovery>()?;
     m.add_class::<PyGuard>()?;
-    m.add("GUARD_DIAG_COLUMNS", GUARD_DIAG)?;
+    m.add("GUARD_DIAG_COLUMNS", diag::WIDTH)?;
     m.add("TRUTH_STATE_LEN", quadsim::NS)?;
-    m.add("BUS_COLUMNS", BUS)?;
-    m.add("FRAME_COLUMNS", FRAME)?;
+    m.add("BUS_COLUMNS", bus::WIDTH)?;
+    m.add("FRAME_COLUMNS", frame::WIDTH)?;
+    // The row layouts: {name: [(field, first column, width), ...]} (see `layout`).
+    let layouts = PyDict::new(m.py());
+    for (name, fields, _) in layout::LAYOUTS {
+        layouts.set_item(*name, fields.to_vec())?;
+    }
+    m.add("LAYOUTS", layouts)?;
     m.add("WINDOW_CAPACITY", svsf_core::DEFAULT_WINDOW_CAPACITY)?;
     m.add("FIT_CAPACITY", FIT_CAP)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -26,6 +26,8 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
+from ..layout import DIAG
+
 #: Design flights per case, and bisection steps (the bracket shrinks to (hi/lo)^(2^-steps):
 #: under 1 % for a search range of 10^4).
 DESIGN_RUNS = 8
@@ -65,7 +67,7 @@ class PeakMonitor:
         self._k = 0
 
     def __call__(self, t: float, diag: np.ndarray) -> None:
-        self._ring[self._k % self.persist] = diag[:, 5:10] / self.thr
+        self._ring[self._k % self.persist] = diag[:, DIAG.ratio] / self.thr
         self._k += 1
         if self._k < self.persist or t <= self.warmup_s:
             return

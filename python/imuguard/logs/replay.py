@@ -35,6 +35,7 @@ import numpy as np
 from .. import _core
 from ..attacks import AttackSet, parse
 from ..guard import GROUPS, DetectorConfig, GuardConfig
+from ..layout import DIAG, FRAME
 from ..recovery import RecoveryConfig, accel_from_positions, attitude_from_thrust
 from .record import FlightRecord, Stream
 
@@ -326,16 +327,16 @@ def attitude_recovery(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[fl
 
 
 def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np.ndarray:
-    """Guard frames (T, ``_core.FRAME_COLUMNS``) on the IMU's sample times in [t_start,
+    """Guard frames (T, the columns of :data:`imuguard.layout.FRAME`) on the IMU's sample times in [t_start,
     t_end]: each stream's latest sample held, fresh on the first tick at or after a new one;
     the motor command of the previous tick. Needs imu, attitude, position, heading, motors."""
     imu = record.imu.between(t_start, t_end + 1e-9)
     t = imu.t
     n = t.size
-    fr = np.zeros((n, _core.FRAME_COLUMNS))
-    fr[:, 0] = t
-    fr[:, 1:4] = imu["gyro"]
-    fr[:, 4:7] = imu["accel"]
+    fr = np.zeros((n, FRAME.width))
+    fr[:, FRAME.t] = t
+    fr[:, FRAME.gyro] = imu["gyro"]
+    fr[:, FRAME.accel] = imu["accel"]
     bits = np.full(n, 1 | 2, dtype=np.int64)
 
     def held(s: Stream, key: str):
@@ -348,19 +349,19 @@ def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np
         return vals, s.t[idx], new, ok
 
     att, _, new, ok = held(record.attitude, "euler")
-    fr[:, 7:10] = att
+    fr[:, FRAME.attitude] = att
     bits[new] |= 4
     hd, _, new, _ = held(record.heading, "yaw")
-    fr[:, 10] = hd[:, 0]
+    fr[:, FRAME.heading] = hd[:, 0]
     bits[new] |= 8
     pos, pt, new, _ = held(record.position, "p")
-    fr[:, 11:14] = pos
-    fr[:, 14] = pt
+    fr[:, FRAME.position] = pos
+    fr[:, FRAME.position_time] = pt
     bits[new] |= 16
     u, _, _, _ = held(record.motors, "u")
-    fr[1:, 15:19] = u[:-1]
-    fr[0, 15:19] = u[0]
-    fr[:, 19] = bits
+    fr[1:, FRAME.u_prev] = u[:-1]
+    fr[0, FRAME.u_prev] = u[0]
+    fr[:, FRAME.fresh] = bits
     return fr
 
 
@@ -377,14 +378,14 @@ def _online_calibration(params, frames: np.ndarray, dt: float):
 
     n = frames.shape[0]
     z = np.zeros((n, 12))
-    z[:, 0:3] = frames[:, 11:14]
-    z[:, 6:9] = frames[:, 7:10]
-    z[:, 9:12] = frames[:, 1:4]
-    bits = frames[:, 19].astype(np.int64)
+    z[:, 0:3] = frames[:, FRAME.position]
+    z[:, 6:9] = frames[:, FRAME.attitude]
+    z[:, 9:12] = frames[:, FRAME.gyro]
+    bits = frames[:, FRAME.fresh].astype(np.int64)
     fresh = np.full(n, MASK["rates"], dtype=np.int64)
     fresh[(bits & 16) != 0] |= MASK["position"]
     fresh[(bits & 4) != 0] |= MASK["roll_pitch"] | MASK["yaw"]
-    u = frames[:, 15:19]
+    u = frames[:, FRAME.u_prev]
     return calibrate(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
 
 
@@ -397,7 +398,7 @@ def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, f
 
     base = DetectorConfig(persist=persist, warmup=warmup, release=release, confirm=confirm)
     diag, _ = _guard(params, dt, base, False, *fit).run(frames)
-    r = diag[warmup:, 5:10]
+    r = diag[warmup:, DIAG.ratio]
     if r.shape[0] < max(10, persist):
         raise ValueError("the calibration part of the nominal stretch is too short for the detector")
     seen = r.sum(axis=0) > 0
@@ -426,7 +427,7 @@ def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, f
 def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
     """Each run of ticks with anomaly bits set: its start and end (s), the groups that were
     anomalous during it, and the sensor isolated by its end (None if none)."""
-    a = diag[:, 2].astype(np.int64)
+    a = diag[:, DIAG.anomaly].astype(np.int64)
     out = []
     k = 0
     n = a.size
@@ -439,7 +440,7 @@ def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
         while j < n and a[j] != 0:
             bits |= int(a[j])
             j += 1
-        iso = int(diag[j - 1, 1])
+        iso = int(diag[j - 1, DIAG.isolated])
         out.append({"t": float(t[k]), "until": float(t[j - 1]),
                     "groups": [g for b, g in enumerate(GROUPS) if bits & (1 << b)],
                     "isolated": SENSOR_NAMES[iso] if 0 <= iso < len(SENSOR_NAMES) else None})
@@ -487,7 +488,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     frames = frames_from_record(record, t_start, t_end)
     if frames.shape[0] < 100:
         return {"skipped": "fewer than 100 IMU samples with every stream present"}
-    t = frames[:, 0]
+    t = frames[:, FRAME.t]
     t0, t1 = stretch
     split = _split(t0, t1, cfg)
     cal = (t >= t0) & (t < split)
@@ -522,7 +523,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     held_out = _held_out(onsets, split, t1)
     in_cal = _held_out(onsets, t0, split)
     iso = g.isolated()[0]
-    ratio_over = diag[:, 5:10] / np.asarray(detector.threshold)
+    ratio_over = diag[:, DIAG.ratio] / np.asarray(detector.threshold)
     return {
         "rate_hz": round(1.0 / dt, 2),
         "ticks": int(run_sel.sum()),
@@ -541,7 +542,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         "detections_in_calibration": len(in_cal),
         "isolated": iso,
         "isolation_time": g.isolation_time()[0],
-        "series": {"t": tr, "ratio_over_threshold": ratio_over, "state": diag[:, 0], "source": diag[:, 13]},
+        "series": {"t": tr, "ratio_over_threshold": ratio_over, "state": diag[:, DIAG.state], "source": diag[:, DIAG.source]},
     }
 
 

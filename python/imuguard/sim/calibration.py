@@ -36,6 +36,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..guard import GROUPS, DetectorConfig, GuardConfig
+from ..layout import DIAG
 from ..vehicles import Preset, load_preset
 from .runner import SimConfig, simulate
 
@@ -144,12 +145,12 @@ def calibrate_detector(
         def mon(t, d, ring=ring, sec=sec, rows_r=rows_r, rows_c=rows_c):
             if t * 1000.0 <= warmup + 0.5:
                 return
-            r = d[:, 5:10]
+            r = d[:, DIAG.ratio]
             ring.append(r.copy())
             if len(ring) > persist:
                 ring.pop(0)
             held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
-            c = np.abs(d[:, 10:13])
+            c = np.abs(d[:, DIAG.ch])
             nonlocal_sums[0] += r.sum(axis=0)
             nonlocal_sums[1] += r.shape[0]
             if sec["r"] is None:

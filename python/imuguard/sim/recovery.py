@@ -15,6 +15,7 @@ from typing import Tuple
 import numpy as np
 
 from .. import _core
+from ..layout import BUS, CONTROL, FEEDBACK
 from ..vehicles import Preset, load_preset
 
 MODES = ("paper", "observer")
@@ -46,18 +47,18 @@ class OracleRecovery:
                                   s.max_span_s, s.min_specific_force, 1e-3)
         self.n, self.onset, self.mode = n, float(onset), mode
         self.started = False
-        self.feedback = np.zeros((n, 7))
+        self.feedback = np.zeros((n, FEEDBACK.width))
         self.last_gyro = np.zeros((n, 3))
         self.active_from = None
 
     def __call__(self, t, bus, out):
         if not self.started and t >= self.onset:
             # Start from the last trusted readings (the tick before the onset).
-            self.rec.start(np.ones(self.n, bool), t, np.ascontiguousarray(out[:, 4:7]),
-                           self.last_gyro, np.ascontiguousarray(out[:, 0:4]))
+            self.rec.start(np.ones(self.n, bool), t, np.ascontiguousarray(out[:, CONTROL.fused]),
+                           self.last_gyro, np.ascontiguousarray(out[:, CONTROL.u]))
             self.started = True
             self.active_from = t
         if not self.started:
-            self.last_gyro = bus[:, 0:3].copy()
-        self.rec.step(t, bus, np.ascontiguousarray(out[:, 0:4]), self.feedback)
+            self.last_gyro = bus[:, BUS.gyro].copy()
+        self.rec.step(t, bus, np.ascontiguousarray(out[:, CONTROL.u]), self.feedback)
         return self.feedback if self.started else None

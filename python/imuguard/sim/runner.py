@@ -19,6 +19,7 @@ import numpy as np
 from .. import _core
 from ..attacks import AttackSet, AttackSpec, parse
 from ..guard import GuardConfig
+from ..layout import BUS, CONTROL, FEEDBACK, REFERENCE
 from ..recovery import attitude_from_thrust
 from ..vehicles import Preset, load_preset
 from .scenarios import SCENARIOS, reference
@@ -109,10 +110,10 @@ class SimResult:
         sel = (self.t >= t0) & (self.t < end)
         if not sel.any():
             return out
-        perr = np.linalg.norm(self.log["p"][sel, i] - self.log["ref"][sel, i, 0:3], axis=-1)
+        perr = np.linalg.norm(self.log["p"][sel, i] - self.log["ref"][sel, i, REFERENCE.p], axis=-1)
         e = euler_of(self.log["q"][sel, i])
         fb = self.log["feedback"][sel, i]
-        att = np.abs(np.angle(np.exp(1j * (fb[:, 1:3] - e[:, 0:2]))))
+        att = np.abs(np.angle(np.exp(1j * (fb[:, FEEDBACK.attitude][:, 0:2] - e[:, 0:2]))))
         out.update(position_error_rms=float(np.sqrt(np.mean(perr**2))), position_error_max=float(perr.max()),
                    attitude_error_max_deg=float(np.degrees(att.max())))
         return out
@@ -216,11 +217,11 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     block = 10_000
     ref = None
     # The sensor bus (N, 16), written in place by the core (columns: see _core.Sim.physics).
-    bus = np.zeros((n, _core.BUS_COLUMNS))
+    bus = np.zeros((n, BUS.width))
     truth_x = np.zeros((n, 17))
-    out = np.zeros((n, 7))  # motor commands (4), fused attitude (3)
-    no_feedback = np.zeros((n, 7))
-    ref_n = np.zeros((n, 10))
+    out = np.zeros((n, CONTROL.width))  # motor commands, fused attitude
+    no_feedback = np.zeros((n, FEEDBACK.width))
+    ref_n = np.zeros((n, REFERENCE.width))
     wind = np.tile(np.asarray(cfg.wind, float), (n, 1))
     gust = np.zeros((n, 3))
     rng = np.random.default_rng(cfg.seed + 7919)
@@ -229,14 +230,14 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     guard = None
     if cfg.guard is not None:
         guard = make_guard(preset, n, cfg.guard)
-        guard_fb = np.zeros((n, 7))
+        guard_fb = np.zeros((n, FEEDBACK.width))
         guard_diag = np.zeros((n, _core.GUARD_DIAG_COLUMNS))
 
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
     log = {
         "p": np.zeros((rows, n, 3)), "q": np.zeros((rows, n, 4)), "omega": np.zeros((rows, n, 3)),
         "gyro": np.zeros((rows, n, 3)), "accel": np.zeros((rows, n, 3)), "fused": np.zeros((rows, n, 3)),
-        "u": np.zeros((rows, n, 4)), "ref": np.zeros((rows, n, 10)),
+        "u": np.zeros((rows, n, 4)), "ref": np.zeros((rows, n, REFERENCE.width)),
         # Readings as the flight software saw them (attacked); with record_every = 1 these
         # are the complete sensor streams (fresh flags mark the ticks with a new sample).
         "heading": np.zeros((rows, n)), "heading_fresh": np.zeros((rows, n), bool),
@@ -245,7 +246,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     if guard is not None:
         # Guard diagnostics (columns: imuguard.guard.DIAG_COLUMNS) and the feedback it gave.
         log["guard"] = np.zeros((rows, n, _core.GUARD_DIAG_COLUMNS))
-        log["feedback"] = np.zeros((rows, n, 7))
+        log["feedback"] = np.zeros((rows, n, FEEDBACK.width))
     t_log = np.zeros(rows)
     impact_max = np.zeros(n)
     impact_time = np.full(n, np.nan)
@@ -259,15 +260,15 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
             w = wind
         sim.physics(w, bus, truth_x)
         if has["gyro"]:
-            bus[:, 0:3] = aset.apply("gyro", t, bus[:, 0:3])
+            bus[:, BUS.gyro] = aset.apply("gyro", t, bus[:, BUS.gyro])
         if has["accel"]:
-            bus[:, 3:6] = aset.apply("accel", t, bus[:, 3:6])
-        if has["heading"] and bus[:, 7].any():
-            bus[:, 6] = aset.apply("heading", t, bus[:, 6])
-        if has["position"] and bus[:, 12].any():
-            bus[:, 8:11] = aset.apply("position", t, bus[:, 8:11])
-        if bus[:, 13].any():
-            imp = bus[:, 14]
+            bus[:, BUS.accel] = aset.apply("accel", t, bus[:, BUS.accel])
+        if has["heading"] and bus[:, BUS.heading_fresh].any():
+            bus[:, BUS.heading] = aset.apply("heading", t, bus[:, BUS.heading])
+        if has["position"] and bus[:, BUS.position_fresh].any():
+            bus[:, BUS.position] = aset.apply("position", t, bus[:, BUS.position])
+        if bus[:, BUS.on_ground].any():
+            imp = bus[:, BUS.impact_speed]
             impact_time[(imp > CRASH_IMPACT) & ~np.isfinite(impact_time)] = t
             np.maximum(impact_max, imp, out=impact_max)
         feedback = no_feedback
@@ -295,15 +296,15 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
                 log["p"][r] = truth_x[:, 0:3]
                 log["q"][r] = truth_x[:, 6:10]
                 log["omega"][r] = truth_x[:, 10:13]
-                log["gyro"][r] = bus[:, 0:3]
-                log["accel"][r] = bus[:, 3:6]
-                log["fused"][r] = out[:, 4:7]
-                log["u"][r] = out[:, 0:4]
+                log["gyro"][r] = bus[:, BUS.gyro]
+                log["accel"][r] = bus[:, BUS.accel]
+                log["fused"][r] = out[:, CONTROL.fused]
+                log["u"][r] = out[:, CONTROL.u]
                 log["ref"][r] = rk
-                log["heading"][r] = bus[:, 6]
-                log["heading_fresh"][r] = bus[:, 7] != 0
-                log["position"][r] = bus[:, 8:11]
-                log["position_fresh"][r] = bus[:, 12] != 0
+                log["heading"][r] = bus[:, BUS.heading]
+                log["heading_fresh"][r] = bus[:, BUS.heading_fresh] != 0
+                log["position"][r] = bus[:, BUS.position]
+                log["position_fresh"][r] = bus[:, BUS.position_fresh] != 0
                 if guard is not None:
                     log["guard"][r] = guard_diag
                     log["feedback"][r] = guard_fb
@@ -340,7 +341,7 @@ def _evaluate(cfg, t, log, impact_time, attacks) -> SimResult:
     n = log["p"].shape[1]
     q = log["q"]
     cos_tilt = 1 - 2 * (q[..., 1] ** 2 + q[..., 2] ** 2)
-    perr = np.linalg.norm(log["p"] - log["ref"][..., 0:3], axis=-1)
+    perr = np.linalg.norm(log["p"] - log["ref"][..., REFERENCE.p], axis=-1)
     crash_time = np.full(n, np.nan)
     reason: List[Optional[str]] = [None] * n
     for i in range(n):
@@ -359,8 +360,8 @@ def _evaluate(cfg, t, log, impact_time, attacks) -> SimResult:
     # Reference attitude: the thrust direction of the reference acceleration at the reference yaw.
     ref = log["ref"]
     g = 9.80665
-    thrust = ref[..., 6:9] - np.array([0.0, 0.0, g])
-    rr, rp, _ = attitude_from_thrust(thrust.reshape(-1, 3), ref[..., 9].reshape(-1))
+    thrust = ref[..., REFERENCE.a] - np.array([0.0, 0.0, g])
+    rr, rp, _ = attitude_from_thrust(thrust.reshape(-1, 3), ref[..., REFERENCE.yaw].reshape(-1))
     e = euler_of(q)
     att_err = np.sqrt((e[..., 0] - rr.reshape(e.shape[:2])) ** 2 + (e[..., 1] - rp.reshape(e.shape[:2])) ** 2)
     pe_rms = np.zeros(n)

@@ -1,0 +1,39 @@
+"""The row layouts of the arrays Python and the compiled core exchange, named once.
+
+They are defined in Rust (``crates/imuguard_py/src/layout.rs``) and read from
+``imuguard._core.LAYOUTS``; nothing else spells out a column number. Each layout is a
+namespace: a field one column wide is that column's index, a wider one a ``slice``;
+``width`` is the number of columns and ``fields`` the ``(name, first column, width)`` table.
+
+- :data:`BUS`: the simulator's sensor bus (gyro, accel, heading, position, ...), one row per
+  vehicle per tick;
+- :data:`CONTROL`: what the flight software sent (motor commands ``u``, ``fused`` attitude);
+- :data:`FEEDBACK`: attitude and rate feedback for the controller (``use``, ``attitude``,
+  ``rates``);
+- :data:`REFERENCE`: the reference trajectory (``p``, ``v``, ``a``, ``yaw``);
+- :data:`FRAME`: one recorded guard frame (``Guard.run``);
+- :data:`DIAG`: the guard's per-tick diagnostics.
+
+Units: SI, world NED, body FRD, times in s, flags 0/1.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from . import _core
+
+
+def _layout(fields) -> SimpleNamespace:
+    ns = {name: at if n == 1 else slice(at, at + n) for name, at, n in fields}
+    return SimpleNamespace(**ns, width=sum(n for _, _, n in fields), fields=tuple(fields))
+
+
+BUS = _layout(_core.LAYOUTS["bus"])
+CONTROL = _layout(_core.LAYOUTS["control"])
+FEEDBACK = _layout(_core.LAYOUTS["feedback"])
+REFERENCE = _layout(_core.LAYOUTS["reference"])
+FRAME = _layout(_core.LAYOUTS["frame"])
+DIAG = _layout(_core.LAYOUTS["diag"])
+
+__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG"]
