@@ -114,12 +114,10 @@ def test_guard_run_equals_step_by_step():
 
     preset = load_preset("paper")
     det = DetectorConfig.from_preset(preset)
-    from imuguard.guard import GuardConfig
+    from imuguard.guard import GuardConfig, make_guard
 
     g = GuardConfig(detector=det)
-    mk = lambda: _core.Guard([preset.model_params()], g.svsf, det, g.recovery_mode, list(g.gains),  # noqa: E731
-                             list(g.yaw_gains), g.window, g.max_span_s, g.min_specific_force, True, True, 400.0,
-                             None)
+    mk = lambda: make_guard([preset.model_params()], g, 400.0)  # noqa: E731
     diag_run, fb_run = mk().run(fr)
     one = mk()
     bus = np.zeros((1, _core.BUS_COLUMNS))

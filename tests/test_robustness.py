@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from imuguard import _core
-from imuguard.guard import DetectorConfig, GuardConfig
+from imuguard.guard import DetectorConfig, GuardConfig, make_guard
 from imuguard.vehicles import load_preset
 
 PRESET = load_preset("paper")
@@ -22,9 +22,8 @@ floats = st.one_of(
 def guard(kind="innovation", mode="observer", fdi=True, recover=True, warmup=5):
     d = DetectorConfig(kind=kind, nominal=DET.nominal, threshold=DET.threshold, chatter_band=DET.chatter_band,
                        persist=DET.persist, warmup=warmup)
-    g = GuardConfig(detector=d, recovery_mode=mode)
-    return _core.Guard([PRESET.model_params()], g.svsf, d, mode, list(g.gains), list(g.yaw_gains), g.window,
-                       g.max_span_s, g.min_specific_force, fdi, recover, 400.0, None)
+    g = GuardConfig(detector=d, recovery_mode=mode, fdi=fdi, recover=recover)
+    return make_guard([PRESET.model_params()], g, 400.0)
 
 
 def hover(n):

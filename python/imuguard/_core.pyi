@@ -138,22 +138,7 @@ class Recovery:
 class Guard:
     """Batch of guards (imuguard_core::guard): estimator -> detector -> recovery, per tick."""
 
-    def __init__(
-        self,
-        params: List[Any],
-        svsf: Any,
-        detector: Any,
-        recovery_mode: str,
-        gains: List[float],
-        yaw_gains: List[float],
-        window: int,
-        max_span_s: float,
-        min_specific_force: float,
-        fdi: bool,
-        recover: bool,
-        attitude_rate_hz: float,
-        chattering: Optional[bool] = None,
-    ) -> None: ...
+    def __init__(self, params: List[Any], config: Any, attitude_rate_hz: float) -> None: ...
     def __len__(self) -> int: ...
     def step(self, t: float, bus: _F, out: _F, feedback: _F, diag: _F) -> None: ...
     def run(self, frames: _F) -> Tuple[_F, _F]: ...

@@ -27,7 +27,7 @@ Units: SI, NED/FRD, rad; times in s.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Optional, Tuple, Union
+from typing import Optional, Sequence, Tuple, Union
 
 from ._validate import finite_number, integer
 from .estimator import SvsfConfig
@@ -148,6 +148,17 @@ class GuardConfig:
         return replace(c, **overrides) if overrides else c
 
 
+def make_guard(params: Sequence, config: GuardConfig, attitude_rate_hz: float):
+    """The batched Rust guard (``_core.Guard``): one per vehicle parameter set in ``params``
+    (:class:`imuguard.VehicleParams`), all with ``config``; the flight software's fused
+    attitude arrives at ``attitude_rate_hz`` (Hz)."""
+    from . import _core
+
+    if not isinstance(config, GuardConfig):
+        raise TypeError(f"config must be a GuardConfig, got {type(config).__name__}")
+    return _core.Guard(list(params), config, float(attitude_rate_hz))
+
+
 def detector_for(vehicle, kind: Optional[str] = None) -> DetectorConfig:
     """The calibrated detector of ``vehicle`` with rule ``kind`` (default ``innovation``)."""
     return DetectorConfig.from_preset(vehicle, kind or "innovation")
@@ -157,5 +168,5 @@ Sensor = Union[str, None]
 
 __all__ = [
     "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
-    "STATES", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for",
+    "STATES", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
 ]

@@ -1214,6 +1214,25 @@ impl PyRecovery {
     }
 }
 
+/// The guard's settings, read by attribute from the `GuardConfig` dataclass of
+/// `imuguard.guard` (recovery gains: angle 1, rate 1/s, bias 1/s^2; yaw gains: angle 1,
+/// rate 1/s; `window` fixes; `max_span_s` s; `min_specific_force` m/s^2; `chattering` None:
+/// computed when the detector reads it).
+#[derive(FromPyObject)]
+struct PyGuardConfig {
+    detector: PyDetector,
+    svsf: PyConfig,
+    recovery_mode: String,
+    fdi: bool,
+    recover: bool,
+    gains: [f32; 3],
+    yaw_gains: [f32; 2],
+    window: usize,
+    max_span_s: f32,
+    min_specific_force: f32,
+    chattering: Option<bool>,
+}
+
 /// Detector settings, read from the `DetectorConfig` dataclass of `imuguard.guard`.
 #[derive(FromPyObject)]
 struct PyDetector {
@@ -1273,27 +1292,26 @@ struct PyGuard {
 
 #[pymethods]
 impl PyGuard {
+    /// One guard per parameter set in `params`, all with `config` (an
+    /// `imuguard.guard.GuardConfig`, read by attribute); the fused attitude arrives at
+    /// `attitude_rate_hz`.
     #[new]
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (params, svsf, detector, recovery_mode, gains, yaw_gains, window, max_span_s,
-                        min_specific_force, fdi, recover, attitude_rate_hz, chattering=None))]
-    fn new(
-        params: Vec<PyParams>,
-        svsf: PyConfig,
-        detector: PyDetector,
-        recovery_mode: &str,
-        gains: [f32; 3],
-        yaw_gains: [f32; 2],
-        window: usize,
-        max_span_s: f32,
-        min_specific_force: f32,
-        fdi: bool,
-        recover: bool,
-        attitude_rate_hz: f64,
-        chattering: Option<bool>,
-    ) -> PyResult<Self> {
+    fn new(params: Vec<PyParams>, config: PyGuardConfig, attitude_rate_hz: f64) -> PyResult<Self> {
         use imuguard_core::{GuardConfig, RecoveryConfig};
-        let recovery_mode = parse_recovery_mode("recovery_mode", recovery_mode)?;
+        let PyGuardConfig {
+            detector,
+            svsf,
+            recovery_mode,
+            fdi,
+            recover,
+            gains,
+            yaw_gains,
+            window,
+            max_span_s,
+            min_specific_force,
+            chattering,
+        } = config;
+        let recovery_mode = parse_recovery_mode("recovery_mode", &recovery_mode)?;
         if !(attitude_rate_hz.is_finite() && attitude_rate_hz > 0.0) {
             return Err(PyValueError::new_err(format!(
                 "attitude_rate_hz must be a positive number, got {attitude_rate_hz}"

@@ -32,9 +32,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .. import _core
 from ..attacks import AttackSet, parse
-from ..guard import GROUPS, DetectorConfig, GuardConfig
+from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
 from ..layout import DIAG, FRAME
 from ..recovery import RecoveryConfig, accel_from_positions, attitude_from_thrust
 from .record import FlightRecord, Stream
@@ -367,9 +366,7 @@ def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np
 
 def _guard(params, dt: float, detector: DetectorConfig, fdi: bool, window: int = 7, max_span_s: float = 0.5):
     g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False, window=window, max_span_s=max_span_s)
-    svsf = replace(g.svsf, dt=dt)
-    return _core.Guard([params], svsf, detector, g.recovery_mode, list(g.gains), list(g.yaw_gains), g.window,
-                       g.max_span_s, g.min_specific_force, fdi, True, 1.0 / dt, False)
+    return make_guard([params], replace(g, svsf=replace(g.svsf, dt=dt)), 1.0 / dt)
 
 
 def _online_calibration(params, frames: np.ndarray, dt: float):

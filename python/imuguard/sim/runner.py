@@ -18,8 +18,8 @@ import numpy as np
 
 from .. import _core
 from ..attacks import AttackSet, AttackSpec, parse
-from ..guard import GuardConfig
-from ..layout import BUS, CONTROL, FEEDBACK, REFERENCE
+from ..guard import GuardConfig, make_guard
+from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE
 from ..recovery import attitude_from_thrust
 from ..vehicles import Preset, load_preset
 from .scenarios import SCENARIOS, reference
@@ -216,7 +216,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     # with the flight's length).
     block = 10_000
     ref = None
-    # The sensor bus (N, 16), written in place by the core (columns: see _core.Sim.physics).
+    # The sensor bus (N, BUS.width), written in place by the core (columns: imuguard.layout.BUS).
     bus = np.zeros((n, BUS.width))
     truth_x = np.zeros((n, 17))
     out = np.zeros((n, CONTROL.width))  # motor commands, fused attitude
@@ -229,9 +229,9 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     has = {ch: bool(aset.groups[ch]) for ch in aset.groups}
     guard = None
     if cfg.guard is not None:
-        guard = make_guard(preset, n, cfg.guard)
+        guard = make_guard([preset.model_params()] * n, cfg.guard, preset.sensors["attitude"]["rate_hz"])
         guard_fb = np.zeros((n, FEEDBACK.width))
-        guard_diag = np.zeros((n, _core.GUARD_DIAG_COLUMNS))
+        guard_diag = np.zeros((n, DIAG.width))
 
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
     log = {
@@ -245,7 +245,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     }
     if guard is not None:
         # Guard diagnostics (columns: imuguard.guard.DIAG_COLUMNS) and the feedback it gave.
-        log["guard"] = np.zeros((rows, n, _core.GUARD_DIAG_COLUMNS))
+        log["guard"] = np.zeros((rows, n, DIAG.width))
         log["feedback"] = np.zeros((rows, n, FEEDBACK.width))
     t_log = np.zeros(rows)
     impact_max = np.zeros(n)
@@ -316,16 +316,6 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
         res.isolation_time = guard.isolation_time()
         res.recovery_active_from = guard.recovery_active_from()
     return res
-
-
-def make_guard(preset: Preset, n: int, g: GuardConfig):
-    """The batched Rust guard (``_core.Guard``) for ``n`` vehicles of ``preset``."""
-    d = g.detector
-    return _core.Guard(
-        [preset.model_params()] * n, g.svsf, d, g.recovery_mode, list(g.gains), list(g.yaw_gains), g.window,
-        g.max_span_s, g.min_specific_force, g.fdi, g.recover, float(preset.sensors["attitude"]["rate_hz"]),
-        g.chattering,
-    )
 
 
 def euler_of(q: np.ndarray) -> np.ndarray:
