@@ -12,6 +12,8 @@ TRUTH_STATE_LEN: int
 BUS_COLUMNS: int
 #: The row layouts: {name: [(field, first column, width), ...]} (see imuguard.layout).
 LAYOUTS: Dict[str, List[Tuple[str, int, int]]]
+#: imuguard_core::RecoveryConfig::default(): gains, yaw_gains, window, max_span_s, min_specific_force.
+RECOVERY_DEFAULTS: Dict[str, Any]
 FRAME_COLUMNS: int
 FIT_CAPACITY: int
 
@@ -113,17 +115,7 @@ class Sim:
 class Recovery:
     """Batch of flight recoveries (imuguard_core::recovery)."""
 
-    def __init__(
-        self,
-        params: List[Any],
-        mode: str,
-        gains: List[float],
-        yaw_gains: List[float],
-        window: int,
-        max_span_s: float,
-        min_specific_force: float,
-        dt: float,
-    ) -> None: ...
+    def __init__(self, params: List[Any], mode: str, settings: Any, dt: float) -> None: ...
     def start(
         self,
         mask: npt.NDArray[np.bool_],

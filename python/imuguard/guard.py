@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence, Tuple, Union
 
+from . import _core
 from ._validate import finite_number, integer
 from .estimator import SvsfConfig
 from .layout import DIAG
@@ -104,24 +105,42 @@ class DetectorConfig:
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 
+#: The recovery's defaults, from Rust (``imuguard_core::RecoveryConfig::default()``).
+_RECOVERY = _core.RECOVERY_DEFAULTS
+
+
+@dataclass(frozen=True)
+class RecoverySettings:
+    """The recovery's settings: gains per recovered attitude (angle 1, rate 1/s, torque bias
+    1/s^2), per compass sample (yaw 1, yaw rate 1/s), the position fit (``window`` fixes,
+    ``max_span_s`` s) and the least specific force it trusts (m/s^2). Defaults: Rust's."""
+
+    gains: Tuple[float, float, float] = tuple(_RECOVERY["gains"])
+    yaw_gains: Tuple[float, float] = tuple(_RECOVERY["yaw_gains"])
+    window: int = _RECOVERY["window"]  # fixes
+    max_span_s: float = _RECOVERY["max_span_s"]  # s
+    min_specific_force: float = _RECOVERY["min_specific_force"]  # m/s^2
+
+
 @dataclass(frozen=True)
 class GuardConfig:
     """The whole guard: estimator, detector, recovery and switches.
 
     ``fdi`` False: monitor only (statistics computed, nothing isolated). ``recover`` False:
-    an IMU isolation is reported but the controller keeps the IMU's feedback. Recovery gains
-    as :class:`imuguard.sim.recovery.RecoverySettings`."""
+    an IMU isolation is reported but the controller keeps the IMU's feedback. The recovery's
+    fields (``gains`` to ``min_specific_force``) are those of :class:`RecoverySettings`, with
+    its defaults."""
 
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     svsf: SvsfConfig = field(default_factory=SvsfConfig.paper)
     recovery_mode: str = "observer"
     fdi: bool = True
     recover: bool = True
-    gains: Tuple[float, float, float] = (0.1, 1.0, 2.0)  # angle 1, rate 1/s, bias 1/s^2
-    yaw_gains: Tuple[float, float] = (0.2, 1.0)  # yaw 1, yaw rate 1/s
-    window: int = 7  # position samples in the acceleration fit
-    max_span_s: float = 0.5  # s
-    min_specific_force: float = 2.0  # m/s^2
+    gains: Tuple[float, float, float] = RecoverySettings.gains  # angle 1, rate 1/s, bias 1/s^2
+    yaw_gains: Tuple[float, float] = RecoverySettings.yaw_gains  # yaw 1, yaw rate 1/s
+    window: int = RecoverySettings.window  # position samples in the acceleration fit
+    max_span_s: float = RecoverySettings.max_span_s  # s
+    min_specific_force: float = RecoverySettings.min_specific_force  # m/s^2
     #: run the chattering estimator (eq. 6, the CH columns); None: when the detector reads it
     #: (the paper's rule). It costs about a fifth of a tick on the Cortex-M4.
     chattering: Optional[bool] = None
@@ -152,8 +171,6 @@ def make_guard(params: Sequence, config: GuardConfig, attitude_rate_hz: float):
     """The batched Rust guard (``_core.Guard``): one per vehicle parameter set in ``params``
     (:class:`imuguard.VehicleParams`), all with ``config``; the flight software's fused
     attitude arrives at ``attitude_rate_hz`` (Hz)."""
-    from . import _core
-
     if not isinstance(config, GuardConfig):
         raise TypeError(f"config must be a GuardConfig, got {type(config).__name__}")
     return _core.Guard(list(params), config, float(attitude_rate_hz))
@@ -169,4 +186,5 @@ Sensor = Union[str, None]
 __all__ = [
     "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
     "STATES", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
+    "RecoverySettings",
 ]

@@ -1085,27 +1085,19 @@ struct PyRecovery {
 
 #[pymethods]
 impl PyRecovery {
+    /// One recovery per parameter set in `params`, in `mode` (`"paper"` or `"observer"`), with
+    /// `settings` (read by attribute: `imuguard.guard.RecoverySettings`, or a `GuardConfig`),
+    /// at a tick of `dt` s.
     #[new]
-    #[allow(clippy::too_many_arguments)]
     fn new(
         params: Vec<PyParams>,
         mode: &str,
-        gains: [f32; 3],
-        yaw_gains: [f32; 2],
-        window: usize,
-        max_span_s: f32,
-        min_specific_force: f32,
+        settings: PyRecoverySettings,
         dt: f32,
     ) -> PyResult<Self> {
-        use imuguard_core::recovery::{Recovery, RecoveryConfig};
+        use imuguard_core::recovery::Recovery;
         let mode = parse_recovery_mode("mode", mode)?;
-        let cfg = RecoveryConfig {
-            dt,
-            gains,
-            yaw_gains,
-            fit: AccelFitConfig { window, max_span_s },
-            min_specific_force,
-        };
+        let cfg = settings.to_core(dt);
         let items = params
             .iter()
             .map(|p| Recovery::new(p.to_core()?, cfg, mode).map_err(errors::core))
@@ -1215,8 +1207,7 @@ impl PyRecovery {
 }
 
 /// The guard's settings, read by attribute from the `GuardConfig` dataclass of
-/// `imuguard.guard` (recovery gains: angle 1, rate 1/s, bias 1/s^2; yaw gains: angle 1,
-/// rate 1/s; `window` fixes; `max_span_s` s; `min_specific_force` m/s^2; `chattering` None:
+/// `imuguard.guard` (its recovery fields as [`PyRecoverySettings`]; `chattering` None:
 /// computed when the detector reads it).
 #[derive(FromPyObject)]
 struct PyGuardConfig {
@@ -1225,12 +1216,49 @@ struct PyGuardConfig {
     recovery_mode: String,
     fdi: bool,
     recover: bool,
+    chattering: Option<bool>,
+}
+
+/// The recovery's settings, read by attribute (`imuguard.guard.RecoverySettings`, or the
+/// same fields of a `GuardConfig`): gains per recovered attitude (angle 1, rate 1/s, torque
+/// bias 1/s^2), per compass sample (yaw 1, yaw rate 1/s), the position fit (`window` fixes,
+/// `max_span_s` s) and `min_specific_force` (m/s^2).
+#[derive(FromPyObject)]
+struct PyRecoverySettings {
     gains: [f32; 3],
     yaw_gains: [f32; 2],
     window: usize,
     max_span_s: f32,
     min_specific_force: f32,
-    chattering: Option<bool>,
+}
+
+impl PyRecoverySettings {
+    fn to_core(&self, dt: f32) -> imuguard_core::RecoveryConfig {
+        imuguard_core::RecoveryConfig {
+            dt,
+            gains: self.gains,
+            yaw_gains: self.yaw_gains,
+            fit: AccelFitConfig {
+                window: self.window,
+                max_span_s: self.max_span_s,
+            },
+            min_specific_force: self.min_specific_force,
+        }
+    }
+}
+
+/// `imuguard_core::RecoveryConfig::default()` as Python reads it (each f32 as the shortest
+/// decimal that gives it back, so 0.1 stays 0.1).
+fn recovery_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = imuguard_core::RecoveryConfig::default();
+    let f = |v: f32| format!("{v}").parse::<f64>().unwrap_or(v as f64);
+    let out = PyDict::new(py);
+    out.set_item("gains", d.gains.map(f).to_vec())?;
+    out.set_item("yaw_gains", d.yaw_gains.map(f).to_vec())?;
+    out.set_item("window", d.fit.window)?;
+    out.set_item("max_span_s", f(d.fit.max_span_s))?;
+    out.set_item("min_specific_force", f(d.min_specific_force))?;
+    Ok(out)
 }
 
 /// Detector settings, read from the `DetectorConfig` dataclass of `imuguard.guard`.
@@ -1296,21 +1324,22 @@ impl PyGuard {
     /// `imuguard.guard.GuardConfig`, read by attribute); the fused attitude arrives at
     /// `attitude_rate_hz`.
     #[new]
-    fn new(params: Vec<PyParams>, config: PyGuardConfig, attitude_rate_hz: f64) -> PyResult<Self> {
-        use imuguard_core::{GuardConfig, RecoveryConfig};
+    fn new(
+        params: Vec<PyParams>,
+        config: &Bound<'_, PyAny>,
+        attitude_rate_hz: f64,
+    ) -> PyResult<Self> {
+        use imuguard_core::GuardConfig;
         let PyGuardConfig {
             detector,
             svsf,
             recovery_mode,
             fdi,
             recover,
-            gains,
-            yaw_gains,
-            window,
-            max_span_s,
-            min_specific_force,
             chattering,
-        } = config;
+        } = config.extract()?;
+        // The recovery's fields of the same object.
+        let recovery: PyRecoverySettings = config.extract()?;
         let recovery_mode = parse_recovery_mode("recovery_mode", &recovery_mode)?;
         if !(attitude_rate_hz.is_finite() && attitude_rate_hz > 0.0) {
             return Err(PyValueError::new_err(format!(
@@ -1326,13 +1355,7 @@ impl PyGuard {
         let cfg = GuardConfig {
             svsf,
             detector,
-            recovery: RecoveryConfig {
-                dt: svsf.dt,
-                gains,
-                yaw_gains,
-                fit: AccelFitConfig { window, max_span_s },
-                min_specific_force,
-            },
+            recovery: recovery.to_core(svsf.dt),
             recovery_mode,
             fdi,
             recover,
@@ -1623,6 +1646,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         layouts.set_item(*name, fields.to_vec())?;
     }
     m.add("LAYOUTS", layouts)?;
+    m.add("RECOVERY_DEFAULTS", recovery_defaults(m.py())?)?;
     m.add("WINDOW_CAPACITY", svsf_core::DEFAULT_WINDOW_CAPACITY)?;
     m.add("FIT_CAPACITY", FIT_CAP)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -9,28 +9,14 @@ docs/recovery.md.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Tuple
-
 import numpy as np
 
 from .. import _core
+from ..guard import RecoverySettings
 from ..layout import BUS, CONTROL, FEEDBACK
 from ..vehicles import Preset, load_preset
 
 MODES = ("paper", "observer")
-
-
-@dataclass(frozen=True)
-class RecoverySettings:
-    """Gains per recovered attitude (angle 1, rate 1/s, torque bias 1/s^2), per compass
-    sample (yaw 1, yaw rate 1/s), and the position fit."""
-
-    gains: Tuple[float, float, float] = (0.1, 1.0, 2.0)
-    yaw_gains: Tuple[float, float] = (0.2, 1.0)
-    window: int = 7  # samples
-    max_span_s: float = 0.5  # s
-    min_specific_force: float = 2.0  # m/s^2
 
 
 class OracleRecovery:
@@ -42,9 +28,7 @@ class OracleRecovery:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
         params = preset.model_params()
-        s = settings
-        self.rec = _core.Recovery([params] * n, mode, list(s.gains), list(s.yaw_gains), s.window,
-                                  s.max_span_s, s.min_specific_force, 1e-3)
+        self.rec = _core.Recovery([params] * n, mode, settings, 1e-3)
         self.n, self.onset, self.mode = n, float(onset), mode
         self.started = False
         self.feedback = np.zeros((n, FEEDBACK.width))
