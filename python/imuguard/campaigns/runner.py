@@ -21,6 +21,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from .._workers import one_thread
 from ..attacks import parse
 from ..guard import SENSORS, GuardConfig
 from ..sim.scenarios import SCENARIOS
@@ -161,12 +162,6 @@ class CampaignConfig:
 def guard_for(preset_name: str, vehicle) -> Optional[GuardConfig]:
     """The guard of a campaign preset (``none``: no guard)."""
     return None if preset_name == "none" else GuardConfig.preset(preset_name, vehicle)
-
-
-def _one_thread() -> None:
-    """Worker processes fill the cores between them: no batch threading inside each (it is
-    read by the core at its first batch call, which happens after this)."""
-    os.environ["IMUGUARD_THREADS"] = "1"
 
 
 def _perturbations(case: Case, cfg: CampaignConfig):
@@ -360,7 +355,7 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
             for t in tasks:
                 record(_task(t))
         else:
-            with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread) as ex:
+            with ProcessPoolExecutor(max_workers=workers, initializer=one_thread) as ex:
                 for fut in as_completed([ex.submit(_task, t) for t in tasks]):
                     record(fut.result())
     finally:

@@ -26,6 +26,7 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
+from .._workers import one_thread
 from ..layout import DIAG
 
 #: Design flights per case, and bisection steps (the bracket shrinks to (hi/lo)^(2^-steps):
@@ -181,9 +182,8 @@ def resolve(cases, cfg, known: Dict[str, float], progress: bool = False,
             else:
                 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-                from .runner import _one_thread
 
-                with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), initializer=_one_thread) as ex:
+                with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), initializer=one_thread) as ex:
                     for fut in as_completed([ex.submit(_size_chunk, ch) for ch in chunks]):
                         sizes.update(fut.result())
                         bar.update()

@@ -35,6 +35,7 @@ import numpy as np
 from ..attacks import AttackSet, parse
 from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
 from ..layout import DIAG, FRAME
+from ..thresholds import tail_threshold
 from ..recovery import RecoveryConfig, accel_from_positions, attitude_from_thrust
 from .record import FlightRecord, Stream
 
@@ -391,8 +392,6 @@ def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, f
                           ) -> Tuple[DetectorConfig, dict]:
     """Nominal values and thresholds from a monitoring replay over ``frames`` (the
     procedure of imuguard.sim.calibrate_detector, on the log)."""
-    from ..sim.calibration import _tail_threshold
-
     base = DetectorConfig(persist=persist, warmup=warmup, release=release, confirm=confirm)
     diag, _ = _guard(params, dt, base, False, *fit).run(frames)
     r = diag[warmup:, DIAG.ratio]
@@ -413,7 +412,7 @@ def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, f
             thr.append(1e30)
             ev[name] = {"unused": True}
             continue
-        x, e = _tail_threshold(maxima[:, k], rate)
+        x, e = tail_threshold(maxima[:, k], rate)
         thr.append(max(x, 1.0 + 1e-6))
         ev[name] = e
     d = DetectorConfig(nominal=tuple(float(v) for v in nominal), threshold=tuple(float(v) for v in thr),

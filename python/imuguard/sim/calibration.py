@@ -29,7 +29,6 @@ minutes of calibration flight; the held-out nominal flights of the tests check i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -37,6 +36,7 @@ import numpy as np
 
 from ..guard import GROUPS, DetectorConfig, GuardConfig
 from ..layout import DIAG
+from ..thresholds import tail_threshold
 from ..vehicles import Preset, load_preset
 from .runner import SimConfig, simulate
 
@@ -79,16 +79,6 @@ class CalibrationResult:
             f"warmup = {self.warmup}  # ticks; estimator convergence before testing (setting)",
         ]
         return "\n".join(lines) + "\n"
-
-
-def _tail_threshold(maxima: np.ndarray, rate_per_s: float) -> Tuple[float, Dict[str, float]]:
-    q = 0.9
-    u = float(np.quantile(maxima, q))
-    exc = maxima[maxima > u] - u
-    beta = float(exc.mean()) if exc.size else 0.0
-    beta = max(beta, 1e-12 * max(abs(u), 1e-30))
-    x = u + beta * math.log((1.0 - q) / rate_per_s)
-    return x, {"u": u, "beta": beta, "observed_max": float(maxima.max()), "samples": int(maxima.size)}
 
 
 def calibrate_detector(
@@ -179,11 +169,11 @@ def calibrate_detector(
     rate = false_alarms_per_hour / 3600.0 / len(GROUPS)
     thr, bands, ev = [], [], {}
     for k, name in enumerate(GROUPS):
-        x, e = _tail_threshold(rmax[:, k], rate)
+        x, e = tail_threshold(rmax[:, k], rate)
         thr.append(x)
         ev[name] = e
     for k, name in enumerate(("ch_p", "ch_q", "ch_r")):
-        x, e = _tail_threshold(cmax[:, k], false_alarms_per_hour / 3600.0 / 3)
+        x, e = tail_threshold(cmax[:, k], false_alarms_per_hour / 3600.0 / 3)
         bands.append(x)
         ev[name] = e
     secs = float(rmax.shape[0])
