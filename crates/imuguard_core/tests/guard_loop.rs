@@ -380,144 +380,31 @@ fn each_preset_isolates_what_the_docs_say() {
     };
     // (preset, attack, isolated, isolation after onset s (lo, hi), survives, error max m (lo, hi))
     type Row = (&'static str, Attack, Sensor, (f64, f64), bool, (f64, f64));
+    let ro = residual_only;
+    #[rustfmt::skip]
     let rows: [(GuardConfig, Row); 12] = [
-        // default: measured 2 ms, 5-12 mm.
-        (
-            improved(),
-            (
-                "gyro",
-                gyro,
-                Sensor::Imu,
-                (0.001, 0.006),
-                true,
-                (0.0, 0.035),
-            ),
-        ),
-        // 7 ms (the first fix after the onset); the vehicle follows the spoofed fix
-        // (no second position source): 0.54-0.55 m.
-        (
-            improved(),
-            (
-                "position",
-                position,
-                Sensor::Position,
-                (0.004, 0.020),
-                true,
-                (0.4, 1.1),
-            ),
-        ),
-        // Through the cross-check: 478 ms (it needs the fit and `confirm` ticks; never under
-        // 50 ms); 0.25-0.26 m moved before it.
-        (
-            improved(),
-            ("accel", accel, Sensor::Imu, (0.05, 1.0), true, (0.05, 0.6)),
-        ),
-        // 2 ms, 8-11 mm.
-        (
-            improved(),
-            (
-                "heading",
-                heading,
-                Sensor::Compass,
-                (0.001, 0.006),
-                true,
-                (0.0, 0.035),
-            ),
-        ),
+        // default: gyro 2 ms, 5-12 mm; position 7 ms (the first fix after the onset), the
+        // vehicle follows the spoofed fix (no second position source): 0.54-0.55 m;
+        // accelerometer through the cross-check 478 ms (it needs the fit and `confirm` ticks:
+        // never under 50 ms), 0.25-0.26 m moved before it; heading 2 ms, 8-11 mm.
+        (improved(), ("gyro", gyro, Sensor::Imu, (0.001, 0.006), true, (0.0, 0.035))),
+        (improved(), ("position", position, Sensor::Position, (0.004, 0.020), true, (0.4, 1.1))),
+        (improved(), ("accel", accel, Sensor::Imu, (0.05, 1.0), true, (0.05, 0.6))),
+        (improved(), ("heading", heading, Sensor::Compass, (0.001, 0.006), true, (0.0, 0.035))),
         // residual-only: as default, but the accelerometer attack at once through roll/pitch
         // (7 ms, 6-12 mm).
-        (
-            residual_only,
-            (
-                "gyro",
-                gyro,
-                Sensor::Imu,
-                (0.001, 0.006),
-                true,
-                (0.0, 0.035),
-            ),
-        ),
-        (
-            residual_only,
-            (
-                "position",
-                position,
-                Sensor::Position,
-                (0.004, 0.020),
-                true,
-                (0.4, 1.1),
-            ),
-        ),
-        (
-            residual_only,
-            (
-                "accel",
-                accel,
-                Sensor::Imu,
-                (0.004, 0.020),
-                true,
-                (0.0, 0.035),
-            ),
-        ),
-        (
-            residual_only,
-            (
-                "heading",
-                heading,
-                Sensor::Compass,
-                (0.001, 0.006),
-                true,
-                (0.0, 0.035),
-            ),
-        ),
+        (ro, ("gyro", gyro, Sensor::Imu, (0.001, 0.006), true, (0.0, 0.035))),
+        (ro, ("position", position, Sensor::Position, (0.004, 0.020), true, (0.4, 1.1))),
+        (ro, ("accel", accel, Sensor::Imu, (0.004, 0.020), true, (0.0, 0.035))),
+        (ro, ("heading", heading, Sensor::Compass, (0.001, 0.006), true, (0.0, 0.035))),
         // paper: chattering names the IMU for the gyro bias (7 ms), but also for the position
         // (8-9 ms) and heading (12-14 ms) biases; the accelerometer attack shows no
         // chattering and is put on the position sensor after `confirm` (56 ms), the vehicle
         // pushed 0.84-0.85 m. Its plain recovery loses the vehicle every time.
-        (
-            paper,
-            (
-                "gyro",
-                gyro,
-                Sensor::Imu,
-                (0.003, 0.020),
-                false,
-                (0.0, 1.0e9),
-            ),
-        ),
-        (
-            paper,
-            (
-                "position",
-                position,
-                Sensor::Imu,
-                (0.004, 0.025),
-                false,
-                (0.0, 1.0e9),
-            ),
-        ),
-        (
-            paper,
-            (
-                "accel",
-                accel,
-                Sensor::Position,
-                (0.050, 0.150),
-                true,
-                (0.5, 2.0),
-            ),
-        ),
-        (
-            paper,
-            (
-                "heading",
-                heading,
-                Sensor::Imu,
-                (0.005, 0.040),
-                false,
-                (0.0, 1.0e9),
-            ),
-        ),
+        (paper, ("gyro", gyro, Sensor::Imu, (0.003, 0.020), false, (0.0, 1.0e9))),
+        (paper, ("position", position, Sensor::Imu, (0.004, 0.025), false, (0.0, 1.0e9))),
+        (paper, ("accel", accel, Sensor::Position, (0.050, 0.150), true, (0.5, 2.0))),
+        (paper, ("heading", heading, Sensor::Imu, (0.005, 0.040), false, (0.0, 1.0e9))),
     ];
     for (cfg, (name, attack, sensor, (t_lo, t_hi), survives, (e_lo, e_hi))) in rows {
         let kind = cfg.detector.kind;
