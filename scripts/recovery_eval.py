@@ -7,7 +7,7 @@ numbers of docs/recovery.md.
 import numpy as np
 
 from imuguard.sim import SimConfig, simulate
-from imuguard.sim.recovery import OracleRecovery
+from imuguard.sim.oracle import OracleRecovery
 
 CASES = [
     ("paper", "hover", "gyro-resonance:amplitude=3,freq=25,accel=5,start=5", {}),

@@ -170,9 +170,9 @@ def test_detector_config_validates_and_names_the_argument():
 
 
 def test_every_preset_has_a_calibrated_detector():
-    from imuguard.vehicles import PRESETS
+    from imuguard.vehicles import VEHICLES
 
-    for name in PRESETS:
+    for name in VEHICLES:
         d = DetectorConfig.from_preset(load_preset(name))
         # Thresholds as ratios to nominal, per group (position, roll/pitch, heading, rates,
         # cross-check): measured 13.0, 19.2, 26.6, 3.12, 13.2 (paper) and 13.0, 22.0, 26.6, 3.12,

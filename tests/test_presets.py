@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from imuguard import _core
-from imuguard.vehicles import PRESETS, load_preset
+from imuguard.vehicles import VEHICLES, load_preset
 
 NUMBER = re.compile(r"^\s*([a-z_0-9]+)\s*=\s*([-+0-9.eE]+)\s*(#.*)?$")
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", VEHICLES)
 def test_every_number_has_a_unit_and_a_source(name):
     text = resources.files("imuguard.vehicles").joinpath("presets", f"{name}.toml").read_text()
     n = 0
@@ -26,7 +26,7 @@ def test_every_number_has_a_unit_and_a_source(name):
     assert n >= 25
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", VEHICLES)
 def test_preset_is_physical_and_hovers(name):
     p = load_preset(name)
     model = p.model_params()

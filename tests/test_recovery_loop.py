@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from imuguard.sim import SimConfig, simulate
-from imuguard.sim.recovery import OracleRecovery
+from imuguard.sim.oracle import OracleRecovery
 
 
 def fly(mode, attack, duration, vehicle="paper", **kw):

@@ -23,14 +23,14 @@ from .estimator import (
     calibrate,
     table1_masks,
 )
-from .recovery import (
+from .attitude import (
     RecoveryConfig,
     accel_from_positions,
     attitude_from_thrust,
     euler_to_thrust,
     recover_attitude,
 )
-from .vehicle import VehicleParams, propagate
+from .vehicles import VehicleParams, propagate
 
 __all__ = [
     "__version__",

@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
 
     from .sim.scenarios import SCENARIOS
-    from .vehicles import PRESETS
+    from .vehicles import VEHICLES
 
     s = sub.add_parser(
         "simulate",
@@ -69,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
         "start, duration, axis). The guard (SVSF residuals and chattering -> detector -> "
         "recovery from position + compass) runs in the loop unless --no-fdi.",
     )
-    s.add_argument("--vehicle", choices=PRESETS, default="paper", help="vehicle preset (default paper)")
+    s.add_argument("--vehicle", choices=VEHICLES, default="paper", help="vehicle preset (default paper)")
     s.add_argument("--scenario", choices=SCENARIOS, default="hover", help="reference trajectory (default hover, 1 m above the start)")
     s.add_argument("--duration", type=_positive, default=10.0, help="simulated time, s (default 10)")
     s.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
@@ -79,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--log", metavar="FILE", help="write per-row arrays (.npz, or .csv for one vehicle)")
     s.add_argument("--force", action="store_true", help="overwrite existing --plot/--log files")
     from .guard import DETECTORS, RECOVERY_MODES
-    from .campaigns.runner import PRESETS as PRESETS_ALL
+    from .guard import GUARD_PRESETS as PRESETS_ALL
 
     s.add_argument("--fdi", action=argparse.BooleanOptionalAction, default=True,
                    help="isolate compromised sensors (default on; --no-fdi: the guard only monitors)")
@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     lg.add_argument("log", help="the flight log")
     lg.add_argument("--inject", action="append", default=[], metavar="SPEC",
                     help="attack spec, times in s from the log's start (repeatable)")
-    lg.add_argument("--vehicle", choices=PRESETS, default="f450",
+    lg.add_argument("--vehicle", choices=VEHICLES, default="f450",
                     help="vehicle model the online calibration starts from (default f450)")
     lg.add_argument("--nominal", type=_span, metavar="T0:T1", help="the nominal stretch, s (default: airborne)")
     lg.add_argument("--calibration-fraction", type=float, default=0.5,

@@ -19,8 +19,8 @@ import numpy as np
 
 from ._flight import closed_loop
 from .estimator import MASK, Svsf, table1_masks
-from .recovery import recover_attitude
-from .vehicle import VehicleParams
+from .attitude import recover_attitude
+from .vehicles import VehicleParams
 
 DT = 1e-3
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _core
 from ._validate import finite_number, float_array, integer, same_length
-from .vehicle import VehicleParams
+from .vehicles.model import VehicleParams
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
 CH_NAMES = ("zdot", "p", "q", "r")

@@ -31,13 +31,18 @@ from typing import Optional, Sequence, Tuple, Union
 
 from . import _core
 from ._validate import finite_number, integer
+from .attitude import RecoveryConfig
+from .constants import SENSORS
 from .estimator import SvsfConfig
 from .layout import DIAG
 
 DETECTORS = ("innovation", "paper", "residual-only")
+#: The guard presets every comparison uses (:func:`guard_for`), in the order results are
+#: shown: no guard, the paper's rule with its plain recovery, the conventional baseline
+#: detector with our recovery, and the default (innovation detector + observer recovery).
+GUARD_PRESETS = ("none", "paper", "residual-only", "default")
 RECOVERY_MODES = ("observer", "paper")
 GROUPS = ("position", "roll_pitch", "heading", "rates", "cross_check")
-SENSORS = ("imu", "position", "compass")
 STATES = ("warmup", "nominal", "anomaly", "isolated")
 #: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``; the layout
 #: :data:`imuguard.layout.DIAG`), one name per column.
@@ -105,42 +110,25 @@ class DetectorConfig:
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 
-#: The recovery's defaults, from Rust (``imuguard_core::RecoveryConfig::default()``).
-_RECOVERY = _core.RECOVERY_DEFAULTS
-
-
-@dataclass(frozen=True)
-class RecoverySettings:
-    """The recovery's settings: gains per recovered attitude (angle 1, rate 1/s, torque bias
-    1/s^2), per compass sample (yaw 1, yaw rate 1/s), the position fit (``window`` fixes,
-    ``max_span_s`` s) and the least specific force it trusts (m/s^2). Defaults: Rust's."""
-
-    gains: Tuple[float, float, float] = tuple(_RECOVERY["gains"])
-    yaw_gains: Tuple[float, float] = tuple(_RECOVERY["yaw_gains"])
-    window: int = _RECOVERY["window"]  # fixes
-    max_span_s: float = _RECOVERY["max_span_s"]  # s
-    min_specific_force: float = _RECOVERY["min_specific_force"]  # m/s^2
-
-
 @dataclass(frozen=True)
 class GuardConfig:
     """The whole guard: estimator, detector, recovery and switches.
 
     ``fdi`` False: monitor only (statistics computed, nothing isolated). ``recover`` False:
     an IMU isolation is reported but the controller keeps the IMU's feedback. The recovery's
-    fields (``gains`` to ``min_specific_force``) are those of :class:`RecoverySettings`, with
-    its defaults."""
+    fields (``gains`` to ``min_specific_force``) are those of :class:`imuguard.attitude.RecoveryConfig`,
+    with its defaults."""
 
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     svsf: SvsfConfig = field(default_factory=SvsfConfig.paper)
     recovery_mode: str = "observer"
     fdi: bool = True
     recover: bool = True
-    gains: Tuple[float, float, float] = RecoverySettings.gains  # angle 1, rate 1/s, bias 1/s^2
-    yaw_gains: Tuple[float, float] = RecoverySettings.yaw_gains  # yaw 1, yaw rate 1/s
-    window: int = RecoverySettings.window  # position samples in the acceleration fit
-    max_span_s: float = RecoverySettings.max_span_s  # s
-    min_specific_force: float = RecoverySettings.min_specific_force  # m/s^2
+    gains: Tuple[float, float, float] = RecoveryConfig.gains  # angle 1, rate 1/s, bias 1/s^2
+    yaw_gains: Tuple[float, float] = RecoveryConfig.yaw_gains  # yaw 1, yaw rate 1/s
+    window: int = RecoveryConfig.window  # position samples in the acceleration fit
+    max_span_s: float = RecoveryConfig.max_span_s  # s
+    min_specific_force: float = RecoveryConfig.min_specific_force  # m/s^2
     #: run the chattering estimator (eq. 6, the CH columns); None: when the detector reads it
     #: (the paper's rule). It costs about a fifth of a tick on the Cortex-M4.
     chattering: Optional[bool] = None
@@ -167,6 +155,12 @@ class GuardConfig:
         return replace(c, **overrides) if overrides else c
 
 
+def guard_for(name: str, vehicle) -> Optional[GuardConfig]:
+    """The guard of preset ``name`` (:data:`GUARD_PRESETS`; ``"none"``: no guard, None) for
+    ``vehicle`` (a :class:`imuguard.vehicles.Preset`)."""
+    return None if name == "none" else GuardConfig.preset(name, vehicle)
+
+
 def make_guard(params: Sequence, config: GuardConfig, attitude_rate_hz: float):
     """The batched Rust guard (``_core.Guard``): one per vehicle parameter set in ``params``
     (:class:`imuguard.VehicleParams`), all with ``config``; the flight software's fused
@@ -186,5 +180,5 @@ Sensor = Union[str, None]
 __all__ = [
     "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
     "STATES", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
-    "RecoverySettings",
+    "GUARD_PRESETS", "guard_for",
 ]

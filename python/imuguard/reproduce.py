@@ -19,11 +19,11 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import replace
-from typing import Dict, List, Optional
+from typing import Dict, List
 
 import numpy as np
 
-from .guard import DIAG_COLUMNS, GuardConfig
+from .guard import DIAG_COLUMNS, GUARD_PRESETS, GuardConfig, guard_for
 from .layout import FEEDBACK, REFERENCE
 from .sim import Gains, SimConfig, simulate
 from .sim.runner import SimResult, euler_of
@@ -42,13 +42,8 @@ CASES = [
     ("heading bias 0.5 rad", "heading-bias:value=0.5,start=5", 20.0, "compass"),
     ("no attack", None, 60.0, None),
 ]
-PRESETS = ("none", "paper", "residual-only", "default")
 OUTPUTS = ("results.md", "results.json", "fig_isolation_sim_result.png", "fig_recovery_sim_result.png",
            "fig_exp_result1_sensorfault.png", "recovery_comparison.png")
-
-
-def _guard(preset_name: str, vehicle) -> Optional[GuardConfig]:
-    return None if preset_name == "none" else GuardConfig.preset(preset_name, vehicle)
 
 
 def _row(label, spec, expect, preset, s: dict) -> dict:
@@ -103,7 +98,7 @@ def _table(rows: List[dict]) -> str:
 def _batch(vehicle, preset_name, cases, seed, record_every=10) -> SimResult:
     dur = max(c[2] for c in cases)
     return simulate(SimConfig(vehicle=vehicle, duration=dur, n=len(cases), seed=seed,
-                              attacks=[[c[1]] if c[1] else [] for c in cases], guard=_guard(preset_name, vehicle),
+                              attacks=[[c[1]] if c[1] else [] for c in cases], guard=guard_for(preset_name, vehicle),
                               record_every=record_every))
 
 
@@ -126,10 +121,10 @@ def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = Fal
     vehicle = load_preset("paper")
     long_cases = [c for c in CASES if c[2] > 20]
     short_cases = [c for c in CASES if c[2] <= 20]
-    steps = tqdm(total=len(PRESETS) * 2 + 4, desc="reproduce", disable=not progress, unit="run")
+    steps = tqdm(total=len(GUARD_PRESETS) * 2 + 4, desc="reproduce", disable=not progress, unit="run")
     rows: List[dict] = []
     results: Dict[str, Dict[str, SimResult]] = {}
-    for p in PRESETS:
+    for p in GUARD_PRESETS:
         results[p] = {}
         for name, cs in (("long", long_cases), ("short", short_cases)):
             res = _batch(vehicle, p, cs, seed)
@@ -138,7 +133,7 @@ def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = Fal
                 rows.append(_row(c[0], c[1], c[3], p, _summ(res, i, c[2])))
             steps.update()
     order = {c[0]: k for k, c in enumerate(CASES)}
-    rows.sort(key=lambda r: (order[r["case"]], PRESETS.index(r["guard"])))
+    rows.sort(key=lambda r: (order[r["case"]], GUARD_PRESETS.index(r["guard"])))
 
     _fig_isolation(vehicle, seed, os.path.join(out, "fig_isolation_sim_result.png"))
     steps.update()
@@ -340,4 +335,4 @@ def _fig_comparison(vehicle, seed, path):
     plt.close(fig)
 
 
-__all__ = ["reproduce", "CASES", "PRESETS", "OUTPUTS"]
+__all__ = ["reproduce", "CASES", "OUTPUTS"]

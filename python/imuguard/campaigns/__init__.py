@@ -9,7 +9,6 @@ interrupted campaign resumes. Units: SI, s.
 """
 
 from .runner import (
-    PRESETS,
     CampaignConfig,
     CampaignResult,
     Case,
@@ -19,5 +18,5 @@ from .runner import (
     summarize,
 )
 
-__all__ = ["PRESETS", "CampaignConfig", "CampaignResult", "Case", "Suite", "load_suite", "run_campaign",
+__all__ = ["CampaignConfig", "CampaignResult", "Case", "Suite", "load_suite", "run_campaign",
            "summarize"]

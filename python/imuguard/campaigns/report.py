@@ -9,6 +9,8 @@ from typing import Dict, List
 
 import numpy as np
 
+from ..guard import GUARD_PRESETS
+
 
 def _fmt(v, pct=False, digits=3):
     if v is None:
@@ -120,9 +122,8 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
     panels = 5 if stealth_rows else 4
     fig, ax = plt.subplots(1, panels, figsize=(4.75 * panels, 4.2))
     # One colour per preset in every panel (its index among all presets).
-    from .runner import PRESETS
 
-    colour = {p: f"C{PRESETS.index(p) if p in PRESETS else k}" for k, p in enumerate(presets)}
+    colour = {p: f"C{GUARD_PRESETS.index(p) if p in GUARD_PRESETS else k}" for k, p in enumerate(presets)}
     for k, p in enumerate(presets):
         rs = [r for r in rows if r["preset"] == p and r["attack"]]
         tti = [r["isolation_time"] - r["attack_start"] for r in rs

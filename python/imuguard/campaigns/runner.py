@@ -23,13 +23,11 @@ else:  # pragma: no cover
 
 from .._workers import one_thread
 from ..attacks import parse
-from ..guard import SENSORS, GuardConfig
+from ..constants import SENSORS
+from ..guard import GUARD_PRESETS, guard_for
 from ..sim.scenarios import SCENARIOS
 from .stealth import PeakMonitor, StealthSize, resolve
 
-#: Guard presets compared in every campaign: no FDI, the conventional baseline, the paper's
-#: rule with its plain recovery, and the default (innovation detector + observer recovery).
-PRESETS = ("none", "residual-only", "paper", "default")
 SUITES = ("paper", "literature", "nominal", "ramps")
 FIELDS = ("preset", "case", "run", "seed", "attack", "expect", "scenario", "duration", "attack_start",
           "mass_scale", "first_detection_time", "isolated", "isolation_time", "false_alarm", "crashed",
@@ -139,7 +137,7 @@ class CampaignConfig:
 
     suite: str = "paper"
     runs: int = 20
-    presets: Tuple[str, ...] = PRESETS
+    presets: Tuple[str, ...] = GUARD_PRESETS
     vehicle: str = "paper"
     spread: float = 0.1
     gust_sigma: float = 0.0
@@ -152,16 +150,11 @@ class CampaignConfig:
     def __post_init__(self) -> None:
         if not (isinstance(self.runs, int) and self.runs >= 1):
             raise ValueError(f"runs must be a positive integer, got {self.runs!r}")
-        bad = [p for p in self.presets if p not in PRESETS]
+        bad = [p for p in self.presets if p not in GUARD_PRESETS]
         if bad:
-            raise ValueError(f"unknown presets {', '.join(bad)} (known: {', '.join(PRESETS)})")
+            raise ValueError(f"unknown presets {', '.join(bad)} (known: {', '.join(GUARD_PRESETS)})")
         if not (0 <= self.spread < 1):
             raise ValueError(f"spread must be in [0, 1), got {self.spread!r}")
-
-
-def guard_for(preset_name: str, vehicle) -> Optional[GuardConfig]:
-    """The guard of a campaign preset (``none``: no guard)."""
-    return None if preset_name == "none" else GuardConfig.preset(preset_name, vehicle)
 
 
 def _perturbations(case: Case, cfg: CampaignConfig):
@@ -397,7 +390,7 @@ def _quantile(xs, q: float) -> Optional[float]:
     return float(np.percentile(v, q)) if v else None
 
 
-def summarize(rows: Sequence[dict], presets: Sequence[str] = PRESETS) -> Dict[str, dict]:
+def summarize(rows: Sequence[dict], presets: Sequence[str] = GUARD_PRESETS) -> Dict[str, dict]:
     """Per preset: detection rate and isolation accuracy over the attack runs, false alarms per
     flight hour (isolations before the onset or without any attack, over the attack-free flight
     time), survival rate over all runs, time to detect (median, p95) over the detected attacks

@@ -36,11 +36,11 @@ from ..attacks import AttackSet, parse
 from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
 from ..layout import DIAG, FRAME
 from ..thresholds import tail_threshold
-from ..recovery import RecoveryConfig, accel_from_positions, attitude_from_thrust
+from ..attitude import RecoveryConfig, accel_from_positions, attitude_from_thrust, euler_to_thrust
+from ..constants import GRAVITY, SENSORS
 from .record import FlightRecord, Stream
 
-GRAVITY = 9.80665
-SENSOR_NAMES = (None, "imu", "position", "compass")
+SENSOR_NAMES = (None,) + SENSORS
 
 
 @dataclass(frozen=True)
@@ -219,7 +219,6 @@ def attitude_recovery(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[fl
     """Roll and pitch from position + heading against the log's own attitude (module
     docstring); calibrated on the first part of ``stretch``. Returns the report's
     ``attitude_recovery`` block plus the time series under ``"series"``."""
-    from ..recovery import euler_to_thrust
 
     P, H, A = record.position, record.heading, record.attitude
     if P is None or H is None or len(P) < 3 or len(H) < 2:

@@ -20,7 +20,8 @@ from .. import _core
 from ..attacks import AttackSet, AttackSpec, parse
 from ..guard import GuardConfig, make_guard
 from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE
-from ..recovery import attitude_from_thrust
+from ..attitude import attitude_from_thrust
+from ..constants import GRAVITY
 from ..vehicles import Preset, load_preset
 from .scenarios import SCENARIOS, reference
 
@@ -349,8 +350,7 @@ def _evaluate(cfg, t, log, impact_time, attacks) -> SimResult:
     crashed = np.isfinite(crash_time)
     # Reference attitude: the thrust direction of the reference acceleration at the reference yaw.
     ref = log["ref"]
-    g = 9.80665
-    thrust = ref[..., REFERENCE.a] - np.array([0.0, 0.0, g])
+    thrust = ref[..., REFERENCE.a] - np.array([0.0, 0.0, GRAVITY])
     rr, rp, _ = attitude_from_thrust(thrust.reshape(-1, 3), ref[..., REFERENCE.yaw].reshape(-1))
     e = euler_of(q)
     att_err = np.sqrt((e[..., 0] - rr.reshape(e.shape[:2])) ** 2 + (e[..., 1] - rp.reshape(e.shape[:2])) ** 2)

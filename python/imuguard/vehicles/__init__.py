@@ -15,14 +15,16 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Dict, Mapping, Union
 
-from ..vehicle import VehicleParams
+from ..constants import GRAVITY
+from .model import VehicleParams, propagate
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-PRESETS = ("paper", "f450")
+#: The built-in vehicles (``presets/<name>.toml``).
+VEHICLES = ("paper", "f450")
 
 _MODEL_FIELDS = (
     "mass", "jx", "jy", "jz", "arm_length", "thrust_coeff", "drag_torque_coeff",
@@ -44,11 +46,11 @@ class Preset:
     #: calibrated detector thresholds (``[detector]`` table; see imuguard.guard), may be empty
     detector: Mapping[str, object] = field(default_factory=dict)
 
-    def model_params(self, gravity: float = 9.80665) -> VehicleParams:
+    def model_params(self, gravity: float = GRAVITY) -> VehicleParams:
         """The estimator's nominal model of this vehicle."""
         return VehicleParams(gravity=gravity, **{k: self.vehicle[k] for k in _MODEL_FIELDS})
 
-    def truth_spec(self, gravity: float = 9.80665, **overrides) -> SimpleNamespace:
+    def truth_spec(self, gravity: float = GRAVITY, **overrides) -> SimpleNamespace:
         """Parameters of the simulator's truth vehicle (``imuguard._core.Fleet``); keyword
         arguments override fields (e.g. a perturbed mass)."""
         d = {k: self.vehicle[k] for k in _TRUTH_FIELDS}
@@ -62,13 +64,13 @@ class Preset:
 
 def load_preset(name: Union[str, Path]) -> Preset:
     """Load a preset by name (``paper``, ``f450``) or from a TOML file path."""
-    if isinstance(name, str) and name in PRESETS:
+    if isinstance(name, str) and name in VEHICLES:
         text = resources.files(__package__).joinpath("presets", f"{name}.toml").read_text()
         source = f"imuguard/vehicles/presets/{name}.toml"
     else:
         path = Path(name)
         if not path.suffix == ".toml" or not path.exists():
-            raise ValueError(f"unknown vehicle {str(name)!r} (presets: {', '.join(PRESETS)}, or a .toml path)")
+            raise ValueError(f"unknown vehicle {str(name)!r} (presets: {', '.join(VEHICLES)}, or a .toml path)")
         text = path.read_text()
         source = str(path)
     try:
@@ -93,4 +95,4 @@ def load_preset(name: Union[str, Path]) -> Preset:
     return preset
 
 
-__all__ = ["Preset", "load_preset", "PRESETS"]
+__all__ = ["Preset", "load_preset", "VEHICLES", "VehicleParams", "propagate"]

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _core
-from ._validate import finite_number, float_array
+from .. import _core
+from ..constants import GRAVITY
+from .._validate import finite_number, float_array
 
 _UNITS = "unit"
 
@@ -36,7 +37,7 @@ class VehicleParams:
     motor_time_constant: float = _f("s", "first-order motor lag (0 = none)", default=0.02)
     linear_drag: float = _f("N s/m", "translational drag coefficient", default=0.0)
     rotational_drag: float = _f("N m s/rad", "rotational drag coefficient", default=0.0)
-    gravity: float = _f("m/s^2", "gravitational acceleration (acts along +z NED)", default=9.80665)
+    gravity: float = _f("m/s^2", "gravitational acceleration (acts along +z NED)", default=GRAVITY)
     layout: str = _f("-", "motor layout: 'x' or '+' (PX4 motor order)", default="x")
 
     def __post_init__(self) -> None:

@@ -2,7 +2,13 @@
 (paper section IV, eq. 7-9), Rust core ``attitude_recover``.
 
 Frames: world NED (z down), body FRD, ZYX Euler angles. The thrust direction is that of the
-rotor force in NED: ``a - g`` with ``g = [0, 0, +9.80665]`` m/s^2, so hover is ``[0, 0, -1]``.
+rotor force in NED: ``a - g`` with ``g = [0, 0, +GRAVITY]`` (:data:`imuguard.constants.GRAVITY`,
+m/s^2), so hover is ``[0, 0, -1]``.
+
+:class:`RecoveryConfig` is the one set of recovery settings: this module's offline pipeline
+reads its fit (``window``, ``max_span_s``) and ``min_specific_force``; the guard's and the
+simulator's in-loop recovery (Rust ``imuguard_core::RecoveryConfig``) read all of it. Its
+defaults are Rust's (``_core.RECOVERY_DEFAULTS``).
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from typing import Dict, Tuple
 import numpy as np
 
 from . import _core
+from .constants import GRAVITY
 from ._validate import finite_number, float_array, integer, same_length
 
 FIT_CAPACITY: int = _core.FIT_CAPACITY
@@ -32,22 +39,29 @@ def attitude_from_thrust(thrust, yaw) -> Tuple[np.ndarray, np.ndarray, np.ndarra
     return _core.attitude_from_thrust(thrust, yaw)
 
 
+#: The recovery's defaults, from Rust (``imuguard_core::RecoveryConfig::default()``).
+_DEFAULTS = _core.RECOVERY_DEFAULTS
+
+
 @dataclass(frozen=True)
 class RecoveryConfig:
-    """Settings of the position-to-attitude pipeline."""
+    """The recovery's settings: gains per recovered attitude (angle 1, rate 1/s, torque bias
+    1/s^2), per compass sample (yaw 1, yaw rate 1/s), the position fit and the least specific
+    force it trusts. Defaults: Rust's."""
 
+    gains: Tuple[float, float, float] = field(default=tuple(_DEFAULTS["gains"]),
+                                              metadata={"unit": "1, 1/s, 1/s^2"})
+    yaw_gains: Tuple[float, float] = field(default=tuple(_DEFAULTS["yaw_gains"]), metadata={"unit": "1, 1/s"})
     #: position samples in the quadratic fit (3..FIT_CAPACITY); lag (window-1)/2 samples
-    window: int = field(default=7, metadata={"unit": "samples"})
+    window: int = field(default=_DEFAULTS["window"], metadata={"unit": "samples"})
     #: a window spanning longer than this (a sensor gap) is invalid
-    max_span_s: float = field(default=0.5, metadata={"unit": "s"})
-    gravity: float = field(default=9.80665, metadata={"unit": "m/s^2"})
+    max_span_s: float = field(default=_DEFAULTS["max_span_s"], metadata={"unit": "s"})
     #: below this specific force (free fall) the attitude is invalid
-    min_specific_force: float = field(default=2.0, metadata={"unit": "m/s^2"})
+    min_specific_force: float = field(default=_DEFAULTS["min_specific_force"], metadata={"unit": "m/s^2"})
 
     def __post_init__(self) -> None:
         integer("window", self.window, 3, FIT_CAPACITY)
         finite_number("max_span_s", self.max_span_s, positive=True)
-        finite_number("gravity", self.gravity, positive=True)
         finite_number("min_specific_force", self.min_specific_force, positive=True)
 
 
@@ -94,7 +108,7 @@ def recover_attitude(t, p, yaw, config: RecoveryConfig | None = None) -> Dict[st
     yaw = float_array("yaw", yaw, (None,))
     same_length(("t", "p", "yaw"), t, p, yaw)
     return _core.recover_attitude(
-        t, p, yaw, cfg.window, cfg.max_span_s, cfg.gravity, cfg.min_specific_force
+        t, p, yaw, cfg.window, cfg.max_span_s, GRAVITY, cfg.min_specific_force
     )
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _core
-from ..guard import RecoverySettings
+from ..attitude import RecoveryConfig
 from ..layout import BUS, CONTROL, FEEDBACK
 from ..vehicles import Preset, load_preset
 
@@ -23,7 +23,7 @@ class OracleRecovery:
     """``simulate(..., override=OracleRecovery(...))``: recovery from ``onset`` (s) on."""
 
     def __init__(self, vehicle="paper", n: int = 1, mode: str = "observer", onset: float = 0.0,
-                 settings: RecoverySettings = RecoverySettings()) -> None:
+                 settings: RecoveryConfig = RecoveryConfig()) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
