@@ -112,7 +112,7 @@ def test_campaign_on_a_local_dask_cluster(tmp_path):
 
 
 def test_roc_over_threshold_scales(tmp_path):
-    from imuguard.campaigns.runner import ROC_SCALES, roc
+    from imuguard.campaigns.stats import ROC_SCALES, roc
 
     cfg = CampaignConfig(suite="paper", runs=2, presets=("default",), roc=True, workers=1)
     res = run_campaign(cfg, results=str(tmp_path / "r.csv"))

@@ -18,7 +18,7 @@ import pytest
 
 from imuguard.attacks import AttackSet, make, parse
 from imuguard.attacks.spec import _window_end
-from imuguard.campaigns.runner import _median, _quantile, roc, summarize
+from imuguard.campaigns.stats import _median, _quantile, roc, summarize
 from imuguard.guard import guard_for
 from imuguard.cli import _guard_config, build_parser, main
 from imuguard.guard import DetectorConfig, GuardConfig, detector_for

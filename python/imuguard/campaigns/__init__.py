@@ -8,15 +8,9 @@ and uses its own sensor-noise seed. Results are recorded as each batch finishes,
 interrupted campaign resumes. Units: SI, s.
 """
 
-from .runner import (
-    CampaignConfig,
-    CampaignResult,
-    Case,
-    Suite,
-    load_suite,
-    run_campaign,
-    summarize,
-)
+from ..sim.suite import SUITES, Case, Suite, load_suite
+from .runner import CampaignConfig, CampaignResult, run_campaign
+from .stats import roc, summarize
 
 __all__ = ["CampaignConfig", "CampaignResult", "Case", "Suite", "load_suite", "run_campaign",
-           "summarize"]
+           "summarize", "roc", "SUITES"]

@@ -10,6 +10,7 @@ from typing import Dict, List
 import numpy as np
 
 from ..guard import GUARD_PRESETS
+from .stats import ROC_SCALES, roc
 
 
 def _fmt(v, pct=False, digits=3):
@@ -101,8 +102,6 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
     has_roc = any(r.get("peak_pre") is not None for r in rows)
     lines += [""] if not has_roc else ["", "ROC of the anomaly test over threshold scales (detection rate / false alarms per hour):", "",
               "| scale | " + " | ".join(presets) + " |", "|---|" + "---|" * len(presets)]
-    from .runner import ROC_SCALES, roc
-
     curves = {p: roc(rows, p) for p in presets}
     for j, k in enumerate(ROC_SCALES if has_roc else ()):
         cells = []
@@ -115,8 +114,6 @@ def write_report(result, out_dir: str) -> Dict[str, str]:
     md = os.path.join(out_dir, "report.md")
     with open(md, "w") as f:
         f.write("\n".join(lines))
-
-    from .runner import roc
 
     stealth_rows = [r for r in rows if r.get("stealth") is not None]
     panels = 5 if stealth_rows else 4

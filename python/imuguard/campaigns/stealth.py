@@ -27,6 +27,10 @@ from typing import Dict, List, Sequence, Tuple
 import numpy as np
 
 from .._workers import one_thread
+from ..attacks import parse
+from ..guard import GuardConfig
+from ..sim import SimConfig, simulate
+from ..vehicles import load_preset
 from ..layout import DIAG
 
 #: Design flights per case, and bisection steps (the bracket shrinks to (hi/lo)^(2^-steps):
@@ -91,11 +95,6 @@ def design_peaks(cases, cfg, magnitudes: Sequence[float], runs: int = DESIGN_RUN
     """Per case, the largest peak after the onset, over its ``runs`` design flights, of the
     held statistic over its threshold, with the attack at ``magnitudes`` (one per case; all
     cases of one scenario and duration, flown in one batch). The guard monitors only."""
-    from ..attacks import parse
-    from ..guard import GuardConfig
-    from ..sim import SimConfig, simulate
-    from ..vehicles import load_preset
-
     vehicle = load_preset(cfg.vehicle)
     guard = GuardConfig.preset("default", vehicle, fdi=False, recover=False)
     design = [_design(c, cfg, runs) for c in cases]

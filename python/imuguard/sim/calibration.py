@@ -3,7 +3,7 @@
 Procedure (docs/fdi.md):
 
 1. Fly ``n`` simulated vehicles per case of the ``nominal`` campaign suite (hover, waypoints,
-   figure-8, 60 s each: ``imuguard/campaigns/suites/nominal.toml``) and per gust level
+   figure-8, 60 s each: ``imuguard/sim/suites/nominal.toml``) and per gust level
    (calm and 0.5 m/s Gauss-Markov gusts), with truth mass and inertia drawn uniformly within
    +-``spread`` of the nominal model (the vehicle as flown differs from its model), with the
    guard monitoring only (``fdi=False``), seeds distinct from any test or campaign seed, so
@@ -39,6 +39,7 @@ from ..layout import DIAG
 from ..thresholds import tail_threshold
 from ..vehicles import Preset, load_preset
 from .runner import SimConfig, simulate
+from .suite import load_suite
 
 
 @dataclass(frozen=True)
@@ -104,8 +105,6 @@ def calibrate_detector(
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
     if scenarios is None:
-        from ..campaigns.runner import load_suite
-
         cases = load_suite(suite).cases
         attacked = [c.name for c in cases if c.attack]
         if attacked:
