@@ -7,6 +7,9 @@ from hypothesis import strategies as st
 
 import imuguard
 from imuguard import attitude_from_thrust, euler_to_thrust
+from imuguard.layout import STATE
+
+ROLL, PITCH, YAW = np.arange(STATE.width)[STATE.attitude]
 
 LIM = np.deg2rad(80.0)
 angles = st.floats(-LIM, LIM, allow_nan=False)
@@ -100,14 +103,14 @@ def test_recovered_attitude_matches_truth_in_a_noisy_flight(quad):
     xs, _ = fly(quad, 6000)
     k = np.arange(0, 6000, 20)  # 50 Hz motion capture
     rng = np.random.default_rng(1)
-    pos = xs[k, :3] + rng.normal(0.0, 5e-4, (k.size, 3))
-    out = imuguard.recover_attitude(k * 1e-3, pos, xs[k, 8])
+    pos = xs[k, STATE.position] + rng.normal(0.0, 5e-4, (k.size, 3))
+    out = imuguard.recover_attitude(k * 1e-3, pos, xs[k, YAW])
     v = out["valid"]
     assert v.mean() > 0.95
     # Compare with the truth at the time the estimate refers to.
     kr = np.round(out["t_ref"][v] / 1e-3).astype(int)
-    err_r = out["roll"][v] - xs[kr, 6]
-    err_p = out["pitch"][v] - xs[kr, 7]
+    err_r = out["roll"][v] - xs[kr, ROLL]
+    err_p = out["pitch"][v] - xs[kr, PITCH]
     rms = np.sqrt(np.mean(err_r**2 + err_p**2) / 2)
     assert rms < np.deg2rad(2.0), np.rad2deg(rms)
 

@@ -19,9 +19,9 @@ import pytest
 from imuguard.attacks import AttackSet, make, parse
 from imuguard.attacks.spec import _window_end
 from imuguard.campaigns.stats import _median, _quantile, roc, summarize
-from imuguard.guard import guard_for
 from imuguard.cli import _guard_config, build_parser, main
-from imuguard.guard import DetectorConfig, GuardConfig, detector_for
+from imuguard.guard import DetectorConfig, GuardConfig, detector_for, guard_for
+from imuguard.layout import DIAG, FEEDBACK, REFERENCE
 from imuguard.logs.replay import _attack_verdict, _held_out, _onsets
 from imuguard.sim import SimConfig, simulate
 from imuguard.sim.runner import GEOFENCE, SETTLE, SimResult, _evaluate, _per_vehicle_attacks
@@ -196,20 +196,19 @@ def hand_result(recovery_from=(0.625, 0.375), crashed=(False, True), crash_time=
     pitch at row 7 (0.005 elsewhere)."""
     n, r = 2, len(T)
     if log is None:
-        ref = np.zeros((r, n, 10))
-        ref[..., 2] = -1.0
-        p = ref[..., 0:3].copy()
+        ref = np.zeros((r, n, REFERENCE.width))
+        ref[..., REFERENCE.p] = (0.0, 0.0, -1.0)
+        p = ref[..., REFERENCE.p].copy()
         p[:, :, 0] += 0.01 * (np.arange(r) + 1)[:, None]
         p[3, 0, 0] += 1.0  # t = 0.5, before vehicle 0's recovery (0.625)
         p[7, 1, 0] += 1.0  # t = 1.0, vehicle 1's crash
         q = np.broadcast_to(quat(0.1, -0.05, 0.7), (r, n, 4)).copy()
-        fb = np.zeros((r, n, 7))
-        fb[..., 0] = 1.0
-        fb[..., 1] = 0.1 + 0.01 - 2 * np.pi
-        fb[..., 2] = -0.05 + 0.005
-        fb[7, :, 2] = -0.05 + 0.02
-        fb[..., 3] = 0.7 + 1.0  # yaw: not part of the metric
-        fb[..., 4:7] = 5.0
+        fb = np.zeros((r, n, FEEDBACK.width))
+        fb[..., FEEDBACK.use] = 1.0
+        # roll (one turn away), pitch, yaw (not part of the metric)
+        fb[..., FEEDBACK.attitude] = (0.1 + 0.01 - 2 * np.pi, -0.05 + 0.005, 0.7 + 1.0)
+        fb[7, :, FEEDBACK.attitude.start + 1] = -0.05 + 0.02
+        fb[..., FEEDBACK.rates] = 5.0
         log = {"p": p, "ref": ref, "q": q, "feedback": fb}
     cfg = SimConfig(duration=1.25, n=n, seed=kw.pop("seed", 40), seeds=kw.pop("seeds", None),
                     vehicle=kw.pop("vehicle", "paper"), scenario="figure8",
@@ -317,9 +316,9 @@ def crash_log(n=5):
     """Truth logs for the crash rules: every vehicle at its reference (hover at 1 m) with a roll
     of 0.01 rad, except as set by the caller."""
     r = len(T)
-    ref = np.zeros((r, n, 10))
-    ref[..., 2] = -1.0
-    p = ref[..., 0:3].copy()
+    ref = np.zeros((r, n, REFERENCE.width))
+    ref[..., REFERENCE.p] = (0.0, 0.0, -1.0)
+    p = ref[..., REFERENCE.p].copy()
     q = np.broadcast_to(quat(0.01, 0.0, 0.0), (r, n, 4)).copy()
     return {"p": p, "ref": ref, "q": q}
 
@@ -670,30 +669,30 @@ def test_cli_no_recovery_and_no_fdi_change_what_the_vehicle_does(capsys):
 
 def test_onsets_group_anomaly_runs():
     t = np.arange(10) * 0.5
-    diag = np.zeros((10, 15))
-    diag[1:3, 2] = [1, 2]        # position, roll_pitch
-    diag[5, 2] = 8               # rates
-    diag[5, 1] = 1               # imu isolated by its end
-    diag[7:10, 2] = 4 | 16       # heading + cross_check, until the end
-    diag[9, 1] = 3
-    diag[2, 1] = 0
+    diag = np.zeros((10, DIAG.width))
+    diag[1:3, DIAG.anomaly] = [1, 2]        # position, roll_pitch
+    diag[5, DIAG.anomaly] = 8               # rates
+    diag[5, DIAG.isolated] = 1              # imu isolated by its end
+    diag[7:10, DIAG.anomaly] = 4 | 16       # heading + cross_check, until the end
+    diag[9, DIAG.isolated] = 3
+    diag[2, DIAG.isolated] = 0
     on = _onsets(diag, t)
     assert on == [
         {"t": 0.5, "until": 1.0, "groups": ["position", "roll_pitch"], "isolated": None},
         {"t": 2.5, "until": 2.5, "groups": ["rates"], "isolated": "imu"},
         {"t": 3.5, "until": 4.5, "groups": ["heading", "cross_check"], "isolated": "compass"},
     ]
-    d2 = np.zeros((3, 15))
-    d2[0, 2], d2[0, 1] = 1, 2
-    d2[2, 2], d2[2, 1] = 1, 7  # an unknown sensor code: none
+    d2 = np.zeros((3, DIAG.width))
+    d2[0, DIAG.anomaly], d2[0, DIAG.isolated] = 1, 2
+    d2[2, DIAG.anomaly], d2[2, DIAG.isolated] = 1, 7  # an unknown sensor code: none
     assert _onsets(d2, np.array([0.0, 1.0, 2.0])) == [
         {"t": 0.0, "until": 0.0, "groups": ["position"], "isolated": "position"},
         {"t": 2.0, "until": 2.0, "groups": ["position"], "isolated": None}]
-    d2[2, 1] = -1
+    d2[2, DIAG.isolated] = -1
     assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] is None
-    d2[2, 1] = 4  # one past the last sensor code
+    d2[2, DIAG.isolated] = 4  # one past the last sensor code
     assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] is None
-    assert _onsets(np.zeros((4, 15)), np.arange(4.0)) == []
+    assert _onsets(np.zeros((4, DIAG.width)), np.arange(4.0)) == []
 
 
 def test_held_out_and_attack_verdict():

@@ -9,6 +9,9 @@ from hypothesis import strategies as st
 import imuguard
 from conftest import fly
 from imuguard import MASK, Svsf, SvsfConfig, table1_masks
+from imuguard.layout import STATE
+
+Q = STATE.rates.start + 1  # the pitch rate q
 
 NOISE = np.array([5e-4] * 3 + [0.0] * 3 + [2e-3] * 3 + [2e-3] * 3)
 
@@ -28,14 +31,14 @@ def test_perfect_model_noiseless_converges_within_the_svsf_bound(quad, offset, g
     xs, u = fly(quad, 400)
     f = Svsf(quad, SvsfConfig(gamma=(gamma,) * 12, boundary=(0.0,) * 12))
     x0 = xs[0] + np.array(offset)
-    x0[3:6] = xs[0, 3:6]  # velocity is not measured: start it right
+    x0[STATE.velocity] = xs[0, STATE.velocity]  # velocity is not measured: start it right
     f.reset(x0)
     fresh = MASK["all"] & ~MASK["velocity"]
     out = f.run(u[1:], xs[1:], np.full(399, fresh, dtype=np.uint16))
     # a-posteriori error e_{k|k} = z_k - x_{k|k}; the stability argument gives
     # |e_{k|k}| <= gamma |e_{k-1|k-1}| (equality in exact arithmetic for the sign form).
     e = xs[1:] - out["x_post"]
-    idx = [0, 1, 2, 6, 7, 8, 9, 10, 11]
+    idx = np.r_[STATE.position, STATE.attitude, STATE.rates]  # the measured states
     e0 = np.abs(np.array(offset))[idx]
     for k in range(1, 20):
         bound = gamma**k * e0 + 1e-5 * (1 + np.abs(xs[k, idx]))
@@ -104,9 +107,9 @@ def test_residual_rises_under_a_gyro_resonance(quad):
     z = measure(xs, np.random.default_rng(5))
     t = np.arange(6000) * 1e-3
     on = t >= 3.0
-    z[on, 10] += 3.0 * np.sin(2 * np.pi * 25.0 * t[on])
+    z[on, Q] += 3.0 * np.sin(2 * np.pi * 25.0 * t[on])
     out = Svsf(quad).run(u, z, table1_masks(6000))
-    r = out["residual"][:, 10]
+    r = out["residual"][:, Q]
     assert r[on][100:].mean() > 100 * r[(t > 1.0) & ~on].mean()
     assert np.abs(out["ch"][on, 2]).max() > 10 * np.abs(out["ch"][(t > 1.0) & ~on, 2]).max()
 
@@ -115,7 +118,7 @@ def test_calibration_refines_a_wrong_model(quad):
     truth = quad.replace(thrust_coeff=quad.thrust_coeff * 1.08, jy=quad.jy * 1.1)
     xs, u = fly(truth, 8000)
     z = measure(xs, np.random.default_rng(6))
-    cal = imuguard.calibrate(quad, u, z, table1_masks(8000), SvsfConfig.paper())
+    cal = imuguard.refine_model(quad, u, z, table1_masks(8000), SvsfConfig.paper())
     assert "thrust" in cal.refined and "pitch" in cal.refined
     assert cal.params.thrust_coeff == pytest.approx(truth.thrust_coeff, rel=0.02)
     assert cal.params.jy == pytest.approx(truth.jy, rel=0.05)

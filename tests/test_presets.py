@@ -9,6 +9,9 @@ import pytest
 
 from imuguard import _core
 from imuguard.vehicles import VEHICLES, load_preset
+from imuguard.layout import TRUTH
+
+Z = TRUTH.p.start + 2  # the truth's down position (NED)
 
 NUMBER = re.compile(r"^\s*([a-z_0-9]+)\s*=\s*([-+0-9.eE]+)\s*(#.*)?$")
 
@@ -34,15 +37,15 @@ def test_preset_is_physical_and_hovers(name):
     assert model.hover_command() == pytest.approx(p.vehicle["hover_command"], rel=1e-3)
     assert model.jz <= model.jx + model.jy
     f = _core.Fleet([p.truth_spec()])
-    x = np.zeros((1, 17))
-    x[0, 2] = -1.0
-    x[0, 6] = 1.0
-    x[0, 13:] = f.hover_commands()[0]
+    x = np.zeros((1, TRUTH.width))
+    x[0, Z] = -1.0
+    x[0, TRUTH.q] = (1.0, 0.0, 0.0, 0.0)
+    x[0, TRUTH.rotors] = f.hover_commands()[0]
     u = np.full((1, 4), f.hover_commands()[0])
     sf, g, imp = np.zeros((1, 3)), np.zeros(1, bool), np.zeros(1)
     for _ in range(1000):
         f.step(x, u, np.zeros((1, 3)), 1e-3, sf, g, imp)
-    assert abs(x[0, 2] + 1.0) < 1e-9
+    assert abs(x[0, Z] + 1.0) < 1e-9
     assert p.sensors["position"]["rate_hz"] == 50.0 and p.sensors["gyro"]["rate_hz"] == 1000.0
 
 

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from imuguard import _core
 from imuguard.guard import DetectorConfig
+from imuguard.layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME
 from imuguard.logs import from_simulation, read_log
 from imuguard.logs.csvlog import write_csv
 from imuguard.logs.replay import ReplayConfig, frames_from_record, inject, replay
@@ -104,12 +104,12 @@ def test_guard_run_equals_step_by_step():
     one through the per-tick API (its attitude-fresh rule reproduced in the frames)."""
     rec = sim_record(12.0, 1, "hover")
     fr = frames_from_record(rec, 0.0, 4.0)
-    t = fr[:, 0]
+    t = fr[:, FRAME.t]
     # The per-tick API decides attitude freshness from its rate and its (f32) tick: make the
     # frames agree.
     dt = float(np.float32(1e-3))
     att = np.floor(t * 400 + 1e-9) != np.floor((t - dt) * 400 + 1e-9)
-    fr[:, 19] = (fr[:, 19].astype(int) & ~4) | (att * 4)
+    fr[:, FRAME.fresh] = (fr[:, FRAME.fresh].astype(int) & ~4) | (att * 4)
     from imuguard.vehicles import load_preset
 
     preset = load_preset("paper")
@@ -120,21 +120,22 @@ def test_guard_run_equals_step_by_step():
     mk = lambda: make_guard([preset.model_params()], g, 400.0)  # noqa: E731
     diag_run, fb_run = mk().run(fr)
     one = mk()
-    bus = np.zeros((1, _core.BUS_COLUMNS))
-    out = np.zeros((1, 7))
-    fb, dg = np.zeros((1, 7)), np.zeros((1, _core.GUARD_DIAG_COLUMNS))
+    bus = np.zeros((1, BUS.width))
+    out = np.zeros((1, CONTROL.width))
+    fb, dg = np.zeros((1, FEEDBACK.width)), np.zeros((1, DIAG.width))
     rows = []
     for k in range(fr.shape[0]):
         f = fr[k]
-        bus[0, 0:6] = f[1:7]
-        bus[0, 6] = f[10]
-        bus[0, 7] = float(int(f[19]) & 8 != 0)
-        bus[0, 8:11] = f[11:14]
-        bus[0, 11] = f[14]
-        bus[0, 12] = float(int(f[19]) & 16 != 0)
-        out[0, 0:4] = f[15:19]
-        out[0, 4:7] = f[7:10]
-        one.step(f[0], bus, out, fb, dg)
+        bus[0, BUS.gyro] = f[FRAME.gyro]
+        bus[0, BUS.accel] = f[FRAME.accel]
+        bus[0, BUS.heading] = f[FRAME.heading]
+        bus[0, BUS.heading_fresh] = float(int(f[FRAME.fresh]) & 8 != 0)
+        bus[0, BUS.position] = f[FRAME.position]
+        bus[0, BUS.position_time] = f[FRAME.position_time]
+        bus[0, BUS.position_fresh] = float(int(f[FRAME.fresh]) & 16 != 0)
+        out[0, CONTROL.u] = f[FRAME.u_prev]
+        out[0, CONTROL.fused] = f[FRAME.attitude]
+        one.step(f[FRAME.t], bus, out, fb, dg)
         rows.append(dg[0].copy())
     assert np.array_equal(np.array(rows), diag_run)
     with pytest.raises(ValueError, match="frames"):

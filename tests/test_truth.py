@@ -8,14 +8,17 @@ import pytest
 
 from imuguard import _core
 from imuguard._flight import propagate as ref_propagate
+from imuguard.layout import TRUTH
 
-TRUTH = dict(mass=0.125, jx=7.7e-5, jy=7.7e-5, jz=1.3e-4, arm_length=0.05, thrust_coeff=0.6,
+Z = TRUTH.p.start + 2  # the truth's down position (NED)
+
+VEHICLE = dict(mass=0.125, jx=7.7e-5, jy=7.7e-5, jz=1.3e-4, arm_length=0.05, thrust_coeff=0.6,
              drag_torque_coeff=0.006, motor_time_constant=0.02, linear_drag=0.0,
              rotational_drag=0.0, gravity=9.80665, layout="x")
 
 
 def fleet(n=1, **kw):
-    return _core.Fleet([SimpleNamespace(**{**TRUTH, **kw}) for _ in range(n)])
+    return _core.Fleet([SimpleNamespace(**{**VEHICLE, **kw}) for _ in range(n)])
 
 
 def quat(r, p, y):
@@ -41,11 +44,11 @@ def test_matches_the_float64_euler_reference():
 
     f = fleet()
     h = f.hover_commands()[0]
-    x = np.zeros((1, 17))
-    x[0, 2] = -1.0
-    x[0, 6:10] = quat(0.05, -0.04, 0.3)
-    x[0, 10:13] = [0.2, -0.1, 0.05]
-    x[0, 13:] = h
+    x = np.zeros((1, TRUTH.width))
+    x[0, Z] = -1.0
+    x[0, TRUTH.q] = quat(0.05, -0.04, 0.3)
+    x[0, TRUTH.omega] = [0.2, -0.1, 0.05]
+    x[0, TRUTH.rotors] = h
     sf, g, imp = buffers(1)
     dt = 1e-4
     n = 3000
@@ -61,34 +64,34 @@ def test_matches_the_float64_euler_reference():
     # (One leading hover row sets its rotor states; it lasts 1e-5 s.)
     fine = np.vstack([np.full((1, 4), h), np.repeat(u, 10, axis=0)])
     ref = ref_propagate(p, x0, fine, dt / 10)[-1]
-    e = euler(x[0, 6:10])
-    got = np.r_[x[0, :6], e, x[0, 10:13]]
+    e = euler(x[0, TRUTH.q])
+    got = np.r_[x[0, TRUTH.p.start:TRUTH.v.stop], e, x[0, TRUTH.omega]]
     np.testing.assert_allclose(got, ref, atol=1e-4)
 
 
 def test_hover_and_batch_independence():
     n = 300  # enough to use the threaded path
     f = fleet(n)
-    x = np.zeros((n, 17))
-    x[:, 2] = -1.0
-    x[:, 6] = 1.0
-    x[:, 13:] = f.hover_commands()[0]
+    x = np.zeros((n, TRUTH.width))
+    x[:, Z] = -1.0
+    x[:, TRUTH.q] = (1.0, 0.0, 0.0, 0.0)
+    x[:, TRUTH.rotors] = f.hover_commands()[0]
     u = np.full((n, 4), f.hover_commands()[0])
     u[7] += 0.05  # one vehicle climbs
     sf, g, imp = buffers(n)
     for _ in range(500):
         f.step(x, u, np.zeros((n, 3)), 1e-3, sf, g, imp)
     others = np.delete(np.arange(n), 7)
-    np.testing.assert_allclose(x[others, 2], -1.0, atol=1e-9)
-    assert x[7, 2] < -1.05
+    np.testing.assert_allclose(x[others, Z], -1.0, atol=1e-9)
+    assert x[7, Z] < -1.05
     np.testing.assert_allclose(sf[others, 2], -9.80665, atol=1e-9)
 
 
 def test_ground_and_impact():
     f = fleet()
-    x = np.zeros((1, 17))
-    x[0, 2] = -1.0
-    x[0, 6] = 1.0
+    x = np.zeros((1, TRUTH.width))
+    x[0, Z] = -1.0
+    x[0, TRUTH.q] = (1.0, 0.0, 0.0, 0.0)
     sf, g, imp = buffers(1)
     hit = None
     for k in range(1000):
@@ -96,14 +99,14 @@ def test_ground_and_impact():
         if g[0] and hit is None:
             hit = imp[0]
     assert hit == pytest.approx(np.sqrt(2 * 9.80665 * 1.0), rel=0.05)
-    assert x[0, 2] == 0.0
+    assert x[0, Z] == 0.0
 
 
 def test_bad_input():
     with pytest.raises(ValueError, match="mass"):
         fleet(mass=-1.0)
     f = fleet(2)
-    x = np.zeros((2, 17))
+    x = np.zeros((2, TRUTH.width))
     sf, g, imp = buffers(2)
     with pytest.raises(ValueError, match="u"):
         f.step(x, np.zeros((3, 4)), np.zeros((2, 3)), 1e-3, sf, g, imp)

@@ -17,10 +17,10 @@ from .estimator import (
     DEVIATION_NAMES,
     MASK,
     STATE_NAMES,
-    Calibration,
     Svsf,
+    ModelRefinement,
     SvsfConfig,
-    calibrate,
+    refine_model,
     table1_masks,
 )
 from .attitude import (
@@ -38,8 +38,8 @@ __all__ = [
     "propagate",
     "Svsf",
     "SvsfConfig",
-    "Calibration",
-    "calibrate",
+    "ModelRefinement",
+    "refine_model",
     "table1_masks",
     "MASK",
     "STATE_NAMES",

@@ -184,8 +184,8 @@ class Svsf:
 
 
 @dataclass(frozen=True)
-class Calibration:
-    """Result of :func:`calibrate`."""
+class ModelRefinement:
+    """Result of :func:`refine_model`."""
 
     params: VehicleParams
     #: which groups were refined: subset of {"thrust", "roll", "pitch", "yaw", "jz"}
@@ -199,15 +199,16 @@ class Calibration:
 _REFINED = ("thrust", "roll", "pitch", "yaw", "jz")
 
 
-def calibrate(
+def refine_model(
     params: VehicleParams,
     u,
     z,
     fresh,
     config: SvsfConfig | None = None,
     min_excitation: float = 1e-3,
-) -> Calibration:
-    """Online calibration (paper III-B) from a stretch of nominal flight.
+) -> ModelRefinement:
+    """The model refined from a stretch of nominal flight (the paper's "online calibration",
+    III-B; not the detector thresholds, which ``imuguard calibrate`` sets).
 
     Runs the filter with ``params`` over the ticks, solves the chattering regressions and
     returns refined parameters; the mass is held (the groups fix the model only up to a
@@ -223,7 +224,7 @@ def calibrate(
     mx = finite_number("min_excitation", min_excitation, positive=True)
     d, bits, rel, samples = _core.calibrate(params, config, u, z, m, mx)
     refined = tuple(name for i, name in enumerate(_REFINED) if bits & (1 << i))
-    return Calibration(VehicleParams(**d), refined, tuple(rel), tuple(samples))
+    return ModelRefinement(VehicleParams(**d), refined, tuple(rel), tuple(samples))
 
 
 def table1_masks(n_ticks: int, dt: float = 1e-3) -> np.ndarray:
@@ -247,8 +248,8 @@ def table1_masks(n_ticks: int, dt: float = 1e-3) -> np.ndarray:
 __all__ = [
     "Svsf",
     "SvsfConfig",
-    "Calibration",
-    "calibrate",
+    "ModelRefinement",
+    "refine_model",
     "table1_masks",
     "MASK",
     "STATE_NAMES",

@@ -12,7 +12,11 @@ namespace: a field one column wide is that column's index, a wider one a ``slice
   ``rates``);
 - :data:`REFERENCE`: the reference trajectory (``p``, ``v``, ``a``, ``yaw``);
 - :data:`FRAME`: one recorded guard frame (``Guard.run``);
-- :data:`DIAG`: the guard's per-tick diagnostics.
+- :data:`DIAG`: the guard's per-tick diagnostics;
+- :data:`STATE`: the estimator's 12-state vector and its measurement ``z`` (``position``,
+  ``velocity``, ``attitude`` ZYX Euler, ``rates``);
+- :data:`TRUTH`: the simulator's truth state (``p``, ``v``, ``q`` Hamilton scalar-first body
+  to world, ``omega``, ``rotors``).
 
 Units: SI, world NED, body FRD, times in s, flags 0/1.
 """
@@ -35,5 +39,7 @@ FEEDBACK = _layout(_core.LAYOUTS["feedback"])
 REFERENCE = _layout(_core.LAYOUTS["reference"])
 FRAME = _layout(_core.LAYOUTS["frame"])
 DIAG = _layout(_core.LAYOUTS["diag"])
+STATE = _layout(_core.LAYOUTS["state"])
+TRUTH = _layout(_core.LAYOUTS["truth"])
 
-__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG"]
+__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH"]

@@ -188,6 +188,54 @@ pub mod diag {
     ];
 }
 
+/// The estimator's 12-state vector (`svsf_core`, [`svsf_core::NX`] values) and its
+/// measurement `z` of the same order: `[x, y, z, vx, vy, vz, phi, theta, psi, p, q, r]`.
+pub mod state {
+    use super::Field;
+    /// Position, m NED (3).
+    pub const POSITION: usize = 0;
+    /// Velocity, m/s NED (3).
+    pub const VELOCITY: usize = 3;
+    /// ZYX Euler angles roll, pitch, yaw, rad (3).
+    pub const ATTITUDE: usize = 6;
+    /// Body rates p, q, r, rad/s FRD (3).
+    pub const RATES: usize = 9;
+    /// Columns.
+    pub const WIDTH: usize = 12;
+    /// The fields, in order.
+    pub const FIELDS: &[Field] = &[
+        ("position", POSITION, 3),
+        ("velocity", VELOCITY, 3),
+        ("attitude", ATTITUDE, 3),
+        ("rates", RATES, 3),
+    ];
+}
+
+/// The simulator's truth state of one vehicle (`quadsim`, [`quadsim::NS`] values), float64.
+pub mod truth {
+    use super::Field;
+    /// Position, m NED (3).
+    pub const P: usize = 0;
+    /// Velocity, m/s NED (3).
+    pub const V: usize = 3;
+    /// Attitude quaternion body to world, Hamilton scalar-first (4).
+    pub const Q: usize = 6;
+    /// Body rates, rad/s FRD (3).
+    pub const OMEGA: usize = 10;
+    /// Rotor states in [0, 1], PX4 motor order (4).
+    pub const ROTORS: usize = 13;
+    /// Columns.
+    pub const WIDTH: usize = 17;
+    /// The fields, in order.
+    pub const FIELDS: &[Field] = &[
+        ("p", P, 3),
+        ("v", V, 3),
+        ("q", Q, 4),
+        ("omega", OMEGA, 3),
+        ("rotors", ROTORS, 4),
+    ];
+}
+
 /// Every layout by name, as Python reads them.
 pub const LAYOUTS: &[(&str, &[Field], usize)] = &[
     ("bus", bus::FIELDS, bus::WIDTH),
@@ -196,6 +244,8 @@ pub const LAYOUTS: &[(&str, &[Field], usize)] = &[
     ("reference", reference::FIELDS, reference::WIDTH),
     ("frame", frame::FIELDS, frame::WIDTH),
     ("diag", diag::FIELDS, diag::WIDTH),
+    ("state", state::FIELDS, state::WIDTH),
+    ("truth", truth::FIELDS, truth::WIDTH),
 ];
 
 const _: () = {
@@ -208,6 +258,7 @@ const _: () = {
         i += 1;
     }
     assert!(diag::RATIO + 5 == diag::CH && imuguard_core::guard::GROUPS == 5);
+    assert!(state::WIDTH == svsf_core::NX && truth::WIDTH == quadsim::NS);
 };
 
 /// `ncols` consecutive columns from `at`, as a range.

@@ -17,7 +17,7 @@ alarms counted on the held-out part (docs/logs.md).
    guard tick per IMU sample (``dt`` their median spacing); the other streams are held
    between their samples and flagged fresh on the tick after a new one. Calibrated on the
    calibration part: the model's parameter groups (online calibration, paper III-B;
-   :func:`imuguard.calibrate`), then the detector's nominal values and thresholds (the
+   :func:`imuguard.refine_model`), then the detector's nominal values and thresholds (the
    procedure of :func:`imuguard.sim.calibrate_detector`, on the log). Then one replay over
    the whole record, in one Rust call.
 
@@ -34,7 +34,9 @@ import numpy as np
 
 from ..attacks import AttackSet, parse
 from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
-from ..layout import DIAG, FRAME
+from ..estimator import MASK, SvsfConfig, refine_model
+from ..layout import DIAG, FRAME, STATE
+from ..vehicles import load_preset
 from ..thresholds import tail_threshold
 from ..attitude import RecoveryConfig, accel_from_positions, attitude_from_thrust, euler_to_thrust
 from ..constants import GRAVITY, SENSORS
@@ -370,20 +372,18 @@ def _guard(params, dt: float, detector: DetectorConfig, fdi: bool, window: int =
 
 
 def _online_calibration(params, frames: np.ndarray, dt: float):
-    """The model's parameter groups refined on ``frames`` (imuguard.calibrate)."""
-    from ..estimator import MASK, SvsfConfig, calibrate
-
+    """The model's parameter groups refined on ``frames`` (imuguard.refine_model)."""
     n = frames.shape[0]
-    z = np.zeros((n, 12))
-    z[:, 0:3] = frames[:, FRAME.position]
-    z[:, 6:9] = frames[:, FRAME.attitude]
-    z[:, 9:12] = frames[:, FRAME.gyro]
+    z = np.zeros((n, STATE.width))
+    z[:, STATE.position] = frames[:, FRAME.position]
+    z[:, STATE.attitude] = frames[:, FRAME.attitude]
+    z[:, STATE.rates] = frames[:, FRAME.gyro]
     bits = frames[:, FRAME.fresh].astype(np.int64)
     fresh = np.full(n, MASK["rates"], dtype=np.int64)
     fresh[(bits & 16) != 0] |= MASK["position"]
     fresh[(bits & 4) != 0] |= MASK["roll_pitch"] | MASK["yaw"]
     u = frames[:, FRAME.u_prev]
-    return calibrate(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
+    return refine_model(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
 
 
 def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, fa_per_hour: float,
@@ -466,7 +466,6 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     """The guard over the whole record, calibrated on the first part of ``stretch``
     (module docstring); its recovery and cross-check fit ``window`` position samples (the
     attitude calibration's choice). Returns the report's ``guard`` block plus ``"series"``."""
-    from ..vehicles import load_preset
 
     need = {"imu": record.imu, "attitude": record.attitude, "position": record.position,
             "heading": record.heading, "motors": record.motors}

@@ -19,7 +19,7 @@ import numpy as np
 from .. import _core
 from ..attacks import AttackSet, AttackSpec, parse
 from ..guard import GuardConfig, make_guard
-from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE
+from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE, TRUTH
 from ..attitude import attitude_from_thrust
 from ..constants import GRAVITY
 from ..vehicles import Preset, load_preset
@@ -219,7 +219,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     ref = None
     # The sensor bus (N, BUS.width), written in place by the core (columns: imuguard.layout.BUS).
     bus = np.zeros((n, BUS.width))
-    truth_x = np.zeros((n, 17))
+    truth_x = np.zeros((n, TRUTH.width))
     out = np.zeros((n, CONTROL.width))  # motor commands, fused attitude
     no_feedback = np.zeros((n, FEEDBACK.width))
     ref_n = np.zeros((n, REFERENCE.width))
@@ -294,9 +294,9 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
         if (k + 1) % cfg.record_every == 0 or k == ticks - 1:
             if r < rows:
                 t_log[r] = t
-                log["p"][r] = truth_x[:, 0:3]
-                log["q"][r] = truth_x[:, 6:10]
-                log["omega"][r] = truth_x[:, 10:13]
+                log["p"][r] = truth_x[:, TRUTH.p]
+                log["q"][r] = truth_x[:, TRUTH.q]
+                log["omega"][r] = truth_x[:, TRUTH.omega]
                 log["gyro"][r] = bus[:, BUS.gyro]
                 log["accel"][r] = bus[:, BUS.accel]
                 log["fused"][r] = out[:, CONTROL.fused]
