@@ -19,7 +19,8 @@ import pytest
 from imuguard.attacks import AttackSet, make, parse
 from imuguard.attacks.spec import _window_end
 from imuguard.campaigns.runner import _median, _quantile, guard_for, roc, summarize
-from imuguard.cli import _guard_config, build_parser, main
+from imuguard.cli import build_parser, main
+from imuguard.cli.simulate import guard_config as _guard_config
 from imuguard.guard import DetectorConfig, GuardConfig, detector_for
 from imuguard.logs.replay import _attack_verdict, _held_out, _onsets
 from imuguard.sim import SimConfig, simulate

@@ -17,10 +17,10 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from ._flight import closed_loop
-from .estimator import MASK, Svsf, table1_masks
-from .recovery import recover_attitude
-from .vehicle import VehicleParams
+from .._flight import closed_loop
+from ..estimator import MASK, Svsf, table1_masks
+from ..recovery import recover_attitude
+from ..vehicle import VehicleParams
 
 DT = 1e-3
 

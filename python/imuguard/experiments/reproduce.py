@@ -23,11 +23,11 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from .guard import DIAG_COLUMNS, GuardConfig
-from .layout import FEEDBACK, REFERENCE
-from .sim import Gains, SimConfig, simulate
-from .sim.runner import SimResult, euler_of
-from .vehicles import load_preset
+from ..guard import DIAG_COLUMNS, GuardConfig
+from ..layout import FEEDBACK, REFERENCE
+from ..sim import Gains, SimConfig, simulate
+from ..sim.runner import SimResult, euler_of
+from ..vehicles import load_preset
 
 ONSET = 5.0
 #: (label, attack spec or None, duration s, the sensor that should be isolated)

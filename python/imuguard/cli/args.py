@@ -1,0 +1,50 @@
+"""What the subcommands share: the parser class (bad usage: one line, exit status 2) and the
+argument types."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from typing import Optional, Tuple
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit status 2
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return v
+
+
+def png(text: str) -> str:
+    if not text.lower().endswith(".png"):
+        raise argparse.ArgumentTypeError(f"plot file must end in .png, got {text!r}")
+    return text
+
+
+def span(text: str) -> Tuple[float, float]:
+    a, sep, b = text.partition(":")
+    try:
+        t0, t1 = float(a), float(b)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds, got {text!r}") from None
+    if not sep or not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0 >= 0):
+        raise argparse.ArgumentTypeError(f"expected T0:T1 with 0 <= T0 < T1, got {text!r}")
+    return (t0, t1)
+
+
+def refuse_overwrite(parser: argparse.ArgumentParser, path: Optional[str], force: bool, what: str = "") -> None:
+    """Bad usage when ``path`` exists and --force was not given: ``PATH exists (use --force to
+    overwrite[ what])``."""
+    if path and os.path.exists(path) and not force:
+        parser.error(f"{path} exists (use --force to overwrite{what})")

@@ -1,0 +1,57 @@
+"""``imuguard calibrate``: a vehicle's detector thresholds from nominal simulated flight."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..sim.calibration import calibrate_detector, write_preset
+from ..vehicles import load_preset
+from .args import positive
+
+
+def register(sub) -> None:
+    c = sub.add_parser(
+        "calibrate",
+        help="calibrate the detector thresholds of a vehicle on nominal simulated flight",
+        description="Fly the cases of a nominal campaign suite (default: nominal, hover, waypoints "
+        "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 % and the "
+        "guard monitoring, and set each threshold where a peaks-over-threshold fit of the "
+        "per-second maxima predicts the target false-alarm rate (docs/fdi.md). Prints the "
+        "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds.",
+    )
+    c.add_argument("vehicle", help="preset name (paper, f450) or a .toml path")
+    c.add_argument("--suite", default="nominal", help="attack-free campaign suite to fly (default nominal)")
+    c.add_argument("--vehicles", type=int, default=10, help="flights per case and gust level (default 10)")
+    c.add_argument("--duration", type=positive, default=None, help="flight length, s (default: the suite's)")
+    c.add_argument("--false-alarms-per-hour", type=positive, default=0.01,
+                   help="target false-alarm rate, per flight hour (default 0.01)")
+    c.add_argument("--write", action="store_true", help="write the table into the preset file")
+    c.add_argument("--json", action="store_true", help="print the values and evidence as JSON")
+    c.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    try:
+        preset = load_preset(args.vehicle)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.vehicles < 1:
+        parser.error("--vehicles must be at least 1")
+    if args.write and not (args.vehicle.endswith(".toml") or preset.source.startswith("imuguard/")):
+        parser.error("--write needs a preset name or a .toml path")
+    try:
+        res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
+                                 false_alarms_per_hour=args.false_alarms_per_hour, suite=args.suite)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.write:
+        path = write_preset(preset, res)
+        sys.stderr.write(f"wrote the [detector] table into {path}\n")
+    if args.json:
+        print(json.dumps({"nominal": res.nominal, "threshold": res.threshold, "chatter_band": res.chatter_band,
+                          "flight_seconds": res.flight_seconds, "evidence": res.evidence}, indent=2))
+    else:
+        print(res.to_toml(), end="")
+    return 0

@@ -1,0 +1,69 @@
+"""``imuguard campaign``: an attack suite x seeds x vehicle perturbations for every guard preset."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+from ..campaigns import CampaignConfig, load_suite, run_campaign
+from ..campaigns.report import write_report
+from ..campaigns.runner import PRESETS
+
+
+def register(sub) -> None:
+    k = sub.add_parser(
+        "campaign",
+        help="run an attack suite x seeds x vehicle perturbations for every guard preset, with metrics",
+        description="Monte Carlo over a suite (paper, literature, nominal, or a .toml path): every case "
+        "x --runs runs (truth mass and inertia within +-spread, own noise seed) for the guard presets "
+        "none, residual-only, paper and default, in batches on all local cores. Writes DIR/results.csv "
+        "(each batch as it finishes; an interrupted campaign resumes) and DIR/report.md + report.png.",
+    )
+    k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps) or .toml path")
+    k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
+    k.add_argument("--presets", default=",".join(PRESETS), help="comma-separated guard presets (default all)")
+    k.add_argument("--spread", type=float, default=0.1, help="mass/inertia spread, fraction (default 0.1)")
+    k.add_argument("--gust", type=float, default=0.0, help="gust sigma, m/s (default 0)")
+    k.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    k.add_argument("--workers", type=int, default=0, help="processes (default: all cores)")
+    k.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:8786)")
+    k.add_argument("--out", default="imuguard-campaign", metavar="DIR", help="output directory (default ./imuguard-campaign)")
+    k.add_argument("--roc", action="store_true",
+                   help="record the detector statistic's peaks for the ROC over threshold scales (slower)")
+    k.add_argument("--json", action="store_true", help="print the summary as JSON")
+    k.add_argument("--force", action="store_true",
+                   help="start over: drop the results already in DIR instead of resuming them")
+    k.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    try:
+        load_suite(args.suite)
+        cfg = CampaignConfig(suite=args.suite, runs=args.runs, presets=tuple(p for p in args.presets.split(",") if p),
+                             spread=args.spread, gust_sigma=args.gust, seed=args.seed, workers=args.workers,
+                             roc=args.roc)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if not (math.isfinite(args.gust) and args.gust >= 0):
+        parser.error("--gust must be >= 0")
+    results = os.path.join(args.out, "results.csv")
+    if args.force:
+        for f in (results, results + ".json"):
+            if os.path.exists(f):
+                os.remove(f)
+    try:
+        res = run_campaign(cfg, results=results, progress=sys.stderr.isatty(), scheduler=args.scheduler)
+    except (RuntimeError, OSError, ValueError) as exc:
+        parser.error(str(exc))
+    paths = write_report(res, args.out)
+    if args.json:
+        out = res.to_json()
+        out["presets"] = {p: {k: v for k, v in s.items() if k != "confusion"} for p, s in out["presets"].items()}
+        print(json.dumps(out, indent=2))
+    else:
+        print(open(paths["report"]).read())
+        print(f"results in {args.out}/ (results.csv, report.md, report.png)")
+    return 0

@@ -1,0 +1,103 @@
+"""``imuguard simulate``: one simulated vehicle, optionally attacked, with the guard in the loop."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..attacks import parse
+from ..guard import DETECTORS, RECOVERY_MODES, DetectorConfig, GuardConfig
+from ..sim import SCENARIOS, SimConfig, simulate
+from ..sim.plot import plot, save_log
+from ..vehicles import PRESETS, load_preset
+from .args import png, positive, refuse_overwrite
+
+
+def register(sub) -> None:
+    s = sub.add_parser(
+        "simulate",
+        help="fly a simulated quadrotor with the paper's sensors and cascade PD control, optionally attacked",
+        description="Simulate one vehicle at 1 kHz (truth RK4, MPU-6050-class IMU, onboard fusion, "
+        "compass, delayed motion capture, cascade PD) with attacks given as KIND:key=value,... "
+        "(kinds: gyro-bias, accel-bias, position-bias, heading-bias, gyro-ramp, position-drift, "
+        "gyro-resonance, imu-rocking, gyro-stuck, gyro-zero, gyro-noise, gyro-replay; common keys "
+        "start, duration, axis). The guard (SVSF residuals and chattering -> detector -> "
+        "recovery from position + compass) runs in the loop unless --no-fdi.",
+    )
+    s.add_argument("--vehicle", choices=PRESETS, default="paper", help="vehicle preset (default paper)")
+    s.add_argument("--scenario", choices=SCENARIOS, default="hover", help="reference trajectory (default hover, 1 m above the start)")
+    s.add_argument("--duration", type=positive, default=10.0, help="simulated time, s (default 10)")
+    s.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    s.add_argument("--attack", action="append", default=[], metavar="SPEC", help="attack spec, repeatable")
+    s.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    s.add_argument("--plot", type=png, metavar="FILE.png", help="write a figure")
+    s.add_argument("--log", metavar="FILE", help="write per-row arrays (.npz, or .csv for one vehicle)")
+    s.add_argument("--force", action="store_true", help="overwrite existing --plot/--log files")
+    s.add_argument("--fdi", action=argparse.BooleanOptionalAction, default=True,
+                   help="isolate compromised sensors (default on; --no-fdi: the guard only monitors)")
+    s.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True,
+                   help="on IMU isolation, feed the controller the recovered attitude (default on)")
+    s.add_argument("--detector", choices=DETECTORS, default="innovation",
+                   help="isolation rule (default innovation; paper: residual + chattering; "
+                   "residual-only: the conventional baseline)")
+    s.add_argument("--recovery-mode", choices=RECOVERY_MODES, default="observer",
+                   help="observer (default: 1 kHz model observer, delay-compensated) or paper (plain 50 Hz)")
+    s.set_defaults(func=run)
+
+
+def guard_config(args: argparse.Namespace, preset, parser: argparse.ArgumentParser) -> GuardConfig:
+    """The guard of ``simulate``'s flags: --detector, --recovery-mode, --fdi/--no-fdi and
+    --recovery/--no-recovery, with the thresholds calibrated for ``preset``."""
+    try:
+        detector = DetectorConfig.from_preset(preset, args.detector)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return GuardConfig(detector=detector, recovery_mode=args.recovery_mode, fdi=args.fdi, recover=args.recovery)
+
+
+def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    specs = []
+    for text in args.attack:
+        try:
+            specs.append(parse(text))
+        except ValueError as exc:
+            parser.error(f"--attack {text!r}: {exc}")
+    for path in (args.plot, args.log):
+        refuse_overwrite(parser, path, args.force)
+    if args.log and not args.log.endswith((".npz", ".csv")):
+        parser.error(f"--log must end in .npz or .csv, got {args.log!r}")
+    preset = load_preset(args.vehicle)
+    guard = guard_config(args, preset, parser)
+    result = simulate(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
+                                seed=args.seed, attacks=specs, guard=guard))
+    if args.plot:
+        plot(result, args.plot)
+    if args.log:
+        save_log(result, args.log)
+    s = result.summary()
+    if args.json:
+        print(json.dumps(s, indent=2))
+    else:
+        _print_summary(s, result.attacks[0])
+    return 0
+
+
+def _print_summary(s: dict, attacks) -> None:
+    state = f"CRASHED at {s['crash_time']:.2f} s ({s['crash_reason']})" if s["crashed"] else "flew"
+    print(f"{s['vehicle']} / {s['scenario']} / {s['duration']:g} s: {state}; position error RMS "
+          f"{100 * s['position_error_rms']:.1f} cm, max {100 * s['position_error_max']:.1f} cm; "
+          f"attitude error RMS {s['attitude_error_rms_deg']:.2f} deg")
+    for a in attacks:
+        print(f"  attack: {a}")
+    if s["isolated"]:
+        print(f"  guard: isolated {s['isolated']} at {s['isolation_time']:.3f} s"
+              + (" (FALSE ALARM)" if s["false_alarm"] else ""))
+    elif s["first_detection_time"] is not None:
+        print(f"  guard: anomaly at {s['first_detection_time']:.3f} s, nothing isolated")
+    else:
+        print("  guard: no anomaly")
+    rec = s["recovery"]
+    if rec["active_from"] is not None:
+        print(f"  recovery from {rec['active_from']:.3f} s: position error RMS "
+              f"{100 * rec['position_error_rms']:.1f} cm, max {100 * rec['position_error_max']:.1f} cm; "
+              f"attitude estimate error max {rec['attitude_error_max_deg']:.2f} deg")
