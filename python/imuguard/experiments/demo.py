@@ -48,6 +48,10 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return np.angle(np.exp(1j * a))
 
 
+def _after(t: Optional[float], onset: float) -> Optional[float]:
+    return None if t is None else t - onset
+
+
 def _svsf_on_streams(preset, guard: GuardConfig, log: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
     """The SVSF with the guard's settings over the recorded streams of vehicle 0 (one row per
     tick): gyro every tick, fused roll/pitch at the attitude rate, heading and position when
@@ -101,7 +105,6 @@ def run(cfg: DemoConfig = DemoConfig()) -> Dict[str, object]:
     est_err[:, 6:9] = _wrap(est_err[:, 6:9])
     s = res.summary()
     onset = cfg.attack_start
-    after = lambda x: None if x is None else x - onset  # noqa: E731
     summary = {
         "duration": cfg.duration,
         "vehicle": s["vehicle"],
@@ -131,9 +134,9 @@ def run(cfg: DemoConfig = DemoConfig()) -> Dict[str, object]:
         },
         "guard": {
             "preset": cfg.guard,
-            "first_detection_after_onset_s": after(s["first_detection_time"]),
+            "first_detection_after_onset_s": _after(s["first_detection_time"], onset),
             "isolated": s["isolated"],
-            "isolation_after_onset_s": after(s["isolation_time"]),
+            "isolation_after_onset_s": _after(s["isolation_time"], onset),
             "false_alarm": s["false_alarm"],
             "crashed": s["crashed"],
             "crash_time": s["crash_time"],
