@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 
 import imuguard
-from imuguard._flight import closed_loop
+from reference_flight import closed_loop
 
 
 if os.environ.get("IMUGUARD_MUTATION"):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import imuguard
-from imuguard import _flight as reference
+import reference_flight as reference
 from conftest import fly
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from imuguard import _core
-from imuguard._flight import propagate as ref_propagate
+from reference_flight import propagate as ref_propagate
 from imuguard.layout import TRUTH
 
 Z = TRUTH.p.start + 2  # the truth's down position (NED)

@@ -2,19 +2,21 @@
 
     python3 tests/golden/make_golden.py
 
-Values come from the float64 numpy reference (imuguard._flight, written independently of the
+Values come from the float64 numpy reference (tests/reference_flight.py, written independently of the
 Rust core) and from closed-form geometry, never from the core itself. Seeded: rerunning gives
 the same files.
 """
 
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from imuguard import VehicleParams
-from imuguard._flight import derivative
 
 HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE.parent))
+from reference_flight import derivative  # noqa: E402  (tests/reference_flight.py)
 rng = np.random.default_rng(20261213)
 
 

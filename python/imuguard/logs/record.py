@@ -25,6 +25,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..vehicles import load_preset
+
 #: Stream name -> its value columns and their shapes per sample.
 STREAMS: Dict[str, Tuple[Tuple[str, int], ...]] = {
     "imu": (("gyro", 3), ("accel", 3)),
@@ -163,8 +165,6 @@ def from_simulation(result, i: int = 0) -> FlightRecord:
     # the measurement's, as a flight log's estimate time would be.
     vehicle = result.config.vehicle
     if isinstance(vehicle, str):
-        from ..vehicles import load_preset
-
         vehicle = load_preset(vehicle)
     delay = float(vehicle.sensors["position"]["delay_s"])
     fused = log["fused"][:, i]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..guard import DIAG_COLUMNS, GROUPS
 from .runner import SimResult, euler_of
 
 
@@ -46,8 +47,6 @@ def plot(result: SimResult, path: str, i: int = 0) -> None:
     ax[3].set_ylim(-0.05, 1.05)
     ax[3].legend(loc="upper left", fontsize=7, ncol=4)
     if guard:
-        from ..guard import DIAG_COLUMNS, GROUPS
-
         thr = result.config.guard.detector.threshold
         d = lg["guard"][:, i]
         for k, g in enumerate(GROUPS):

@@ -1,9 +1,8 @@
 """A float64 numpy implementation of the 12-state model (docs/model.md) and a minimal
 closed-loop flight generator.
 
-It is written independently of the Rust core and serves two purposes: the golden reference
-the tests compare the f32 core against, and the truth flights of ``imuguard demo`` and the
-tests. It is *not* the simulator (rigid body with quaternions, sensors, attacks: that is
+It is written independently of the Rust core and serves the tests: the golden reference the
+f32 core is compared against, and truth flights with a known state. It is *not* the simulator (rigid body with quaternions, sensors, attacks: that is
 ``imuguard.sim``'s job): the controller here sees the true state. NED/FRD, ZYX Euler, PX4
 motor order."""
 
