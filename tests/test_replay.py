@@ -12,7 +12,8 @@ from imuguard.guard import DetectorConfig
 from imuguard.layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME
 from imuguard.logs import from_simulation, read_log
 from imuguard.logs.csvlog import write_csv
-from imuguard.logs.replay import ReplayConfig, frames_from_record, inject, replay
+from imuguard.logs.frames import frames_from_record, inject
+from imuguard.logs.replay import ReplayConfig, replay
 from imuguard.sim import SimConfig, simulate
 
 from conftest import data_file  # the shared real logs

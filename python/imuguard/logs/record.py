@@ -187,4 +187,10 @@ def stream(t, source: str = "", **values) -> Stream:
                   {k: np.asarray(v, dtype=np.float64) for k, v in values.items()}, source)
 
 
+def check_record(record) -> None:
+    """``TypeError`` unless ``record`` is a :class:`FlightRecord`."""
+    if not isinstance(record, FlightRecord):
+        raise TypeError(f"record must be a FlightRecord (imuguard.logs.read_log), got {type(record).__name__}")
+
+
 __all__ = ["FlightRecord", "Stream", "STREAMS", "stream", "from_simulation"]

@@ -6,7 +6,7 @@ nominal stretch (airborne, before any attack) split into a *calibration* part an
 *held-out* part -> calibrations on the first -> results over the whole record, with false
 alarms counted on the held-out part (docs/logs.md).
 
-1. **Attitude recovery** (needs position and heading; the comparison needs the log's roll
+1. **Attitude recovery** (:mod:`.attitude_replay`; needs position and heading; the comparison needs the log's roll
    and pitch). Roll and pitch from the thrust direction ``a - g + k v_h`` (``a`` from the
    core's fixed-lag quadratic fit of the positions, ``k`` the rotor-drag coefficient per
    unit mass on the horizontal velocity) and the heading (:func:`imuguard.attitude_from_thrust`).
@@ -28,19 +28,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..attacks import AttackSet, parse
-from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
+from ..attacks import parse
+from ..constants import SENSORS
 from ..estimator import MASK, SvsfConfig, refine_model
+from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
 from ..layout import DIAG, FRAME, STATE
-from ..vehicles import load_preset
 from ..thresholds import tail_threshold
-from ..attitude import RecoveryConfig, accel_from_positions, attitude_from_thrust, euler_to_thrust
-from ..constants import GRAVITY, SENSORS
-from .record import FlightRecord, Stream
+from ..vehicles import load_preset
+from .attitude_replay import attitude_recovery
+from .frames import frames_from_record, inject
+from .record import FlightRecord, check_record
 
 SENSOR_NAMES = (None,) + SENSORS
 
@@ -89,57 +90,9 @@ class ReplayConfig:
         if not self.windows or any(not (3 <= w <= 16) for w in self.windows):
             raise ValueError(f"windows must be fit windows of 3 to 16 samples, got {self.windows!r}")
 
-
-# ---------------------------------------------------------------------------------------
-# attacks on recorded streams
-
-
-def inject(record: FlightRecord, attacks: Sequence[str], seed: int = 0) -> FlightRecord:
-    """The record with ``attacks`` (spec strings, :mod:`imuguard.attacks`; times in s from
-    the record's start) applied to its gyro, accelerometer, position and heading samples, in
-    time order, by the same code as the simulator's. Raises ``ValueError`` for a bad spec or
-    an attack on a channel the record does not have."""
-    _check_record(record)
-    if isinstance(attacks, (str, bytes)):
-        raise TypeError("attacks must be a list of attack specs, not one string")
-    specs = [parse(a) if isinstance(a, str) else a for a in attacks]
-    for s in specs:
-        if not hasattr(s, "channels"):
-            raise TypeError(f"attacks must be spec strings or AttackSpec, got {type(s).__name__}")
-    if not specs:
-        return record
-    aset = AttackSet.single(specs, seed)
-    need = {ch for s in specs for ch in s.channels}
-    have = {"gyro": record.imu, "accel": record.imu, "position": record.position, "heading": record.heading}
-    for s in specs:
-        # An attack needs its first channel (gyro-resonance with accel=0 needs no accelerometer).
-        if have[s.channels[0]] is None:
-            raise ValueError(f"attack {s}: the log has no {s.channels[0]} stream")
-    changes: Dict[str, Stream] = {}
-    if record.imu is not None and need & {"gyro", "accel"}:
-        g = record.imu["gyro"].copy()
-        a = record.imu["accel"].copy()
-        for i, t in enumerate(record.imu.t):
-            g[i] = aset.apply("gyro", t, g[i : i + 1])[0]
-            a[i] = aset.apply("accel", t, a[i : i + 1])[0]
-        changes["imu"] = Stream(record.imu.t, {"gyro": g, "accel": a}, record.imu.source + " (attacked)")
-    if record.position is not None and "position" in need:
-        p = record.position["p"].copy()
-        for i, t in enumerate(record.position.t):
-            p[i] = aset.apply("position", t, p[i : i + 1])[0]
-        changes["position"] = Stream(record.position.t, {"p": p}, record.position.source + " (attacked)")
-    if record.heading is not None and "heading" in need:
-        y = record.heading["yaw"][:, 0].copy()
-        for i, t in enumerate(record.heading.t):
-            y[i] = aset.apply("heading", t, y[i : i + 1])[0]
-        y = (y + np.pi) % (2 * np.pi) - np.pi
-        changes["heading"] = Stream(record.heading.t, {"yaw": y[:, None]}, record.heading.source + " (attacked)")
-    return replace(record, notes=record.notes + (f"attacks injected: {', '.join(str(s) for s in specs)}",),
-                   **changes)
-
-
-# ---------------------------------------------------------------------------------------
-# the nominal stretch
+    def calibration_end(self, t0: float, t1: float) -> float:
+        """Where the calibration part of the nominal stretch ``[t0, t1]`` ends (s)."""
+        return t0 + self.calibration_fraction * (t1 - t0)
 
 
 def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, float, str]:
@@ -199,171 +152,6 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
     if not spans:
         return 0.0, record.duration, "the whole record"
     return float(max(t[0] for t in spans)), float(min(t[-1] for t in spans)), how
-
-
-def _split(t0: float, t1: float, cfg: ReplayConfig) -> float:
-    return t0 + cfg.calibration_fraction * (t1 - t0)
-
-
-# ---------------------------------------------------------------------------------------
-# attitude recovery
-
-
-def _angdiff(a, b):
-    return (np.asarray(a) - np.asarray(b) + np.pi) % (2 * np.pi) - np.pi
-
-
-def _rms_deg(e: np.ndarray) -> Optional[float]:
-    return float(np.degrees(np.sqrt(np.mean(e**2)))) if e.size else None
-
-
-def attitude_recovery(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float]) -> dict:
-    """Roll and pitch from position + heading against the log's own attitude (module
-    docstring); calibrated on the first part of ``stretch``. Returns the report's
-    ``attitude_recovery`` block plus the time series under ``"series"``."""
-
-    P, H, A = record.position, record.heading, record.attitude
-    if P is None or H is None or len(P) < 3 or len(H) < 2:
-        missing = [n for n, s in (("position", P), ("heading", H)) if s is None or len(s) < 3]
-        return {"skipped": f"needs position and heading samples; the log has no {' or '.join(missing)}"}
-    if float(np.ptp(P["p"][:, 0])) < 1e-6 and float(np.ptp(P["p"][:, 1])) < 1e-6:
-        return {"skipped": "the log's horizontal position never changes (not aided in this log): "
-                           "there is no acceleration to rebuild the attitude from"}
-    t0, t1 = stretch
-    split = _split(t0, t1, cfg)
-    yaw_unwrapped = np.unwrap(H["yaw"][:, 0])
-    has_ref = A is not None and len(A) >= 2
-    wind_ok = (split - t0) >= cfg.wind_min_s
-
-    def fit(w):
-        f = accel_from_positions(P.t, P["p"], RecoveryConfig(window=w, max_span_s=cfg.max_span_s))
-        tr = np.where(f["valid"], f["t_ref"], P.t)
-        yaw = np.interp(tr, H.t, yaw_unwrapped)
-        return f, tr, yaw
-
-    def recover(f, yaw, k, c):
-        vh = f["vel"].copy()
-        vh[:, 2] = 0.0
-        thrust = f["accel"] - np.array([0.0, 0.0, GRAVITY]) + k * vh - np.array([c[0], c[1], 0.0])
-        r, p, ok = attitude_from_thrust(np.where(np.isfinite(thrust), thrust, 0.0), yaw)
-        return np.stack([r, p], 1), ok & f["valid"]
-
-    def reference(tr, yaw):
-        return np.stack([np.interp(tr, A.t, A["euler"][:, j]) for j in (0, 1)], 1)
-
-    def solve(f, tr, yaw, ref, sel):
-        """Least squares for the drag k and the wind term c (horizontal specific force) from
-        the log's thrust direction: a_h + k v_h - c = T b_h, T from the vertical balance."""
-        b = euler_to_thrust(ref[:, 0], ref[:, 1], yaw)
-        a, v = f["accel"], f["vel"]
-        thrust = (GRAVITY - a[:, 2]) / np.maximum(-b[:, 2], 0.3)
-        y = (thrust[:, None] * b[:, :2] - a[:, :2])[sel].reshape(-1)
-        cols = [np.stack([v[sel, 0], v[sel, 1]], 1).reshape(-1)]
-        if wind_ok:
-            m = int(sel.sum())
-            cols += [np.tile([-1.0, 0.0], m), np.tile([0.0, -1.0], m)]
-        X = np.stack(cols, 1)
-        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-        lo, hi = cfg.drag_range
-        k = float(np.clip(coef[0], lo, hi))
-        c = (float(coef[1]), float(coef[2])) if wind_ok else (0.0, 0.0)
-        return k, c
-
-    if not has_ref:
-        w, k, c = 7, 0.0, (0.0, 0.0)
-        note = "no reference attitude in the log: window 7, no drag or wind term, errors not computed"
-    else:
-        best = None
-        for w in cfg.windows:
-            f, tr, yaw = fit(w)
-            ref = reference(tr, yaw)
-            cal = f["valid"] & (tr >= t0) & (tr < split)
-            if cal.sum() < 10:
-                continue
-            k, c = solve(f, tr, yaw, ref, cal)
-            x, ok = recover(f, yaw, k, c)
-            s = ok & cal
-            if s.sum() < 10:
-                continue
-            m = float(np.mean(_angdiff(x[s], ref[s]) ** 2))
-            if best is None or m < best[0]:
-                best = (m, w, k, c)
-        if best is None:
-            return {"skipped": "too few valid samples in the calibration part of the nominal stretch"}
-        _, w, k, c = best
-        note = (f"window, drag{' and wind' if wind_ok else ''} fitted on {t0:.1f}-{split:.1f} s to the log's "
-                f"attitude{'' if wind_ok else f' (no wind term: the calibration part is under {cfg.wind_min_s:g} s)'}; "
-                f"errors over {t0:.1f}-{t1:.1f} s, held out {split:.1f}-{t1:.1f} s")
-    f, tr, yaw = fit(w)
-    x, ok = recover(f, yaw, k, c)
-    span = (tr >= t0) & (tr <= t1)
-    inside = ok & span
-    out = {
-        "valid_fraction": float(ok[span].mean()) if span.any() else 0.0,
-        "calibration": {"from": t0, "to": split, "window": int(w), "drag_per_s": round(k, 4),
-                        "wind_specific_force": [round(c[0], 4), round(c[1], 4)] if wind_ok else None},
-        "stretch": [t0, t1],
-        "note": note,
-        "roll_rms_deg": None,
-        "pitch_rms_deg": None,
-        "held_out": None,
-    }
-    series = {"t": tr[ok], "roll": x[ok, 0], "pitch": x[ok, 1]}
-    if has_ref:
-        ref = reference(tr, yaw)
-        e = _angdiff(x, ref)
-        out["roll_rms_deg"] = _rms_deg(e[inside, 0])
-        out["pitch_rms_deg"] = _rms_deg(e[inside, 1])
-        held = ok & (tr >= split) & (tr <= t1)
-        if held.sum() >= 10:
-            out["held_out"] = {"from": split, "to": t1, "roll_rms_deg": _rms_deg(e[held, 0]),
-                               "pitch_rms_deg": _rms_deg(e[held, 1]), "samples": int(held.sum())}
-        series.update(ref_roll=ref[ok, 0], ref_pitch=ref[ok, 1])
-    out["series"] = series
-    return out
-
-
-# ---------------------------------------------------------------------------------------
-# the guard over the log
-
-
-def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np.ndarray:
-    """Guard frames (T, the columns of :data:`imuguard.layout.FRAME`) on the IMU's sample times in [t_start,
-    t_end]: each stream's latest sample held, fresh on the first tick at or after a new one;
-    the motor command of the previous tick. Needs imu, attitude, position, heading, motors."""
-    imu = record.imu.between(t_start, t_end + 1e-9)
-    t = imu.t
-    n = t.size
-    fr = np.zeros((n, FRAME.width))
-    fr[:, FRAME.t] = t
-    fr[:, FRAME.gyro] = imu["gyro"]
-    fr[:, FRAME.accel] = imu["accel"]
-    bits = np.full(n, 1 | 2, dtype=np.int64)
-
-    def held(s: Stream, key: str):
-        idx = np.searchsorted(s.t, t, side="right") - 1
-        ok = idx >= 0
-        idx = np.maximum(idx, 0)
-        vals = s[key][idx]
-        new = ok & np.concatenate(([True], idx[1:] != idx[:-1]))
-        new[~ok] = False
-        return vals, s.t[idx], new, ok
-
-    att, _, new, ok = held(record.attitude, "euler")
-    fr[:, FRAME.attitude] = att
-    bits[new] |= 4
-    hd, _, new, _ = held(record.heading, "yaw")
-    fr[:, FRAME.heading] = hd[:, 0]
-    bits[new] |= 8
-    pos, pt, new, _ = held(record.position, "p")
-    fr[:, FRAME.position] = pos
-    fr[:, FRAME.position_time] = pt
-    bits[new] |= 16
-    u, _, _, _ = held(record.motors, "u")
-    fr[1:, FRAME.u_prev] = u[:-1]
-    fr[0, FRAME.u_prev] = u[0]
-    fr[:, FRAME.fresh] = bits
-    return fr
 
 
 def _guard(params, dt: float, detector: DetectorConfig, fdi: bool, window: int = 7, max_span_s: float = 0.5):
@@ -484,7 +272,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         return {"skipped": "fewer than 100 IMU samples with every stream present"}
     t = frames[:, FRAME.t]
     t0, t1 = stretch
-    split = _split(t0, t1, cfg)
+    split = cfg.calibration_end(t0, t1)
     cal = (t >= t0) & (t < split)
     have = float(cal.sum()) * dt - cfg.warmup_s
     if have < cfg.min_calibration_s:
@@ -544,24 +332,19 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
 # the whole replay
 
 
-def _check_record(record) -> None:
-    if not isinstance(record, FlightRecord):
-        raise TypeError(f"record must be a FlightRecord (imuguard.logs.read_log), got {type(record).__name__}")
-
-
 def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Sequence[str] = ()) -> dict:
     """Replay ``record`` (module docstring): returns the JSON report (without time series)
     and, under ``"_series"``, the arrays for the plot."""
-    _check_record(record)
+    check_record(record)
     if not isinstance(cfg, ReplayConfig):
         raise TypeError(f"cfg must be a ReplayConfig, got {type(cfg).__name__}")
     if isinstance(attacks, (str, bytes)):
         raise TypeError("attacks must be a list of attack specs, not one string")
     stretch_t0, stretch_t1, how = nominal_stretch(record, cfg)
     starts = [parse(a).start for a in attacks]
-    if starts and min(starts) < _split(stretch_t0, stretch_t1, cfg):
+    if starts and min(starts) < cfg.calibration_end(stretch_t0, stretch_t1):
         raise ValueError(f"the attack starts at {min(starts):g} s, inside the calibration part of the nominal "
-                         f"stretch ({stretch_t0:.1f}-{_split(stretch_t0, stretch_t1, cfg):.1f} s): start it later")
+                         f"stretch ({stretch_t0:.1f}-{cfg.calibration_end(stretch_t0, stretch_t1):.1f} s): start it later")
     clean_end = stretch_t1
     if starts:
         stretch_t1 = min(stretch_t1, min(starts))  # nothing after the onset is nominal
@@ -579,7 +362,7 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
         "duration": round(record.duration, 3),
         "streams": record.summary()["streams"],
         "nominal_stretch": {"from": stretch_t0, "to": stretch_t1, "chosen": how,
-                            "calibration_until": _split(stretch_t0, stretch_t1, cfg)},
+                            "calibration_until": cfg.calibration_end(stretch_t0, stretch_t1)},
         "detections": grd.get("detections", []),
         "isolated": grd.get("isolated"),
         "attitude_recovery": att if "skipped" not in att else None,
@@ -595,5 +378,4 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
     return report
 
 
-__all__ = ["ReplayConfig", "replay", "inject", "nominal_stretch", "attitude_recovery", "guard_replay",
-           "frames_from_record"]
+__all__ = ["ReplayConfig", "replay", "nominal_stretch", "guard_replay"]
