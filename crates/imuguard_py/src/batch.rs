@@ -1,0 +1,60 @@
+//! Threads of the batch calls: one vehicle (its core object and its output rows) per closure
+//! call, in contiguous chunks.
+
+/// Rows per thread below which one thread is used.
+const CHUNK: usize = 128;
+
+/// Threads a batch call may use: `IMUGUARD_THREADS` if set (1 turns the batch threading off,
+/// e.g. in a pool of worker processes that already fills the cores), else the available
+/// parallelism. Read once.
+fn thread_count() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| {
+        std::env::var("IMUGUARD_THREADS")
+            .ok()
+            .and_then(|v| v.trim().parse::<usize>().ok())
+            .filter(|&t| t >= 1)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+    })
+}
+
+/// Run `f(i, &mut items[i], &mut rows[i])` for every item (a vehicle's core object) and its
+/// rows (its slices of the output arrays), in contiguous chunks on the available cores when
+/// the batch is large (each chunk owns its items and rows: no shared mutable state).
+pub fn par_zip<T: Send, R: Send, F>(
+    items: impl IntoIterator<Item = T>,
+    rows: impl IntoIterator<Item = R>,
+    f: F,
+) where
+    F: Fn(usize, &mut T, &mut R) + Sync,
+{
+    let mut both: Vec<(T, R)> = items.into_iter().zip(rows).collect();
+    par_rows(&mut both, |i, (item, row)| f(i, item, row));
+}
+
+/// Run `f(i, &mut rows[i])` for every row, in contiguous chunks on the available cores when
+/// the batch is large (each chunk owns its rows: no shared mutable state).
+fn par_rows<B: Send, F>(rows: &mut [B], f: F)
+where
+    F: Fn(usize, &mut B) + Sync,
+{
+    let n = rows.len();
+    let threads = thread_count();
+    if n < 2 * CHUNK || threads < 2 {
+        for (i, r) in rows.iter_mut().enumerate() {
+            f(i, r);
+        }
+        return;
+    }
+    let per = n.div_ceil(threads);
+    std::thread::scope(|s| {
+        for (c, chunk) in rows.chunks_mut(per).enumerate() {
+            let f = &f;
+            s.spawn(move || {
+                for (k, r) in chunk.iter_mut().enumerate() {
+                    f(c * per + k, r);
+                }
+            });
+        }
+    });
+}
