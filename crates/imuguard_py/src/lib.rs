@@ -4,11 +4,11 @@
 //! ZYX Euler angles, state `[x, y, z, vx, vy, vz, phi, theta, psi, p, q, r]`. Arrays come in as
 //! float64 (validated and made contiguous by the Python wrappers in `imuguard`), are converted
 //! once to f32 for the core, and go back out as float64. Every batch call releases the GIL
-//! while the core runs. Errors become `ValueError` in one place, [`errors`].
+//! while the core runs. Errors become `ValueError` in one place, `errors`.
 //!
-//! One module per class ([`svsf`], [`fleet`], [`sim`], [`recovery`], [`guard`]) or group of
-//! functions ([`model`], [`attitude`]); the rows they exchange are named in [`layout`], the
-//! arrays and config objects are read in [`convert`], the batch threads are in [`batch`].
+//! One module per class (`svsf`, `fleet`, `sim`, `recovery`, `guard`) or group of
+//! functions (`model`, `attitude`); the rows they exchange are named in `layout`, the
+//! arrays and config objects are read in `convert`, the batch threads are in `batch`.
 //! This file only registers them.
 
 mod attitude;
