@@ -177,7 +177,8 @@ impl PySvsfConfig {
     }
 }
 
-/// Sensor suite of one simulated vehicle, read by attribute (`imuguard.sim.SensorSuite`).
+/// Sensor suite of one simulated vehicle, read by attribute (the namespace
+/// `imuguard.sim.runner` builds from a preset's sensors).
 #[derive(FromPyObject)]
 pub struct PySensorSpec {
     gyro_noise_density: f64,
