@@ -6,7 +6,7 @@
 
 use std::hint::black_box;
 
-use attitude_recover::{attitude_from_thrust, DefaultRecovery};
+use attitude_recover::{attitude_from_thrust, DefaultAttitudeRecovery};
 use criterion::{criterion_group, Criterion};
 use svsf_core::chattering::Chattering;
 use svsf_core::{mask, DefaultSvsf, Measurement, SvsfConfig, VehicleParams};
@@ -85,7 +85,7 @@ fn bench_recovery(c: &mut Criterion) {
             ))
         })
     });
-    let mut rec = DefaultRecovery::new(Default::default()).unwrap();
+    let mut rec = DefaultAttitudeRecovery::new(Default::default()).unwrap();
     let mut t = 0u32;
     c.bench_function("attitude_recovery_sample", |b| {
         b.iter(|| {

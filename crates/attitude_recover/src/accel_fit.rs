@@ -1,7 +1,8 @@
 //! World-frame acceleration from timestamped position samples.
 
 use crate::RecoverError;
-use fmath::{is_finite3, sqrt};
+use fmath::time::since_us;
+use fmath::{all_finite, sqrt, Ring};
 
 /// Largest accepted [`AccelFitConfig::max_span_s`] (s). Below 2^31 us (about 2147 s), so that
 /// a `u32` microsecond difference can always be classified as forward or backward.
@@ -109,12 +110,8 @@ pub struct AccelEstimate {
 /// and restarts the window ([`PushStatus::Restarted`]).
 #[derive(Clone, Debug)]
 pub struct AccelFit<const CAP: usize> {
-    t_us: [u32; CAP],
-    p: [[f32; 3]; CAP],
-    /// Next write position, in `0..CAP`.
-    next: usize,
-    /// Number of stored samples, `0..=CAP`.
-    len: usize,
+    /// The samples `(t_us, p_ned)`.
+    samples: Ring<(u32, [f32; 3]), CAP>,
     cfg: AccelFitConfig,
     max_span_us: u32,
 }
@@ -139,10 +136,7 @@ impl<const CAP: usize> AccelFit<CAP> {
             return Err(RecoverError::InvalidConfig("max_span_s"));
         }
         Ok(Self {
-            t_us: [0; CAP],
-            p: [[0.0; 3]; CAP],
-            next: 0,
-            len: 0,
+            samples: Ring::new((0, [0.0; 3])),
             cfg,
             max_span_us,
         })
@@ -157,43 +151,24 @@ impl<const CAP: usize> AccelFit<CAP> {
     /// Number of stored samples (at most `CAP`).
     #[inline]
     pub fn len(&self) -> usize {
-        self.len
+        self.samples.len()
     }
 
     /// `true` if no sample is stored.
     #[inline]
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.samples.is_empty()
     }
 
     /// Drop all samples.
     #[inline]
     pub fn reset(&mut self) {
-        self.next = 0;
-        self.len = 0;
-    }
-
-    /// Ring index of the sample `back` steps before the newest (`back < len`).
-    #[inline]
-    fn index_back(&self, back: usize) -> usize {
-        if back < self.next {
-            self.next - 1 - back
-        } else {
-            // back < len <= CAP, so CAP - 1 - back does not underflow.
-            self.next + (CAP - 1 - back)
-        }
+        self.samples.clear();
     }
 
     #[inline]
     fn sample_back(&self, back: usize) -> Option<(u32, [f32; 3])> {
-        if back >= self.len {
-            return None;
-        }
-        let i = self.index_back(back);
-        match (self.t_us.get(i), self.p.get(i)) {
-            (Some(&t), Some(&p)) => Some((t, p)),
-            _ => None,
-        }
+        self.samples.back(back).copied()
     }
 
     /// Timestamp (us) of the newest stored sample, if any.
@@ -209,13 +184,13 @@ impl<const CAP: usize> AccelFit<CAP> {
     /// unchanged; a gap longer than `max_span_s` since the previous sample restarts the
     /// window with this sample.
     pub fn push(&mut self, t_us: u32, p_ned: [f32; 3]) -> PushStatus {
-        if !is_finite3(&p_ned) {
+        if !all_finite(&p_ned) {
             return PushStatus::RejectedNonFinite;
         }
         let mut status = PushStatus::Accepted;
         if let Some(last) = self.newest_t_us() {
-            let dt = t_us.wrapping_sub(last);
-            let back = last.wrapping_sub(t_us);
+            let dt = since_us(t_us, last);
+            let back = since_us(last, t_us);
             // A repeated or slightly earlier timestamp (jitter, a duplicated sample) is
             // rejected; a jump back by more than the window span is a clock reset and
             // restarts the window, so that a reset sensor clock does not lock out all
@@ -228,22 +203,7 @@ impl<const CAP: usize> AccelFit<CAP> {
                 status = PushStatus::Restarted;
             }
         }
-        match (self.t_us.get_mut(self.next), self.p.get_mut(self.next)) {
-            (Some(ts), Some(ps)) => {
-                *ts = t_us;
-                *ps = p_ned;
-            }
-            // Unreachable: `next < CAP` and CAP >= 3 (enforced by `new`).
-            _ => return PushStatus::RejectedTimestamp,
-        }
-        self.next = if self.next + 1 >= CAP {
-            0
-        } else {
-            self.next + 1
-        };
-        if self.len < CAP {
-            self.len += 1;
-        }
+        self.samples.push((t_us, p_ned));
         status
     }
 
@@ -254,12 +214,12 @@ impl<const CAP: usize> AccelFit<CAP> {
 
     fn fit_inner(&self) -> Option<AccelEstimate> {
         let n = self.cfg.window;
-        if self.len < n {
+        if self.samples.len() < n {
             return None;
         }
         let (t0, p0) = self.sample_back(0)?;
         let (t_old, _) = self.sample_back(n - 1)?;
-        let span_us = t0.wrapping_sub(t_old);
+        let span_us = since_us(t0, t_old);
         if span_us == 0 || span_us > self.max_span_us {
             return None;
         }
@@ -267,7 +227,7 @@ impl<const CAP: usize> AccelFit<CAP> {
         let mut sum_lag: u64 = 0;
         for back in 0..n {
             let (t, _) = self.sample_back(back)?;
-            sum_lag += u64::from(t0.wrapping_sub(t));
+            sum_lag += u64::from(since_us(t0, t));
         }
         // Rounded mean; 32-bit hardware division in the usual case (sum < 2^32 us).
         let mean_lag_us = match (u32::try_from(sum_lag), u32::try_from(n)) {
@@ -288,7 +248,7 @@ impl<const CAP: usize> AccelFit<CAP> {
         let mut b = [[0.0f32; 3]; 3]; // b[axis] = [sum y, sum s y, sum s^2 y]
         for back in 0..n {
             let (t, p) = self.sample_back(back)?;
-            let lag = i32::try_from(t0.wrapping_sub(t)).ok()?;
+            let lag = i32::try_from(since_us(t0, t)).ok()?;
             let s = (mean_lag_i.wrapping_sub(lag) as f32) * inv_span;
             let ss = s * s;
             s1 += s;
@@ -329,8 +289,8 @@ impl<const CAP: usize> AccelFit<CAP> {
         }
         let inv22 = a22 * inv_det;
         let noise_gain = 2.0 * sqrt(inv22) * inv_span_s * inv_span_s;
-        if !(is_finite3(&accel_ned)
-            && is_finite3(&vel_ned)
+        if !(all_finite(&accel_ned)
+            && all_finite(&vel_ned)
             && noise_gain.is_finite()
             && inv22 > 0.0)
         {

@@ -31,13 +31,14 @@
 
 mod accel_fit;
 mod error;
-mod recovery;
+mod pipeline;
 mod thrust;
 
 pub use accel_fit::{AccelEstimate, AccelFit, AccelFitConfig, PushStatus, MAX_SPAN_LIMIT_S};
 pub use error::RecoverError;
-pub use recovery::{
-    AttitudeRecovery, AttitudeRecoveryConfig, DefaultRecovery, RecoveredAt, STANDARD_GRAVITY,
+pub use pipeline::{
+    AttitudeRecovery, AttitudeRecoveryConfig, DefaultAttitudeRecovery, RecoveredAt,
+    STANDARD_GRAVITY,
 };
 pub use thrust::{
     attitude_from_thrust, attitude_from_thrust_sc, Recovered, COS_MAX_TILT, MAX_TILT,

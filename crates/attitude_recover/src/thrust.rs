@@ -1,6 +1,6 @@
 //! Roll and pitch from the thrust direction and yaw (the paper's eq. 7-9, rederived in NED).
 
-use fmath::{atan2, is_finite3, sin_cos, sqrt};
+use fmath::{all_finite, atan2, sin_cos, sqrt};
 
 /// Smallest accepted thrust-vector norm for [`attitude_from_thrust`] (absolute, in the units
 /// of the caller's vector; the functions accept a direction of any magnitude). Shorter
@@ -84,7 +84,7 @@ pub fn attitude_from_thrust(thrust_ned: [f32; 3], yaw: f32) -> Recovered {
 /// [`YAW_SC_TOLERANCE`].
 #[inline]
 pub fn attitude_from_thrust_sc(thrust_ned: [f32; 3], sin_yaw: f32, cos_yaw: f32) -> Recovered {
-    if !(is_finite3(&thrust_ned) && sin_yaw.is_finite() && cos_yaw.is_finite()) {
+    if !(all_finite(&thrust_ned) && sin_yaw.is_finite() && cos_yaw.is_finite()) {
         return INVALID;
     }
     // (Inputs are finite here, so this cannot be NaN.)

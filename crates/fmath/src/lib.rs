@@ -14,8 +14,15 @@
 //! | [`wrap_pi`] | 1.5e-7 rad (\|a\| <= 1000) | 1.3e-7 |
 //!
 //! All angles are in radians.
+//!
+//! Besides the maths, the plumbing the core crates share: [`Ring`], the one fixed-capacity
+//! ring buffer, and [`time`], the wrapping-microsecond arithmetic.
 #![no_std]
 #![deny(missing_docs)]
+
+pub mod ring;
+pub mod time;
+pub use ring::Ring;
 
 /// Archimedes' constant pi as `f32` (rad).
 pub const PI: f32 = core::f32::consts::PI;
@@ -342,12 +349,6 @@ pub fn finite_mask(v: &[f32]) -> u16 {
     m
 }
 
-/// `true` if all three components of `v` are finite (not NaN, not +-inf).
-#[inline]
-pub fn is_finite3(v: &[f32; 3]) -> bool {
-    all_finite(v)
-}
-
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -619,10 +620,11 @@ mod tests {
 
     #[test]
     fn finite3() {
-        assert!(is_finite3(&[0.0, -1.0, 1e30]));
-        assert!(!is_finite3(&[0.0, f32::NAN, 1.0]));
-        assert!(!is_finite3(&[0.0, 1.0, f32::INFINITY]));
-        assert!(!is_finite3(&[f32::NEG_INFINITY, 1.0, 1.0]));
+        // (Formerly of `is_finite3`, which duplicated `all_finite`.)
+        assert!(all_finite(&[0.0, -1.0, 1e30]));
+        assert!(!all_finite(&[0.0, f32::NAN, 1.0]));
+        assert!(!all_finite(&[0.0, 1.0, f32::INFINITY]));
+        assert!(!all_finite(&[f32::NEG_INFINITY, 1.0, 1.0]));
     }
 
     #[test]

@@ -1,4 +1,6 @@
-//! The stateful pipeline: position samples in, roll and pitch out.
+//! The stateful pipeline [`AttitudeRecovery`]: position samples in, roll and pitch out (fit ->
+//! thrust direction -> attitude). Not to be confused with `imuguard_core::recovery`, the
+//! flight recovery that builds the controller's feedback on top of this pipeline.
 
 use crate::RecoverError;
 use crate::{attitude_from_thrust_sc, AccelEstimate, AccelFit, AccelFitConfig, PushStatus};
@@ -49,7 +51,9 @@ pub struct RecoveredAt {
 }
 
 /// Roll and pitch from position samples and yaw: [`AccelFit`] followed by
-/// [`crate::attitude_from_thrust`] on the specific force `a - [0, 0, gravity]` (NED).
+/// [`crate::attitude_from_thrust`] on the thrust direction, the specific force
+/// `a - [0, 0, gravity]` (NED), or with [`AttitudeRecovery::with_drag`] `a - g + (c/m) v`
+/// (the body drag the paper neglects; the flight recovery of `imuguard_core` uses that).
 ///
 /// `CAP` is the ring-buffer capacity in samples (>= the configured window).
 #[derive(Clone, Debug)]
@@ -57,10 +61,12 @@ pub struct AttitudeRecovery<const CAP: usize> {
     fit: AccelFit<CAP>,
     gravity: f32,
     min_specific_force: f32,
+    /// Linear drag over mass `c/m` (1/s) when the thrust direction includes the drag.
+    drag_over_m: Option<f32>,
 }
 
 /// [`AttitudeRecovery`] with room for 16 samples (windows up to 16).
-pub type DefaultRecovery = AttitudeRecovery<16>;
+pub type DefaultAttitudeRecovery = AttitudeRecovery<16>;
 
 impl<const CAP: usize> AttitudeRecovery<CAP> {
     /// Create the pipeline.
@@ -78,7 +84,18 @@ impl<const CAP: usize> AttitudeRecovery<CAP> {
             fit: AccelFit::new(cfg.fit)?,
             gravity: cfg.gravity,
             min_specific_force: cfg.min_specific_force,
+            drag_over_m: None,
         })
+    }
+
+    /// The same pipeline with the body's linear drag in the thrust direction:
+    /// `a - g + (c/m) v`, `drag_over_m = c/m` (1/s, the fit's velocity `v`).
+    #[inline]
+    pub fn with_drag(self, drag_over_m: f32) -> Self {
+        Self {
+            drag_over_m: Some(drag_over_m),
+            ..self
+        }
     }
 
     /// Add a position sample: `t_us` (us, wrap-around clock), `p_ned` (m, world NED).
@@ -119,16 +136,12 @@ impl<const CAP: usize> AttitudeRecovery<CAP> {
 
     /// As [`recover`](Self::recover) with `sin(yaw)` and `cos(yaw)` already computed.
     pub fn recover_sc(&self, sin_yaw: f32, cos_yaw: f32) -> RecoveredAt {
-        let est = self.fit.fit();
-        if !est.valid {
+        let Some((t_ref_us, t)) = self.thrust() else {
             return RecoveredAt::default();
-        }
-        let [ax, ay, az] = est.accel_ned;
-        let t = [ax, ay, az - self.gravity];
-        let f2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
-        if f2.is_nan() || f2 < self.min_specific_force * self.min_specific_force {
+        };
+        if !self.enough_force(&t) {
             return RecoveredAt {
-                t_ref_us: est.t_ref_us,
+                t_ref_us,
                 ..RecoveredAt::default()
             };
         }
@@ -137,8 +150,51 @@ impl<const CAP: usize> AttitudeRecovery<CAP> {
             roll: r.roll,
             pitch: r.pitch,
             valid: r.valid,
-            t_ref_us: est.t_ref_us,
+            t_ref_us,
         }
+    }
+
+    /// The first half of the pipeline: the time the fit refers to (us) and the thrust
+    /// direction (NED m/s^2, see the type docs), or None when the fit is not valid.
+    #[inline]
+    pub fn thrust(&self) -> Option<(u32, [f32; 3])> {
+        let est = self.fit.fit();
+        if !est.valid {
+            return None;
+        }
+        let [ax, ay, az] = est.accel_ned;
+        let t = match self.drag_over_m {
+            None => [ax, ay, az - self.gravity],
+            Some(c) => {
+                let v = est.vel_ned;
+                [ax + c * v[0], ay + c * v[1], az - self.gravity + c * v[2]]
+            }
+        };
+        Some((est.t_ref_us, t))
+    }
+
+    /// The second half: roll and pitch (rad) of a thrust direction at the heading given by
+    /// its sine and cosine, or None below the minimum specific force or for an unusable
+    /// geometry.
+    #[inline]
+    pub fn attitude_of_thrust(
+        &self,
+        thrust: [f32; 3],
+        sin_yaw: f32,
+        cos_yaw: f32,
+    ) -> Option<(f32, f32)> {
+        if !self.enough_force(&thrust) {
+            return None;
+        }
+        let r = attitude_from_thrust_sc(thrust, sin_yaw, cos_yaw);
+        r.valid.then_some((r.roll, r.pitch))
+    }
+
+    /// `|thrust| >= min_specific_force` (NaN fails).
+    #[inline]
+    fn enough_force(&self, t: &[f32; 3]) -> bool {
+        let f2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        !(f2.is_nan() || f2 < self.min_specific_force * self.min_specific_force)
     }
 }
 
@@ -150,7 +206,7 @@ mod tests {
     use crate::thrust::tests::rot;
 
     /// Feed 50 Hz samples of p(t) = p0 + v0 t + a t^2 / 2 for `n` samples.
-    fn feed_const_accel(r: &mut DefaultRecovery, a: [f64; 3], n: u32) {
+    fn feed_const_accel(r: &mut DefaultAttitudeRecovery, a: [f64; 3], n: u32) {
         let v0 = [1.0, -0.5, 0.2];
         let p0 = [3.0, 4.0, -1.5];
         for i in 0..n {
@@ -177,7 +233,7 @@ mod tests {
     fn accelerating_north() {
         let a = [2.0, 0.0, 0.0];
         // Facing north: pure nose-down pitch.
-        let mut r = DefaultRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
+        let mut r = DefaultAttitudeRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
         feed_const_accel(&mut r, a, 10);
         let out = r.recover(0.0);
         assert!(out.valid);
@@ -210,7 +266,7 @@ mod tests {
             ([-1.5, 2.5, -4.0], -2.5),
             ([0.5, -0.5, 3.0], 3.0),
         ] {
-            let mut r = DefaultRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
+            let mut r = DefaultAttitudeRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
             feed_const_accel(&mut r, a, 7);
             let out = r.recover(yaw as f32);
             assert!(out.valid);
@@ -220,7 +276,7 @@ mod tests {
 
     #[test]
     fn hover() {
-        let mut r = DefaultRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
+        let mut r = DefaultAttitudeRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
         feed_const_accel(&mut r, [0.0; 3], 7);
         let out = r.recover(-1.0);
         assert!(out.valid && out.roll.abs() < 1e-3 && out.pitch.abs() < 1e-3);
@@ -228,7 +284,7 @@ mod tests {
 
     #[test]
     fn invalid_cases() {
-        let mut r = DefaultRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
+        let mut r = DefaultAttitudeRecovery::new(AttitudeRecoveryConfig::default()).unwrap();
         // No data.
         assert_eq!(r.recover(0.0), RecoveredAt::default());
         feed_const_accel(&mut r, [0.0, 0.0, 9.0], 7); // near free fall: |a - g| = 0.8
@@ -255,7 +311,7 @@ mod tests {
         for g in [0.0, -9.8, f32::NAN, f32::INFINITY] {
             let c = AttitudeRecoveryConfig { gravity: g, ..base };
             assert_eq!(
-                DefaultRecovery::new(c).err(),
+                DefaultAttitudeRecovery::new(c).err(),
                 Some(RecoverError::InvalidConfig("gravity"))
             );
         }
@@ -265,7 +321,7 @@ mod tests {
                 ..base
             };
             assert_eq!(
-                DefaultRecovery::new(c).err(),
+                DefaultAttitudeRecovery::new(c).err(),
                 Some(RecoverError::InvalidConfig("min_specific_force"))
             );
         }
@@ -276,7 +332,7 @@ mod tests {
             },
             ..base
         };
-        let e = DefaultRecovery::new(c).err().unwrap();
+        let e = DefaultAttitudeRecovery::new(c).err().unwrap();
         assert_eq!(e, RecoverError::InvalidConfig("window"));
         assert_eq!(
             std::format!("{e}"),
