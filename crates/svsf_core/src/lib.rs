@@ -46,6 +46,27 @@ pub use svsf::{flags, mask, Measurement, StepReport, Svsf, SvsfConfig};
 /// Number of model states.
 pub const NX: usize = 12;
 
+/// Indices of the states in [`State`] and of the measurements in [`Measurement::z`] (the bits
+/// of [`mask`] in the same order).
+pub mod idx {
+    /// Position north, east, down (m): `X..X + 3`.
+    pub const X: usize = 0;
+    /// Velocity north, east, down (m/s): `VX..VX + 3`.
+    pub const VX: usize = 3;
+    /// Roll `phi` (rad); pitch and yaw follow: `ROLL..ROLL + 3`.
+    pub const ROLL: usize = 6;
+    /// Pitch `theta` (rad).
+    pub const PITCH: usize = 7;
+    /// Yaw `psi` (rad).
+    pub const YAW: usize = 8;
+    /// Body rate p (rad/s); q and r follow: `P..P + 3`.
+    pub const P: usize = 9;
+    /// Body rate q (rad/s).
+    pub const Q: usize = 10;
+    /// Body rate r (rad/s).
+    pub const R: usize = 11;
+}
+
 /// The 12-state vector `[P, V, Theta, omega]`.
 pub type State = nalgebra::SVector<f32, NX>;
 

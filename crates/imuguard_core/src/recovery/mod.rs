@@ -1,0 +1,330 @@
+//! Flight recovery with the IMU isolated: attitude and rate feedback for the unchanged
+//! controller from the position fixes and the compass alone (paper section IV).
+//!
+//! Both modes take the attitude recovered from the position fit and the heading through
+//! [`attitude_recover::AttitudeRecovery`] (fit -> thrust direction -> roll and pitch), with the
+//! body drag the paper neglects in the thrust direction (`a - g + (c/m) v`):
+//!
+//! - [`RecoveryMode::Paper`] (`paper.rs`): the paper's plain recovery. Roll and pitch come
+//!   from the thrust direction (eq. 7-9) of each fitted position acceleration, yaw from the
+//!   compass; the controller gets them as they arrive (50 Hz, delayed), with rates from
+//!   differencing consecutive values (the paper does not say how the rate feedback is formed;
+//!   this is our reading).
+//! - [`RecoveryMode::Observer`] (`observer.rs`): ours. The attitude and rates are propagated
+//!   at the tick rate with the rigid-body model driven by the known motor commands (through
+//!   the motor lag), and corrected by each recovered attitude against the model's attitude
+//!   *at the time the fitted acceleration refers to* (transport delay and fit lag
+//!   compensated). The correction `e` is applied as if at that time and carried forward,
+//!   which is exact for the angle-rate-bias error dynamics: angle
+//!   `+ (l1 + l2 s + l3 s^2 / 2) e`, rate `+ (l2 + l3 s) e`, torque bias `+ l3 e`, `s` the
+//!   time since the reference. The stored history gets the same shift when it is read (the
+//!   last 8 corrections are remembered). Yaw and yaw rate are corrected by the compass.
+//!
+//! Shared (this file and `history.rs`): the settings, the position fit, the attitude history
+//! and its corrections, the one step that calls the mode.
+//!
+//! Work: O(1) per tick; per position fix O(log H) for the history search plus O(8) for the
+//! corrections it is read with. Bounded.
+
+mod history;
+mod observer;
+mod paper;
+
+pub use history::HISTORY_SPACING_US;
+
+use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig};
+use history::History;
+use observer::Observer;
+use paper::Paper;
+use svsf_core::{idx, Error, Model, State, VehicleParams};
+
+/// How the feedback is formed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum RecoveryMode {
+    /// The paper's plain recovery (see the module docs).
+    Paper = 0,
+    /// The delay-compensated model observer (see the module docs).
+    Observer = 1,
+}
+
+/// Settings of [`Recovery`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecoveryConfig {
+    /// Tick, s.
+    pub dt: f32,
+    /// Observer gains per recovered attitude: angle (1), rate (1/s), torque bias (1/s^2).
+    pub gains: [f32; 3],
+    /// Compass gains per heading sample: yaw angle (1), yaw rate (1/s).
+    pub yaw_gains: [f32; 2],
+    /// Position fit.
+    pub fit: AccelFitConfig,
+    /// Below this specific force (m/s^2) the recovered attitude is not used.
+    pub min_specific_force: f32,
+}
+
+impl Default for RecoveryConfig {
+    /// 1 kHz; gains 0.1, 1.0 /s, 2.0 /s^2 (chosen in closed-loop simulation of the paper
+    /// vehicle: stable with margin, see docs/recovery.md); compass 0.2, 1.0 /s; 7-sample fit.
+    fn default() -> Self {
+        RecoveryConfig {
+            dt: 1.0e-3,
+            gains: [0.1, 1.0, 2.0],
+            yaw_gains: [0.2, 1.0],
+            fit: AccelFitConfig::default(),
+            min_specific_force: 2.0,
+        }
+    }
+}
+
+/// What the controller gets.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
+pub struct Feedback {
+    /// Roll, pitch, yaw, rad.
+    pub attitude: [f32; 3],
+    /// Body rates p, q, r, rad/s.
+    pub rates: [f32; 3],
+    /// False until the first recovered attitude (the feedback then holds the start values).
+    pub valid: bool,
+}
+
+/// Recovery with an attitude history of `H` entries at least [`HISTORY_SPACING_US`] apart (it
+/// must cover the fit lag plus the transport delay, 85 ms with the default 7-fix fit at 50 Hz
+/// and 25 ms of delay: 56 entries at 1 kHz ticks span 112 ms).
+#[derive(Clone, Debug)]
+pub struct Recovery<const H: usize> {
+    model: Model,
+    cfg: RecoveryConfig,
+    mode: RecoveryMode,
+    /// The feedback's attitude (both modes) and rates (observer) in the state's slots.
+    x: State,
+    rotor: [f32; 4],
+    history: History<H>,
+    /// A position fix arrived last tick: correct on this one.
+    pending: bool,
+    /// Fit -> thrust direction (with drag) -> roll and pitch.
+    pipeline: AttitudeRecovery<16>,
+    valid: bool,
+    paper: Paper,
+    observer: Observer,
+}
+
+impl<const H: usize> Recovery<H> {
+    /// A recovery for the vehicle `params` (the controller's nominal model).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn new(
+        params: VehicleParams,
+        cfg: RecoveryConfig,
+        mode: RecoveryMode,
+    ) -> Result<Self, Error> {
+        let model = Model::new(params, cfg.dt)?;
+        if H < 2 {
+            return Err(Error::InvalidConfig("history capacity"));
+        }
+        let finite = cfg
+            .gains
+            .iter()
+            .chain(cfg.yaw_gains.iter())
+            .all(|g| g.is_finite() && *g >= 0.0);
+        if !finite {
+            return Err(Error::InvalidConfig("gains"));
+        }
+        if !(cfg.min_specific_force.is_finite() && cfg.min_specific_force >= 0.0) {
+            return Err(Error::InvalidConfig("min_specific_force"));
+        }
+        // (The gravity is the validated vehicle's: what is left to fail is the fit.)
+        let pipeline = AttitudeRecovery::new(AttitudeRecoveryConfig {
+            fit: cfg.fit,
+            gravity: params.gravity,
+            min_specific_force: cfg.min_specific_force,
+        })
+        .map_err(|_| Error::InvalidConfig("fit"))?
+        .with_drag(params.linear_drag / params.mass);
+        Ok(Recovery {
+            model,
+            cfg,
+            mode,
+            x: State::zeros(),
+            rotor: [params.hover_command(); 4],
+            history: History::new(),
+            pending: false,
+            pipeline,
+            valid: false,
+            paper: Paper::default(),
+            observer: Observer::default(),
+        })
+    }
+
+    /// Start recovering at `t_us` from the last trusted attitude (rad) and rates (rad/s), with
+    /// the rotors at `rotor` (normalised); forgets everything else.
+    pub fn start(&mut self, t_us: u32, attitude: [f32; 3], rates: [f32; 3], rotor: [f32; 4]) {
+        let ok = attitude
+            .iter()
+            .chain(rates.iter())
+            .chain(rotor.iter())
+            .all(|v| v.is_finite());
+        self.x = State::zeros();
+        if ok {
+            for i in 0..3 {
+                self.x[idx::ROLL + i] = attitude[i];
+                self.x[idx::P + i] = rates[i];
+            }
+            self.rotor = rotor;
+        }
+        self.observer.reset();
+        self.history.clear();
+        self.pending = false;
+        // The position fit is kept: fixes fed before the start (see `feed`) are still good.
+        self.valid = false;
+        self.paper.reset();
+        self.push_hist(t_us);
+    }
+
+    /// Feed a delivered position fix `(measurement time, NED m)` while the recovery is not
+    /// active, so that the fit is warm when it starts.
+    /// Returns true when the fix was accepted by the fit.
+    pub fn feed(&mut self, position: (u32, [f32; 3])) -> bool {
+        self.pipeline
+            .push_position(position.0, position.1)
+            .is_accepted()
+    }
+
+    /// The attitude recovered from the current position fit at heading `yaw` (rad): `(the
+    /// time the fit refers to (us), roll, pitch)`, or None when the fit is not valid or the
+    /// specific force is below [`RecoveryConfig::min_specific_force`]. The thrust direction
+    /// includes the body drag (`a - g + (c/m) v`).
+    pub fn fit_attitude(&self, yaw: f32) -> Option<(u32, f32, f32)> {
+        let (t_ref, thrust) = self.fit_thrust()?;
+        let (roll, pitch) = self.thrust_attitude(thrust, yaw)?;
+        Some((t_ref, roll, pitch))
+    }
+
+    /// The first half of [`Recovery::fit_attitude`]: the time the fit refers to (us) and the
+    /// thrust direction `a - g + (c/m) v` (NED m/s^2), or None when the fit is not valid.
+    #[inline]
+    pub fn fit_thrust(&self) -> Option<(u32, [f32; 3])> {
+        self.pipeline.thrust()
+    }
+
+    /// The second half of [`Recovery::fit_attitude`]: roll and pitch (rad) of a thrust
+    /// direction at heading `yaw`, or None below the minimum specific force.
+    #[inline]
+    pub fn thrust_attitude(&self, thrust: [f32; 3], yaw: f32) -> Option<(f32, f32)> {
+        let (s, co) = fmath::sin_cos(yaw);
+        self.pipeline.attitude_of_thrust(thrust, s, co)
+    }
+
+    fn push_hist(&mut self, t_us: u32) {
+        let att = [self.x[idx::ROLL], self.x[idx::PITCH]];
+        self.history.record(t_us, att);
+    }
+
+    /// Store `(t_us, [roll, pitch])` in the attitude history, at most one entry per
+    /// [`HISTORY_SPACING_US`] (the recovery does this itself every tick while active; the guard
+    /// uses it for the fused attitude while the recovery is idle, see [`Recovery::attitude_at`]).
+    #[inline]
+    pub fn record(&mut self, t_us: u32, attitude: [f32; 2]) {
+        self.history.record(t_us, attitude);
+    }
+
+    /// The newest stored attitude `[roll, pitch]` not after `t_us` (with the corrections
+    /// made since it was stored), or None when the history does not reach back that far.
+    /// O(log H + corrections).
+    pub fn attitude_at(&self, t_us: u32) -> Option<[f32; 2]> {
+        self.history.attitude_at(t_us, self.cfg.gains)
+    }
+
+    /// Forget the attitude history (the position fit is kept).
+    pub fn clear_history(&mut self) {
+        self.history.clear();
+    }
+
+    /// One tick at `t_us`: `u_prev` the motor commands sent last tick, `position` a delivered
+    /// fix `(measurement time, NED m)` if one arrived, `heading` a compass sample (rad).
+    pub fn step(
+        &mut self,
+        u_prev: &[f32; 4],
+        t_us: u32,
+        position: Option<(u32, [f32; 3])>,
+        heading: Option<f32>,
+    ) -> Feedback {
+        let mut u = [0.0f32; 4];
+        for i in 0..4 {
+            u[i] = if u_prev[i].is_finite() {
+                u_prev[i].clamp(0.0, 1.0)
+            } else {
+                self.rotor[i]
+            };
+        }
+        if self.mode == RecoveryMode::Observer {
+            self.observer
+                .predict(&self.model, &mut self.rotor, &u, &mut self.x, self.cfg.dt);
+            self.push_hist(t_us);
+        }
+        // A fix is used on the tick after it arrives (the correction is carried forward to
+        // that tick, exact for the error dynamics), so the fit and the correction do not land
+        // on the same tick as the fix's own work (and the compass, which shares its ticks).
+        if self.pending {
+            self.pending = false;
+            self.correct(t_us);
+        }
+        if let Some((tm, p)) = position {
+            if self.pipeline.push_position(tm, p).is_accepted() {
+                self.pending = true;
+            }
+        }
+        if let Some(h) = heading.filter(|h| h.is_finite()) {
+            match self.mode {
+                RecoveryMode::Observer => self.observer.compass(&mut self.x, self.cfg.yaw_gains, h),
+                RecoveryMode::Paper => self.paper.compass(&mut self.x, t_us, h),
+            }
+        }
+        let x = &self.x;
+        Feedback {
+            attitude: [x[idx::ROLL], x[idx::PITCH], x[idx::YAW]],
+            rates: match self.mode {
+                RecoveryMode::Observer => [x[idx::P], x[idx::Q], x[idx::R]],
+                RecoveryMode::Paper => self.paper.rates(),
+            },
+            valid: self.valid,
+        }
+    }
+
+    /// The recovered attitude of the current fit, handed to the mode.
+    fn correct(&mut self, t_us: u32) {
+        let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[idx::YAW]) else {
+            return;
+        };
+        let applied = match self.mode {
+            RecoveryMode::Paper => {
+                self.paper.correct(&mut self.x, t_ref, roll, pitch);
+                true
+            }
+            RecoveryMode::Observer => self.observer.correct(
+                &mut self.x,
+                &mut self.history,
+                self.cfg.gains,
+                t_us,
+                t_ref,
+                [roll, pitch],
+            ),
+        };
+        if applied {
+            self.valid = true;
+        }
+    }
+
+    /// The estimated torque-bias angular accelerations (roll, pitch), rad/s^2.
+    pub fn bias(&self) -> [f32; 2] {
+        self.observer.bias()
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> RecoveryMode {
+        self.mode
+    }
+}
+
+/// The recovery with a 56-entry history (112 ms at 1 kHz ticks).
+pub type DefaultRecovery = Recovery<56>;
