@@ -9,7 +9,7 @@ use super::*;
 use crate::recovery::RecoveryMode;
 use std::vec::Vec;
 // The paper preset's parameters, shared with the integration tests.
-#[path = "../tests/common/mod.rs"]
+#[path = "../../tests/common/mod.rs"]
 mod common;
 use common::params;
 
@@ -46,8 +46,8 @@ fn bits(groups: &[usize]) -> u8 {
 
 /// `isolate` with the anomaly bits of `groups` and the chattering bits `ch`.
 fn isolate_with(g: &mut DefaultGuard, groups: &[usize], ch: u8) -> Sensor {
-    g.anomaly = bits(groups);
-    g.isolate(ch)
+    g.detector.anomaly = bits(groups);
+    g.detector.isolate(&g.cfg.detector, &g.ratio, ch)
 }
 
 // ---------------------------------------------------------------- the innovation rule
@@ -235,31 +235,31 @@ fn anomaly_bit_rises_after_persist_ticks_strictly_over_the_threshold() {
         // At the threshold exactly: not over.
         g.ratio[grp] = thr;
         for _ in 0..10 {
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
         }
-        assert_eq!(g.anomaly, 0, "group {grp} at threshold");
+        assert_eq!(g.detector.anomaly, 0, "group {grp} at threshold");
         g.ratio[grp] = thr * 1.01;
         for k in 1..persist {
-            g.update_anomaly();
-            assert_eq!(g.anomaly, 0, "group {grp} tick {k}");
+            g.detector.update(&g.ratio, &g.cfg.detector);
+            assert_eq!(g.detector.anomaly, 0, "group {grp} tick {k}");
         }
-        g.update_anomaly();
-        assert_eq!(g.anomaly, 1 << grp, "group {grp}");
+        g.detector.update(&g.ratio, &g.cfg.detector);
+        assert_eq!(g.detector.anomaly, 1 << grp, "group {grp}");
         // A dip below the threshold restarts the count.
         let mut g = guard(DetectorKind::Innovation);
         g.ratio[grp] = thr * 2.0;
         for _ in 1..persist {
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
         }
         g.ratio[grp] = thr * 0.9;
-        g.update_anomaly();
+        g.detector.update(&g.ratio, &g.cfg.detector);
         g.ratio[grp] = thr * 2.0;
         for _ in 1..persist {
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
         }
-        assert_eq!(g.anomaly, 0, "group {grp}: count restarted");
-        g.update_anomaly();
-        assert_eq!(g.anomaly, 1 << grp);
+        assert_eq!(g.detector.anomaly, 0, "group {grp}: count restarted");
+        g.detector.update(&g.ratio, &g.cfg.detector);
+        assert_eq!(g.detector.anomaly, 1 << grp);
     }
 }
 
@@ -271,38 +271,42 @@ fn anomaly_bit_clears_after_release_ticks_below_half_the_threshold() {
         let (persist, release) = (g.cfg.detector.persist, g.cfg.detector.release);
         g.ratio[grp] = thr * 2.0;
         for _ in 0..persist {
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
         }
-        assert_eq!(g.anomaly, 1 << grp);
+        assert_eq!(g.detector.anomaly, 1 << grp);
         // Between half and the whole threshold: held however long.
         g.ratio[grp] = thr * 0.75;
         for _ in 0..(3 * release) {
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
         }
-        assert_eq!(g.anomaly, 1 << grp, "group {grp}: hysteresis");
+        assert_eq!(g.detector.anomaly, 1 << grp, "group {grp}: hysteresis");
         // At half exactly: not below.
         g.ratio[grp] = thr * 0.5;
         for _ in 0..(3 * release) {
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
         }
-        assert_eq!(g.anomaly, 1 << grp, "group {grp}: at half");
+        assert_eq!(g.detector.anomaly, 1 << grp, "group {grp}: at half");
         g.ratio[grp] = thr * 0.4;
         for k in 1..release {
-            g.update_anomaly();
-            assert_eq!(g.anomaly, 1 << grp, "group {grp} release tick {k}");
+            g.detector.update(&g.ratio, &g.cfg.detector);
+            assert_eq!(g.detector.anomaly, 1 << grp, "group {grp} release tick {k}");
         }
         // The count restarts on a tick in the hysteresis band, and on one over.
         for back in [0.75, 2.0] {
             g.ratio[grp] = thr * back;
-            g.update_anomaly();
+            g.detector.update(&g.ratio, &g.cfg.detector);
             g.ratio[grp] = thr * 0.4;
             for k in 1..release {
-                g.update_anomaly();
-                assert_eq!(g.anomaly, 1 << grp, "group {grp} after {back}: tick {k}");
+                g.detector.update(&g.ratio, &g.cfg.detector);
+                assert_eq!(
+                    g.detector.anomaly,
+                    1 << grp,
+                    "group {grp} after {back}: tick {k}"
+                );
             }
         }
-        g.update_anomaly();
-        assert_eq!(g.anomaly, 0, "group {grp} released");
+        g.detector.update(&g.ratio, &g.cfg.detector);
+        assert_eq!(g.detector.anomaly, 0, "group {grp} released");
     }
 }
 
@@ -311,23 +315,23 @@ fn groups_are_independent_and_the_run_counts_anomalous_ticks() {
     let mut g = guard(DetectorKind::Innovation);
     g.ratio = [0.0, 100.0, 0.0, 100.0, 0.0];
     for k in 1..=3u16 {
-        g.update_anomaly();
-        assert_eq!(g.run, k);
+        g.detector.update(&g.ratio, &g.cfg.detector);
+        assert_eq!(g.detector.run, k);
     }
-    assert_eq!(g.anomaly, bits(&[RP, RT]));
+    assert_eq!(g.detector.anomaly, bits(&[RP, RT]));
     g.ratio = [0.0; GROUPS];
     // Still anomalous (held) for release - 1 ticks: the run goes on.
     for k in 4..=(3 + g.cfg.detector.release - 1) {
-        g.update_anomaly();
-        assert_eq!(g.run, k);
+        g.detector.update(&g.ratio, &g.cfg.detector);
+        assert_eq!(g.detector.run, k);
     }
-    g.update_anomaly();
-    assert_eq!(g.anomaly, 0);
-    assert_eq!(g.run, 0);
+    g.detector.update(&g.ratio, &g.cfg.detector);
+    assert_eq!(g.detector.anomaly, 0);
+    assert_eq!(g.detector.run, 0);
     // Over the threshold but not yet persistent counts too.
     g.ratio[P] = 100.0;
-    g.update_anomaly();
-    assert_eq!((g.anomaly, g.run), (0, 1));
+    g.detector.update(&g.ratio, &g.cfg.detector);
+    assert_eq!((g.detector.anomaly, g.detector.run), (0, 1));
 }
 
 // ---------------------------------------------------------------- the step: warm-up, state, events
@@ -714,27 +718,27 @@ fn the_recovery_starts_from_the_sample_before_the_anomalous_run() {
         let mut f = hover_frame(k + 1);
         f.attitude = [k as f32 * 1e-3, 0.0, 0.0];
         f.gyro = [0.0, 0.0, k as f32 * 1e-3];
-        g.push_trust(&f);
+        g.trust.push(&f);
     }
     // Newest entry is k = 19. run = 2 -> back = 2 + 1 + 4 = 7 -> k = 13.
-    g.run = 2;
+    g.detector.run = 2;
     let (att, rates) = g.trusted();
     let v = |k: u32| k as f32 * 1e-3;
     assert_eq!(att, [v(13), 0.0, 0.0]);
     assert_eq!(rates, [0.0, 0.0, v(13)]);
-    g.run = 0;
+    g.detector.run = 0;
     assert_eq!(g.trusted().0[0], v(15));
     // A run longer than the ring: its oldest entry (k = 12).
-    g.run = 100;
+    g.detector.run = 100;
     assert_eq!(g.trusted().0[0], v(12));
     // Fewer entries than that: the oldest one.
     let mut g = guard(DetectorKind::Innovation);
     for k in 0..3u32 {
         let mut f = hover_frame(k + 1);
         f.attitude = [(k + 1) as f32, 0.0, 0.0];
-        g.push_trust(&f);
+        g.trust.push(&f);
     }
-    g.run = 0;
+    g.detector.run = 0;
     assert_eq!(g.trusted().0[0], 1.0);
     // Nothing trusted (no tick with both a fused attitude and a gyro sample): the
     // estimator's attitude, zero rates.
@@ -745,7 +749,7 @@ fn the_recovery_starts_from_the_sample_before_the_anomalous_run() {
         f.gyro = [0.5, -0.3, 0.2];
         g.step(&f);
     }
-    assert_eq!(g.trust_len, 0);
+    assert_eq!(g.trust.len(), 0);
     let (att, rates) = g.trusted();
     let x = g.svsf.x_post();
     assert_eq!(att, [x[6], x[7], x[8]]);
@@ -1160,18 +1164,18 @@ fn a_channel_is_stale_only_when_older_than_its_limit() {
     let mut g = guard(DetectorKind::Innovation);
     g.step(&hover_frame(1));
     for (age, stale) in [(STALE_US[0], false), (STALE_US[0] + 1, true)] {
-        g.last_good_us[0] = 1_000_000;
-        g.seen = 0;
-        g.stale_next = 0;
+        g.stale.last_good_us[0] = 1_000_000;
+        g.stale.seen = 0;
+        g.stale.next = 0;
         let mut f = hover_frame(2);
         f.t_us = 1_000_000 + age;
         f.fresh = 0;
         assert_eq!(g.step(&f).stale & fresh::GYRO != 0, stale, "age {age}");
     }
     // Wrapping time: a sample just before the wrap and a check just after it is fresh.
-    g.last_good_us[0] = u32::MAX - 10;
-    g.seen = 0;
-    g.stale_next = 0;
+    g.stale.last_good_us[0] = u32::MAX - 10;
+    g.stale.seen = 0;
+    g.stale.next = 0;
     let mut f = hover_frame(2);
     f.t_us = 100;
     f.fresh = 0;
@@ -1191,17 +1195,17 @@ fn only_ticks_with_a_fresh_attitude_and_gyro_are_trusted() {
     .into_iter()
     .enumerate()
     {
-        let before = g.trust_len;
+        let before = g.trust.len();
         let mut f = hover_frame(k as u32 + 1);
         f.fresh = fr;
         g.step(&f);
-        assert_eq!(g.trust_len, before + pushed as usize, "fresh {fr:b}");
+        assert_eq!(g.trust.len(), before + pushed as usize, "fresh {fr:b}");
     }
     // A fresh but non-finite gyro sample is not trusted either.
-    let before = g.trust_len;
+    let before = g.trust.len();
     let mut f = hover_frame(9);
     f.fresh = fresh::GYRO | fresh::ATTITUDE;
     f.gyro[2] = f32::NAN;
     g.step(&f);
-    assert_eq!(g.trust_len, before);
+    assert_eq!(g.trust.len(), before);
 }

@@ -1,0 +1,149 @@
+//! The guard's settings: the detector rule and its thresholds, and the whole guard's
+//! configuration with its two presets.
+
+use crate::recovery::{RecoveryConfig, RecoveryMode};
+use svsf_core::{Error, SvsfConfig};
+
+use super::GROUPS;
+
+/// Which rule turns the statistics into an isolation (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum DetectorKind {
+    /// Per-sensor innovation tests (ours; the default).
+    #[default]
+    Innovation = 0,
+    /// The paper's residual + chattering rule.
+    Paper = 1,
+    /// Residuals alone, each naming its own sensor (the conventional baseline).
+    ResidualOnly = 2,
+}
+
+/// Detector settings. Thresholds come from a calibration on nominal flight (see
+/// docs/fdi.md), not from hand tuning.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DetectorConfig {
+    /// The rule.
+    pub kind: DetectorKind,
+    /// Nominal mean squared innovation per group (m^2, rad^2, rad^2, (rad/s)^2, and rad^2
+    /// for the cross-check).
+    pub nominal: [f32; GROUPS],
+    /// Ratio threshold per group (dimensionless, > 0).
+    pub threshold: [f32; GROUPS],
+    /// Chattering band of `CH_p, CH_q, CH_r` (rad/s per tick, > 0).
+    pub chatter_band: [f32; 3],
+    /// Consecutive ticks over threshold that raise an anomaly bit (>= 1).
+    pub persist: u16,
+    /// Consecutive ticks below half the threshold that clear it (>= 1).
+    pub release: u16,
+    /// Decision time, ticks (>= 1). [`DetectorKind::Innovation`]: how long a roll/pitch-only
+    /// anomaly must last to isolate the IMU. [`DetectorKind::Paper`]: how long the chattering
+    /// is watched after a residual anomaly before it is put on the position sensor or compass.
+    pub confirm: u16,
+    /// Ticks after start (or reset) before testing, while the estimator converges.
+    pub warmup: u32,
+}
+
+impl Default for DetectorConfig {
+    /// The thresholds calibrated for the `paper` vehicle preset at its default sensor noise
+    /// (see docs/fdi.md and `imuguard calibrate`); other vehicles need their own.
+    fn default() -> Self {
+        DetectorConfig {
+            kind: DetectorKind::Innovation,
+            nominal: [1.0; GROUPS],
+            threshold: [1.0e30; GROUPS],
+            chatter_band: [1.0e30; 3],
+            persist: 3,
+            release: 200,
+            confirm: 50,
+            warmup: 1000,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// Check every field.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn validate(&self) -> Result<(), Error> {
+        let pos = |v: &f32| v.is_finite() && *v > 0.0;
+        if !self.nominal.iter().all(pos) {
+            return Err(Error::InvalidConfig("nominal"));
+        }
+        if !self.threshold.iter().all(pos) {
+            return Err(Error::InvalidConfig("threshold"));
+        }
+        if !self.chatter_band.iter().all(pos) {
+            return Err(Error::InvalidConfig("chatter_band"));
+        }
+        if self.persist == 0 {
+            return Err(Error::InvalidConfig("persist"));
+        }
+        if self.release == 0 {
+            return Err(Error::InvalidConfig("release"));
+        }
+        if self.confirm == 0 {
+            return Err(Error::InvalidConfig("confirm"));
+        }
+        Ok(())
+    }
+}
+
+/// Everything the guard needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuardConfig {
+    /// The estimator.
+    pub svsf: SvsfConfig,
+    /// The detector.
+    pub detector: DetectorConfig,
+    /// The recovery.
+    pub recovery: RecoveryConfig,
+    /// The recovery's mode.
+    pub recovery_mode: RecoveryMode,
+    /// Isolate sensors (false: monitor only, statistics still computed).
+    pub fdi: bool,
+    /// On IMU isolation, take the feedback from the recovery (false: keep the IMU's).
+    pub recover: bool,
+}
+
+impl GuardConfig {
+    /// The paper's guard: its SVSF (with the chattering estimator), its detector rule and its
+    /// plain recovery, at `dt` s, with the given calibrated detector thresholds.
+    pub fn paper(dt: f32, detector: DetectorConfig) -> Self {
+        GuardConfig {
+            svsf: SvsfConfig::paper(dt),
+            detector: DetectorConfig {
+                kind: DetectorKind::Paper,
+                ..detector
+            },
+            recovery: RecoveryConfig {
+                dt,
+                ..RecoveryConfig::default()
+            },
+            recovery_mode: RecoveryMode::Paper,
+            fdi: true,
+            recover: true,
+        }
+    }
+
+    /// Ours: the paper's SVSF, the innovation detector and the observer recovery. The
+    /// chattering estimator is off (this detector does not read it; set
+    /// `svsf.chattering.enabled` for the diagnostics).
+    pub fn improved(dt: f32, detector: DetectorConfig) -> Self {
+        let mut svsf = SvsfConfig::paper(dt);
+        svsf.chattering.enabled = false;
+        GuardConfig {
+            svsf,
+            detector: DetectorConfig {
+                kind: DetectorKind::Innovation,
+                ..detector
+            },
+            recovery: RecoveryConfig {
+                dt,
+                ..RecoveryConfig::default()
+            },
+            recovery_mode: RecoveryMode::Observer,
+            fdi: true,
+            recover: true,
+        }
+    }
+}

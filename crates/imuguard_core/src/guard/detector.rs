@@ -1,0 +1,169 @@
+//! The detector: the anomaly counters (persistence and hysteresis per group), the chattering
+//! bits and the rule that names the isolated sensor (see the module docs of [`super`]).
+
+use super::{
+    DetectorConfig, DetectorKind, Sensor, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION,
+    GROUP_RATES, GROUP_ROLL_PITCH,
+};
+
+/// Per group: consecutive ticks over the threshold and below half of it, the anomaly bits;
+/// the rule's decision counter, the length of the current anomalous run and, per axis, the
+/// ticks since the chattering last left its band.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Detector {
+    over: [u16; GROUPS],
+    under: [u16; GROUPS],
+    pub(super) anomaly: u8,
+    deciding: u16,
+    /// Ticks since the current run of over-threshold ticks began (for the trusted start).
+    pub(super) run: u16,
+    chatter_age: [u16; 3],
+}
+
+impl Detector {
+    pub(super) fn new() -> Self {
+        Detector {
+            over: [0; GROUPS],
+            under: [0; GROUPS],
+            anomaly: 0,
+            deciding: 0,
+            run: 0,
+            chatter_age: [u16::MAX; 3],
+        }
+    }
+
+    /// Forget everything.
+    pub(super) fn reset(&mut self) {
+        *self = Detector::new();
+    }
+
+    /// The chattering bits (p, q, r) of `chatter` against `bands`: a sample beyond its band
+    /// counts for the next `window` ticks.
+    #[inline]
+    pub(super) fn chattering(&mut self, chatter: &[f32; 3], bands: &[f32; 3], window: u16) -> u8 {
+        let mut chattering = 0u8;
+        for (i, (age, (c, band))) in self
+            .chatter_age
+            .iter_mut()
+            .zip(chatter.iter().zip(bands.iter()))
+            .enumerate()
+        {
+            *age = if c.abs() > *band {
+                0
+            } else {
+                age.saturating_add(1)
+            };
+            if *age < window {
+                chattering |= 1 << i;
+            }
+        }
+        chattering
+    }
+
+    /// One tick of the anomaly bits from the ratios.
+    #[inline]
+    pub(super) fn update(&mut self, ratio: &[f32; GROUPS], d: &DetectorConfig) {
+        let mut any_over = false;
+        for g in 0..GROUPS {
+            let r = ratio[g];
+            let bit = 1u8 << g;
+            if r > d.threshold[g] {
+                any_over = true;
+                self.over[g] = self.over[g].saturating_add(1);
+                self.under[g] = 0;
+                if self.over[g] >= d.persist {
+                    self.anomaly |= bit;
+                }
+            } else {
+                self.over[g] = 0;
+                if r < 0.5 * d.threshold[g] {
+                    self.under[g] = self.under[g].saturating_add(1);
+                    if self.under[g] >= d.release {
+                        self.anomaly &= !bit;
+                    }
+                } else {
+                    self.under[g] = 0;
+                }
+            }
+        }
+        self.run = if any_over || self.anomaly != 0 {
+            self.run.saturating_add(1)
+        } else {
+            0
+        };
+    }
+
+    /// The sensor the rule of `d` names this tick from the anomaly bits, the `ratio`s and the
+    /// `chattering` bits (None: not isolated, or not yet).
+    #[inline]
+    pub(super) fn isolate(
+        &mut self,
+        d: &DetectorConfig,
+        ratio: &[f32; GROUPS],
+        chattering: u8,
+    ) -> Sensor {
+        let a = match d.kind {
+            DetectorKind::Innovation => self.anomaly,
+            // The baselines read the estimator's residuals only.
+            _ => self.anomaly & !(1 << GROUP_CROSS),
+        };
+        if a == 0 {
+            self.deciding = 0;
+            return Sensor::None;
+        }
+        let has = |g: usize| a & (1 << g) != 0;
+        match d.kind {
+            DetectorKind::Innovation => {
+                if has(GROUP_RATES) {
+                    Sensor::Imu
+                } else if has(GROUP_POSITION) {
+                    Sensor::Position
+                } else if has(GROUP_HEADING) {
+                    Sensor::Compass
+                } else if has(GROUP_ROLL_PITCH) && has(GROUP_CROSS) {
+                    self.deciding = self.deciding.saturating_add(1);
+                    if self.deciding >= d.confirm {
+                        Sensor::Imu
+                    } else {
+                        Sensor::None
+                    }
+                } else {
+                    self.deciding = 0;
+                    Sensor::None
+                }
+            }
+            DetectorKind::Paper => {
+                // Chattering develops after the residual has jumped: watch it for `confirm`
+                // ticks from the anomaly on before deciding (IMU as soon as it shows).
+                self.deciding = self.deciding.saturating_add(1);
+                if chattering != 0 {
+                    Sensor::Imu
+                } else if self.deciding < d.confirm {
+                    Sensor::None
+                } else if has(GROUP_HEADING) && !has(GROUP_POSITION) {
+                    Sensor::Compass
+                } else {
+                    Sensor::Position
+                }
+            }
+            DetectorKind::ResidualOnly => {
+                let mut best = (0.0f32, Sensor::None);
+                for g in 0..GROUP_CROSS {
+                    if !has(g) {
+                        continue;
+                    }
+                    let score = ratio[g] / d.threshold[g];
+                    let s = match g {
+                        GROUP_POSITION => Sensor::Position,
+                        GROUP_HEADING => Sensor::Compass,
+                        _ => Sensor::Imu,
+                    };
+                    if best.1 == Sensor::None || score > best.0 {
+                        best = (score, s);
+                    }
+                }
+                best.1
+            }
+        }
+    }
+}

@@ -1,0 +1,564 @@
+//! The guard: the one per-tick step flight firmware calls at 1 kHz.
+//!
+//! ```text
+//! Frame (sensors + last commands) ─► SVSF (svsf_core) ─► residuals, chattering
+//!                                         │
+//!                                         ▼
+//!                                  detector (this module) ─► state, isolated sensor
+//!                                         │ IMU isolated
+//!                                         ▼
+//!                    recovery (position + compass, crate::recovery) ─► Feedback
+//! ```
+//!
+//! While no IMU fault is isolated, the feedback is the frame's own fused attitude and gyro
+//! rates (the guard is transparent). Once the IMU is isolated (and recovery is enabled), the
+//! feedback comes from [`Recovery`]: the controller does not change, only its feedback source.
+//! With recovery off, an IMU isolation leaves the controller without attitude sensing: the
+//! feedback holds the last trusted attitude ([`FeedbackSource::Held`], flagged invalid).
+//! Isolations latch until [`Guard::reset`]: a sensor shown to be compromised is not trusted
+//! again in the same flight.
+//!
+//! ## Statistics
+//!
+//! The SVSF's windowed residual (eq. 5) is summed per sensor group and divided by the number of
+//! measured ticks in the window: a mean squared innovation per group,
+//!
+//! | group | states | sensor |
+//! |---|---|---|
+//! | [`GROUP_POSITION`] | x, y, z | position (motion capture / GNSS) |
+//! | [`GROUP_ROLL_PITCH`] | phi, theta | IMU (the fused attitude) |
+//! | [`GROUP_HEADING`] | psi | compass |
+//! | [`GROUP_RATES`] | p, q, r | IMU (the gyro) |
+//! | [`GROUP_CROSS`] | phi, theta | IMU or position: the fused attitude against the attitude recovered from position + heading |
+//!
+//! The cross-check (not an SVSF residual) is the squared difference between the fused roll and
+//! pitch at the time a position fit refers to and the attitude recovered from that fit (paper
+//! eq. 7-9, the recovery's own computation), smoothed over about five fixes.
+//!
+//! Each group's statistic is divided by its nominal value ([`DetectorConfig::nominal`]): the
+//! *ratio*, 1 on average in nominal flight. A ratio above its threshold for [`DetectorConfig::persist`] consecutive
+//! ticks raises the group's anomaly bit; the bit clears after [`DetectorConfig::release`]
+//! consecutive ticks below half the threshold (hysteresis). The chattering signals
+//! `CH_p, CH_q, CH_r` (eq. 6) are compared with their band: a sample beyond it counts as
+//! chattering for the next residual window (chattering oscillates; it is not expected to stay
+//! beyond the band tick after tick).
+//!
+//! ## Detectors
+//!
+//! - [`DetectorKind::Innovation`] (default): per-sensor innovation tests. The gyro is tested
+//!   directly against the model driven by the known commands (a spoofed position makes the
+//!   controller move the vehicle, but the gyro then agrees with the model): a rates anomaly
+//!   isolates the IMU; otherwise a position anomaly isolates the position sensor; otherwise a
+//!   heading anomaly the compass; a roll/pitch anomaly confirmed by the cross-check for
+//!   [`DetectorConfig::confirm`] ticks isolates the IMU (an accelerometer attack bends the
+//!   fused attitude, not the gyro, and the position-derived attitude disagrees with it). A
+//!   roll/pitch anomaly alone is not isolated: hard manoeuvres (e.g. after a spoofed position
+//!   drift) raise it too, through the attitude filter's accelerometer correction.
+//! - [`DetectorKind::Paper`]: the paper's rule (section III): any residual anomaly is an
+//!   anomaly; chattering of p, q or r beyond its band (at any tick from the anomaly on)
+//!   points at the IMU; no chattering within [`DetectorConfig::confirm`] ticks of the anomaly
+//!   puts it on the compass if only the heading is anomalous, else on the position sensor.
+//! - [`DetectorKind::ResidualOnly`]: the conventional baseline the paper argues against: the
+//!   anomalous group with the largest ratio over its threshold names its own sensor (position
+//!   -> position, roll/pitch and rates -> IMU, heading -> compass).
+//!
+//! Work per tick: the SVSF step, four group sums, the chattering dot products and, while
+//! recovering, the recovery step: O(1) (the recovery's O(H) history walk once per position fix).
+
+mod config;
+mod cross;
+mod detector;
+mod stale;
+mod trust;
+
+pub use config::{DetectorConfig, DetectorKind, GuardConfig};
+
+use crate::recovery::{Feedback, Recovery};
+use cross::CrossCheck;
+use detector::Detector;
+use stale::StaleMonitor;
+use svsf_core::{idx, mask, Error, Measurement, StepReport, Svsf, VehicleParams, NX};
+use trust::Trust;
+
+/// Bits of [`Frame::fresh`] and of [`Output::faults`].
+pub mod fresh {
+    /// A new gyro sample (every tick in a 1 kHz loop).
+    pub const GYRO: u8 = 1;
+    /// A new accelerometer sample.
+    pub const ACCEL: u8 = 2;
+    /// A new fused attitude (roll, pitch, yaw) from the flight software's attitude filter.
+    pub const ATTITUDE: u8 = 4;
+    /// A new compass heading.
+    pub const HEADING: u8 = 8;
+    /// A new position fix (with its measurement time).
+    pub const POSITION: u8 = 16;
+}
+
+/// One tick's sensor frame. Units SI, world NED, body FRD, ZYX Euler angles, times in wrapping
+/// `u32` microseconds.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
+pub struct Frame {
+    /// Time of this tick, us.
+    pub t_us: u32,
+    /// Gyro, body FRD rad/s.
+    pub gyro: [f32; 3],
+    /// Accelerometer specific force, body FRD m/s^2 (checked and reported; the detectors do
+    /// not use it directly: an accelerometer attack shows through the fused attitude).
+    pub accel: [f32; 3],
+    /// Fused attitude (roll, pitch, yaw), rad, from the flight software's attitude filter.
+    pub attitude: [f32; 3],
+    /// Compass heading, rad (yaw of body x from north, positive toward east).
+    pub heading: f32,
+    /// Position fix, NED m.
+    pub position: [f32; 3],
+    /// Measurement time of the position fix, us (earlier than `t_us` by the transport delay).
+    pub position_time_us: u32,
+    /// Which channels hold a new sample this tick (bits of [`fresh`]).
+    pub fresh: u8,
+    /// Motor commands sent last tick, normalised `[0, 1]`, PX4 order.
+    pub u_prev: [f32; 4],
+}
+
+/// How long each channel may go without a good (fresh, finite) sample before it is reported
+/// in [`Output::stale`] (within 4 ticks more), us: gyro, accelerometer, fused attitude,
+/// heading, position (the bit order of [`fresh`]). Generous for logs at 50 Hz IMU and 10 Hz
+/// position rates.
+pub const STALE_US: [u32; 5] = [50_000, 50_000, 250_000, 500_000, 500_000];
+
+/// Index of the position group in [`Output::ratio`] and the anomaly bits.
+pub const GROUP_POSITION: usize = 0;
+/// Index of the roll/pitch group.
+pub const GROUP_ROLL_PITCH: usize = 1;
+/// Index of the heading group.
+pub const GROUP_HEADING: usize = 2;
+/// Index of the rates group.
+pub const GROUP_RATES: usize = 3;
+/// Index of the attitude cross-check: the fused roll/pitch against the attitude recovered
+/// from the position fit and the heading (independent of the IMU).
+pub const GROUP_CROSS: usize = 4;
+/// Number of groups.
+pub const GROUPS: usize = 5;
+
+/// The isolated sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum Sensor {
+    /// None isolated.
+    #[default]
+    None = 0,
+    /// The IMU (gyro, accelerometer and the attitude fused from them).
+    Imu = 1,
+    /// The position sensor.
+    Position = 2,
+    /// The compass.
+    Compass = 3,
+}
+
+/// Where the guard stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum DetectionState {
+    /// The estimator is converging; no tests yet.
+    #[default]
+    Warmup = 0,
+    /// All tests pass.
+    Nominal = 1,
+    /// An anomaly is raised but not (yet) isolated to a sensor.
+    Anomaly = 2,
+    /// A sensor is isolated (latched until [`Guard::reset`]).
+    Isolated = 3,
+}
+
+/// Where the controller's feedback comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum FeedbackSource {
+    /// The frame's fused attitude and gyro rates.
+    #[default]
+    Imu = 0,
+    /// The recovery (position + compass).
+    Recovery = 1,
+    /// Nothing: the IMU is isolated and recovery is off. The feedback holds the last trusted
+    /// attitude with zero rates and is flagged invalid (what a controller left without
+    /// attitude sensing has; the paper's "isolated without FR" case).
+    Held = 2,
+}
+
+/// What one step returns.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
+pub struct Output {
+    /// The attitude and rate feedback the controller should use now.
+    pub feedback: Feedback,
+    /// Where it comes from.
+    pub source: FeedbackSource,
+    /// The detection state.
+    pub state: DetectionState,
+    /// The isolated sensor (latched).
+    pub isolated: Sensor,
+    /// Anomaly bit per group (bit `GROUP_*`), after persistence and hysteresis.
+    pub anomaly: u8,
+    /// Chattering beyond its band within the last residual window, bit per axis p, q, r.
+    pub chattering: u8,
+    /// Channels of this frame that were non-finite (bits of [`fresh`]): sensor faults; they
+    /// were treated as stale.
+    pub faults: u8,
+    /// Channels without a good sample for longer than their timeout ([`STALE_US`]; bits of
+    /// [`fresh`]): a sensor that stopped (or time that jumped), reported, not acted on.
+    pub stale: u8,
+    /// Mean squared innovation over nominal, per group (1 on average in nominal flight).
+    pub ratio: [f32; GROUPS],
+    /// `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
+    pub chatter: [f32; 3],
+    /// The estimator's report of this tick.
+    pub report: StepReport,
+}
+
+/// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Settings {
+    detector: DetectorConfig,
+    window: u16,
+    fdi: bool,
+    recover: bool,
+}
+
+/// The guard with a residual window capacity of `W` ticks and a recovery history of `H` ticks.
+///
+/// Its parts, in the order of a tick: the [`StaleMonitor`], the estimator ([`Svsf`]) and its
+/// statistics (`ratio`), the [`CrossCheck`], the [`Detector`], the isolation and the feedback
+/// (the IMU's, the [`Recovery`]'s or the held attitude, with the [`Trust`] ring it starts from).
+#[derive(Clone, Debug)]
+pub struct Guard<const W: usize, const H: usize> {
+    svsf: Svsf<W>,
+    recovery: Recovery<H>,
+    cfg: Settings,
+    ticks: u32,
+    stale: StaleMonitor,
+    /// Mean squared innovation over nominal, per group.
+    ratio: [f32; GROUPS],
+    cross: CrossCheck,
+    detector: Detector,
+    isolated: Sensor,
+    first_detection_us: Option<u32>,
+    isolation_us: Option<u32>,
+    trust: Trust,
+    /// The IMU feedback's last finite attitude (3) and rates (3).
+    last_imu: [f32; 6],
+    recovering: bool,
+    held: [f32; 3],
+}
+
+/// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
+pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, 56>;
+
+/// Residual window capacity of [`DefaultGuard`], ticks (the paper's window is 20).
+pub const GUARD_WINDOW_CAPACITY: usize = 20;
+
+impl<const W: usize, const H: usize> Guard<W, H> {
+    /// A guard for the vehicle `params`, or the error naming the bad field.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn new(params: VehicleParams, cfg: GuardConfig) -> Result<Self, Error> {
+        cfg.detector.validate()?;
+        let mut cfg = cfg;
+        // The paper's rule reads the chattering: it is computed whatever the setting says.
+        if cfg.detector.kind == DetectorKind::Paper {
+            cfg.svsf.chattering.enabled = true;
+        }
+        if cfg.svsf.dt != cfg.recovery.dt {
+            return Err(Error::InvalidConfig(
+                "recovery dt differs from the estimator's",
+            ));
+        }
+        let svsf = Svsf::new(params, cfg.svsf)?;
+        let recovery = Recovery::new(params, cfg.recovery, cfg.recovery_mode)?;
+        Ok(Guard {
+            svsf,
+            recovery,
+            cfg: Settings {
+                detector: cfg.detector,
+                window: cfg.svsf.residual_window.min(u16::MAX as usize) as u16,
+                fdi: cfg.fdi,
+                recover: cfg.recover,
+            },
+            ticks: 0,
+            stale: StaleMonitor::default(),
+            ratio: [0.0; GROUPS],
+            cross: CrossCheck::new(),
+            detector: Detector::new(),
+            isolated: Sensor::None,
+            first_detection_us: None,
+            isolation_us: None,
+            trust: Trust::new(),
+            last_imu: [0.0; 6],
+            recovering: false,
+            held: [0.0; 3],
+        })
+    }
+
+    /// Forget everything (estimator, tests, isolation, recovery): a new flight.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn reset(&mut self) {
+        self.svsf.reset(&[f32::NAN; NX]);
+        self.recovery.clear_history();
+        self.ticks = 0;
+        self.stale.reset();
+        self.ratio = [0.0; GROUPS];
+        self.cross.reset();
+        self.detector.reset();
+        self.isolated = Sensor::None;
+        self.first_detection_us = None;
+        self.isolation_us = None;
+        self.trust.reset();
+        self.last_imu = [0.0; 6];
+        self.recovering = false;
+        self.held = [0.0; 3];
+    }
+
+    /// One tick.
+    pub fn step(&mut self, f: &Frame) -> Output {
+        let mut out = Output::default();
+        self.step_into(f, &mut out);
+        out
+    }
+
+    /// One tick, writing every field of `out` in place (no copy of the output).
+    ///
+    /// The data flow: the frame's checks and timeouts -> the estimator and its statistics ->
+    /// the cross-check -> the detector (anomaly bits, isolation) -> the feedback.
+    pub fn step_into(&mut self, f: &Frame, out: &mut Output) {
+        let ok = self.check(f, out);
+        out.stale = self.stale.update(f.t_us, ok);
+        self.ticks = self.ticks.saturating_add(1);
+
+        // The estimator and its statistics. Not while recovering: the estimator's IMU inputs
+        // are then the compromised ones and the isolation is latched, so it would only produce
+        // diagnostics nobody can use; the statistics hold their last values.
+        if !self.recovering {
+            self.estimate(f, ok, out);
+        } else {
+            out.report = StepReport::default();
+        }
+        // The cross-check, on each position fix (before the recovery takes the fit over).
+        self.cross.heading(f, ok);
+        if !self.recovering {
+            if let Some(cross) = self.cross.update(&mut self.recovery, f, ok) {
+                self.ratio[GROUP_CROSS] = cross / self.cfg.detector.nominal[GROUP_CROSS];
+            }
+        }
+
+        let ch4 = self.svsf.ch();
+        let chatter = [ch4[1], ch4[2], ch4[3]];
+        let chattering =
+            self.detector
+                .chattering(&chatter, &self.cfg.detector.chatter_band, self.cfg.window);
+        let testing = self.ticks > self.cfg.detector.warmup;
+        if testing {
+            self.detect(f, chattering);
+        }
+        self.feedback(f, ok, out);
+
+        out.state = if !testing {
+            DetectionState::Warmup
+        } else if self.isolated != Sensor::None {
+            DetectionState::Isolated
+        } else if self.detector.anomaly != 0 {
+            DetectionState::Anomaly
+        } else {
+            DetectionState::Nominal
+        };
+        out.isolated = self.isolated;
+        out.anomaly = self.detector.anomaly;
+        out.chattering = chattering;
+        out.ratio = self.ratio;
+        out.chatter = chatter;
+    }
+
+    /// The frame's good channels (fresh and finite; bits of [`fresh`]); the fresh but
+    /// non-finite ones are written to `out.faults`.
+    #[inline]
+    fn check(&self, f: &Frame, out: &mut Output) -> u8 {
+        let fin3 = |v: &[f32; 3]| fmath::all_finite(v);
+        let bad = |bit: u8, good: bool| if good { 0 } else { bit };
+        let faults = (bad(fresh::GYRO, fin3(&f.gyro))
+            | bad(fresh::ACCEL, fin3(&f.accel))
+            | bad(fresh::ATTITUDE, fin3(&f.attitude))
+            | bad(fresh::HEADING, fmath::finite(f.heading))
+            | bad(fresh::POSITION, fin3(&f.position)))
+            & f.fresh;
+        out.faults = faults;
+        f.fresh & !faults
+    }
+
+    /// The detector's tick after the warm-up: the anomaly bits, the time of the first, and
+    /// (with isolation on and nothing isolated yet) the rule's isolation; an IMU isolation
+    /// starts the recovery from the trusted feedback (or holds it, with recovery off).
+    #[inline]
+    fn detect(&mut self, f: &Frame, chattering: u8) {
+        self.detector.update(&self.ratio, &self.cfg.detector);
+        if self.detector.anomaly != 0 && self.first_detection_us.is_none() {
+            self.first_detection_us = Some(f.t_us);
+        }
+        if !self.cfg.fdi || self.isolated != Sensor::None {
+            return;
+        }
+        let s = self
+            .detector
+            .isolate(&self.cfg.detector, &self.ratio, chattering);
+        if s == Sensor::None {
+            return;
+        }
+        self.isolated = s;
+        self.isolation_us = Some(f.t_us);
+        if s == Sensor::Imu {
+            let (att, rates) = self.trusted();
+            if self.cfg.recover {
+                let rotor = *self.svsf.rotor();
+                self.recovery.start(f.t_us, att, rates, rotor);
+                self.recovering = true;
+            } else {
+                self.held = att;
+            }
+        }
+    }
+
+    /// The controller's feedback of this tick: the recovery's, the held attitude, or the
+    /// IMU's own (then trusted for a later recovery).
+    #[inline]
+    fn feedback(&mut self, f: &Frame, ok: u8, out: &mut Output) {
+        let pos = (ok & fresh::POSITION != 0).then_some((f.position_time_us, f.position));
+        if self.recovering {
+            let hd = (ok & fresh::HEADING != 0).then_some(f.heading);
+            out.feedback = self.recovery.step(&f.u_prev, f.t_us, pos, hd);
+            out.source = FeedbackSource::Recovery;
+        } else if self.isolated == Sensor::Imu {
+            out.feedback = Feedback {
+                attitude: self.held,
+                rates: [0.0; 3],
+                valid: false,
+            };
+            out.source = FeedbackSource::Held;
+        } else {
+            out.source = FeedbackSource::Imu;
+            // The IMU's own feedback, passed through; a non-finite component (a sensor fault,
+            // reported in `faults`) is replaced by its last finite value, so the controller
+            // never reads NaN or an infinity.
+            for k in 0..3 {
+                if fmath::finite(f.attitude[k]) {
+                    self.last_imu[k] = f.attitude[k];
+                }
+                if fmath::finite(f.gyro[k]) {
+                    self.last_imu[3 + k] = f.gyro[k];
+                }
+            }
+            let l = &self.last_imu;
+            out.feedback = Feedback {
+                attitude: [l[0], l[1], l[2]],
+                rates: [l[3], l[4], l[5]],
+                valid: ok & (fresh::ATTITUDE | fresh::GYRO) != 0,
+            };
+            // (Here the IMU is not isolated: its samples are trusted.)
+            if ok & fresh::ATTITUDE != 0 && ok & fresh::GYRO != 0 {
+                self.trust.push(f);
+            }
+        }
+    }
+
+    /// The estimator step and the per-group statistics of one tick.
+    fn estimate(&mut self, f: &Frame, ok: u8, out: &mut Output) {
+        // The estimator.
+        let mut m = Measurement::default();
+        if ok & fresh::POSITION != 0 {
+            m.z[idx::X..idx::X + 3].copy_from_slice(&f.position);
+            m.fresh |= mask::POSITION;
+        }
+        if ok & fresh::ATTITUDE != 0 {
+            m.z[idx::ROLL] = f.attitude[0];
+            m.z[idx::PITCH] = f.attitude[1];
+            m.fresh |= mask::ROLL_PITCH;
+        }
+        if ok & fresh::HEADING != 0 {
+            m.z[idx::YAW] = f.heading;
+            m.fresh |= mask::YAW;
+        }
+        if ok & fresh::GYRO != 0 {
+            m.z[idx::P..idx::P + 3].copy_from_slice(&f.gyro);
+            m.fresh |= mask::RATES;
+        }
+        out.report = self.svsf.step(&f.u_prev, &m);
+
+        // Statistics: per group, the windowed squared innovations per measured tick, over the
+        // nominal (written out per group: constant indices, no bounds checks).
+        let sums = self.svsf.residual().sums();
+        let counts = self.svsf.residual().counts();
+        let group = [
+            (
+                sums[0] + sums[1] + sums[2],
+                counts[0] as u32 + counts[1] as u32 + counts[2] as u32,
+            ),
+            (sums[6] + sums[7], counts[6] as u32 + counts[7] as u32),
+            (sums[8], counts[8] as u32),
+            (
+                sums[9] + sums[10] + sums[11],
+                counts[9] as u32 + counts[10] as u32 + counts[11] as u32,
+            ),
+        ];
+        for (g, (s, c)) in group.iter().enumerate() {
+            if *c > 0 {
+                let r = s / (*c as f32 * self.cfg.detector.nominal[g]);
+                // (NaN cannot come out of the residual's sums; keep the ratio finite anyway.)
+                self.ratio[g] = if fmath::finite(r) { r } else { 1.0e30 };
+            }
+        }
+    }
+
+    /// The newest trusted (attitude, rates) from before the run of anomalous ticks, with a
+    /// margin for the ticks the attack needed to lift the windowed statistic; with nothing
+    /// trusted, the estimator's attitude and zero rates.
+    fn trusted(&self) -> ([f32; 3], [f32; 3]) {
+        if let Some(t) = self.trust.before(self.detector.run) {
+            return t;
+        }
+        let x = self.svsf.x_post();
+        ([x[idx::ROLL], x[idx::PITCH], x[idx::YAW]], [0.0; 3])
+    }
+
+    /// Time of the first anomaly bit, us.
+    pub fn first_detection_us(&self) -> Option<u32> {
+        self.first_detection_us
+    }
+
+    /// Time of the isolation, us.
+    pub fn isolation_us(&self) -> Option<u32> {
+        self.isolation_us
+    }
+
+    /// The isolated sensor.
+    pub fn isolated(&self) -> Sensor {
+        self.isolated
+    }
+
+    /// The estimator.
+    pub fn svsf(&self) -> &Svsf<W> {
+        &self.svsf
+    }
+
+    /// The recovery.
+    pub fn recovery(&self) -> &Recovery<H> {
+        &self.recovery
+    }
+
+    /// The detector's settings.
+    pub fn detector(&self) -> &DetectorConfig {
+        &self.cfg.detector
+    }
+
+    /// True while the feedback comes from the recovery.
+    pub fn recovering(&self) -> bool {
+        self.recovering
+    }
+}
+
+#[cfg(test)]
+mod tests;
