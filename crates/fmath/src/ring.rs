@@ -1,20 +1,18 @@
 //! [`Ring`]: the one fixed-capacity ring buffer of the core crates (no heap, no panic).
 //!
-//! The newest `len <= cap` values pushed are kept in an array of `N`; `cap <= N` is chosen at
-//! construction (most rings use all of `N`; the estimator's residual window is a run-time
-//! length inside its compile-time capacity). Entries are addressed by age: [`Ring::back`]`(0)`
-//! is the newest. Every access is bounds-checked through `get`, so a bad index is `None`, not
+//! The newest `len <= N` values pushed are kept in an array of `N` (a compile-time capacity:
+//! the index arithmetic folds to constants). Entries are addressed by age:
+//! [`Ring::back`]`(0)` is the newest. Every access is bounds-checked through `get`, so a bad index is `None`, not
 //! a panic; O(1) per operation.
 
-/// A ring of at most `cap <= N` values of `T`; a push to a full ring overwrites the oldest.
+/// A ring of at most `N` values of `T`; a push to a full ring overwrites the oldest.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ring<T, const N: usize> {
     buf: [T; N],
-    /// Next write position, in `0..cap` (0 when `cap == 0`).
+    /// Next write position, in `0..N` (0 when `N == 0`).
     next: usize,
-    /// Number of stored values, `0..=cap`.
+    /// Number of stored values, `0..=N`.
     len: usize,
-    cap: usize,
 }
 
 impl<T: Copy, const N: usize> Ring<T, N> {
@@ -25,27 +23,13 @@ impl<T: Copy, const N: usize> Ring<T, N> {
             buf: [fill; N],
             next: 0,
             len: 0,
-            cap: N,
         }
     }
 
-    /// An empty ring of capacity `cap` clamped to `1..=N` (a run-time window inside the
-    /// storage of `N`).
-    #[inline]
-    pub const fn with_capacity(fill: T, cap: usize) -> Self {
-        let cap = if cap == 0 { 1 } else { cap };
-        Ring {
-            buf: [fill; N],
-            next: 0,
-            len: 0,
-            cap: if cap < N { cap } else { N },
-        }
-    }
-
-    /// The capacity (`1..=N`, or 0 when `N` is 0).
+    /// The capacity `N`.
     #[inline]
     pub fn capacity(&self) -> usize {
-        self.cap
+        N
     }
 
     /// Number of stored values.
@@ -63,14 +47,7 @@ impl<T: Copy, const N: usize> Ring<T, N> {
     /// `true` when a push overwrites the oldest value.
     #[inline]
     pub fn is_full(&self) -> bool {
-        self.len >= self.cap
-    }
-
-    /// `true` when the next push writes the first slot: after `cap` pushes since the last
-    /// wrap (or clear), the ring then holds exactly its last `cap` values in slot order.
-    #[inline]
-    pub fn at_start(&self) -> bool {
-        self.next == 0
+        self.len >= N
     }
 
     /// Forget every value (the storage keeps its contents; see [`Ring::reset`]).
@@ -102,12 +79,8 @@ impl<T: Copy, const N: usize> Ring<T, N> {
         let evicting = self.is_full();
         let slot = self.buf.get_mut(self.next)?;
         let r = f(slot, evicting);
-        self.next = if self.next + 1 >= self.cap {
-            0
-        } else {
-            self.next + 1
-        };
-        if self.len < self.cap {
+        self.next = if self.next + 1 >= N { 0 } else { self.next + 1 };
+        if self.len < N {
             self.len += 1;
         }
         Some(r)
@@ -122,8 +95,8 @@ impl<T: Copy, const N: usize> Ring<T, N> {
         let i = if k < self.next {
             self.next - 1 - k
         } else {
-            // k < len <= cap, so cap - 1 - k does not underflow.
-            self.next + (self.cap - 1 - k)
+            // k < len <= N, so N - 1 - k does not underflow.
+            self.next + (N - 1 - k)
         };
         self.buf.get(i)
     }
@@ -142,7 +115,7 @@ mod tests {
     #[test]
     fn keeps_the_newest_values_by_age() {
         let mut r = Ring::<u32, 4>::new(0);
-        assert!(r.is_empty() && !r.is_full() && r.at_start());
+        assert!(r.is_empty() && !r.is_full());
         assert_eq!((r.newest(), r.back(0), r.capacity()), (None, None, 4));
         for v in 1..=3 {
             r.push(v);
@@ -163,7 +136,7 @@ mod tests {
         assert_eq!(r.back(4), None);
         assert_eq!(r.back(usize::MAX), None);
         r.clear();
-        assert!(r.is_empty() && r.at_start());
+        assert!(r.is_empty());
         assert_eq!(r.newest(), None);
     }
 
@@ -187,33 +160,11 @@ mod tests {
     }
 
     #[test]
-    fn a_run_time_capacity_wraps_inside_the_storage() {
-        let mut r = Ring::<u32, 8>::with_capacity(0, 3);
-        assert_eq!(r.capacity(), 3);
-        let mut starts = 0;
-        for v in 1..=9 {
-            r.push(v);
-            starts += r.at_start() as u32;
-        }
-        assert_eq!(starts, 3);
-        assert_eq!(
-            (r.len(), r.back(0), r.back(2), r.back(3)),
-            (3, Some(&9), Some(&7), None)
-        );
-        assert_eq!(Ring::<u32, 2>::with_capacity(0, 5).capacity(), 2);
-    }
-
-    #[test]
     fn a_zero_capacity_stores_nothing_and_does_not_panic() {
-        let mut r = Ring::<u32, 4>::with_capacity(0, 0);
-        assert_eq!(r.capacity(), 1);
-        r.push(1);
-        r.push(2);
-        assert_eq!((r.len(), r.newest(), r.back(1)), (1, Some(&2), None));
         let mut z = Ring::<u32, 0>::new(0);
         z.push(1);
         assert_eq!(z.push_in_place(|_, _| ()), None);
         assert!(z.is_empty() && z.is_full());
-        assert_eq!((z.len(), z.newest()), (0, None));
+        assert_eq!((z.len(), z.newest(), z.capacity()), (0, None, 0));
     }
 }

@@ -9,10 +9,10 @@
 //! Storage is a ring buffer of fixed capacity `W` ticks (`N <= W`, chosen at run time). The sums
 //! are kept by adding the newest and subtracting the oldest value (O(1) per tick); to stop f32
 //! rounding from accumulating, a second sum restarted at each wrap of the ring replaces the
-//! running sum every `N` ticks.
+//! running sum every `N` ticks. (Not `fmath::Ring`: the window is a run-time length inside
+//! the capacity, and each push edits the slot it evicts in place.)
 
 use crate::{Bits, Error, NX};
-use fmath::Ring;
 
 /// Largest squared error one tick contributes (a finite but absurd sample saturates here, so
 /// the sums stay finite: at most 65535 x 1e30).
@@ -21,13 +21,14 @@ pub const MAX_SQUARE: f32 = 1.0e30;
 /// Sliding-window residual over `N <= W` ticks for the 12 states.
 #[derive(Clone, Debug)]
 pub struct Residual<const W: usize> {
-    /// Per tick of the window: the squared errors and the mask of measured states (a ring of
-    /// capacity `N`).
-    ring: Ring<([f32; NX], u16), W>,
+    buf: [[f32; NX]; W],
+    fresh: [u16; W],
     sum: [f32; NX],
     fresh_sum: [f32; NX],
     count: [u16; NX],
     n: usize,
+    head: usize,
+    filled: usize,
 }
 
 impl<const W: usize> Residual<W> {
@@ -37,11 +38,14 @@ impl<const W: usize> Residual<W> {
             return Err(Error::InvalidConfig("residual_window"));
         }
         Ok(Residual {
-            ring: Ring::with_capacity(([0.0; NX], 0), n),
+            buf: [[0.0; NX]; W],
+            fresh: [0; W],
             sum: [0.0; NX],
             fresh_sum: [0.0; NX],
             count: [0; NX],
             n,
+            head: 0,
+            filled: 0,
         })
     }
 
@@ -52,41 +56,53 @@ impl<const W: usize> Residual<W> {
 
     /// Clear the window.
     pub fn reset(&mut self) {
-        // The slots are zeroed too: an entry a push does not visit must read 0 (see `push`).
-        self.ring.reset(([0.0; NX], 0));
+        // `n` was validated by `new`; rebuilding cannot fail.
+        let n = self.n;
+        self.buf = [[0.0; NX]; W];
+        self.fresh = [0; W];
         self.sum = [0.0; NX];
         self.fresh_sum = [0.0; NX];
         self.count = [0; NX];
+        self.n = n;
+        self.head = 0;
+        self.filled = 0;
     }
 
     /// Add one tick: `e` the a-priori errors, `mask` bit `j` set when state `j` was measured.
     /// Unmeasured entries of `e` are ignored.
     #[inline]
     pub fn push(&mut self, e: &[f32; NX], mask: u16) {
-        let (sum, fresh_sum, count) = (&mut self.sum, &mut self.fresh_sum, &mut self.count);
-        let pushed = self.ring.push_in_place(|(slot, old_mask), full| {
-            // Only states measured now or in the slot being overwritten change anything: an
-            // entry whose bit is clear in both is 0 and stays 0.
-            let old_bits = if full { *old_mask } else { 0 };
-            for j in Bits(mask | old_bits) {
-                let bit = 1u16 << j;
-                let now = mask & bit != 0;
-                // Saturated so that a wild (finite) sample cannot overflow the sums.
-                let v = if now {
-                    (e[j] * e[j]).min(MAX_SQUARE)
-                } else {
-                    0.0
-                };
-                // max(0) also clears a NaN (max returns the other operand).
-                sum[j] = (sum[j] - slot[j] + v).max(0.0);
-                fresh_sum[j] += v;
-                slot[j] = v;
-                let c = count[j] as i32 + now as i32 - (old_bits & bit != 0) as i32;
-                count[j] = c.clamp(0, u16::MAX as i32) as u16;
-            }
-            *old_mask = mask;
-        });
-        if pushed.is_some() && self.ring.at_start() {
+        let h = self.head;
+        let (Some(slot), Some(old_mask)) = (self.buf.get_mut(h), self.fresh.get_mut(h)) else {
+            return;
+        };
+        let full = self.filled >= self.n;
+        // Only states measured now or in the slot being overwritten change anything: an entry
+        // whose bit is clear in both is 0 and stays 0.
+        let old_bits = if full { *old_mask } else { 0 };
+        for j in Bits(mask | old_bits) {
+            let bit = 1u16 << j;
+            let now = mask & bit != 0;
+            // Saturated so that a wild (finite) sample cannot overflow the sums.
+            let v = if now {
+                (e[j] * e[j]).min(MAX_SQUARE)
+            } else {
+                0.0
+            };
+            // max(0) also clears a NaN (max returns the other operand).
+            self.sum[j] = (self.sum[j] - slot[j] + v).max(0.0);
+            self.fresh_sum[j] += v;
+            slot[j] = v;
+            let c = self.count[j] as i32 + now as i32 - (old_bits & bit != 0) as i32;
+            self.count[j] = c.clamp(0, u16::MAX as i32) as u16;
+        }
+        *old_mask = mask;
+        if self.filled < self.n {
+            self.filled += 1;
+        }
+        self.head += 1;
+        if self.head >= self.n {
+            self.head = 0;
             // The ring holds exactly the last n values now: their fresh sum is exact.
             self.sum = self.fresh_sum;
             self.fresh_sum = [0.0; NX];
@@ -105,7 +121,7 @@ impl<const W: usize> Residual<W> {
 
     /// True once `N` ticks have been pushed since the last reset.
     pub fn is_full(&self) -> bool {
-        self.ring.is_full()
+        self.filled >= self.n
     }
 }
 
