@@ -62,6 +62,7 @@ impl Detector {
 
     /// One tick of the anomaly bits from the ratios.
     #[inline]
+    #[allow(clippy::needless_range_loop)] // g indexes five arrays of the group
     pub(super) fn update(&mut self, ratio: &[f32; GROUPS], d: &DetectorConfig) {
         let mut any_over = false;
         for g in 0..GROUPS {
@@ -96,6 +97,7 @@ impl Detector {
     /// The sensor the rule of `d` names this tick from the anomaly bits, the `ratio`s and the
     /// `chattering` bits (None: not isolated, or not yet).
     #[inline]
+    #[allow(clippy::needless_range_loop)] // g indexes the ratios and the thresholds
     pub(super) fn isolate(
         &mut self,
         d: &DetectorConfig,

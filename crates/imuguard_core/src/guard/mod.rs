@@ -226,9 +226,10 @@ struct Settings {
 
 /// The guard with a residual window capacity of `W` ticks and a recovery history of `H` ticks.
 ///
-/// Its parts, in the order of a tick: the [`StaleMonitor`], the estimator ([`Svsf`]) and its
-/// statistics (`ratio`), the [`CrossCheck`], the [`Detector`], the isolation and the feedback
-/// (the IMU's, the [`Recovery`]'s or the held attitude, with the [`Trust`] ring it starts from).
+/// Its parts, in the order of a tick: the staleness monitor (`stale.rs`), the estimator
+/// ([`Svsf`]) and its statistics, the cross-check (`cross.rs`), the detector (`detector.rs`),
+/// the isolation and the feedback (the IMU's, the [`Recovery`]'s or the held attitude, with
+/// the ring of trusted feedback it starts from, `trust.rs`).
 #[derive(Clone, Debug)]
 pub struct Guard<const W: usize, const H: usize> {
     svsf: Svsf<W>,
