@@ -9,7 +9,8 @@
 //! Storage is a ring buffer of fixed capacity `W` ticks (`N <= W`, chosen at run time). The sums
 //! are kept by adding the newest and subtracting the oldest value (O(1) per tick); to stop f32
 //! rounding from accumulating, a second sum restarted at each wrap of the ring replaces the
-//! running sum every `N` ticks.
+//! running sum every `N` ticks. (Not `fmath::Ring`: the window is a run-time length inside
+//! the capacity, and each push edits the slot it evicts in place.)
 
 use crate::{Bits, Error, NX};
 

@@ -1,0 +1,170 @@
+//! [`Ring`]: the one fixed-capacity ring buffer of the core crates (no heap, no panic).
+//!
+//! The newest `len <= N` values pushed are kept in an array of `N` (a compile-time capacity:
+//! the index arithmetic folds to constants). Entries are addressed by age:
+//! [`Ring::back`]`(0)` is the newest. Every access is bounds-checked through `get`, so a bad index is `None`, not
+//! a panic; O(1) per operation.
+
+/// A ring of at most `N` values of `T`; a push to a full ring overwrites the oldest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ring<T, const N: usize> {
+    buf: [T; N],
+    /// Next write position, in `0..N` (0 when `N == 0`).
+    next: usize,
+    /// Number of stored values, `0..=N`.
+    len: usize,
+}
+
+impl<T: Copy, const N: usize> Ring<T, N> {
+    /// An empty ring of capacity `N`, its storage filled with `fill`.
+    #[inline]
+    pub const fn new(fill: T) -> Self {
+        Ring {
+            buf: [fill; N],
+            next: 0,
+            len: 0,
+        }
+    }
+
+    /// The capacity `N`.
+    #[inline]
+    pub fn capacity(&self) -> usize {
+        N
+    }
+
+    /// Number of stored values.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// `true` when nothing is stored.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// `true` when a push overwrites the oldest value.
+    #[inline]
+    pub fn is_full(&self) -> bool {
+        self.len >= N
+    }
+
+    /// Forget every value (the storage keeps its contents; see [`Ring::reset`]).
+    #[inline]
+    pub fn clear(&mut self) {
+        self.next = 0;
+        self.len = 0;
+    }
+
+    /// Forget every value and fill the storage with `fill`.
+    #[inline]
+    pub fn reset(&mut self, fill: T) {
+        self.buf = [fill; N];
+        self.clear();
+    }
+
+    /// Add `v` as the newest value (overwriting the oldest when full).
+    #[inline]
+    pub fn push(&mut self, v: T) {
+        self.push_in_place(|slot, _| *slot = v);
+    }
+
+    /// Add a newest value by editing, in place, the slot it goes to: `f(slot, evicting)` with
+    /// `evicting` true when the slot still holds the oldest value (the ring is full), false
+    /// when it holds whatever was left there (the fill value after [`Ring::reset`]). Returns
+    /// `f`'s result, or None (nothing stored) when the capacity is 0.
+    #[inline]
+    pub fn push_in_place<R>(&mut self, f: impl FnOnce(&mut T, bool) -> R) -> Option<R> {
+        let evicting = self.is_full();
+        let slot = self.buf.get_mut(self.next)?;
+        let r = f(slot, evicting);
+        self.next = if self.next + 1 >= N { 0 } else { self.next + 1 };
+        if self.len < N {
+            self.len += 1;
+        }
+        Some(r)
+    }
+
+    /// The value `k` pushes before the newest (`k = 0`: the newest), or None when `k >= len`.
+    #[inline]
+    pub fn back(&self, k: usize) -> Option<&T> {
+        if k >= self.len {
+            return None;
+        }
+        let i = if k < self.next {
+            self.next - 1 - k
+        } else {
+            // k < len <= N, so N - 1 - k does not underflow.
+            self.next + (N - 1 - k)
+        };
+        self.buf.get(i)
+    }
+
+    /// The newest value, or None when empty.
+    #[inline]
+    pub fn newest(&self) -> Option<&T> {
+        self.back(0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keeps_the_newest_values_by_age() {
+        let mut r = Ring::<u32, 4>::new(0);
+        assert!(r.is_empty() && !r.is_full());
+        assert_eq!((r.newest(), r.back(0), r.capacity()), (None, None, 4));
+        for v in 1..=3 {
+            r.push(v);
+        }
+        assert_eq!(
+            (r.len(), r.newest(), r.back(2), r.back(3)),
+            (3, Some(&3), Some(&1), None)
+        );
+        for v in 4..=10 {
+            r.push(v);
+            assert_eq!(r.newest(), Some(&v));
+        }
+        assert!(r.is_full());
+        assert_eq!(r.len(), 4);
+        for k in 0..4 {
+            assert_eq!(r.back(k), Some(&(10 - k as u32)));
+        }
+        assert_eq!(r.back(4), None);
+        assert_eq!(r.back(usize::MAX), None);
+        r.clear();
+        assert!(r.is_empty());
+        assert_eq!(r.newest(), None);
+    }
+
+    #[test]
+    fn push_in_place_sees_the_evicted_slot_once_full() {
+        let mut r = Ring::<u32, 3>::new(7);
+        let mut seen = [(0u32, false); 5];
+        for (v, s) in seen.iter_mut().enumerate() {
+            let got = r.push_in_place(|slot, evicting| {
+                *s = (*slot, evicting);
+                *slot = v as u32 + 10;
+            });
+            assert_eq!(got, Some(()));
+        }
+        assert_eq!(
+            seen,
+            [(7, false), (7, false), (7, false), (10, true), (11, true)]
+        );
+        r.reset(1);
+        assert_eq!(r.push_in_place(|slot, e| (*slot, e)), Some((1, false)));
+    }
+
+    #[test]
+    fn a_zero_capacity_stores_nothing_and_does_not_panic() {
+        let mut z = Ring::<u32, 0>::new(0);
+        z.push(1);
+        assert_eq!(z.push_in_place(|_, _| ()), None);
+        assert!(z.is_empty() && z.is_full());
+        assert_eq!((z.len(), z.newest(), z.capacity()), (0, None, 0));
+    }
+}
