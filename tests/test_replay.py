@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from imuguard.guard import DetectorConfig
-from imuguard.layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME
+from imuguard.layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH
 from imuguard.logs import from_simulation, read_log
 from imuguard.logs.csvlog import write_csv
 from imuguard.logs.frames import frames_from_record, inject
@@ -110,7 +110,7 @@ def test_guard_run_equals_step_by_step():
     # frames agree.
     dt = float(np.float32(1e-3))
     att = np.floor(t * 400 + 1e-9) != np.floor((t - dt) * 400 + 1e-9)
-    fr[:, FRAME.fresh] = (fr[:, FRAME.fresh].astype(int) & ~4) | (att * 4)
+    fr[:, FRAME.fresh] = (fr[:, FRAME.fresh].astype(int) & ~FRESH.attitude) | (att * FRESH.attitude)
     from imuguard.vehicles import load_preset
 
     preset = load_preset("paper")
@@ -130,10 +130,10 @@ def test_guard_run_equals_step_by_step():
         bus[0, BUS.gyro] = f[FRAME.gyro]
         bus[0, BUS.accel] = f[FRAME.accel]
         bus[0, BUS.heading] = f[FRAME.heading]
-        bus[0, BUS.heading_fresh] = float(int(f[FRAME.fresh]) & 8 != 0)
+        bus[0, BUS.heading_fresh] = float(int(f[FRAME.fresh]) & FRESH.heading != 0)
         bus[0, BUS.position] = f[FRAME.position]
         bus[0, BUS.position_time] = f[FRAME.position_time]
-        bus[0, BUS.position_fresh] = float(int(f[FRAME.fresh]) & 16 != 0)
+        bus[0, BUS.position_fresh] = float(int(f[FRAME.fresh]) & FRESH.position != 0)
         out[0, CONTROL.u] = f[FRAME.u_prev]
         out[0, CONTROL.fused] = f[FRAME.attitude]
         one.step(f[FRAME.t], bus, out, fb, dg)

@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from imuguard.guard import DetectorConfig, GuardConfig, make_guard
-from imuguard.layout import DIAG, FRAME
+from imuguard.layout import DIAG, FRAME, FRESH
 from imuguard.vehicles import load_preset
 
 PRESET = load_preset("paper")
@@ -43,7 +43,9 @@ def hover(n):
     fr[:, FRAME.position] = (0.0, 0.0, -1.0)
     fr[:, FRAME.position_time] = t - 0.025
     fr[:, FRAME.u_prev] = PRESET.model_params().hover_command()
-    fr[:, FRAME.fresh] = 1 | 2 | 4 * (np.arange(n) % 2 == 0) | 8 * (np.arange(n) % 10 == 0) | 16 * (np.arange(n) % 20 == 0)
+    k = np.arange(n)
+    fr[:, FRAME.fresh] = (FRESH.gyro | FRESH.accel | FRESH.attitude * (k % 2 == 0) | FRESH.heading * (k % 10 == 0)
+                          | FRESH.position * (k % 20 == 0))
     return fr
 
 
@@ -66,12 +68,11 @@ def test_guard_outputs_stay_finite_on_arbitrary_inputs(n, cells, kind, mode, fdi
     diag, fb = guard(kind, mode, fdi, recover).run(fr)
     assert np.isfinite(fb).all(), fb[~np.isfinite(fb).all(axis=1)][:3]
     assert np.isfinite(diag).all()
-    # Fault bits: a fresh channel holding a non-finite value is flagged (gyro 1, accel 2,
-    # attitude 4, heading 8, position 16).
+    # Fault bits: a fresh channel holding a non-finite value is flagged.
     fresh = fr[:, FRAME.fresh]
     bits = np.where(np.isfinite(fresh) & (fresh >= 0) & (fresh <= 255), fresh, 0).astype(int)
-    for bit, cols in ((1, columns(FRAME.gyro)), (2, columns(FRAME.accel)), (4, columns(FRAME.attitude)),
-                      (8, columns(FRAME.heading)), (16, columns(FRAME.position))):
+    for name in ("gyro", "accel", "attitude", "heading", "position"):
+        bit, cols = getattr(FRESH, name), columns(getattr(FRAME, name))
         bad = (bits & bit != 0) & ~np.isfinite(fr[:, cols].astype(np.float32)).all(axis=1)
         assert ((diag[bad, DIAG.faults].astype(int) & bit) != 0).all()
 
@@ -110,9 +111,11 @@ def test_saturated_and_non_finite_motor_commands():
     assert np.isfinite(fb).all() and np.isfinite(diag).all()
 
 
-@pytest.mark.parametrize("bit,cols,limit_ms", [(1, columns(FRAME.gyro), 50), (2, columns(FRAME.accel), 50),
-                                               (4, columns(FRAME.attitude), 250), (8, columns(FRAME.heading), 500),
-                                               (16, columns(FRAME.position), 500)])
+@pytest.mark.parametrize("bit,cols,limit_ms", [(FRESH.gyro, columns(FRAME.gyro), 50),
+                                               (FRESH.accel, columns(FRAME.accel), 50),
+                                               (FRESH.attitude, columns(FRAME.attitude), 250),
+                                               (FRESH.heading, columns(FRAME.heading), 500),
+                                               (FRESH.position, columns(FRAME.position), 500)])
 def test_a_sensor_that_stops_is_reported_stale(bit, cols, limit_ms):
     """A channel without a good sample (stopped, or only non-finite values) for longer than
     its timeout is reported in the stale column; it clears with the next good sample."""
@@ -132,3 +135,10 @@ def test_a_sensor_that_stops_is_reported_stale(bit, cols, limit_ms):
     # Only that channel.
     assert ((diag[:, DIAG.stale].astype(int) & ~bit) == 0).all()
     assert np.isfinite(fb).all()
+
+
+def test_a_guard_without_vehicles_refuses_to_run():
+    """No panic through the binding: an empty batch is a ValueError naming the problem."""
+    g = make_guard([], GuardConfig(detector=DET), 400.0)
+    with pytest.raises(ValueError, match="no vehicles"):
+        g.run(hover(10))

@@ -8,13 +8,14 @@ import numpy.typing as npt
 
 __version__: str
 WINDOW_CAPACITY: int
-TRUTH_STATE_LEN: int
-BUS_COLUMNS: int
 #: The row layouts: {name: [(field, first column, width), ...]} (see imuguard.layout).
 LAYOUTS: Dict[str, List[Tuple[str, int, int]]]
 #: imuguard_core::RecoveryConfig::default(): gains, yaw_gains, window, max_span_s, min_specific_force.
 RECOVERY_DEFAULTS: Dict[str, Any]
-FRAME_COLUMNS: int
+#: The frame's fresh bits (and the faults/stale diagnostics' bits) by name.
+FRESH: Dict[str, int]
+#: The names of the sensor codes 1, 2, 3 (0: none).
+SENSORS: List[str]
 FIT_CAPACITY: int
 
 _F = npt.NDArray[np.float64]
@@ -139,5 +140,3 @@ class Guard:
     def isolation_time(self) -> List[Optional[float]]: ...
     def recovery_active_from(self) -> List[Optional[float]]: ...
     def reset(self) -> None: ...
-
-GUARD_DIAG_COLUMNS: int

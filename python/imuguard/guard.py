@@ -114,21 +114,17 @@ class DetectorConfig:
 class GuardConfig:
     """The whole guard: estimator, detector, recovery and switches.
 
-    ``fdi`` False: monitor only (statistics computed, nothing isolated). ``recover`` False:
-    an IMU isolation is reported but the controller keeps the IMU's feedback. The recovery's
-    fields (``gains`` to ``min_specific_force``) are those of :class:`imuguard.attitude.RecoveryConfig`,
-    with its defaults."""
+    Nested as Rust's ``imuguard_core::GuardConfig``: ``detector``, ``svsf`` (the estimator),
+    ``recovery`` (:class:`imuguard.attitude.RecoveryConfig`) and ``recovery_mode``. ``fdi``
+    False: monitor only (statistics computed, nothing isolated). ``recover`` False: an IMU
+    isolation is reported but the controller keeps the IMU's feedback."""
 
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     svsf: SvsfConfig = field(default_factory=SvsfConfig.paper)
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     recovery_mode: str = "observer"
     fdi: bool = True
     recover: bool = True
-    gains: Tuple[float, float, float] = RecoveryConfig.gains  # angle 1, rate 1/s, bias 1/s^2
-    yaw_gains: Tuple[float, float] = RecoveryConfig.yaw_gains  # yaw 1, yaw rate 1/s
-    window: int = RecoveryConfig.window  # position samples in the acceleration fit
-    max_span_s: float = RecoveryConfig.max_span_s  # s
-    min_specific_force: float = RecoveryConfig.min_specific_force  # m/s^2
     #: run the chattering estimator (eq. 6, the CH columns); None: when the detector reads it
     #: (the paper's rule). It costs about a fifth of a tick on the Cortex-M4.
     chattering: Optional[bool] = None
@@ -136,6 +132,8 @@ class GuardConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.detector, DetectorConfig):
             raise TypeError(f"detector must be a DetectorConfig, got {type(self.detector).__name__}")
+        if not isinstance(self.recovery, RecoveryConfig):
+            raise TypeError(f"recovery must be a RecoveryConfig, got {type(self.recovery).__name__}")
         if self.recovery_mode not in RECOVERY_MODES:
             raise ValueError(f"recovery_mode must be one of {', '.join(RECOVERY_MODES)}, got {self.recovery_mode!r}")
 

@@ -16,7 +16,9 @@ namespace: a field one column wide is that column's index, a wider one a ``slice
 - :data:`STATE`: the estimator's 12-state vector and its measurement ``z`` (``position``,
   ``velocity``, ``attitude`` ZYX Euler, ``rates``);
 - :data:`TRUTH`: the simulator's truth state (``p``, ``v``, ``q`` Hamilton scalar-first body
-  to world, ``omega``, ``rotors``).
+  to world, ``omega``, ``rotors``);
+- :data:`FRESH`: the bits of a frame's ``fresh`` column (``gyro``, ``accel``, ``attitude``,
+  ``heading``, ``position``), which the ``faults`` and ``stale`` diagnostics share.
 
 Units: SI, world NED, body FRD, times in s, flags 0/1.
 """
@@ -41,5 +43,6 @@ FRAME = _layout(_core.LAYOUTS["frame"])
 DIAG = _layout(_core.LAYOUTS["diag"])
 STATE = _layout(_core.LAYOUTS["state"])
 TRUTH = _layout(_core.LAYOUTS["truth"])
+FRESH = SimpleNamespace(**_core.FRESH)
 
-__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH"]
+__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH", "FRESH"]

@@ -10,16 +10,13 @@ use imuguard_core::{DefaultGuard, FeedbackSource, Frame, GuardConfig};
 
 use crate::batch::par_zip;
 use crate::convert::config::{
-    parse_recovery_mode, per_vehicle, PyGuardConfig, PyParams, PyRecoverySettings,
+    parse_recovery_mode, per_vehicle, PyGuardConfig, PyParams,
 };
 use crate::convert::{
     check_positive, check_rows, field_f32, flag, out_rows, put, to_array2, to_us, write_feedback,
 };
 use crate::errors;
-use crate::layout::{bus, cols, control, diag, feedback, frame};
-
-/// Names of `imuguard_core::Sensor` (index = the enum's value).
-const SENSOR_NAMES: [Option<&str>; 4] = [None, Some("imu"), Some("position"), Some("compass")];
+use crate::layout::{self, bus, cols, control, diag, feedback, frame};
 
 /// Where the fields of a [`Frame`] stand: the sensor fields in one array, the fused attitude
 /// and the last commands in another (the same array for a recorded frame row).
@@ -128,13 +125,12 @@ impl PyGuard {
         let PyGuardConfig {
             detector,
             svsf,
+            recovery,
             recovery_mode,
             fdi,
             recover,
             chattering,
         } = config.extract()?;
-        // The recovery's fields of the same object.
-        let recovery: PyRecoverySettings = config.extract()?;
         let recovery_mode = parse_recovery_mode("recovery_mode", &recovery_mode)?;
         check_positive("attitude_rate_hz", attitude_rate_hz)?;
         let mut svsf = svsf.to_core()?;
@@ -237,11 +233,11 @@ impl PyGuard {
         let f = frames.as_array();
         check_rows("frames", &f, frame::WIDTH, None)?;
         let n = f.shape()[0];
-        let first = self.times[0];
         let g = self
             .items
             .get_mut(0)
             .ok_or_else(|| errors::value("the guard has no vehicles"))?;
+        let first = self.times[0];
         let mut dg = vec![0.0f64; n * diag::WIDTH];
         let mut fb = vec![0.0f64; n * feedback::WIDTH];
         let times = py.detach(|| {
@@ -274,7 +270,7 @@ impl PyGuard {
     fn isolated(&self) -> Vec<Option<&'static str>> {
         self.items
             .iter()
-            .map(|g| SENSOR_NAMES.get(g.isolated() as usize).copied().flatten())
+            .map(|g| (g.isolated() as usize).checked_sub(1).and_then(|k| layout::SENSORS.get(k).copied()))
             .collect()
     }
 

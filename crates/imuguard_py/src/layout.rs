@@ -236,6 +236,20 @@ pub mod truth {
     ];
 }
 
+/// The `fresh` bits of a frame (`imuguard_core::guard::fresh`), by name; the bits of the
+/// `faults` and `stale` diagnostics are the same.
+pub const FRESH: &[(&str, u8)] = &[
+    ("gyro", imuguard_core::guard::fresh::GYRO),
+    ("accel", imuguard_core::guard::fresh::ACCEL),
+    ("attitude", imuguard_core::guard::fresh::ATTITUDE),
+    ("heading", imuguard_core::guard::fresh::HEADING),
+    ("position", imuguard_core::guard::fresh::POSITION),
+];
+
+/// The names of `imuguard_core::Sensor` codes 1, 2, 3 (0: none), as the `isolated`
+/// diagnostic reports them.
+pub const SENSORS: [&str; 3] = ["imu", "position", "compass"];
+
 /// Every layout by name, as Python reads them.
 pub const LAYOUTS: &[(&str, &[Field], usize)] = &[
     ("bus", bus::FIELDS, bus::WIDTH),

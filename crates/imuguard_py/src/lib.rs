@@ -26,7 +26,6 @@ mod svsf;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use layout::{bus, diag, frame};
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -42,16 +41,15 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PySim>()?;
     m.add_class::<recovery::PyRecovery>()?;
     m.add_class::<guard::PyGuard>()?;
-    m.add("GUARD_DIAG_COLUMNS", diag::WIDTH)?;
-    m.add("TRUTH_STATE_LEN", quadsim::NS)?;
-    m.add("BUS_COLUMNS", bus::WIDTH)?;
-    m.add("FRAME_COLUMNS", frame::WIDTH)?;
     // The row layouts: {name: [(field, first column, width), ...]} (see `layout`).
     let layouts = PyDict::new(m.py());
     for (name, fields, _) in layout::LAYOUTS {
         layouts.set_item(*name, fields.to_vec())?;
     }
     m.add("LAYOUTS", layouts)?;
+    // The frame's fresh bits and the sensor codes, by name (see `layout`).
+    m.add("FRESH", PyDict::from_sequence(&layout::FRESH.to_vec().into_pyobject(m.py())?)?)?;
+    m.add("SENSORS", layout::SENSORS.to_vec())?;
     m.add(
         "RECOVERY_DEFAULTS",
         convert::config::recovery_defaults(m.py())?,

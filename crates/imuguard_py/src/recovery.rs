@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use imuguard_core::recovery::{DefaultRecovery, Recovery};
 
 use crate::batch::par_zip;
-use crate::convert::config::{parse_recovery_mode, per_vehicle, PyParams, PyRecoverySettings};
+use crate::convert::config::{parse_recovery_mode, per_vehicle, PyParams, PyRecoveryConfig};
 use crate::convert::{
     check_len, check_rows, field_f32, flag, out_rows, row_f32, to_us, write_feedback, MOTORS, XYZ,
 };
@@ -24,13 +24,13 @@ pub struct PyRecovery {
 #[pymethods]
 impl PyRecovery {
     /// One recovery per parameter set in `params`, in `mode` (`"paper"` or `"observer"`), with
-    /// `settings` (read by attribute: `imuguard.guard.RecoverySettings`, or a `GuardConfig`),
+    /// `settings` (read by attribute: `imuguard.attitude.RecoveryConfig`),
     /// at a tick of `dt` s.
     #[new]
     fn new(
         params: Vec<PyParams>,
         mode: &str,
-        settings: PyRecoverySettings,
+        settings: PyRecoveryConfig,
         dt: f32,
     ) -> PyResult<Self> {
         let mode = parse_recovery_mode("mode", mode)?;

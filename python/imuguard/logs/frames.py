@@ -16,7 +16,7 @@ from typing import Dict, Sequence
 import numpy as np
 
 from ..attacks import AttackSet, parse
-from ..layout import FRAME
+from ..layout import FRAME, FRESH
 from .record import FlightRecord, Stream, check_record
 
 
@@ -79,7 +79,7 @@ def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np
     fr[:, FRAME.t] = t
     fr[:, FRAME.gyro] = imu["gyro"]
     fr[:, FRAME.accel] = imu["accel"]
-    bits = np.full(n, 1 | 2, dtype=np.int64)
+    bits = np.full(n, FRESH.gyro | FRESH.accel, dtype=np.int64)
 
     def held(s: Stream, key: str):
         idx = np.searchsorted(s.t, t, side="right") - 1
@@ -92,14 +92,14 @@ def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np
 
     att, _, new, ok = held(record.attitude, "euler")
     fr[:, FRAME.attitude] = att
-    bits[new] |= 4
+    bits[new] |= FRESH.attitude
     hd, _, new, _ = held(record.heading, "yaw")
     fr[:, FRAME.heading] = hd[:, 0]
-    bits[new] |= 8
+    bits[new] |= FRESH.heading
     pos, pt, new, _ = held(record.position, "p")
     fr[:, FRAME.position] = pos
     fr[:, FRAME.position_time] = pt
-    bits[new] |= 16
+    bits[new] |= FRESH.position
     u, _, _, _ = held(record.motors, "u")
     fr[1:, FRAME.u_prev] = u[:-1]
     fr[0, FRAME.u_prev] = u[0]

@@ -33,10 +33,11 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..attacks import parse
+from ..attitude import RecoveryConfig
 from ..constants import SENSORS
 from ..estimator import MASK, SvsfConfig, refine_model
 from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
-from ..layout import DIAG, FRAME, STATE
+from ..layout import DIAG, FRAME, FRESH, STATE
 from ..thresholds import tail_threshold
 from ..vehicles import load_preset
 from .attitude_replay import attitude_recovery
@@ -155,7 +156,8 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
 
 
 def _guard(params, dt: float, detector: DetectorConfig, fdi: bool, window: int = 7, max_span_s: float = 0.5):
-    g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False, window=window, max_span_s=max_span_s)
+    g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False,
+                    recovery=RecoveryConfig(window=window, max_span_s=max_span_s))
     return make_guard([params], replace(g, svsf=replace(g.svsf, dt=dt)), 1.0 / dt)
 
 
@@ -168,8 +170,8 @@ def _online_calibration(params, frames: np.ndarray, dt: float):
     z[:, STATE.rates] = frames[:, FRAME.gyro]
     bits = frames[:, FRAME.fresh].astype(np.int64)
     fresh = np.full(n, MASK["rates"], dtype=np.int64)
-    fresh[(bits & 16) != 0] |= MASK["position"]
-    fresh[(bits & 4) != 0] |= MASK["roll_pitch"] | MASK["yaw"]
+    fresh[(bits & FRESH.position) != 0] |= MASK["position"]
+    fresh[(bits & FRESH.attitude) != 0] |= MASK["roll_pitch"] | MASK["yaw"]
     u = frames[:, FRAME.u_prev]
     return refine_model(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
 

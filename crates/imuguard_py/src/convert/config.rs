@@ -47,7 +47,7 @@ pub fn parse_recovery_mode(name: &str, text: &str) -> PyResult<RecoveryMode> {
 }
 
 /// Vehicle parameters, read from any object with these attributes (the `VehicleParams`
-/// dataclass of `imuguard.vehicle`, or a preset's truth spec). Read as float64; the
+/// dataclass of `imuguard.vehicles`, or a preset's truth spec). Read as float64; the
 /// estimator gets them as f32 (`to_core`), the simulator's truth as float64 (`to_truth`).
 #[derive(FromPyObject)]
 pub struct PyParams {
@@ -246,24 +246,25 @@ impl PyGains {
 }
 
 /// The guard's settings, read by attribute from the `GuardConfig` dataclass of
-/// `imuguard.guard` (its recovery fields as [`PyRecoverySettings`]; `chattering` None:
-/// computed when the detector reads it).
+/// `imuguard.guard`, nested as Rust's `GuardConfig` is (`chattering` None: computed when the
+/// detector reads it).
 #[derive(FromPyObject)]
 pub struct PyGuardConfig {
     pub detector: PyDetector,
     pub svsf: PySvsfConfig,
+    pub recovery: PyRecoveryConfig,
     pub recovery_mode: String,
     pub fdi: bool,
     pub recover: bool,
     pub chattering: Option<bool>,
 }
 
-/// The recovery's settings, read by attribute (`imuguard.guard.RecoverySettings`, or the
-/// same fields of a `GuardConfig`): gains per recovered attitude (angle 1, rate 1/s, torque
+/// The recovery's settings, read by attribute from the `RecoveryConfig` dataclass of
+/// `imuguard.attitude`: gains per recovered attitude (angle 1, rate 1/s, torque
 /// bias 1/s^2), per compass sample (yaw 1, yaw rate 1/s), the position fit (`window` fixes,
 /// `max_span_s` s) and `min_specific_force` (m/s^2).
 #[derive(FromPyObject)]
-pub struct PyRecoverySettings {
+pub struct PyRecoveryConfig {
     gains: [f32; 3],
     yaw_gains: [f32; 2],
     window: usize,
@@ -271,7 +272,7 @@ pub struct PyRecoverySettings {
     min_specific_force: f32,
 }
 
-impl PyRecoverySettings {
+impl PyRecoveryConfig {
     pub fn to_core(&self, dt: f32) -> imuguard_core::RecoveryConfig {
         imuguard_core::RecoveryConfig {
             dt,
