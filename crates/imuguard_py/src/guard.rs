@@ -9,9 +9,7 @@ use imuguard_core::guard::fresh;
 use imuguard_core::{DefaultGuard, FeedbackSource, Frame, GuardConfig};
 
 use crate::batch::par_zip;
-use crate::convert::config::{
-    parse_recovery_mode, per_vehicle, PyGuardConfig, PyParams,
-};
+use crate::convert::config::{parse_recovery_mode, per_vehicle, PyGuardConfig, PyParams};
 use crate::convert::{
     check_positive, check_rows, field_f32, flag, out_rows, put, to_array2, to_us, write_feedback,
 };
@@ -270,7 +268,11 @@ impl PyGuard {
     fn isolated(&self) -> Vec<Option<&'static str>> {
         self.items
             .iter()
-            .map(|g| (g.isolated() as usize).checked_sub(1).and_then(|k| layout::SENSORS.get(k).copied()))
+            .map(|g| {
+                (g.isolated() as usize)
+                    .checked_sub(1)
+                    .and_then(|k| layout::SENSORS.get(k).copied())
+            })
             .collect()
     }
 

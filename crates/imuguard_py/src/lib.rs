@@ -26,7 +26,6 @@ mod svsf;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(attitude::attitude_from_thrust, m)?)?;
@@ -48,7 +47,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     }
     m.add("LAYOUTS", layouts)?;
     // The frame's fresh bits and the sensor codes, by name (see `layout`).
-    m.add("FRESH", PyDict::from_sequence(&layout::FRESH.to_vec().into_pyobject(m.py())?)?)?;
+    m.add(
+        "FRESH",
+        PyDict::from_sequence(&layout::FRESH.to_vec().into_pyobject(m.py())?)?,
+    )?;
     m.add("SENSORS", layout::SENSORS.to_vec())?;
     m.add(
         "RECOVERY_DEFAULTS",
