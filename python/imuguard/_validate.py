@@ -62,3 +62,13 @@ def integer(name: str, value: object, lo: int, hi: int) -> int:
     if not lo <= v <= hi:
         raise ValueError(f"{name} must be in [{lo}, {hi}], got {v}")
     return v
+
+
+def instance(name: str, value: object, cls: type, default: Optional[type] = None, article: str = "a"):
+    """``value`` if it is a ``cls`` (``default()`` for None when a default is given), else a
+    TypeError: ``{name} must be {article} {cls}, got {type}``."""
+    if value is None and default is not None:
+        return default()
+    if not isinstance(value, cls):
+        raise TypeError(f"{name} must be {article} {cls.__name__}, got {type(value).__name__}")
+    return value

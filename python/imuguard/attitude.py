@@ -20,7 +20,7 @@ import numpy as np
 
 from . import _core
 from .constants import GRAVITY
-from ._validate import finite_number, float_array, integer, same_length
+from ._validate import finite_number, float_array, instance, integer, same_length
 
 FIT_CAPACITY: int = _core.FIT_CAPACITY
 
@@ -66,11 +66,7 @@ class RecoveryConfig:
 
 
 def _check_cfg(config) -> RecoveryConfig:
-    if config is None:
-        return RecoveryConfig()
-    if not isinstance(config, RecoveryConfig):
-        raise TypeError(f"config must be a RecoveryConfig, got {type(config).__name__}")
-    return config
+    return instance("config", config, RecoveryConfig, RecoveryConfig)
 
 
 def _times(t) -> np.ndarray:

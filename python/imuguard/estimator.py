@@ -13,7 +13,7 @@ from typing import Dict, Tuple
 import numpy as np
 
 from . import _core
-from ._validate import finite_number, float_array, integer, same_length
+from ._validate import finite_number, float_array, instance, integer, same_length
 from .vehicles.model import VehicleParams
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
@@ -78,17 +78,11 @@ class SvsfConfig:
 
 
 def _check_params(params) -> VehicleParams:
-    if not isinstance(params, VehicleParams):
-        raise TypeError(f"params must be a VehicleParams, got {type(params).__name__}")
-    return params
+    return instance("params", params, VehicleParams)
 
 
 def _check_config(config) -> SvsfConfig:
-    if config is None:
-        return SvsfConfig()
-    if not isinstance(config, SvsfConfig):
-        raise TypeError(f"config must be an SvsfConfig, got {type(config).__name__}")
-    return config
+    return instance("config", config, SvsfConfig, SvsfConfig, "an")
 
 
 def _fresh_mask(fresh, n: int) -> np.ndarray:

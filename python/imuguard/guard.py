@@ -30,7 +30,7 @@ from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence, Tuple, Union
 
 from . import _core
-from ._validate import finite_number, integer
+from ._validate import finite_number, instance, integer
 from .attitude import RecoveryConfig
 from .constants import SENSORS
 from .estimator import SvsfConfig
@@ -130,10 +130,8 @@ class GuardConfig:
     chattering: Optional[bool] = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.detector, DetectorConfig):
-            raise TypeError(f"detector must be a DetectorConfig, got {type(self.detector).__name__}")
-        if not isinstance(self.recovery, RecoveryConfig):
-            raise TypeError(f"recovery must be a RecoveryConfig, got {type(self.recovery).__name__}")
+        instance("detector", self.detector, DetectorConfig)
+        instance("recovery", self.recovery, RecoveryConfig)
         if self.recovery_mode not in RECOVERY_MODES:
             raise ValueError(f"recovery_mode must be one of {', '.join(RECOVERY_MODES)}, got {self.recovery_mode!r}")
 
@@ -163,8 +161,7 @@ def make_guard(params: Sequence, config: GuardConfig, attitude_rate_hz: float):
     """The batched Rust guard (``_core.Guard``): one per vehicle parameter set in ``params``
     (:class:`imuguard.VehicleParams`), all with ``config``; the flight software's fused
     attitude arrives at ``attitude_rate_hz`` (Hz)."""
-    if not isinstance(config, GuardConfig):
-        raise TypeError(f"config must be a GuardConfig, got {type(config).__name__}")
+    instance("config", config, GuardConfig)
     return _core.Guard(list(params), config, float(attitude_rate_hz))
 
 

@@ -1,9 +1,10 @@
 """The ``imuguard`` command line. ``imuguard --help`` lists the subcommands.
 
 One module per subcommand (:mod:`.demo`, :mod:`.simulate`, :mod:`.calibrate`, :mod:`.campaign`,
-:mod:`.reproduce`, :mod:`.replay`): each ``register(sub)`` adds its parser and sets
-``func=run``; ``run(args, parser)`` returns the exit status and reports bad usage through
-``parser.error`` (one line, exit status 2). The shared argument types are in :mod:`.args`.
+:mod:`.reproduce`, :mod:`.replay`), each with the same small contract: ``NAME``, ``HELP`` and
+``DESCRIPTION``; ``arguments(parser)`` adds its options; ``run(args, parser)`` returns the
+exit status and reports bad usage through ``parser.error`` (one line, exit status 2). The
+parser is built here and dispatches by ``set_defaults(func=run)``. The shared argument types are in :mod:`.args`.
 """
 
 from __future__ import annotations
@@ -28,7 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"imuguard {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=Parser, metavar="COMMAND")
     for command in COMMANDS:
-        command.register(sub)
+        c = sub.add_parser(command.NAME, help=command.HELP, description=command.DESCRIPTION)
+        command.arguments(c)
+        c.set_defaults(func=command.run)
     return p
 
 

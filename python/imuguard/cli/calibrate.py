@@ -11,16 +11,18 @@ from ..vehicles import load_preset
 from .args import positive
 
 
-def register(sub) -> None:
-    c = sub.add_parser(
-        "calibrate",
-        help="calibrate the detector thresholds of a vehicle on nominal simulated flight",
-        description="Fly the cases of a nominal campaign suite (default: nominal, hover, waypoints "
-        "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 % and the "
-        "guard monitoring, and set each threshold where a peaks-over-threshold fit of the "
-        "per-second maxima predicts the target false-alarm rate (docs/fdi.md). Prints the "
-        "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds.",
-    )
+NAME = "calibrate"
+HELP = "calibrate the detector thresholds of a vehicle on nominal simulated flight"
+DESCRIPTION = (
+    "Fly the cases of a nominal campaign suite (default: nominal, hover, waypoints "
+    "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 % and the "
+    "guard monitoring, and set each threshold where a peaks-over-threshold fit of the "
+    "per-second maxima predicts the target false-alarm rate (docs/fdi.md). Prints the "
+    "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds."
+)
+
+
+def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("vehicle", help="preset name (paper, f450) or a .toml path")
     c.add_argument("--suite", default="nominal", help="attack-free campaign suite to fly (default nominal)")
     c.add_argument("--vehicles", type=int, default=10, help="flights per case and gust level (default 10)")
@@ -29,7 +31,6 @@ def register(sub) -> None:
                    help="target false-alarm rate, per flight hour (default 0.01)")
     c.add_argument("--write", action="store_true", help="write the table into the preset file")
     c.add_argument("--json", action="store_true", help="print the values and evidence as JSON")
-    c.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

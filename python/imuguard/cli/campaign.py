@@ -13,15 +13,17 @@ from ..campaigns.report import write_report
 from ..guard import GUARD_PRESETS
 
 
-def register(sub) -> None:
-    k = sub.add_parser(
-        "campaign",
-        help="run an attack suite x seeds x vehicle perturbations for every guard preset, with metrics",
-        description="Monte Carlo over a suite (paper, literature, nominal, or a .toml path): every case "
-        "x --runs runs (truth mass and inertia within +-spread, own noise seed) for the guard presets "
-        "none, residual-only, paper and default, in batches on all local cores. Writes DIR/results.csv "
-        "(each batch as it finishes; an interrupted campaign resumes) and DIR/report.md + report.png.",
-    )
+NAME = "campaign"
+HELP = "run an attack suite x seeds x vehicle perturbations for every guard preset, with metrics"
+DESCRIPTION = (
+    "Monte Carlo over a suite (paper, literature, nominal, or a .toml path): every case "
+    "x --runs runs (truth mass and inertia within +-spread, own noise seed) for the guard presets "
+    "none, residual-only, paper and default, in batches on all local cores. Writes DIR/results.csv "
+    "(each batch as it finishes; an interrupted campaign resumes) and DIR/report.md + report.png."
+)
+
+
+def arguments(k: argparse.ArgumentParser) -> None:
     k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps) or .toml path")
     k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
     k.add_argument("--presets", default=",".join(GUARD_PRESETS), help="comma-separated guard presets (default all)")
@@ -36,7 +38,6 @@ def register(sub) -> None:
     k.add_argument("--json", action="store_true", help="print the summary as JSON")
     k.add_argument("--force", action="store_true",
                    help="start over: drop the results already in DIR instead of resuming them")
-    k.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

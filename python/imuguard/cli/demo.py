@@ -9,21 +9,22 @@ from ..experiments.demo import DemoConfig, format_summary, plot, run as run_demo
 from .args import png, positive, refuse_overwrite
 
 
-def register(sub) -> None:
-    d = sub.add_parser(
-        "demo",
-        help="run the SVSF, chattering and attitude recovery on a simulated flight with a gyro attack",
-        description="A 125 g quadrotor flight with the paper's sensor rates; a gyro resonance "
-        "attack from --attack-start; prints what the core detects and how well roll/pitch are "
-        "rebuilt from position + heading alone.",
-    )
+NAME = "demo"
+HELP = "run the SVSF, chattering and attitude recovery on a simulated flight with a gyro attack"
+DESCRIPTION = (
+    "A 125 g quadrotor flight with the paper's sensor rates; a gyro resonance "
+    "attack from --attack-start; prints what the core detects and how well roll/pitch are "
+    "rebuilt from position + heading alone."
+)
+
+
+def arguments(d: argparse.ArgumentParser) -> None:
     d.add_argument("--duration", type=positive, default=10.0, help="flight length, s (default 10)")
     d.add_argument("--attack-start", type=positive, default=6.0, help="attack onset, s (default 6)")
     d.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     d.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     d.add_argument("--plot", type=png, metavar="FILE.png", help="write a figure")
     d.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
-    d.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

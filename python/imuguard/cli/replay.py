@@ -13,17 +13,19 @@ from ..vehicles import VEHICLES
 from .args import png, refuse_overwrite, span
 
 
-def register(sub) -> None:
-    lg = sub.add_parser(
-        "replay",
-        help="run the attitude recovery and the guard over a real flight log (ULog, DataFlash, CSV)",
-        description="Read a flight log (.ulg PX4 ULog, .bin ArduPilot DataFlash, .csv in the imuguard "
-        "layout or a DJI layout; docs/logs.md), find its nominal (airborne) stretch, calibrate on its "
-        "first part (the recovery's window, drag and wind; the model's parameter groups; the "
-        "detector's thresholds), then report the attitude rebuilt from position + heading against "
-        "the log's own, and the guard's detections over the whole log at the log's own rates. "
-        "--inject adds attacks to the recorded sensor streams (the simulator's specs).",
-    )
+NAME = "replay"
+HELP = "run the attitude recovery and the guard over a real flight log (ULog, DataFlash, CSV)"
+DESCRIPTION = (
+    "Read a flight log (.ulg PX4 ULog, .bin ArduPilot DataFlash, .csv in the imuguard "
+    "layout or a DJI layout; docs/logs.md), find its nominal (airborne) stretch, calibrate on its "
+    "first part (the recovery's window, drag and wind; the model's parameter groups; the "
+    "detector's thresholds), then report the attitude rebuilt from position + heading against "
+    "the log's own, and the guard's detections over the whole log at the log's own rates. "
+    "--inject adds attacks to the recorded sensor streams (the simulator's specs)."
+)
+
+
+def arguments(lg: argparse.ArgumentParser) -> None:
     lg.add_argument("log", help="the flight log")
     lg.add_argument("--inject", action="append", default=[], metavar="SPEC",
                     help="attack spec, times in s from the log's start (repeatable)")
@@ -35,7 +37,6 @@ def register(sub) -> None:
     lg.add_argument("--json", action="store_true", help="print the report as JSON")
     lg.add_argument("--plot", type=png, metavar="FILE.png", help="write a figure")
     lg.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
-    lg.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

@@ -10,19 +10,20 @@ import sys
 from ..experiments.reproduce import OUTPUTS, reproduce
 
 
-def register(sub) -> None:
-    r = sub.add_parser(
-        "reproduce",
-        help="regenerate the paper's simulation results (figures + table) in a directory",
-        description="Runs the paper's simulated cases (isolation: x-position bias against q-gyro bias; "
-        "recovery: the IMU isolated with and without recovery; the experiment-like imu-rocking "
-        "attack; the paper's recovery beside ours) and writes PNG figures and results.md.",
-    )
+NAME = "reproduce"
+HELP = "regenerate the paper's simulation results (figures + table) in a directory"
+DESCRIPTION = (
+    "Runs the paper's simulated cases (isolation: x-position bias against q-gyro bias; "
+    "recovery: the IMU isolated with and without recovery; the experiment-like imu-rocking "
+    "attack; the paper's recovery beside ours) and writes PNG figures and results.md."
+)
+
+
+def arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("--out", default="imuguard-results", metavar="DIR", help="output directory (default ./imuguard-results)")
     r.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     r.add_argument("--json", action="store_true", help="print the table as JSON")
     r.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
-    r.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

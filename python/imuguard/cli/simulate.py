@@ -13,17 +13,19 @@ from ..vehicles import VEHICLES, load_preset
 from .args import png, positive, refuse_overwrite
 
 
-def register(sub) -> None:
-    s = sub.add_parser(
-        "simulate",
-        help="fly a simulated quadrotor with the paper's sensors and cascade PD control, optionally attacked",
-        description="Simulate one vehicle at 1 kHz (truth RK4, MPU-6050-class IMU, onboard fusion, "
-        "compass, delayed motion capture, cascade PD) with attacks given as KIND:key=value,... "
-        "(kinds: gyro-bias, accel-bias, position-bias, heading-bias, gyro-ramp, position-drift, "
-        "gyro-resonance, imu-rocking, gyro-stuck, gyro-zero, gyro-noise, gyro-replay; common keys "
-        "start, duration, axis). The guard (SVSF residuals and chattering -> detector -> "
-        "recovery from position + compass) runs in the loop unless --no-fdi.",
-    )
+NAME = "simulate"
+HELP = "fly a simulated quadrotor with the paper's sensors and cascade PD control, optionally attacked"
+DESCRIPTION = (
+    "Simulate one vehicle at 1 kHz (truth RK4, MPU-6050-class IMU, onboard fusion, "
+    "compass, delayed motion capture, cascade PD) with attacks given as KIND:key=value,... "
+    "(kinds: gyro-bias, accel-bias, position-bias, heading-bias, gyro-ramp, position-drift, "
+    "gyro-resonance, imu-rocking, gyro-stuck, gyro-zero, gyro-noise, gyro-replay; common keys "
+    "start, duration, axis). The guard (SVSF residuals and chattering -> detector -> "
+    "recovery from position + compass) runs in the loop unless --no-fdi."
+)
+
+
+def arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--vehicle", choices=VEHICLES, default="paper", help="vehicle preset (default paper)")
     s.add_argument("--scenario", choices=SCENARIOS, default="hover", help="reference trajectory (default hover, 1 m above the start)")
     s.add_argument("--duration", type=positive, default=10.0, help="simulated time, s (default 10)")
@@ -42,7 +44,6 @@ def register(sub) -> None:
                    "residual-only: the conventional baseline)")
     s.add_argument("--recovery-mode", choices=RECOVERY_MODES, default="observer",
                    help="observer (default: 1 kHz model observer, delay-compensated) or paper (plain 50 Hz)")
-    s.set_defaults(func=run)
 
 
 def guard_config(args: argparse.Namespace, preset, parser: argparse.ArgumentParser) -> GuardConfig:

@@ -170,6 +170,16 @@ def _shade(ax, res: SimResult, i: int):
         ax.axvspan(ti, res.t[-1] if not res.crashed[i] else res.crash_time[i], color="m", alpha=0.10, lw=0)
 
 
+def _save(fig, path: str, title: str) -> None:
+    """A figure's title, layout and PNG (110 dpi); the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _fig_isolation(vehicle, seed, path):
     import matplotlib.pyplot as plt
 
@@ -209,11 +219,8 @@ def _fig_isolation(vehicle, seed, path):
         a.axvline(ONSET, color="k", lw=0.6, ls=":")
         a.set_xlabel("time (s)")
         a.legend(fontsize=7, loc="upper left")
-    fig.suptitle("fig:isolation_sim_result: x-position bias against a q-gyro bias, unprotected flight, "
-                 "the paper's SVSF monitoring")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, "fig:isolation_sim_result: x-position bias against a q-gyro bias, unprotected flight, "
+              "the paper's SVSF monitoring")
 
 
 def _fig_recovery(vehicle, seed, path):
@@ -250,10 +257,7 @@ def _fig_recovery(vehicle, seed, path):
             _shade(a, res, 0)
             a.set_xlabel("time (s)")
             a.legend(fontsize=7, loc="lower left")
-    fig.suptitle("fig:recovery_sim_result: " + spec + " (red: attack; magenta: IMU isolated)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, "fig:recovery_sim_result: " + spec + " (red: attack; magenta: IMU isolated)")
 
 
 def _fig_rocking(vehicle, seed, path):
@@ -290,11 +294,8 @@ def _fig_rocking(vehicle, seed, path):
             _shade(a, res, 0)
             a.set_xlabel("time (s)")
             a.legend(fontsize=7, loc="upper right")
-    fig.suptitle("fig:exp_result1_sensorfault (simulated): the imu-rocking attack on gyro and accelerometer "
-                 "(red: attack; magenta: IMU isolated)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, "fig:exp_result1_sensorfault (simulated): the imu-rocking attack on gyro and accelerometer "
+              "(red: attack; magenta: IMU isolated)")
 
 
 def _fig_comparison(vehicle, seed, path):
@@ -328,11 +329,8 @@ def _fig_comparison(vehicle, seed, path):
     for a in ax:
         a.axvline(ONSET, color="k", lw=0.6, ls=":")
         a.legend(fontsize=8)
-    fig.suptitle("The paper's plain recovery beside the observer (same detector and attack: " + spec + ")\n"
-                 "the plain recovery holds only under a slower attitude loop than the default 300/s^2, 30/s")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, "The paper's plain recovery beside the observer (same detector and attack: " + spec + ")\n"
+              "the plain recovery holds only under a slower attitude loop than the default 300/s^2, 30/s")
 
 
 __all__ = ["reproduce", "CASES", "OUTPUTS"]
