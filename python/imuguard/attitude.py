@@ -117,3 +117,7 @@ def euler_to_thrust(roll, pitch, yaw) -> np.ndarray:
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     b3 = np.stack([cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr], axis=-1)
     return -b3
+
+
+__all__ = ["FIT_CAPACITY", "RecoveryConfig", "accel_from_positions", "attitude_from_thrust", "euler_to_thrust",
+           "recover_attitude"]
