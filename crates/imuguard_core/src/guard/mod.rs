@@ -493,16 +493,20 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // nominal (written out per group: constant indices, no bounds checks).
         let sums = self.svsf.residual().sums();
         let counts = self.svsf.residual().counts();
+        let (x, y, z) = (idx::X, idx::X + 1, idx::X + 2);
         let group = [
             (
-                sums[0] + sums[1] + sums[2],
-                counts[0] as u32 + counts[1] as u32 + counts[2] as u32,
+                sums[x] + sums[y] + sums[z],
+                counts[x] as u32 + counts[y] as u32 + counts[z] as u32,
             ),
-            (sums[6] + sums[7], counts[6] as u32 + counts[7] as u32),
-            (sums[8], counts[8] as u32),
             (
-                sums[9] + sums[10] + sums[11],
-                counts[9] as u32 + counts[10] as u32 + counts[11] as u32,
+                sums[idx::ROLL] + sums[idx::PITCH],
+                counts[idx::ROLL] as u32 + counts[idx::PITCH] as u32,
+            ),
+            (sums[idx::YAW], counts[idx::YAW] as u32),
+            (
+                sums[idx::P] + sums[idx::Q] + sums[idx::R],
+                counts[idx::P] as u32 + counts[idx::Q] as u32 + counts[idx::R] as u32,
             ),
         ];
         for (g, (s, c)) in group.iter().enumerate() {
