@@ -55,3 +55,34 @@ impl StaleMonitor {
         self.stale
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_clock_starts_at_the_first_tick_after_construction_or_reset() {
+        // A flight whose clock starts late (t = 100 s) and whose position comes only after
+        // 100 ms: not stale (the timeout is 500 ms), whatever the time before.
+        let only_imu = fresh::GYRO | fresh::ACCEL | fresh::ATTITUDE | fresh::HEADING;
+        for reset in [false, true] {
+            let mut m = StaleMonitor::default();
+            if reset {
+                for k in 0..1000u32 {
+                    m.update(k * 1000, only_imu | fresh::POSITION);
+                }
+                m.reset();
+            }
+            for k in 0..100u32 {
+                let s = m.update(100_000_000 + k * 1000, only_imu);
+                assert_eq!(s, 0, "reset {reset}, tick {k}");
+            }
+            // And the position's timeout still runs from that first tick.
+            let mut stale = 0;
+            for k in 100..700u32 {
+                stale = m.update(100_000_000 + k * 1000, only_imu);
+            }
+            assert_eq!(stale, fresh::POSITION, "reset {reset}");
+        }
+    }
+}

@@ -709,6 +709,71 @@ fn isolations_latch_until_reset_and_reset_forgets_everything() {
     }
 }
 
+/// A first flight that leaves state in every part of the guard: a fused roll 2 mrad off the
+/// position-derived one (the cross-check's smoothed difference), a gyro attack that isolates
+/// the IMU (the anomaly counters, the latch, the recovery), then a heading of 0.5 rad (the
+/// paper mode's last compass sample) and uneven motors (the observer's torque-bias
+/// estimate), and no position fix in its last 100 ms (the channel clocks).
+fn first_flight(k: u32, f: &mut Frame) {
+    if k > 1200 {
+        f.attitude[0] = 2.0e-3;
+    }
+    if k > 2900 {
+        f.fresh &= !fresh::POSITION;
+    }
+    if k > 1500 {
+        f.gyro[1] = 2.0;
+    }
+    if k > 1600 {
+        f.attitude[2] = 0.5;
+        f.heading = 0.5;
+    }
+    if k > 2000 {
+        f.u_prev[0] += 0.02;
+    }
+}
+
+/// The second flight: level, and a gyro attack from tick 1101, just after the warm-up.
+fn second_flight(k: u32, f: &mut Frame) {
+    if k > 1100 {
+        f.gyro[1] = 2.0;
+    }
+}
+
+#[test]
+fn a_reset_guard_flies_like_a_new_one() {
+    // Every part's reset matters: a guard reset after a flight gives, tick for tick, the
+    // outputs of a guard that never flew (both recovery modes).
+    for mode in [RecoveryMode::Observer, RecoveryMode::Paper] {
+        let cfg = GuardConfig {
+            recovery_mode: mode,
+            ..improved(DetectorKind::Innovation)
+        };
+        let mut used = DefaultGuard::new(params(), cfg).unwrap();
+        for k in 1..=3000 {
+            let mut f = hover_frame(k);
+            first_flight(k, &mut f);
+            used.step(&f);
+        }
+        assert_eq!(used.isolated(), Sensor::Imu, "{mode:?}");
+        used.reset();
+        // (The trust ring refills within the warm-up, so its reset is checked directly.)
+        assert_eq!(used.trust.len(), 0);
+        let mut new = DefaultGuard::new(params(), cfg).unwrap();
+        for k in 1..=1600 {
+            let mut f = hover_frame(k);
+            second_flight(k, &mut f);
+            let (a, b) = (used.step(&f), new.step(&f));
+            assert_eq!(a, b, "{mode:?} mode, tick {k}");
+        }
+        assert_eq!(
+            new.isolated(),
+            Sensor::Imu,
+            "the second flight isolates too"
+        );
+    }
+}
+
 #[test]
 fn the_recovery_starts_from_the_sample_before_the_anomalous_run() {
     // Fused attitude and gyro carry a tick counter in the trusted ring: the recovery must start
