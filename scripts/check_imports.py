@@ -18,7 +18,7 @@ LAYERS = (
               "imuguard._workers", "imuguard.thresholds")),
     ("model", ("imuguard", "imuguard.vehicles", "imuguard.estimator", "imuguard.attitude")),
     ("guard", ("imuguard.guard",)),
-    ("sim", ("imuguard.attacks", "imuguard.sim")),
+    ("sim", ("imuguard.attacks", "imuguard.sim", "imuguard.rotorpy")),
     ("logs", ("imuguard.logs",)),
     ("experiments", ("imuguard.campaigns", "imuguard.experiments")),
     ("cli", ("imuguard.cli",)),

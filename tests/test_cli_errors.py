@@ -67,6 +67,12 @@ CASES = [
     ("replay bad --inject", ["replay", "{d}/wrong.csv", "--inject", "gyro-bias"], "missing key"),
     ("replay bad --nominal", ["replay", "{d}/wrong.csv", "--nominal", "3:1"], "T0:T1"),
     ("replay plot exists", ["replay", "{d}/wrong.csv", "--plot", "{d}/exists.png"], "exists"),
+    ("vehicle file that does not exist", ["simulate", "--vehicle", "{d}/none.toml"], "invalid choice"),
+    ("vehicle without an action", ["vehicle"], "needs an action"),
+    ("vehicle from an unknown RotorPy vehicle", ["vehicle", "from-rotorpy", "blimp", "--out", "{d}/v.toml"],
+     "invalid choice"),
+    ("vehicle file not .toml", ["vehicle", "from-rotorpy", "crazyflie", "--out", "{d}/v.txt"], ".toml"),
+    ("vehicle file exists", ["vehicle", "from-rotorpy", "crazyflie", "--out", "{d}/bad.toml"], "exists"),
     ("unknown command", ["fly"], "invalid choice"),
     ("unknown option", ["simulate", "--colour", "red"], "unrecognized arguments"),
 ]

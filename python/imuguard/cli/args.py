@@ -9,6 +9,8 @@ import os
 import sys
 from typing import Optional, Tuple
 
+from ..vehicles import VEHICLES
+
 
 class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit status 2
@@ -24,6 +26,14 @@ def positive(text: str) -> float:
     if not (math.isfinite(v) and v > 0):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return v
+
+
+def vehicle(text: str) -> str:
+    """A built-in vehicle preset's name, or the path of a vehicle file (``.toml``)."""
+    if text in VEHICLES or (text.endswith(".toml") and os.path.isfile(text)):
+        return text
+    choices = ", ".join(repr(v) for v in VEHICLES)
+    raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {choices}, or a .toml vehicle file)")
 
 
 def png(text: str) -> str:

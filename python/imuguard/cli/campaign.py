@@ -11,6 +11,7 @@ import sys
 from ..campaigns import CampaignConfig, load_suite, run_campaign
 from ..campaigns.report import write_report
 from ..guard import GUARD_PRESETS
+from .args import vehicle
 
 
 NAME = "campaign"
@@ -26,6 +27,8 @@ DESCRIPTION = (
 def arguments(k: argparse.ArgumentParser) -> None:
     k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps) or .toml path")
     k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
+    k.add_argument("--vehicle", type=vehicle, default="paper",
+                   help="vehicle preset or .toml vehicle file, with a calibrated [detector] table (default paper)")
     k.add_argument("--presets", default=",".join(GUARD_PRESETS), help="comma-separated guard presets (default all)")
     k.add_argument("--spread", type=float, default=0.1, help="mass/inertia spread, fraction (default 0.1)")
     k.add_argument("--gust", type=float, default=0.0, help="gust sigma, m/s (default 0)")
@@ -45,7 +48,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         load_suite(args.suite)
         cfg = CampaignConfig(suite=args.suite, runs=args.runs, presets=tuple(p for p in args.presets.split(",") if p),
                              spread=args.spread, gust_sigma=args.gust, seed=args.seed, workers=args.workers,
-                             roc=args.roc)
+                             roc=args.roc, vehicle=args.vehicle)
     except ValueError as exc:
         parser.error(str(exc))
     if not (math.isfinite(args.gust) and args.gust >= 0):

@@ -9,8 +9,8 @@ from ..attacks import parse
 from ..logs import read_log
 from ..logs.plot import plot_replay
 from ..logs.replay import ReplayConfig, replay
-from ..vehicles import VEHICLES
-from .args import png, refuse_overwrite, span
+
+from .args import png, refuse_overwrite, span, vehicle
 
 
 NAME = "replay"
@@ -29,8 +29,9 @@ def arguments(lg: argparse.ArgumentParser) -> None:
     lg.add_argument("log", help="the flight log")
     lg.add_argument("--inject", action="append", default=[], metavar="SPEC",
                     help="attack spec, times in s from the log's start (repeatable)")
-    lg.add_argument("--vehicle", choices=VEHICLES, default="f450",
-                    help="vehicle model the online calibration starts from (default f450)")
+    lg.add_argument("--vehicle", type=vehicle, default="f450",
+                    help="vehicle model the online calibration starts from: a preset or a .toml vehicle file "
+                    "(default f450)")
     lg.add_argument("--nominal", type=span, metavar="T0:T1", help="the nominal stretch, s (default: airborne)")
     lg.add_argument("--calibration-fraction", type=float, default=0.5,
                     help="share of the nominal stretch used to calibrate; the rest is held out (default 0.5)")

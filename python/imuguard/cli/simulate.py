@@ -9,8 +9,8 @@ from ..attacks import parse
 from ..guard import DETECTORS, RECOVERY_MODES, DetectorConfig, GuardConfig
 from ..sim import SCENARIOS, SimConfig, simulate
 from ..sim.plot import plot, save_log
-from ..vehicles import VEHICLES, load_preset
-from .args import png, positive, refuse_overwrite
+from ..vehicles import load_preset
+from .args import png, positive, refuse_overwrite, vehicle
 
 
 NAME = "simulate"
@@ -26,7 +26,8 @@ DESCRIPTION = (
 
 
 def arguments(s: argparse.ArgumentParser) -> None:
-    s.add_argument("--vehicle", choices=VEHICLES, default="paper", help="vehicle preset (default paper)")
+    s.add_argument("--vehicle", type=vehicle, default="paper",
+                   help="vehicle preset (paper, f450) or a .toml vehicle file (default paper)")
     s.add_argument("--scenario", choices=SCENARIOS, default="hover", help="reference trajectory (default hover, 1 m above the start)")
     s.add_argument("--duration", type=positive, default=10.0, help="simulated time, s (default 10)")
     s.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")

@@ -1,0 +1,156 @@
+"""RotorPy's world against ours: the frame, quaternion and motor conversions, checked on the
+two simulators' own dynamics (a wrong sign anywhere shows as a mismatch), and the vehicle
+files imported from RotorPy's vehicles."""
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from imuguard import _core
+from imuguard.layout import TRUTH
+from imuguard.rotorpy import frames
+from imuguard.vehicles import load_preset
+
+rotorpy = pytest.importorskip("rotorpy", reason='RotorPy is not installed (pip install "imuguard[rotorpy]")')
+from rotorpy.sensors.imu import Imu  # noqa: E402
+from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
+
+from imuguard.rotorpy.vehicle import ROTORPY_GRAVITY, VEHICLES, quad_params, vehicle_fields, vehicle_toml  # noqa: E402
+
+
+def random_rotation_xyzw(rng):
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def quat_matrix_wxyz(q):
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def test_the_frame_map_is_a_rotation_and_its_own_inverse():
+    rng = np.random.default_rng(1)
+    v = rng.normal(size=(5, 3))
+    np.testing.assert_array_equal(frames.to_ned(frames.to_ned(v)), v)
+    q = np.array([random_rotation_xyzw(rng) for _ in range(5)])
+    np.testing.assert_allclose(frames.quat_from_ned(frames.quat_to_ned(q)), q)
+    # R_ned = F R_rotorpy F, F = diag(1, -1, -1): the body-to-world rotation of a vector.
+    from scipy.spatial.transform import Rotation
+
+    for qi, vi in zip(q, v):
+        r_rp = Rotation.from_quat(qi).as_matrix()
+        got = quat_matrix_wxyz(frames.quat_to_ned(qi)) @ frames.to_frd(vi)
+        np.testing.assert_allclose(got, frames.to_ned(r_rp @ vi), atol=1e-12)
+    # Up is -down; RotorPy's y (left, west) is -east.
+    np.testing.assert_array_equal(frames.to_ned([1.0, 2.0, 3.0]), [1.0, -2.0, -3.0])
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+def test_the_two_rigid_bodies_agree_through_the_conversions(name):
+    """The truth simulator's dynamics (quadsim, through the vehicle file's parameters, with
+    RotorPy's gravity and inertia) and RotorPy's own (its aerodynamics off: our truth has
+    none of it), in random states under random rotor speeds: the same linear and angular
+    accelerations once converted. A wrong frame sign, quaternion order or motor mapping
+    breaks this (checked below with one)."""
+    p = quad_params(name)
+    f, _ = vehicle_fields(p)
+    order = frames.motor_order(p["rotor_pos"], p["rotor_directions"])
+    spec = SimpleNamespace(mass=f["mass"], jx=f["jx"], jy=f["jy"], jz=p["Izz"], arm_length=f["arm_length"],
+                           thrust_coeff=f["thrust_coeff"], drag_torque_coeff=f["drag_torque_coeff"],
+                           motor_time_constant=f["motor_time_constant"], linear_drag=0.0, rotational_drag=0.0,
+                           gravity=ROTORPY_GRAVITY, layout="x")
+    fleet = _core.Fleet([spec])
+    mr = Multirotor(p, aero=False)
+    w_max = f["max_rotor_speed"]
+    rng = np.random.default_rng(7)
+
+    def ours(x_rp, v_rp, q_rp, w_rp, speeds, order):
+        x = np.zeros((1, TRUTH.width))
+        x[0, TRUTH.p] = frames.to_ned(x_rp)
+        x[0, TRUTH.v] = frames.to_ned(v_rp)
+        x[0, TRUTH.q] = frames.quat_to_ned(q_rp)
+        x[0, TRUTH.omega] = frames.to_frd(w_rp)
+        u = frames.commands_from_speeds(speeds, order, w_max)[None, :]
+        x[0, TRUTH.rotors] = u  # at their commands: no motor lag in the step
+        v0, w0, dt = x[0, TRUTH.v].copy(), x[0, TRUTH.omega].copy(), 1e-6
+        fleet.step(x, u, np.zeros((1, 3)), dt, np.zeros((1, 3)), np.zeros(1, bool), np.zeros(1))
+        return (x[0, TRUTH.v] - v0) / dt, (x[0, TRUTH.omega] - w0) / dt
+
+    worst_wrong = 0.0
+    for _ in range(20):
+        x_rp = np.array([0.0, 0.0, 10.0]) + rng.normal(size=3)  # airborne (ours has a ground)
+        v_rp, q_rp, w_rp = rng.normal(size=3), random_rotation_xyzw(rng), rng.normal(size=3)
+        speeds = w_max * rng.uniform(0.3, 0.9, 4)
+        state = {"x": x_rp, "v": v_rp, "q": q_rp, "w": w_rp, "wind": np.zeros(3), "rotor_speeds": speeds}
+        sdot = mr._s_dot_fn(0.0, Multirotor._pack_state(state), speeds)
+        vdot_rp, wdot_rp = sdot[3:6], sdot[10:13]
+        vdot, wdot = ours(x_rp, v_rp, q_rp, w_rp, speeds, order)
+        np.testing.assert_allclose(vdot, frames.to_ned(vdot_rp), rtol=1e-4, atol=1e-4 * ROTORPY_GRAVITY)
+        scale = np.abs(wdot_rp).max()
+        np.testing.assert_allclose(wdot, frames.to_frd(wdot_rp), rtol=1e-4, atol=1e-4 * scale)
+        # The same with two motors swapped: the check must see it.
+        wrong = (order[2], order[1], order[0], order[3])
+        _, wdot_wrong = ours(x_rp, v_rp, q_rp, w_rp, speeds, wrong)
+        worst_wrong = max(worst_wrong, np.abs(wdot_wrong - frames.to_frd(wdot_rp)).max() / scale)
+    assert worst_wrong > 0.05
+
+
+def test_rotorpys_imu_at_hover_reads_our_specific_force():
+    """At rest, RotorPy's accelerometer reads +g along body z up; converted, our -g along z
+    down (the FRD specific force of a hovering vehicle); its gyro reads the body rates."""
+    imu = Imu()
+    state = {"x": np.zeros(3), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.array([0.1, 0.2, 0.3])}
+    m = imu.measurement(state, {"vdot": np.zeros(3), "wdot": np.zeros(3)}, with_noise=False)
+    np.testing.assert_allclose(frames.to_frd(m["accel"]), [0.0, 0.0, -ROTORPY_GRAVITY])
+    np.testing.assert_allclose(frames.to_frd(m["gyro"]), [0.1, -0.2, -0.3])
+
+
+def test_motor_order_checks_positions_and_spins():
+    p = quad_params("hummingbird")
+    assert frames.motor_order(p["rotor_pos"], p["rotor_directions"]) == (1, 3, 0, 2)
+    with pytest.raises(ValueError, match="spins the other way"):
+        frames.motor_order(p["rotor_pos"], -np.asarray(p["rotor_directions"]))
+    plus = {"r1": [0.1, 0.0, 0.0], "r2": [0.0, -0.1, 0.0], "r3": [-0.1, 0.0, 0.0], "r4": [0.0, 0.1, 0.0]}
+    with pytest.raises(ValueError, match="diagonals"):
+        frames.motor_order(plus, p["rotor_directions"])
+    u = np.array([0.1, 0.2, 0.3, 0.4])
+    np.testing.assert_allclose(frames.commands_from_speeds(frames.speeds_from_commands(u, (1, 3, 0, 2), 1500.0),
+                                                           (1, 3, 0, 2), 1500.0), u)
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+def test_a_vehicle_file_from_rotorpy_loads_and_hovers_where_rotorpy_does(name, tmp_path):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(vehicle_toml(name))
+    preset = load_preset(str(path))
+    p = quad_params(name)
+    m = preset.model_params()
+    assert m.mass == p["mass"] and m.jx == p["Ixx"] and m.motor_time_constant == p["tau_m"]
+    assert m.thrust_coeff == pytest.approx(p["k_eta"] * p["rotor_speed_max"] ** 2, rel=1e-6)
+    # The hover command is RotorPy's hover rotor speed over its maximum.
+    w_hover = np.sqrt(p["mass"] * ROTORPY_GRAVITY / (4 * p["k_eta"]))
+    assert preset.vehicle["hover_command"] == pytest.approx(w_hover / p["rotor_speed_max"], abs=1e-4)
+    assert m.jz <= m.jx + m.jy
+    text = path.read_text()
+    assert "k_z" in text  # the induced inflow has no counterpart: said, not dropped
+    assert all(k in preset.sensors for k in ("gyro", "accel", "attitude", "heading", "position"))
+
+
+def test_the_cli_writes_a_vehicle_file_the_other_commands_take(tmp_path, capsys):
+    from imuguard.cli import main
+
+    out = tmp_path / "hb.toml"
+    assert main(["vehicle", "from-rotorpy", "hummingbird", "--out", str(out), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["vehicle"] == "rotorpy-hummingbird" and r["fields"]["mass"] == 0.5 and out.is_file()
+    assert any("k_z" in n for n in r["notes"])
+    # --vehicle takes the file: without a calibrated [detector] table the guard says so.
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "--vehicle", str(out), "--duration", "1"])
+    assert e.value.code == 2 and "no calibrated [detector] table" in capsys.readouterr().err
