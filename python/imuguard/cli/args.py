@@ -9,6 +9,7 @@ import os
 import sys
 from typing import Optional, Tuple
 
+from ..sim.wind import parse_wind
 from ..vehicles import VEHICLES
 
 
@@ -34,6 +35,15 @@ def vehicle(text: str) -> str:
         return text
     choices = ", ".join(repr(v) for v in VEHICLES)
     raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {choices}, or a .toml vehicle file)")
+
+
+def wind(text: str) -> str:
+    """A wind spec (:mod:`imuguard.sim.wind`), checked here and passed on as text."""
+    try:
+        parse_wind(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
 
 
 def png(text: str) -> str:

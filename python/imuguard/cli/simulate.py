@@ -10,7 +10,7 @@ from ..guard import DETECTORS, RECOVERY_MODES, DetectorConfig, GuardConfig
 from ..sim import SCENARIOS, SimConfig, simulate
 from ..sim.plot import plot, save_log
 from ..vehicles import load_preset
-from .args import png, positive, refuse_overwrite, vehicle
+from .args import png, positive, refuse_overwrite, vehicle, wind
 
 
 NAME = "simulate"
@@ -32,6 +32,9 @@ def arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--duration", type=positive, default=10.0, help="simulated time, s (default 10)")
     s.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     s.add_argument("--attack", action="append", default=[], metavar="SPEC", help="attack spec, repeatable")
+    s.add_argument("--wind", type=wind, default=None, metavar="SPEC",
+                   help="wind, NED m/s: steady:x=,y=,z= | gust:sigma=[,tau=] | dryden:sigma=[,altitude=,airspeed=] "
+                   "(default none)")
     s.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     s.add_argument("--plot", type=png, metavar="FILE.png", help="write a figure")
     s.add_argument("--log", metavar="FILE", help="write per-row arrays (.npz, or .csv for one vehicle)")
@@ -71,7 +74,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     preset = load_preset(args.vehicle)
     guard = guard_config(args, preset, parser)
     result = simulate(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
-                                seed=args.seed, attacks=specs, guard=guard))
+                                seed=args.seed, attacks=specs, guard=guard, wind_model=args.wind))
     if args.plot:
         plot(result, args.plot)
     if args.log:

@@ -24,6 +24,7 @@ from ..attitude import attitude_from_thrust
 from ..constants import GRAVITY
 from ..vehicles import Preset, load_preset
 from .scenarios import SCENARIOS, reference
+from .wind import Wind, parse_wind
 
 DT = 1e-3
 CRASH_TILT = math.pi / 2
@@ -59,6 +60,9 @@ class SimConfig:
     noise_scale: float = 1.0  # all sensor noise densities and sigmas
     gust_sigma: float = 0.0  # m/s, Gauss-Markov wind gusts (time constant 1 s)
     wind: Tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s NED, steady
+    #: a wind spec (:mod:`imuguard.sim.wind`: none, steady, gust, dryden), instead of
+    #: ``wind`` and ``gust_sigma``; its draws are its own (seed + 104729)
+    wind_model: Optional[str] = None
     gains: Gains = field(default_factory=Gains)
     record_every: int = 10  # ticks between log rows (100 Hz)
     #: the guard in the loop (FDI + recovery), one batched Rust call per tick; None: no guard
@@ -225,6 +229,11 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     ref_n = np.zeros((n, REFERENCE.width))
     wind = np.tile(np.asarray(cfg.wind, float), (n, 1))
     gust = np.zeros((n, 3))
+    windgen = None
+    if cfg.wind_model is not None:
+        if cfg.gust_sigma > 0 or any(cfg.wind):
+            raise ValueError("wind_model replaces wind and gust_sigma: give one or the other")
+        windgen = Wind(parse_wind(cfg.wind_model), n, DT, np.random.default_rng(cfg.seed + 104729))
     rng = np.random.default_rng(cfg.seed + 7919)
     a_g = math.exp(-DT / 1.0)
     has = {ch: bool(aset.groups[ch]) for ch in aset.groups}
@@ -254,7 +263,9 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     r = 0
     for k in range(ticks):
         t = (k + 1) * DT
-        if cfg.gust_sigma > 0:
+        if windgen is not None:
+            w = windgen.step()
+        elif cfg.gust_sigma > 0:
             gust = a_g * gust + cfg.gust_sigma * math.sqrt(1 - a_g * a_g) * rng.standard_normal((n, 3))
             w = wind + gust
         else:

@@ -1,0 +1,82 @@
+"""The wind models (imuguard.sim.wind): the spec grammar, and the statistics each model must
+have: variance sigma^2 from the first tick, the Dryden correlation times, the mean wind."""
+
+import math
+
+import numpy as np
+import pytest
+
+from imuguard.sim import SimConfig, simulate
+from imuguard.sim.wind import Wind, dryden_scales, parse_wind
+
+
+def samples(spec, n=2000, seconds=20, every=1000, seed=0):
+    w = Wind(parse_wind(spec), n, 1e-3, np.random.default_rng(seed))
+    out = []
+    for k in range(seconds * 1000):
+        v = w.step()
+        if k % every == 0:
+            out.append(v.copy())
+    return np.array(out)  # (samples, n, 3), one per `every` ticks
+
+
+def lag_correlation(x, lag):
+    return float(np.mean([np.corrcoef(x[i], x[i + lag])[0, 1] for i in range(len(x) - lag)]))
+
+
+def test_the_spec_grammar():
+    assert parse_wind("steady:x=1,z=-0.5").mean.tolist() == [1.0, 0.0, -0.5]
+    assert parse_wind("dryden:sigma=0.3").params == {"sigma": 0.3, "altitude": 2.0, "airspeed": 1.0,
+                                                      "x": 0.0, "y": 0.0, "z": 0.0}
+    assert parse_wind("none").kind == "none"
+    for bad, words in (("tornado", "unknown wind kind"), ("dryden", "missing key 'sigma'"),
+                       ("gust:sigma=1,speed=2", "unknown key 'speed'"), ("steady:x", "key=value"),
+                       ("dryden:sigma=-1", "must be > 0"), ("dryden:sigma=0.3,altitude=0", "must be > 0"),
+                       ("steady:x=nan", "finite")):
+        with pytest.raises(ValueError, match=words):
+            parse_wind(bad)
+
+
+def test_low_altitude_dryden_length_scales():
+    # MIL-F-8785C, h in ft: L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2.
+    lu, lv, lw = dryden_scales(2.0)
+    h = 2.0 * 3.281
+    assert lw == pytest.approx(2.0, rel=1e-3)
+    assert lu == lv == pytest.approx(h / (0.177 + 0.000823 * h) ** 1.2 / 3.281)
+    assert 15.0 < lu < 16.0
+
+
+def test_dryden_has_its_intensity_and_correlation_times():
+    """sigma on every axis from the first tick (stationary start). The autocorrelation at a
+    lag of T = L / V: e^-1 for the longitudinal spectrum, e^-1 / 2 for the lateral and
+    vertical ones (R(tau) = sigma^2 e^(-tau/T) (1 - tau / (2 T)))."""
+    x = samples("dryden:sigma=0.3,x=1.0")
+    std = x.std(axis=1)  # across 2000 vehicles, at each sample time
+    np.testing.assert_allclose(std, 0.3, rtol=0.08)  # measured within 3 %
+    np.testing.assert_allclose(x.mean(axis=(0, 1)), [1.0, 0.0, 0.0], atol=0.03)
+    lu, lv, lw = dryden_scales(2.0)
+    assert lag_correlation(x[:, :, 0], round(lu)) == pytest.approx(math.exp(-1), abs=0.05)  # measured 0.370
+    assert lag_correlation(x[:, :, 1], round(lv)) == pytest.approx(math.exp(-1) / 2, abs=0.05)  # 0.195
+    assert lag_correlation(x[:, :, 2], round(lw)) == pytest.approx(math.exp(-1) / 2, abs=0.05)  # 0.186
+
+
+def test_gusts_are_gauss_markov_with_their_time_constant():
+    x = samples("gust:sigma=0.5,tau=2", seconds=10)
+    np.testing.assert_allclose(x.std(axis=1), 0.5, rtol=0.08)
+    assert lag_correlation(x[:, :, 0], 2) == pytest.approx(math.exp(-1), abs=0.05)
+
+
+def test_steady_and_none_are_constant():
+    x = samples("steady:x=2,y=-1", n=3, seconds=1, every=100)
+    assert (x == np.array([2.0, -1.0, 0.0])).all()
+    assert (samples("none", n=2, seconds=1, every=100) == 0).all()
+
+
+def test_the_simulator_flies_the_wind_model():
+    """A steady 3 m/s north wind pushes the hovering vehicle and the controller leans into it;
+    the wind model replaces, and cannot be combined with, the old wind fields."""
+    calm = simulate(SimConfig(duration=4.0))
+    windy = simulate(SimConfig(duration=4.0, wind_model="steady:x=3"))
+    assert windy.position_error_max[0] > 2 * calm.position_error_max[0]
+    with pytest.raises(ValueError, match="wind_model replaces"):
+        simulate(SimConfig(duration=1.0, wind_model="steady:x=3", gust_sigma=0.5))
