@@ -25,7 +25,7 @@ from imuguard.guard import DetectorConfig, GuardConfig, detector_for, guard_for
 from imuguard.layout import DIAG, FEEDBACK, REFERENCE
 from imuguard.logs.replay import _attack_verdict, _held_out, _onsets
 from imuguard.sim import SimConfig, simulate
-from imuguard.sim.runner import GEOFENCE, SETTLE, SimResult, _evaluate, _per_vehicle_attacks
+from imuguard.sim.runner import GEOFENCE, SETTLE, SimResult, evaluate, per_vehicle_attacks
 from imuguard.vehicles import load_preset
 
 PAPER = load_preset("paper")
@@ -337,7 +337,7 @@ def test_crash_rules_and_errors_on_a_log_built_by_hand():
     log["ref"][:, 4, 6] = 1.0  # vehicle 4: accelerating along x: its reference pitch is -atan(1/g)
     log["q"][:, 4] = quat(0.01, -math.atan2(1.0, 9.80665), 0.0)
     impact = np.array([np.nan, np.nan, 3.2, 4.0, np.nan])
-    res = _evaluate(SimConfig(), t, log, impact, [[]] * 5)
+    res = evaluate(SimConfig(), t, log, impact, [[]] * 5)
     assert res.crash_reason == ["tilt past 90 deg", "left the 10 m geofence", "ground contact faster than 1 m/s",
                                 "left the 10 m geofence", None]
     assert res.crash_time[:4].tolist() == [3.5, 4.0, 3.2, 0.5] and np.isnan(res.crash_time[4])
@@ -346,7 +346,7 @@ def test_crash_rules_and_errors_on_a_log_built_by_hand():
     log2 = crash_log(2)
     log2["q"][4:, 0] = quat(0.0, math.radians(95), 0.0)
     log2["q"][3:, 1] = np.array([0.5, 0.5, 0.5, 0.5])  # roll 90 deg, yaw 90 deg: body z horizontal
-    res_p = _evaluate(SimConfig(), t, log2, np.full(2, np.nan), [[]] * 2)
+    res_p = evaluate(SimConfig(), t, log2, np.full(2, np.nan), [[]] * 2)
     assert res_p.crash_time.tolist() == [2.5, 2.0] and res_p.crash_reason == ["tilt past 90 deg"] * 2
     # Errors over SETTLE < t < crash: vehicle 2 rows 2.5, 3.0 (3 m); vehicle 1 rows 2.5 (0 m),
     # 3.0 and 3.5 (10 m); vehicle 3 crashed before the settle time: nan.
@@ -363,25 +363,25 @@ def test_crash_rules_and_errors_on_a_log_built_by_hand():
     log3 = crash_log(1)
     log3["ref"][:, 0, 7] = 1.0
     log3["q"][:, 0] = quat(math.atan2(1.0, 9.80665) + 0.01, 0.02, 0.0)
-    res3 = _evaluate(SimConfig(), t, log3, np.array([np.nan]), [[]])
+    res3 = evaluate(SimConfig(), t, log3, np.array([np.nan]), [[]])
     assert res3.attitude_error_rms_deg[0] == pytest.approx(math.degrees(math.hypot(0.01, 0.02)), rel=1e-6)
     # Rows at exactly t = SETTLE are not counted: a spike there changes nothing.
     t2 = np.array([1.0, SETTLE, 3.0])
     log2 = {k: v[:3, :1].copy() for k, v in crash_log(1).items()}
     log2["p"][1, 0, 0] += 5.0
-    res2 = _evaluate(SimConfig(), t2, log2, np.array([np.nan]), [[]])
+    res2 = evaluate(SimConfig(), t2, log2, np.array([np.nan]), [[]])
     assert res2.position_error_max[0] == 0.0 and not res2.crashed[0]
 
 
 def test_per_vehicle_attacks():
-    one = _per_vehicle_attacks(["gyro-zero:start=1", parse("gyro-stuck")], 3)
+    one = per_vehicle_attacks(["gyro-zero:start=1", parse("gyro-stuck")], 3)
     assert len(one) == 3 and all(a == [parse("gyro-zero:start=1"), parse("gyro-stuck")] for a in one)
     assert one[0] is not one[1]
-    each = _per_vehicle_attacks([["gyro-zero"], [], [parse("gyro-stuck")]], 3)
+    each = per_vehicle_attacks([["gyro-zero"], [], [parse("gyro-stuck")]], 3)
     assert each == [[parse("gyro-zero")], [], [parse("gyro-stuck")]]
-    assert _per_vehicle_attacks([], 2) == [[], []]
+    assert per_vehicle_attacks([], 2) == [[], []]
     with pytest.raises(ValueError, match="3 lists, got 2"):
-        _per_vehicle_attacks([["gyro-zero"], []], 3)
+        per_vehicle_attacks([["gyro-zero"], []], 3)
 
 
 # --- attack windows, from the inputs ------------------------------------------------------------

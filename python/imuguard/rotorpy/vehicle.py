@@ -130,6 +130,7 @@ def vehicle_toml(name: str) -> str:
         "",
         "[vehicle]",
         f'name = "rotorpy-{name}"',
+        f'rotorpy_vehicle = "{name}"  # -; the RotorPy vehicle the truth is (imuguard simulate --engine rotorpy)',
         f'description = "RotorPy {name} (quad X) with RotorPy\'s Imu and MotionCapture; imported by imuguard vehicle from-rotorpy."',
         f"mass = {_num(f['mass'])}  # kg; {src} mass",
         f"jx = {_num(f['jx'])}  # kg m^2; Ixx",

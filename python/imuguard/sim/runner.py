@@ -169,7 +169,7 @@ def _sensor_suite(p: Preset, scale: float) -> SimpleNamespace:
     )
 
 
-def _per_vehicle_attacks(attacks, n: int) -> List[List[AttackSpec]]:
+def per_vehicle_attacks(attacks, n: int) -> List[List[AttackSpec]]:
     if not attacks:
         return [[] for _ in range(n)]
     first = attacks[0]
@@ -208,7 +208,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     ]
     model = [preset.truth_spec()] * n
     suite = [_sensor_suite(preset, cfg.noise_scale)] * n
-    attacks = _per_vehicle_attacks(cfg.attacks, n)
+    attacks = per_vehicle_attacks(cfg.attacks, n)
     aset = AttackSet(attacks, seed=cfg.seed)
     p0 = np.tile([0.0, 0.0, -1.0], (n, 1))
     if cfg.seeds is not None and len(cfg.seeds) != n:
@@ -321,7 +321,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
                     log["guard"][r] = guard_diag
                     log["feedback"][r] = guard_fb
                 r += 1
-    res = _evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
+    res = evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
     if guard is not None:
         res.first_detection_time = guard.first_detection_time()
         res.isolated = guard.isolated()
@@ -339,7 +339,7 @@ def euler_of(q: np.ndarray) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
-def _evaluate(cfg, t, log, impact_time, attacks) -> SimResult:
+def evaluate(cfg, t, log, impact_time, attacks) -> SimResult:
     n = log["p"].shape[1]
     q = log["q"]
     cos_tilt = 1 - 2 * (q[..., 1] ** 2 + q[..., 2] ** 2)

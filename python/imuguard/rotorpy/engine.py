@@ -1,0 +1,256 @@
+"""The guard in closed loop on RotorPy (``imuguard simulate --engine rotorpy``), one vehicle.
+
+Per 1 kHz tick:
+
+1. RotorPy's own dynamics (``Multirotor._s_dot_fn``: rigid body, rotor aerodynamics, motor lag),
+   integrated with a fixed-step RK4. RotorPy's ``step`` calls scipy's ``solve_ivp`` on every
+   tick, 0.8x real time; this is the same derivative, integrated faster.
+2. RotorPy's ``Imu`` every tick, and its ``MotionCapture`` at the vehicle file's position rate.
+   They are converted to NED/FRD (:mod:`.frames`) and put on the sensor bus
+   (:data:`imuguard.layout.BUS`).
+3. The attacks on those readings (:mod:`imuguard.attacks`, the built-in engine's code).
+4. The flight software's parts RotorPy lacks:
+   - the motion capture's transport delay (the file's ``delay_s``);
+   - the heading, taken from the motion capture's yaw;
+   - the onboard attitude fusion from the (attacked) IMU: a complementary filter whose tilt
+     is corrected towards the accelerometer's gravity direction and whose yaw towards the
+     heading, output at the file's attitude rate.
+5. The guard (``imuguard.guard.make_guard``), which knows only the vehicle file.
+6. RotorPy's ``SE3Control`` with its own gains, unchanged. Position and velocity come from the
+   delayed motion capture; attitude and rates come from the fusion and the gyro, or, once the
+   guard has isolated the IMU, from its recovery.
+
+The logs have the built-in engine's layout, and the metrics come from the same code
+(:func:`imuguard.sim.runner.evaluate`), so the JSON keys are the same.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Optional
+
+import numpy as np
+
+from ..attacks import AttackSet
+from ..guard import make_guard
+from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE
+from ..sim.runner import DT, SimConfig, SimResult, per_vehicle_attacks, evaluate
+from ..sim.scenarios import reference
+from ..sim.wind import Wind, parse_wind
+from ..vehicles import Preset, load_preset
+from . import frames
+from .vehicle import quad_params
+
+#: Complementary filter time constants of the attitude fusion: tilt towards the
+#: accelerometer, yaw towards the heading, s.
+FUSION_TAU_TILT = 0.5
+FUSION_TAU_YAW = 1.0
+
+
+def _rk4(mr, s: np.ndarray, cmd: np.ndarray, dt: float) -> np.ndarray:
+    f = mr._s_dot_fn
+    k1 = f(0.0, s, cmd)
+    k2 = f(0.0, s + 0.5 * dt * k1, cmd)
+    k3 = f(0.0, s + 0.5 * dt * k2, cmd)
+    k4 = f(0.0, s + dt * k3, cmd)
+    s = s + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    q = s[6:10]
+    s[6:10] = q / np.linalg.norm(q)
+    return s
+
+
+def _quat_ned_of_euler(e) -> np.ndarray:
+    """Hamilton scalar-first quaternion of ZYX Euler angles (roll, pitch, yaw)."""
+    cr, sr = math.cos(e[0] / 2), math.sin(e[0] / 2)
+    cp, sp = math.cos(e[1] / 2), math.sin(e[1] / 2)
+    cy, sy = math.cos(e[2] / 2), math.sin(e[2] / 2)
+    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+
+
+def _euler_of_quat(q) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+                     math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
+                     math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))])
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class _Fusion:
+    """The onboard attitude estimate (ZYX Euler, NED/FRD) from gyro, accelerometer, heading."""
+
+    def __init__(self) -> None:
+        self.e = np.zeros(3)
+
+    def step(self, gyro, accel, heading: Optional[float], dt: float) -> np.ndarray:
+        r, p, _ = self.e
+        # Euler rates of body rates (ZYX).
+        cr, sr, cp, tp = math.cos(r), math.sin(r), max(math.cos(p), 1e-3), math.tan(p)
+        de = np.array([gyro[0] + (gyro[1] * sr + gyro[2] * cr) * tp, gyro[1] * cr - gyro[2] * sr,
+                       (gyro[1] * sr + gyro[2] * cr) / cp])
+        self.e = self.e + dt * de
+        a = -np.asarray(accel)  # FRD specific force at rest is -g along z: gravity direction is -a
+        if np.isfinite(a).all() and 0.5 * 9.81 < np.linalg.norm(a) < 1.5 * 9.81:
+            roll_a, pitch_a = math.atan2(a[1], a[2]), math.atan2(-a[0], math.hypot(a[1], a[2]))
+            k = dt / FUSION_TAU_TILT
+            self.e[0] += k * _wrap(roll_a - self.e[0])
+            self.e[1] += k * _wrap(pitch_a - self.e[1])
+        if heading is not None and math.isfinite(heading):
+            self.e[2] += (dt / FUSION_TAU_YAW) * _wrap(heading - self.e[2])
+        self.e[2] = _wrap(self.e[2])
+        return self.e
+
+
+def simulate_rotorpy(cfg: SimConfig, monitor=None) -> SimResult:
+    """Fly one vehicle on RotorPy under ``cfg``. ``cfg.vehicle`` is its vehicle file (written
+    by ``imuguard vehicle from-rotorpy``; its ``rotorpy_vehicle`` names RotorPy's vehicle, and
+    it gives the sensor rates and the guard's model). ``monitor(t, diag)``, if given, sees the
+    guard's diagnostics every tick (as :func:`imuguard.sim.simulate`'s)."""
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.sensors.external_mocap import MotionCapture
+    from rotorpy.sensors.imu import Imu
+    from rotorpy.vehicles.multirotor import Multirotor
+
+    if cfg.n != 1:
+        raise ValueError("the RotorPy engine flies one vehicle (n = 1)")
+    preset = cfg.vehicle if isinstance(cfg.vehicle, Preset) else load_preset(cfg.vehicle)
+    name = preset.vehicle.get("rotorpy_vehicle")
+    if name is None:
+        raise ValueError(f"vehicle {preset.name!r} is not a RotorPy vehicle (its file has no rotorpy_vehicle; "
+                         "imuguard vehicle from-rotorpy writes one)")
+    p = quad_params(str(name))
+    order = frames.motor_order(p["rotor_pos"], p["rotor_directions"])
+    w_max = float(p["rotor_speed_max"])
+    np.random.seed(cfg.seed)  # RotorPy's sensors draw from numpy's global generator
+    s0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]),
+          "w": np.zeros(3), "wind": np.zeros(3),
+          "rotor_speeds": np.full(4, math.sqrt(p["mass"] * 9.81 / (4 * p["k_eta"])))}
+    mr = Multirotor(p, initial_state=s0)
+    ctrl = SE3Control(p)
+    imu = Imu()
+    sens = preset.sensors
+    pos_rate, delay = float(sens["position"]["rate_hz"]), float(sens["position"]["delay_s"])
+    mocap = MotionCapture(sampling_rate=pos_rate)
+    att_every = max(1, int(round(1.0 / (float(sens["attitude"]["rate_hz"]) * DT))))
+    pos_every = max(1, int(round(1.0 / (pos_rate * DT))))
+    attacks = per_vehicle_attacks(cfg.attacks, 1)
+    aset = AttackSet(attacks, seed=cfg.seed)
+    wind = Wind(parse_wind(cfg.wind_model or "none"), 1, DT, np.random.default_rng(cfg.seed + 104729))
+    guard = make_guard([preset.model_params()], cfg.guard, sens["attitude"]["rate_hz"]) if cfg.guard else None
+
+    ticks = int(round(cfg.duration / DT))
+    rows = (ticks + cfg.record_every - 1) // cfg.record_every
+    log = {k: np.zeros((rows, 1) + shape) for k, shape in (
+        ("p", (3,)), ("q", (4,)), ("omega", (3,)), ("gyro", (3,)), ("accel", (3,)), ("fused", (3,)),
+        ("u", (4,)), ("ref", (REFERENCE.width,)), ("heading", ()), ("position", (3,)))}
+    log["heading_fresh"] = np.zeros((rows, 1), bool)
+    log["position_fresh"] = np.zeros((rows, 1), bool)
+    if guard is not None:
+        log["guard"] = np.zeros((rows, 1, DIAG.width))
+        log["feedback"] = np.zeros((rows, 1, FEEDBACK.width))
+    bus = np.zeros((1, BUS.width))
+    out = np.zeros((1, CONTROL.width))
+    fb = np.zeros((1, FEEDBACK.width))
+    dg = np.zeros((1, DIAG.width))
+    fusion = _Fusion()
+    s = Multirotor._pack_state(s0)
+    cmd = s0["rotor_speeds"].copy()
+    out[0, CONTROL.u] = frames.commands_from_speeds(cmd, order, w_max)
+    pipe: deque = deque()  # (delivery time, measurement time, x_ned, v_ned, yaw)
+    held = None  # the last delivered fix
+    ref_all = reference(cfg.scenario, (np.arange(ticks) + 1) * DT)
+    t_log = np.zeros(rows)
+    impact_time = np.full(1, np.nan)
+    r = 0
+    for k in range(ticks):
+        t = (k + 1) * DT
+        # 1. The truth, one tick (RotorPy's world, its wind in its frame).
+        s[13:16] = frames.to_ned(wind.step()[0])
+        s = _rk4(mr, s, cmd, DT)
+        st = Multirotor._unpack_state(s)
+        acc = mr.statedot(st, {"cmd_motor_speeds": cmd}, DT)
+        # 2. RotorPy's sensors, converted.
+        m = imu.measurement(st, acc, with_noise=True)
+        bus[0, BUS.gyro] = frames.to_frd(m["gyro"])
+        bus[0, BUS.accel] = frames.to_frd(m["accel"])
+        bus[0, BUS.heading_fresh] = 0.0
+        bus[0, BUS.position_fresh] = 0.0
+        if k % pos_every == 0:
+            mc = mocap.measurement(st, with_noise=True)
+            yaw = _euler_of_quat(frames.quat_to_ned(mc["q"]))[2]
+            pipe.append((t + delay, t, frames.to_ned(mc["x"]), frames.to_ned(mc["v"]), yaw))
+        while pipe and pipe[0][0] <= t + 1e-9:
+            held = pipe.popleft()
+            bus[0, BUS.position] = held[2]
+            bus[0, BUS.position_time] = held[1]
+            bus[0, BUS.heading] = held[4]
+            bus[0, BUS.position_fresh] = 1.0
+            bus[0, BUS.heading_fresh] = 1.0
+        bus[0, BUS.time] = t
+        # 3. The attacks.
+        for ch, col in (("gyro", BUS.gyro), ("accel", BUS.accel)):
+            if aset.groups[ch]:
+                bus[:, col] = aset.apply(ch, t, bus[:, col])
+        if aset.groups["heading"] and bus[0, BUS.heading_fresh]:
+            bus[:, BUS.heading] = aset.apply("heading", t, bus[:, BUS.heading])
+        if aset.groups["position"] and bus[0, BUS.position_fresh]:
+            bus[:, BUS.position] = aset.apply("position", t, bus[:, BUS.position])
+        # 4. The onboard fusion, published at its rate.
+        e = fusion.step(bus[0, BUS.gyro], bus[0, BUS.accel],
+                        bus[0, BUS.heading] if bus[0, BUS.heading_fresh] else None, DT)
+        if k % att_every == 0:
+            out[0, CONTROL.fused] = e
+        # 5. The guard.
+        att, rates = out[0, CONTROL.fused].copy(), bus[0, BUS.gyro].copy()
+        if guard is not None:
+            guard.step(t, bus, out, fb, dg)
+            if monitor is not None:
+                monitor(t, dg)
+            if fb[0, FEEDBACK.use] > 0:
+                att, rates = fb[0, FEEDBACK.attitude].copy(), fb[0, FEEDBACK.rates].copy()
+        # 6. RotorPy's controller on what the flight software knows.
+        ref = ref_all[k]
+        x_est = held[2] if held is not None else np.array([0.0, 0.0, -1.0])
+        v_est = held[3] if held is not None else np.zeros(3)
+        state_est = {"x": frames.to_ned(x_est), "v": frames.to_ned(v_est),
+                     "q": frames.quat_from_ned(_quat_ned_of_euler(att)), "w": frames.to_frd(rates)}
+        flat = {"x": frames.to_ned(ref[REFERENCE.p]), "x_dot": frames.to_ned(ref[REFERENCE.v]),
+                "x_ddot": frames.to_ned(ref[REFERENCE.a]), "x_dddot": np.zeros(3), "x_ddddot": np.zeros(3),
+                "yaw": -float(ref[REFERENCE.yaw]), "yaw_dot": 0.0}
+        cmd = np.clip(ctrl.update(t, state_est, flat)["cmd_motor_speeds"], p["rotor_speed_min"], w_max)
+        out[0, CONTROL.u] = frames.commands_from_speeds(cmd, order, w_max)
+        if st["x"][2] < 0 and not np.isfinite(impact_time[0]):
+            impact_time[0] = t
+        if (k + 1) % cfg.record_every == 0 or k == ticks - 1:
+            if r < rows:
+                t_log[r] = t
+                log["p"][r, 0] = frames.to_ned(st["x"])
+                log["q"][r, 0] = frames.quat_to_ned(st["q"])
+                log["omega"][r, 0] = frames.to_frd(st["w"])
+                log["gyro"][r, 0] = bus[0, BUS.gyro]
+                log["accel"][r, 0] = bus[0, BUS.accel]
+                log["fused"][r, 0] = out[0, CONTROL.fused]
+                log["u"][r, 0] = out[0, CONTROL.u]
+                log["ref"][r, 0] = ref
+                log["heading"][r, 0] = bus[0, BUS.heading]
+                log["heading_fresh"][r, 0] = bus[0, BUS.heading_fresh] != 0
+                log["position"][r, 0] = bus[0, BUS.position]
+                log["position_fresh"][r, 0] = bus[0, BUS.position_fresh] != 0
+                if guard is not None:
+                    log["guard"][r] = dg
+                    log["feedback"][r] = fb
+                r += 1
+    res = evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
+    if guard is not None:
+        res.first_detection_time = guard.first_detection_time()
+        res.isolated = guard.isolated()
+        res.isolation_time = guard.isolation_time()
+        res.recovery_active_from = guard.recovery_active_from()
+    return res
+
+
+__all__ = ["simulate_rotorpy", "FUSION_TAU_TILT", "FUSION_TAU_YAW"]
