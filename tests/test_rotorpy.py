@@ -154,3 +154,21 @@ def test_the_cli_writes_a_vehicle_file_the_other_commands_take(tmp_path, capsys)
     with pytest.raises(SystemExit) as e:
         main(["simulate", "--vehicle", str(out), "--duration", "1"])
     assert e.value.code == 2 and "no calibrated [detector] table" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name,bound_m", [("hummingbird", 0.03), ("crazyflie", 0.03)])
+def test_rotorpys_own_controller_holds_hover_on_our_flight_software(name, bound_m, tmp_path):
+    """The closed loop without a guard: RotorPy's dynamics, sensors and SE3Control, fed our
+    fusion and the delayed motion capture, hold a hover (measured max error 0.8 cm for the
+    hummingbird in 5 s; the bound is 3 cm), and the logs are in our frames (the vehicle starts
+    1 m above ground: z = -1 m NED; level: w = 1)."""
+    from imuguard.rotorpy.engine import simulate_rotorpy
+    from imuguard.sim import SimConfig
+
+    path = tmp_path / f"{name}.toml"
+    path.write_text(vehicle_toml(name))
+    r = simulate_rotorpy(SimConfig(vehicle=str(path), duration=5.0, seed=3))
+    assert not r.crashed[0]
+    assert 1e-4 < r.position_error_max[0] < bound_m
+    assert r.log["p"][0, 0, 2] == pytest.approx(-1.0, abs=0.01)
+    assert r.log["q"][0, 0, 0] == pytest.approx(1.0, abs=1e-3)

@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import argparse
 import math
+from importlib import resources
 import os
 import sys
 from typing import Optional, Tuple
 
+from ..rotorpy.engine import simulate_rotorpy
+from ..rotorpy.vehicle import VEHICLES as ROTORPY_VEHICLES
 from ..sim.wind import parse_wind
 from ..vehicles import VEHICLES
 
@@ -30,10 +33,13 @@ def positive(text: str) -> float:
 
 
 def vehicle(text: str) -> str:
-    """A built-in vehicle preset's name, or the path of a vehicle file (``.toml``)."""
+    """A built-in vehicle preset's name, the path of a vehicle file (``.toml``), or the name of
+    a RotorPy vehicle (``crazyflie``, ``hummingbird``: its shipped, calibrated vehicle file)."""
     if text in VEHICLES or (text.endswith(".toml") and os.path.isfile(text)):
         return text
-    choices = ", ".join(repr(v) for v in VEHICLES)
+    if text in ROTORPY_VEHICLES:
+        return str(resources.files("imuguard.rotorpy").joinpath("vehicles", f"{text}.toml"))
+    choices = ", ".join(repr(v) for v in VEHICLES + ROTORPY_VEHICLES)
     raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {choices}, or a .toml vehicle file)")
 
 
@@ -44,6 +50,21 @@ def wind(text: str) -> str:
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     return text
+
+
+#: The simulators ``--engine`` chooses from.
+ENGINES = ("builtin", "rotorpy")
+
+
+def engine(name: str, preset):
+    """The flight function of engine ``name`` for ``preset`` (None: the built-in simulator),
+    ``argparse``-style errors for a vehicle the engine cannot fly."""
+    if name == "builtin":
+        return None
+    if "rotorpy_vehicle" not in preset.vehicle:
+        raise ValueError(f"--engine rotorpy needs a RotorPy vehicle file (imuguard vehicle from-rotorpy), "
+                         f"not {preset.name!r}")
+    return simulate_rotorpy
 
 
 def png(text: str) -> str:

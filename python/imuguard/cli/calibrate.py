@@ -8,7 +8,7 @@ import sys
 
 from ..sim.calibration import calibrate_detector, write_preset
 from ..vehicles import load_preset
-from .args import positive
+from .args import ENGINES, engine, positive
 
 
 NAME = "calibrate"
@@ -24,6 +24,9 @@ DESCRIPTION = (
 
 def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("vehicle", help="preset name (paper, f450) or a .toml path")
+    c.add_argument("--engine", choices=ENGINES, default="builtin",
+                   help="simulator to fly: builtin (default) or rotorpy (the vehicle file of a RotorPy vehicle; "
+                   "one flight per vehicle, as RotorPy ships it)")
     c.add_argument("--suite", default="nominal", help="attack-free campaign suite to fly (default nominal)")
     c.add_argument("--vehicles", type=int, default=10, help="flights per case and gust level (default 10)")
     c.add_argument("--duration", type=positive, default=None, help="flight length, s (default: the suite's)")
@@ -44,7 +47,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error("--write needs a preset name or a .toml path")
     try:
         res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
-                                 false_alarms_per_hour=args.false_alarms_per_hour, suite=args.suite)
+                                 false_alarms_per_hour=args.false_alarms_per_hour, suite=args.suite,
+                                 fly=engine(args.engine, preset))
     except ValueError as exc:
         parser.error(str(exc))
     if args.write:

@@ -10,7 +10,7 @@ from ..guard import DETECTORS, RECOVERY_MODES, DetectorConfig, GuardConfig
 from ..sim import SCENARIOS, SimConfig, simulate
 from ..sim.plot import plot, save_log
 from ..vehicles import load_preset
-from .args import png, positive, refuse_overwrite, vehicle, wind
+from .args import ENGINES, engine, png, positive, refuse_overwrite, vehicle, wind
 
 
 NAME = "simulate"
@@ -28,6 +28,9 @@ DESCRIPTION = (
 def arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--vehicle", type=vehicle, default="paper",
                    help="vehicle preset (paper, f450) or a .toml vehicle file (default paper)")
+    s.add_argument("--engine", choices=ENGINES, default="builtin",
+                   help="simulator: builtin (default) or rotorpy (RotorPy's dynamics, sensors and SE3 controller; "
+                   "--vehicle is then the vehicle file of a RotorPy vehicle)")
     s.add_argument("--scenario", choices=SCENARIOS, default="hover", help="reference trajectory (default hover, 1 m above the start)")
     s.add_argument("--duration", type=positive, default=10.0, help="simulated time, s (default 10)")
     s.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
@@ -73,8 +76,12 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(f"--log must end in .npz or .csv, got {args.log!r}")
     preset = load_preset(args.vehicle)
     guard = guard_config(args, preset, parser)
-    result = simulate(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
-                                seed=args.seed, attacks=specs, guard=guard, wind_model=args.wind))
+    try:
+        fly = engine(args.engine, preset) or simulate
+        result = fly(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
+                               seed=args.seed, attacks=specs, guard=guard, wind_model=args.wind))
+    except ValueError as exc:
+        parser.error(str(exc))
     if args.plot:
         plot(result, args.plot)
     if args.log:

@@ -82,6 +82,38 @@ class CalibrationResult:
         return "\n".join(lines) + "\n"
 
 
+def _monitor(warmup: int, persist: int):
+    """A guard monitor for one flight, and what it accumulates: the sums and count of the raw
+    ratios after the warm-up, and per second the maxima of the held ratio and of |CH|."""
+    acc = {"sums": np.zeros(len(GROUPS)), "count": 0, "rows_r": [], "rows_c": []}
+    ring: List[np.ndarray] = []
+    sec = {"r": None, "c": None, "k": 0}
+
+    def mon(t, d):
+        if t * 1000.0 <= warmup + 0.5:
+            return
+        r = d[:, DIAG.ratio]
+        ring.append(r.copy())
+        if len(ring) > persist:
+            ring.pop(0)
+        held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
+        c = np.abs(d[:, DIAG.ch])
+        acc["sums"] += r.sum(axis=0)
+        acc["count"] += r.shape[0]
+        if sec["r"] is None:
+            sec["r"], sec["c"] = held.copy(), c.copy()
+        else:
+            np.maximum(sec["r"], held, out=sec["r"])
+            np.maximum(sec["c"], c, out=sec["c"])
+        sec["k"] += 1
+        if sec["k"] == 1000:
+            acc["rows_r"].append(sec["r"])
+            acc["rows_c"].append(sec["c"])
+            sec["r"], sec["k"] = None, 0
+
+    return mon, acc
+
+
 def calibrate_detector(
     vehicle="paper",
     n: int = 10,
@@ -95,12 +127,17 @@ def calibrate_detector(
     warmup: int = 1000,
     svsf=None,
     suite: str = "nominal",
+    fly=None,
 ) -> CalibrationResult:
     """Calibrate the detector of ``vehicle`` (preset name, path or :class:`Preset`) on
     ``n`` x cases x ``len(gusts)`` nominal flights, gusts in m/s, mass and inertia spread as a
     fraction (see the module docs). The cases are those of the campaign ``suite`` (a name or
     a TOML path; every case attack-free), each with its own scenario and length; ``scenarios``
-    and ``duration`` (s) replace them when given."""
+    and ``duration`` (s) replace them when given.
+
+    ``fly(config, monitor)``: another engine (e.g. :func:`imuguard.rotorpy.engine.simulate_rotorpy`),
+    flying one vehicle per call, as shipped: no mass or inertia spread (its vehicle is the
+    foreign simulator's own), gusts as its wind model ``gust:sigma=``."""
     preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
@@ -126,42 +163,22 @@ def calibrate_detector(
     rng = np.random.default_rng(seed)
     runs = [(sc, du, gs) for sc, du in plan for gs in gusts]
     for j, (sc, du, gs) in enumerate(runs):
-        ring: List[np.ndarray] = []
-        sec = {"r": None, "c": None, "k": 0}
-        rows_r: List[np.ndarray] = []
-        rows_c: List[np.ndarray] = []
-
-        def mon(t, d, ring=ring, sec=sec, rows_r=rows_r, rows_c=rows_c):
-            if t * 1000.0 <= warmup + 0.5:
-                return
-            r = d[:, DIAG.ratio]
-            ring.append(r.copy())
-            if len(ring) > persist:
-                ring.pop(0)
-            held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
-            c = np.abs(d[:, DIAG.ch])
-            nonlocal_sums[0] += r.sum(axis=0)
-            nonlocal_sums[1] += r.shape[0]
-            if sec["r"] is None:
-                sec["r"], sec["c"] = held.copy(), c.copy()
-            else:
-                np.maximum(sec["r"], held, out=sec["r"])
-                np.maximum(sec["c"], c, out=sec["c"])
-            sec["k"] += 1
-            if sec["k"] == 1000:
-                rows_r.append(sec["r"])
-                rows_c.append(sec["c"])
-                sec["r"], sec["k"] = None, 0
-
-        nonlocal_sums = [np.zeros(len(GROUPS)), 0]
-        ms = 1.0 + rng.uniform(-spread, spread, n)
-        js = 1.0 + rng.uniform(-spread, spread, (n, 3))
-        simulate(SimConfig(vehicle=preset, scenario=sc, duration=du, n=n, seed=seed + 100 * j,
-                           gust_sigma=gs, mass_scale=ms, inertia_scale=js, guard=g), monitor=mon)
-        sums += nonlocal_sums[0]
-        count += nonlocal_sums[1]
-        ratio_max.append(np.concatenate(rows_r))
-        ch_max.append(np.concatenate(rows_c))
+        if fly is None:
+            ms = 1.0 + rng.uniform(-spread, spread, n)
+            js = 1.0 + rng.uniform(-spread, spread, (n, 3))
+            flights = [(SimConfig(vehicle=preset, scenario=sc, duration=du, n=n, seed=seed + 100 * j,
+                                  gust_sigma=gs, mass_scale=ms, inertia_scale=js, guard=g), simulate)]
+        else:
+            wind = f"gust:sigma={gs!r}" if gs > 0 else None
+            flights = [(SimConfig(vehicle=preset, scenario=sc, duration=du, n=1, seed=seed + 100 * j + i,
+                                  wind_model=wind, guard=g), fly) for i in range(n)]
+        for cfg, engine in flights:
+            mon, acc = _monitor(warmup, persist)
+            engine(cfg, monitor=mon)
+            sums += acc["sums"]
+            count += acc["count"]
+            ratio_max.append(np.concatenate(acc["rows_r"]) if acc["rows_r"] else np.zeros((0, len(GROUPS))))
+            ch_max.append(np.concatenate(acc["rows_c"]) if acc["rows_c"] else np.zeros((0, 3)))
     nominal = sums / count  # the ratios were raw means (nominal 1)
     rmax = np.concatenate(ratio_max) / nominal  # per-second maxima as ratios
     cmax = np.concatenate(ch_max)
@@ -177,7 +194,8 @@ def calibrate_detector(
         ev[name] = e
     secs = float(rmax.shape[0])
     env = (f"{source} ({', '.join(f'{sc} {du:g} s' for sc, du in plan)}); gusts {', '.join(f'{x:g}' for x in gusts)} m/s; "
-           f"mass and inertia +-{100 * spread:g} %")
+           + (f"mass and inertia +-{100 * spread:g} %" if fly is None else f"{getattr(fly, '__name__', 'another engine')}, "
+              "the vehicle as shipped"))
     return CalibrationResult(tuple(float(v) for v in nominal), tuple(thr), tuple(bands), persist, warmup,
                              secs, false_alarms_per_hour, env, ev)
 
