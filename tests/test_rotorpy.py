@@ -172,3 +172,21 @@ def test_rotorpys_own_controller_holds_hover_on_our_flight_software(name, bound_
     assert 1e-4 < r.position_error_max[0] < bound_m
     assert r.log["p"][0, 0, 2] == pytest.approx(-1.0, abs=0.01)
     assert r.log["q"][0, 0, 0] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_the_paper_attack_is_isolated_on_rotorpy_with_the_shipped_thresholds():
+    """RotorPy's hummingbird with its shipped vehicle file (thresholds calibrated on RotorPy
+    flights): the paper's resonance attack is isolated on the IMU within 50 ms (measured 3 ms)
+    and the recovery keeps it flying (3 s of it here; measured max error 4.8 cm, bound 15 cm)."""
+    from imuguard.cli.args import vehicle
+    from imuguard.guard import GuardConfig
+    from imuguard.rotorpy.engine import simulate_rotorpy
+    from imuguard.sim import SimConfig
+
+    preset = load_preset(vehicle("hummingbird"))
+    r = simulate_rotorpy(SimConfig(vehicle=preset, duration=8.0, guard=GuardConfig.preset("default", preset),
+                                   attacks=["gyro-resonance:amplitude=3,freq=25,accel=5,start=5"]))
+    s = r.summary()
+    assert s["isolated"] == "imu" and 5.0 <= s["isolation_time"] <= 5.05
+    assert not s["crashed"] and not s["false_alarm"]
+    assert 0.005 < s["recovery"]["position_error_max"] < 0.15

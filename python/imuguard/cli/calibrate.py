@@ -52,7 +52,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     if args.write:
-        path = write_preset(preset, res)
+        path = write_preset(preset, res, "" if args.engine == "builtin" else
+                            f"--engine {args.engine} --vehicles {args.vehicles}")
         sys.stderr.write(f"wrote the [detector] table into {path}\n")
     if args.json:
         print(json.dumps({"nominal": res.nominal, "threshold": res.threshold, "chatter_band": res.chatter_band,

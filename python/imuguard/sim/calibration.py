@@ -200,8 +200,9 @@ def calibrate_detector(
                              secs, false_alarms_per_hour, env, ev)
 
 
-def write_preset(preset: Preset, result: CalibrationResult) -> str:
-    """Replace (or add) the ``[detector]`` table of the preset's TOML file; returns its path."""
+def write_preset(preset: Preset, result: CalibrationResult, options: str = "") -> str:
+    """Replace (or add) the ``[detector]`` table of the preset's TOML file; returns its path.
+    ``options``: the calibrate options to name in the file's "Regenerate" line (e.g. the engine)."""
     from importlib import resources
     from pathlib import Path
 
@@ -217,7 +218,7 @@ def write_preset(preset: Preset, result: CalibrationResult) -> str:
             break
     name = preset.source if not preset.source.startswith("imuguard/") else Path(preset.source).stem
     text = (text.rstrip() + "\n\n" + marker + " " + "-" * 58 + "\n# Regenerate: imuguard calibrate "
-            + name + " --write\n" + result.to_toml())
+            + name + (" " + options if options else "") + " --write\n" + result.to_toml())
     path.write_text(text)
     return str(path)
 
