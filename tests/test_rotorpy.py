@@ -190,3 +190,38 @@ def test_the_paper_attack_is_isolated_on_rotorpy_with_the_shipped_thresholds():
     assert s["isolated"] == "imu" and 5.0 <= s["isolation_time"] <= 5.05
     assert not s["crashed"] and not s["false_alarm"]
     assert 0.005 < s["recovery"]["position_error_max"] < 0.15
+
+
+def test_export_c_writes_the_f32_the_python_guard_uses(tmp_path, capsys):
+    """The header's initialisers, read back, are the vehicle file's model and the default
+    guard's detector, to the f32; it compiles against include/imuguard.h (where a C compiler
+    is present). The C library's tick-by-tick parity on a RotorPy flight is
+    scripts/export_c_check.py (CI)."""
+    import re
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    from imuguard.cli import main
+    from imuguard.cli.args import vehicle
+    from imuguard.guard import GuardConfig
+
+    out = tmp_path / "hb.h"
+    assert main(["export-c", "hummingbird", "--out", str(out)]) == 0
+    text = out.read_text()
+    preset = load_preset(vehicle("hummingbird"))
+    m, d = preset.model_params(), GuardConfig.preset("default", preset).detector
+    got = {k: float(v) for k, v in re.findall(r"\.(\w+) = (-?[0-9.e+-]+)f", text)}
+    for k in ("mass", "jx", "jz", "thrust_coeff", "motor_time_constant", "linear_drag"):
+        assert np.float32(got[k]) == np.float32(getattr(m, k)), k
+    thr = [float(x) for x in re.search(r"\.threshold = \{([^}]*)\}", text).group(1).replace("f", "").split(",")]
+    np.testing.assert_array_equal(np.float32(thr), np.float32(d.threshold))
+    assert "IMUGUARD_DETECTOR_INNOVATION" in text and "IMUGUARD_RECOVERY_OBSERVER" in text
+    with pytest.raises(SystemExit):
+        main(["export-c", "hummingbird", "--out", str(out)])  # exists, no --force
+    capsys.readouterr()
+    cc = shutil.which("cc")
+    if cc:
+        include = Path(__file__).resolve().parent.parent / "include"
+        subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-fsyntax-only", f"-I{include}",
+                        "-include", "stdint.h", "-x", "c", str(out)], check=True)

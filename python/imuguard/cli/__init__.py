@@ -13,11 +13,11 @@ import argparse
 from typing import List, Optional
 
 from .. import __version__
-from . import calibrate, campaign, demo, replay, reproduce, simulate, vehicle
+from . import calibrate, campaign, demo, export_c, replay, reproduce, simulate, vehicle
 from .args import Parser
 
 #: The subcommands, in the order of ``imuguard --help``.
-COMMANDS = (demo, simulate, calibrate, campaign, reproduce, replay, vehicle)
+COMMANDS = (demo, simulate, calibrate, campaign, reproduce, replay, vehicle, export_c)
 
 
 def build_parser() -> argparse.ArgumentParser:

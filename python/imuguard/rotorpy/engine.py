@@ -34,7 +34,7 @@ import numpy as np
 
 from ..attacks import AttackSet
 from ..guard import make_guard
-from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE
+from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE
 from ..sim.runner import DT, SimConfig, SimResult, per_vehicle_attacks, evaluate
 from ..sim.scenarios import reference
 from ..sim.wind import Wind, parse_wind
@@ -105,11 +105,13 @@ class _Fusion:
         return self.e
 
 
-def simulate_rotorpy(cfg: SimConfig, monitor=None) -> SimResult:
+def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list] = None) -> SimResult:
     """Fly one vehicle on RotorPy under ``cfg``. ``cfg.vehicle`` is its vehicle file (written
     by ``imuguard vehicle from-rotorpy``; its ``rotorpy_vehicle`` names RotorPy's vehicle, and
     it gives the sensor rates and the guard's model). ``monitor(t, diag)``, if given, sees the
-    guard's diagnostics every tick (as :func:`imuguard.sim.simulate`'s)."""
+    guard's diagnostics every tick (as :func:`imuguard.sim.simulate`'s). ``record_frames``, if a
+    list, gets each tick's guard frame (a row of :data:`imuguard.layout.FRAME`): the flight
+    recorded as firmware would see it, for ``Guard.run`` or the C library."""
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.sensors.external_mocap import MotionCapture
     from rotorpy.sensors.imu import Imu
@@ -204,6 +206,18 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None) -> SimResult:
                         bus[0, BUS.heading] if bus[0, BUS.heading_fresh] else None, DT)
         if k % att_every == 0:
             out[0, CONTROL.fused] = e
+        if record_frames is not None:
+            fr = np.zeros(FRAME.width)
+            fr[FRAME.t] = t
+            fr[FRAME.gyro], fr[FRAME.accel] = bus[0, BUS.gyro], bus[0, BUS.accel]
+            fr[FRAME.attitude] = out[0, CONTROL.fused]
+            fr[FRAME.heading] = bus[0, BUS.heading]
+            fr[FRAME.position], fr[FRAME.position_time] = bus[0, BUS.position], bus[0, BUS.position_time]
+            fr[FRAME.u_prev] = out[0, CONTROL.u]
+            fr[FRAME.fresh] = (FRESH.gyro | FRESH.accel | (FRESH.attitude if k % att_every == 0 else 0)
+                               | (FRESH.heading if bus[0, BUS.heading_fresh] else 0)
+                               | (FRESH.position if bus[0, BUS.position_fresh] else 0))
+            record_frames.append(fr)
         # 5. The guard.
         att, rates = out[0, CONTROL.fused].copy(), bus[0, BUS.gyro].copy()
         if guard is not None:
