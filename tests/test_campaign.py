@@ -209,3 +209,22 @@ def test_bad_stealthy_cases_are_errors(tmp_path):
         with pytest.raises(ValueError, match="case 'x'"):
             load_suite(str(bad))
     assert sum(1 for c in load_suite("literature").cases if c.stealth == 0.99) >= 4
+
+
+def test_a_campaign_in_a_wind_model(tmp_path):
+    """--wind reaches every run: a steady 3 m/s wind moves the hovering vehicles off their
+    reference more than calm air does; it replaces the gusts, and a resumed file must share it."""
+    suite = tmp_path / "w.toml"
+    suite.write_text('name = "w"\n[[case]]\nname = "hover"\nduration = 4.0\n')
+    calm = run_campaign(CampaignConfig(suite=str(suite), runs=2, presets=("none",), workers=1))
+    windy_cfg = CampaignConfig(suite=str(suite), runs=2, presets=("none",), workers=1, wind="steady:x=3")
+    csv = tmp_path / "r.csv"
+    windy = run_campaign(windy_cfg, results=str(csv))
+    err = lambda r: max(x["position_error_max"] for x in r.rows)  # noqa: E731
+    assert err(windy) > 2 * err(calm)
+    with pytest.raises(ValueError, match="wind replaces gust_sigma"):
+        CampaignConfig(wind="steady:x=3", gust_sigma=0.5)
+    with pytest.raises(ValueError, match="unknown wind kind"):
+        CampaignConfig(wind="tornado")
+    with pytest.raises(ValueError, match="wind="):
+        run_campaign(CampaignConfig(suite=str(suite), runs=2, presets=("none",), workers=1), results=str(csv))

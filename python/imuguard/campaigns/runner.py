@@ -18,6 +18,7 @@ from ..attacks import parse
 from ..guard import GUARD_PRESETS, guard_for
 from ..sim import SimConfig, simulate
 from ..sim.suite import Case, load_suite
+from ..sim.wind import parse_wind
 from ..vehicles import load_preset
 from .stats import summarize
 from .stealth import PeakMonitor, StealthSize, resolve
@@ -35,6 +36,8 @@ class CampaignConfig:
     vehicle: str = "paper"
     spread: float = 0.1
     gust_sigma: float = 0.0
+    #: a wind spec (imuguard.sim.wind) instead of ``gust_sigma``, e.g. ``dryden:sigma=0.3``
+    wind: Optional[str] = None
     noise_scale: float = 1.0
     seed: int = 0
     workers: int = 0  # 0: all local cores
@@ -49,6 +52,10 @@ class CampaignConfig:
             raise ValueError(f"unknown presets {', '.join(bad)} (known: {', '.join(GUARD_PRESETS)})")
         if not (0 <= self.spread < 1):
             raise ValueError(f"spread must be in [0, 1), got {self.spread!r}")
+        if self.wind is not None:
+            parse_wind(self.wind)
+            if self.gust_sigma > 0:
+                raise ValueError("wind replaces gust_sigma: give one or the other")
 
 
 def _perturbations(case: Case, cfg: CampaignConfig):
@@ -85,7 +92,7 @@ def _task(args) -> List[dict]:
         monitor = PeakMonitor(guard.detector, [parse(c.attack).start if c.attack else np.inf for c, _ in owner])
     res = simulate(SimConfig(vehicle=vehicle, scenario=case0.scenario, duration=case0.duration, n=len(owner),
                              seed=0, seeds=tuple(seeds), attacks=attacks, mass_scale=np.concatenate(ms),
-                             inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma,
+                             inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma, wind_model=cfg.wind,
                              noise_scale=cfg.noise_scale, guard=guard, record_every=20), monitor=monitor)
     rows = []
     for k, (case, i) in enumerate(owner):

@@ -104,6 +104,7 @@ def design_peaks(cases, cfg, magnitudes: Sequence[float], runs: int = DESIGN_RUN
                        seed=0, seeds=tuple(s for d in design for s in d[2]), attacks=attacks,
                        mass_scale=np.concatenate([d[0] for d in design]),
                        inertia_scale=np.concatenate([d[1] for d in design]), gust_sigma=cfg.gust_sigma,
+                       wind_model=cfg.wind,
                        noise_scale=cfg.noise_scale, guard=guard, record_every=100), monitor=mon)
     return mon.post.reshape(len(cases), runs).max(axis=1)
 

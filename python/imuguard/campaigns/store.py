@@ -21,7 +21,7 @@ SCHEMA: Dict[str, type] = {
 }
 FIELDS = tuple(SCHEMA)
 #: What a results file must share with the campaign that resumes it (the presets may differ).
-RESUME_KEYS = ("suite", "runs", "vehicle", "spread", "gust_sigma", "noise_scale", "seed", "roc")
+RESUME_KEYS = ("suite", "runs", "vehicle", "spread", "gust_sigma", "wind", "noise_scale", "seed", "roc")
 
 
 def _row(r: Dict[str, str]) -> dict:

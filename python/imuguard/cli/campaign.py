@@ -11,7 +11,7 @@ import sys
 from ..campaigns import CampaignConfig, load_suite, run_campaign
 from ..campaigns.report import write_report
 from ..guard import GUARD_PRESETS
-from .args import vehicle
+from .args import vehicle, wind
 
 
 NAME = "campaign"
@@ -32,6 +32,8 @@ def arguments(k: argparse.ArgumentParser) -> None:
     k.add_argument("--presets", default=",".join(GUARD_PRESETS), help="comma-separated guard presets (default all)")
     k.add_argument("--spread", type=float, default=0.1, help="mass/inertia spread, fraction (default 0.1)")
     k.add_argument("--gust", type=float, default=0.0, help="gust sigma, m/s (default 0)")
+    k.add_argument("--wind", type=wind, default=None, metavar="SPEC",
+                   help="wind instead of --gust: steady:x=,y=,z= | gust:sigma= | dryden:sigma= (imuguard.sim.wind)")
     k.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     k.add_argument("--workers", type=int, default=0, help="processes (default: all cores)")
     k.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:8786)")
@@ -47,7 +49,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         load_suite(args.suite)
         cfg = CampaignConfig(suite=args.suite, runs=args.runs, presets=tuple(p for p in args.presets.split(",") if p),
-                             spread=args.spread, gust_sigma=args.gust, seed=args.seed, workers=args.workers,
+                             spread=args.spread, gust_sigma=args.gust, wind=args.wind, seed=args.seed, workers=args.workers,
                              roc=args.roc, vehicle=args.vehicle)
     except ValueError as exc:
         parser.error(str(exc))
