@@ -225,3 +225,21 @@ def test_export_c_writes_the_f32_the_python_guard_uses(tmp_path, capsys):
         include = Path(__file__).resolve().parent.parent / "include"
         subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-fsyntax-only", f"-I{include}",
                         "-include", "stdint.h", "-x", "c", str(out)], check=True)
+
+
+def test_the_vehicle_files_sensor_noise_is_rotorpys_in_our_convention(tmp_path):
+    """Our density convention is sigma = density * sqrt(rate); RotorPy's Imu draws its scale
+    times sqrt(500 / 2) per sample whatever rate it is called at. The file's densities at
+    1 kHz must reproduce the spread RotorPy's sensor actually has (measured, 20,000 samples)."""
+    path = tmp_path / "hb.toml"
+    path.write_text(vehicle_toml("hummingbird"))
+    s = load_preset(str(path)).sensors
+    np.random.seed(5)
+    imu = Imu()
+    state = {"x": np.zeros(3), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3)}
+    m = [imu.measurement(state, {"vdot": np.zeros(3), "wdot": np.zeros(3)}) for _ in range(20000)]
+    gyro_sd = np.std([x["gyro"] for x in m], axis=0)
+    accel_sd = np.std([x["accel"] for x in m], axis=0)
+    rate = s["gyro"]["rate_hz"]
+    np.testing.assert_allclose(gyro_sd, s["gyro"]["noise_density"] * np.sqrt(rate), rtol=0.03)
+    np.testing.assert_allclose(accel_sd, s["accel"]["noise_density"] * np.sqrt(rate), rtol=0.03)

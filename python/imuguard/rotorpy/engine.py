@@ -228,7 +228,8 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
                 att, rates = fb[0, FEEDBACK.attitude].copy(), fb[0, FEEDBACK.rates].copy()
         # 6. RotorPy's controller on what the flight software knows.
         ref = ref_all[k]
-        x_est = held[2] if held is not None else np.array([0.0, 0.0, -1.0])
+        # The delivered fix as the flight software reads it: attacked, held between fixes.
+        x_est = bus[0, BUS.position] if held is not None else np.array([0.0, 0.0, -1.0])
         v_est = held[3] if held is not None else np.zeros(3)
         state_est = {"x": frames.to_ned(x_est), "v": frames.to_ned(v_est),
                      "q": frames.quat_from_ned(_quat_ned_of_euler(att)), "w": frames.to_frd(rates)}

@@ -42,8 +42,11 @@ ROTORPY_GRAVITY = 9.81
 
 #: The Imu and MotionCapture defaults of RotorPy 3.0.0 (rotorpy.sensors.imu.Imu,
 #: rotorpy.sensors.external_mocap.MotionCapture): RotorPy draws its white noise with the
-#: "density" as the normal's scale, times sqrt(rate / 2).
-_ROTORPY_IMU = {"gyro_noise_density": 0.01**2, "accel_noise_density": 0.038**2}
+#: "density" as the normal's scale, times sqrt(sampling_rate / 2); the Imu's default
+#: sampling_rate is 500 Hz, whatever rate it is called at.
+_ROTORPY_IMU = {"gyro_noise_density": 0.01**2, "accel_noise_density": 0.038**2, "sampling_rate": 500.0}
+#: The engine samples the Imu every tick (1 kHz).
+_TICK_HZ = 1000.0
 _ROTORPY_MOCAP = {"pos_noise_density": 0.0005, "att_noise_density": 0.0005}
 
 
@@ -116,6 +119,11 @@ def vehicle_toml(name: str) -> str:
     src = f"rotorpy.vehicles.{name}_params (RotorPy 3.0.0)"
     w_max = f["max_rotor_speed"]
     pos_rate, att_rate = 50.0, 400.0
+    # Our density convention: per-sample sigma = density * sqrt(rate). RotorPy's per-sample
+    # sigma is its scale * sqrt(500 / 2), sampled here at 1 kHz.
+    imu_scale = math.sqrt(_ROTORPY_IMU["sampling_rate"] / 2) / math.sqrt(_TICK_HZ)
+    gyro_nd = _ROTORPY_IMU["gyro_noise_density"] * imu_scale
+    accel_nd = _ROTORPY_IMU["accel_noise_density"] * imu_scale
     # RotorPy's white noise per sample: density * sqrt(rate / 2).
     pos_sigma = _ROTORPY_MOCAP["pos_noise_density"] * math.sqrt(pos_rate / 2)
     yaw_sigma = _ROTORPY_MOCAP["att_noise_density"] * math.sqrt(pos_rate / 2)
@@ -149,16 +157,16 @@ def vehicle_toml(name: str) -> str:
         "",
         "[sensors.gyro]",
         "rate_hz = 1000.0  # Hz; the guard's tick (RotorPy's Imu is sampled once per tick)",
-        f"noise_density = {_num(_ROTORPY_IMU['gyro_noise_density'])}  # rad/s/sqrt(Hz); RotorPy Imu default "
-        "(its scale times sqrt(rate / 2))",
+        f"noise_density = {_num(gyro_nd)}  # rad/s/sqrt(Hz); RotorPy Imu default: scale 1e-4 * sqrt(500 / 2) per "
+        "sample at 1 kHz, / sqrt(1000 Hz)",
         "bias_initial_sigma = 0.0  # rad/s; RotorPy Imu default initial_bias 0",
         "bias_random_walk = 0.0  # rad/s^2/sqrt(Hz); RotorPy Imu default random_walk 0",
         "full_scale = 34.9066  # rad/s; RotorPy's Imu does not saturate: a typical MEMS +-2000 deg/s",
         "",
         "[sensors.accel]",
         "rate_hz = 1000.0  # Hz; the guard's tick",
-        f"noise_density = {_num(_ROTORPY_IMU['accel_noise_density'])}  # m/s^2/sqrt(Hz); RotorPy Imu default "
-        "(its scale times sqrt(rate / 2))",
+        f"noise_density = {_num(accel_nd)}  # m/s^2/sqrt(Hz); RotorPy Imu default: scale 1.444e-3 * sqrt(500 / 2) "
+        "per sample at 1 kHz, / sqrt(1000 Hz)",
         "bias_initial_sigma = 0.0  # m/s^2; RotorPy Imu default initial_bias 0",
         "bias_random_walk = 0.0  # m/s^3/sqrt(Hz); RotorPy Imu default random_walk 0",
         f"full_scale = {16 * GRAVITY:.3f}  # m/s^2; RotorPy's Imu does not saturate: a typical MEMS +-16 g",
