@@ -35,7 +35,7 @@ import numpy as np
 from ..attacks import AttackSet
 from ..guard import make_guard
 from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE
-from ..sim.runner import DT, SimConfig, SimResult, per_vehicle_attacks, evaluate
+from ..sim.runner import DT, SimConfig, SimResult, euler_of, finish, new_log, per_vehicle_attacks, record_readings
 from ..sim.scenarios import reference
 from ..sim.wind import Wind, parse_wind
 from ..vehicles import Preset, load_preset
@@ -67,13 +67,6 @@ def _quat_ned_of_euler(e) -> np.ndarray:
     cy, sy = math.cos(e[2] / 2), math.sin(e[2] / 2)
     return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
                      cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
-
-
-def _euler_of_quat(q) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-                     math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
-                     math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))])
 
 
 def _wrap(a: float) -> float:
@@ -146,14 +139,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
 
     ticks = int(round(cfg.duration / DT))
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
-    log = {k: np.zeros((rows, 1) + shape) for k, shape in (
-        ("p", (3,)), ("q", (4,)), ("omega", (3,)), ("gyro", (3,)), ("accel", (3,)), ("fused", (3,)),
-        ("u", (4,)), ("ref", (REFERENCE.width,)), ("heading", ()), ("position", (3,)))}
-    log["heading_fresh"] = np.zeros((rows, 1), bool)
-    log["position_fresh"] = np.zeros((rows, 1), bool)
-    if guard is not None:
-        log["guard"] = np.zeros((rows, 1, DIAG.width))
-        log["feedback"] = np.zeros((rows, 1, FEEDBACK.width))
+    log = new_log(rows, 1, guard is not None)
     bus = np.zeros((1, BUS.width))
     out = np.zeros((1, CONTROL.width))
     fb = np.zeros((1, FEEDBACK.width))
@@ -164,7 +150,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
     out[0, CONTROL.u] = frames.commands_from_speeds(cmd, order, w_max)
     pipe: deque = deque()  # (delivery time, measurement time, x_ned, v_ned, yaw)
     held = None  # the last delivered fix
-    ref_all = reference(cfg.scenario, (np.arange(ticks) + 1) * DT)
+    block = 10_000  # reference rows computed at a time (memory does not grow with the flight)
     t_log = np.zeros(rows)
     impact_time = np.full(1, np.nan)
     r = 0
@@ -183,7 +169,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
         bus[0, BUS.position_fresh] = 0.0
         if k % pos_every == 0:
             mc = mocap.measurement(st, with_noise=True)
-            yaw = _euler_of_quat(frames.quat_to_ned(mc["q"]))[2]
+            yaw = float(euler_of(frames.quat_to_ned(mc["q"]))[2])
             pipe.append((t + delay, t, frames.to_ned(mc["x"]), frames.to_ned(mc["v"]), yaw))
         while pipe and pipe[0][0] <= t + 1e-9:
             held = pipe.popleft()
@@ -227,7 +213,9 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
             if fb[0, FEEDBACK.use] > 0:
                 att, rates = fb[0, FEEDBACK.attitude].copy(), fb[0, FEEDBACK.rates].copy()
         # 6. RotorPy's controller on what the flight software knows.
-        ref = ref_all[k]
+        if k % block == 0:
+            ref_block = reference(cfg.scenario, (np.arange(k, min(k + block, ticks)) + 1) * DT)
+        ref = ref_block[k % block]
         # The delivered fix as the flight software reads it: attacked, held between fixes.
         x_est = bus[0, BUS.position] if held is not None else np.array([0.0, 0.0, -1.0])
         v_est = held[3] if held is not None else np.zeros(3)
@@ -246,26 +234,9 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
                 log["p"][r, 0] = frames.to_ned(st["x"])
                 log["q"][r, 0] = frames.quat_to_ned(st["q"])
                 log["omega"][r, 0] = frames.to_frd(st["w"])
-                log["gyro"][r, 0] = bus[0, BUS.gyro]
-                log["accel"][r, 0] = bus[0, BUS.accel]
-                log["fused"][r, 0] = out[0, CONTROL.fused]
-                log["u"][r, 0] = out[0, CONTROL.u]
-                log["ref"][r, 0] = ref
-                log["heading"][r, 0] = bus[0, BUS.heading]
-                log["heading_fresh"][r, 0] = bus[0, BUS.heading_fresh] != 0
-                log["position"][r, 0] = bus[0, BUS.position]
-                log["position_fresh"][r, 0] = bus[0, BUS.position_fresh] != 0
-                if guard is not None:
-                    log["guard"][r] = dg
-                    log["feedback"][r] = fb
+                record_readings(log, r, bus, out, ref, dg if guard is not None else None, fb)
                 r += 1
-    res = evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
-    if guard is not None:
-        res.first_detection_time = guard.first_detection_time()
-        res.isolated = guard.isolated()
-        res.isolation_time = guard.isolation_time()
-        res.recovery_active_from = guard.recovery_active_from()
-    return res
+    return finish(cfg, t_log, log, r, impact_time, attacks, guard)
 
 
 __all__ = ["simulate_rotorpy", "FUSION_TAU_TILT", "FUSION_TAU_YAW"]

@@ -244,19 +244,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
         guard_diag = np.zeros((n, DIAG.width))
 
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
-    log = {
-        "p": np.zeros((rows, n, 3)), "q": np.zeros((rows, n, 4)), "omega": np.zeros((rows, n, 3)),
-        "gyro": np.zeros((rows, n, 3)), "accel": np.zeros((rows, n, 3)), "fused": np.zeros((rows, n, 3)),
-        "u": np.zeros((rows, n, 4)), "ref": np.zeros((rows, n, REFERENCE.width)),
-        # Readings as the flight software saw them (attacked); with record_every = 1 these
-        # are the complete sensor streams (fresh flags mark the ticks with a new sample).
-        "heading": np.zeros((rows, n)), "heading_fresh": np.zeros((rows, n), bool),
-        "position": np.zeros((rows, n, 3)), "position_fresh": np.zeros((rows, n), bool),
-    }
-    if guard is not None:
-        # Guard diagnostics (columns: imuguard.guard.DIAG_COLUMNS) and the feedback it gave.
-        log["guard"] = np.zeros((rows, n, DIAG.width))
-        log["feedback"] = np.zeros((rows, n, FEEDBACK.width))
+    log = new_log(rows, n, guard is not None)
     t_log = np.zeros(rows)
     impact_max = np.zeros(n)
     impact_time = np.full(n, np.nan)
@@ -308,20 +296,52 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
                 log["p"][r] = truth_x[:, TRUTH.p]
                 log["q"][r] = truth_x[:, TRUTH.q]
                 log["omega"][r] = truth_x[:, TRUTH.omega]
-                log["gyro"][r] = bus[:, BUS.gyro]
-                log["accel"][r] = bus[:, BUS.accel]
-                log["fused"][r] = out[:, CONTROL.fused]
-                log["u"][r] = out[:, CONTROL.u]
-                log["ref"][r] = rk
-                log["heading"][r] = bus[:, BUS.heading]
-                log["heading_fresh"][r] = bus[:, BUS.heading_fresh] != 0
-                log["position"][r] = bus[:, BUS.position]
-                log["position_fresh"][r] = bus[:, BUS.position_fresh] != 0
-                if guard is not None:
-                    log["guard"][r] = guard_diag
-                    log["feedback"][r] = guard_fb
+                record_readings(log, r, bus, out, rk, guard_diag if guard is not None else None,
+                                guard_fb if guard is not None else None)
                 r += 1
-    res = evaluate(cfg, t_log[:r], {k_: v_[:r] for k_, v_ in log.items()}, impact_time, attacks)
+    return finish(cfg, t_log, log, r, impact_time, attacks, guard)
+
+
+def new_log(rows: int, n: int, with_guard: bool) -> Dict[str, np.ndarray]:
+    """The log arrays of ``rows`` rows of ``n`` vehicles (the layout every engine records):
+    truth (``p`` NED, ``q`` Hamilton body to NED, ``omega`` FRD), the readings as the flight
+    software saw them (attacked; with ``record_every = 1`` the complete sensor streams,
+    fresh flags marking the ticks with a new sample), its commands and fused attitude, the
+    reference, and with a guard its diagnostics and feedback."""
+    log = {
+        "p": np.zeros((rows, n, 3)), "q": np.zeros((rows, n, 4)), "omega": np.zeros((rows, n, 3)),
+        "gyro": np.zeros((rows, n, 3)), "accel": np.zeros((rows, n, 3)), "fused": np.zeros((rows, n, 3)),
+        "u": np.zeros((rows, n, 4)), "ref": np.zeros((rows, n, REFERENCE.width)),
+        "heading": np.zeros((rows, n)), "heading_fresh": np.zeros((rows, n), bool),
+        "position": np.zeros((rows, n, 3)), "position_fresh": np.zeros((rows, n), bool),
+    }
+    if with_guard:
+        log["guard"] = np.zeros((rows, n, DIAG.width))  # columns: imuguard.guard.DIAG_COLUMNS
+        log["feedback"] = np.zeros((rows, n, FEEDBACK.width))
+    return log
+
+
+def record_readings(log, r: int, bus, out, ref, diag=None, feedback=None) -> None:
+    """Row ``r`` of the log from the sensor bus, the flight software's output (layouts BUS,
+    CONTROL), the reference row(s) and the guard's diagnostics and feedback (or None)."""
+    log["gyro"][r] = bus[:, BUS.gyro]
+    log["accel"][r] = bus[:, BUS.accel]
+    log["fused"][r] = out[:, CONTROL.fused]
+    log["u"][r] = out[:, CONTROL.u]
+    log["ref"][r] = ref
+    log["heading"][r] = bus[:, BUS.heading]
+    log["heading_fresh"][r] = bus[:, BUS.heading_fresh] != 0
+    log["position"][r] = bus[:, BUS.position]
+    log["position_fresh"][r] = bus[:, BUS.position_fresh] != 0
+    if diag is not None:
+        log["guard"][r] = diag
+        log["feedback"][r] = feedback
+
+
+def finish(cfg, t_log, log, rows: int, impact_time, attacks, guard) -> SimResult:
+    """The result of a flight: the metrics of its first ``rows`` log rows, and the guard's
+    events (when there was one)."""
+    res = evaluate(cfg, t_log[:rows], {k: v[:rows] for k, v in log.items()}, impact_time, attacks)
     if guard is not None:
         res.first_detection_time = guard.first_detection_time()
         res.isolated = guard.isolated()
