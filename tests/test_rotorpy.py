@@ -243,3 +243,44 @@ def test_the_vehicle_files_sensor_noise_is_rotorpys_in_our_convention(tmp_path):
     rate = s["gyro"]["rate_hz"]
     np.testing.assert_allclose(gyro_sd, s["gyro"]["noise_density"] * np.sqrt(rate), rtol=0.03)
     np.testing.assert_allclose(accel_sd, s["accel"]["noise_density"] * np.sqrt(rate), rtol=0.03)
+
+
+def test_a_campaign_on_rotorpy_flies_one_flight_per_batch_and_resumes_by_run(tmp_path):
+    """``CampaignConfig(engine="rotorpy")``: every run is a RotorPy flight of the vehicle as
+    shipped (the built-in engine gives other numbers for the same seeds), the attacked case is
+    isolated, the nominal one is not; an interrupted campaign flies only its missing runs, and
+    flies them as before (the same seeds give the same row)."""
+    from imuguard.campaigns import CampaignConfig, run_campaign
+    from imuguard.campaigns.store import read_rows
+    from imuguard.rotorpy.vehicle import shipped_file
+
+    suite = tmp_path / "s.toml"
+    suite.write_text('name = "s"\n[[case]]\nname = "hover"\nduration = 2.5\n'
+                     '[[case]]\nname = "res"\nduration = 2.5\n'
+                     'attack = "gyro-resonance:amplitude=3,freq=25,accel=5,start=1.5"\nexpect = "imu"\n')
+    cfg = CampaignConfig(suite=str(suite), runs=1, presets=("default",), vehicle=shipped_file("hummingbird"),
+                         spread=0.0, engine="rotorpy", workers=1)
+    csv = tmp_path / "r.csv"
+    res = run_campaign(cfg, results=str(csv))
+    rows = {r["case"]: r for r in res.rows}
+    assert res.to_json()["engine"] == "rotorpy"
+    assert rows["res"]["isolated"] == "imu" and 1.5 <= rows["res"]["isolation_time"] <= 1.55
+    assert rows["hover"]["isolated"] == "" and not rows["hover"]["crashed"]
+    builtin = run_campaign(CampaignConfig(suite=str(suite), runs=1, presets=("default",),
+                                          vehicle=shipped_file("hummingbird"), spread=0.0, workers=1))
+    assert {r["case"]: r["seed"] for r in builtin.rows} == {k: r["seed"] for k, r in rows.items()}
+    assert builtin.rows[0]["position_error_max"] != rows[builtin.rows[0]["case"]]["position_error_max"]
+    # Interrupted after the first flight: the second is flown again, to the same row.
+    lines = csv.read_text().splitlines()
+    csv.write_text("\n".join(lines[:2]) + "\n")
+    again = run_campaign(cfg, results=str(csv))
+    assert len(again.rows) == 2 and len(read_rows(csv)) == 2
+    lost = next(r for r in res.rows if r["case"] not in lines[1])
+    redo = next(r for r in again.rows if r["case"] == lost["case"])
+    assert {k: str(v) for k, v in redo.items()} == {k: str(v) for k, v in lost.items()}
+    with pytest.raises(ValueError, match="spread must be 0"):
+        CampaignConfig(engine="rotorpy", spread=0.1)
+    with pytest.raises(ValueError, match="unknown engine"):
+        CampaignConfig(engine="gazebo")
+    with pytest.raises(ValueError, match="needs a RotorPy vehicle file"):
+        run_campaign(CampaignConfig(suite=str(suite), runs=1, spread=0.0, engine="rotorpy"))

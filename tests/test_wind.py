@@ -80,3 +80,24 @@ def test_the_simulator_flies_the_wind_model():
     assert windy.position_error_max[0] > 2 * calm.position_error_max[0]
     with pytest.raises(ValueError, match="wind_model replaces"):
         simulate(SimConfig(duration=1.0, wind_model="steady:x=3", gust_sigma=0.5))
+
+
+def test_calibration_flies_the_winds_it_is_given():
+    """``calibrate_detector(winds=...)``: calm air as a spec is the calm run of the gust levels
+    (the same flights, the same table), a wind changes what the detector sees, and a bad spec
+    is an error before anything flies."""
+    from imuguard.sim import calibrate_detector
+
+    kw = dict(n=2, duration=2.5, scenarios=("hover",), warmup=500)
+    calm = calibrate_detector("paper", gusts=(0.0,), **kw)
+    spec = calibrate_detector("paper", winds=("none",), **kw)
+    assert spec.nominal == calm.nominal and spec.threshold == calm.threshold
+    windy = calibrate_detector("paper", winds=("dryden:sigma=1",), **kw)
+    # The wind's drag tilts the vehicle off what the model predicts: the roll/pitch and the
+    # cross-check innovations grow (measured 3.5x and 2.9x; the position's barely, 1.02x).
+    assert windy.nominal[1] > 2 * calm.nominal[1] and windy.nominal[4] > 1.5 * calm.nominal[4]
+    assert "winds dryden:sigma=1" in windy.envelope
+    with pytest.raises(ValueError, match="unknown wind kind"):
+        calibrate_detector("paper", winds=("tornado",), **kw)
+    with pytest.raises(ValueError, match="at least one wind"):
+        calibrate_detector("paper", winds=(), **kw)

@@ -17,6 +17,7 @@ from .._workers import one_thread
 from ..attacks import parse
 from ..guard import GUARD_PRESETS, guard_for
 from ..sim import SimConfig, simulate
+from ..sim.engines import ENGINES, flight_function
 from ..sim.suite import Case, load_suite
 from ..sim.wind import parse_wind
 from ..vehicles import load_preset
@@ -28,7 +29,9 @@ from .store import Appender, check_resume, read_rows
 @dataclass(frozen=True)
 class CampaignConfig:
     """What to run: ``runs`` per case and preset, truth mass and inertia within +-``spread``
-    (fraction) of the model, gusts ``gust_sigma`` m/s, seeds from ``seed``."""
+    (fraction) of the model, gusts ``gust_sigma`` m/s, seeds from ``seed``, on the simulator
+    ``engine`` (:mod:`imuguard.sim.engines`; ``rotorpy`` flies its vehicle as shipped, so its
+    ``spread`` is 0, and one run per batch)."""
 
     suite: str = "paper"
     runs: int = 20
@@ -43,8 +46,13 @@ class CampaignConfig:
     workers: int = 0  # 0: all local cores
     #: record the per-run peaks of the detector's statistic for the ROC (costs ~25 % speed)
     roc: bool = False
+    engine: str = "builtin"
 
     def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ValueError(f"unknown engine {self.engine!r} (known: {', '.join(ENGINES)})")
+        if self.engine != "builtin" and self.spread != 0:
+            raise ValueError(f"engine {self.engine} flies its vehicle as shipped: spread must be 0, got {self.spread!r}")
         if not (isinstance(self.runs, int) and self.runs >= 1):
             raise ValueError(f"runs must be a positive integer, got {self.runs!r}")
         bad = [p for p in self.presets if p not in GUARD_PRESETS]
@@ -69,21 +77,28 @@ def _perturbations(case: Case, cfg: CampaignConfig):
 
 
 def _task(args) -> List[dict]:
-    """One batch: every run of the cases of one (scenario, duration) group under one preset,
-    in one simulator call (the vehicles of all those cases side by side)."""
-    preset_name, cases, cfg = args
+    """One batch: on the built-in engine, every run of the cases of one (scenario, duration)
+    group under one preset, in one simulator call (the vehicles of all those cases side by
+    side); on another engine, the runs ``only`` of one case, one flight each."""
+    preset_name, cases, cfg = args[:3]
+    only = args[3] if len(args) > 3 else None
     vehicle = load_preset(cfg.vehicle)
     n = cfg.runs
     ms, js, seeds, attacks, owner = [], [], [], [], []
     for case in cases:
         m, j, s0 = _perturbations(case, cfg)
-        ms.append(m)
-        js.append(j)
-        seeds.extend(s0 + i for i in range(n))
-        attacks.extend([[case.attack] if case.attack else [] for _ in range(n)])
-        owner.extend((case, i) for i in range(n))
+        idx = list(range(n)) if only is None else list(only)
+        ms.append(m[idx])
+        js.append(j[idx])
+        seeds.extend(s0 + i for i in idx)
+        attacks.extend([[case.attack] if case.attack else [] for _ in idx])
+        owner.extend((case, i) for i in idx)
     case0 = cases[0]
     guard = guard_for(preset_name, vehicle)
+    fly = flight_function(cfg.engine, vehicle)
+    if fly is not None:
+        return [_row(preset_name, case, i, seeds[k], *_fly_one(fly, vehicle, case, seeds[k], guard, cfg), 0)
+                for k, (case, i) in enumerate(owner)]
     # For the ROC: per vehicle, the peak over the flight of the statistic as the detector sees
     # it (each group's ratio held for `persist` ticks, over its threshold; the largest group),
     # before and after the attack's onset.
@@ -94,28 +109,43 @@ def _task(args) -> List[dict]:
                              seed=0, seeds=tuple(seeds), attacks=attacks, mass_scale=np.concatenate(ms),
                              inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma, wind_model=cfg.wind,
                              noise_scale=cfg.noise_scale, guard=guard, record_every=20), monitor=monitor)
-    rows = []
-    for k, (case, i) in enumerate(owner):
-        s = res.summary(k)
-        rec = s["recovery"]
-        start = parse(case.attack).start if case.attack else None
-        rows.append({
-            "preset": preset_name, "case": case.name, "run": i, "seed": seeds[k], "attack": case.attack or "",
-            "expect": case.expect or "", "scenario": case.scenario, "duration": case.duration,
-            "attack_start": start, "mass_scale": float(res.config.mass_scale[k]),
-            "first_detection_time": s["first_detection_time"], "isolated": s["isolated"] or "",
-            "isolation_time": s["isolation_time"], "false_alarm": s["false_alarm"], "crashed": s["crashed"],
-            "crash_time": s["crash_time"], "recovery_active_from": rec["active_from"],
-            "recovery_position_error_max": rec["position_error_max"],
-            "recovery_position_error_rms": rec["position_error_rms"],
-            "recovery_attitude_error_max_deg": rec["attitude_error_max_deg"],
-            "position_error_max": s["position_error_max"],
-            "family": case.family or "", "magnitude": case.magnitude,
-            "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
-            "peak_post": float(monitor.post[k]) if monitor is not None and case.attack else None,
-            "stealth": case.stealth,
-        })
-    return rows
+    return [_row(preset_name, case, i, seeds[k], res, monitor, k) for k, (case, i) in enumerate(owner)]
+
+
+def _fly_one(fly, vehicle, case: Case, seed: int, guard, cfg: CampaignConfig):
+    """One flight of ``case`` on a one-vehicle engine: its result and its ROC monitor."""
+    monitor = None
+    if guard is not None and cfg.roc:
+        monitor = PeakMonitor(guard.detector, [parse(case.attack).start if case.attack else np.inf])
+    res = fly(SimConfig(vehicle=vehicle, scenario=case.scenario, duration=case.duration, n=1, seed=seed,
+                        attacks=[[case.attack] if case.attack else []], wind_model=cfg.wind,
+                        gust_sigma=cfg.gust_sigma, noise_scale=cfg.noise_scale, guard=guard, record_every=20),
+              monitor=monitor)
+    return res, monitor
+
+
+def _row(preset_name: str, case: Case, i: int, seed: int, res, monitor, k: int) -> dict:
+    """The results row of vehicle ``k`` of a flight's result (run ``i`` of ``case``)."""
+    s = res.summary(k)
+    rec = s["recovery"]
+    start = parse(case.attack).start if case.attack else None
+    return {
+        "preset": preset_name, "case": case.name, "run": i, "seed": seed, "attack": case.attack or "",
+        "expect": case.expect or "", "scenario": case.scenario, "duration": case.duration,
+        "attack_start": start,
+        "mass_scale": float(res.config.mass_scale[k]) if res.config.mass_scale is not None else 1.0,
+        "first_detection_time": s["first_detection_time"], "isolated": s["isolated"] or "",
+        "isolation_time": s["isolation_time"], "false_alarm": s["false_alarm"], "crashed": s["crashed"],
+        "crash_time": s["crash_time"], "recovery_active_from": rec["active_from"],
+        "recovery_position_error_max": rec["position_error_max"],
+        "recovery_position_error_rms": rec["position_error_rms"],
+        "recovery_attitude_error_max_deg": rec["attitude_error_max_deg"],
+        "position_error_max": s["position_error_max"],
+        "family": case.family or "", "magnitude": case.magnitude,
+        "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
+        "peak_post": float(monitor.post[k]) if monitor is not None and case.attack else None,
+        "stealth": case.stealth,
+    }
 
 
 @dataclass
@@ -129,7 +159,7 @@ class CampaignResult:
     stealth: Dict[str, StealthSize] = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        out = {"suite": self.config.suite, "presets": self.summary, "runs": len(self.rows),
+        out = {"suite": self.config.suite, "engine": self.config.engine, "presets": self.summary, "runs": len(self.rows),
                "runs_per_case": self.config.runs,
                "vehicle_seconds_per_wall_second": self.simulated_seconds / max(self.wall_seconds, 1e-9)}
         if self.stealth:
@@ -145,11 +175,13 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     address of a Dask distributed scheduler (``tcp://host:8786``) to run the batches on its
     workers instead of local processes (needs ``pip install "imuguard[dask]"``)."""
     suite = load_suite(cfg.suite)
+    flight_function(cfg.engine, load_preset(cfg.vehicle))  # a vehicle the engine cannot fly: now, not in a worker
     path = Path(results) if results else None
     if path:
         check_resume(path, cfg)
     done_rows = read_rows(path) if path else []
     done = {(r["preset"], r["case"]) for r in done_rows}
+    done_runs = {(r["preset"], r["case"], r["run"]) for r in done_rows}
     # Stealthy cases get their size first: the one recorded in a resumed file, or searched now.
     known = {r["case"]: r["magnitude"] for r in done_rows if r.get("stealth") is not None}
     workers = cfg.workers or os.cpu_count() or 1
@@ -161,11 +193,15 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     tasks = []
     for p in cfg.presets:
         for cases in groups.values():
-            todo = [c for c in cases if (p, c.name) not in done]
-            if todo:
-                tasks.append((p, todo, cfg))
+            if cfg.engine == "builtin":
+                todo = [c for c in cases if (p, c.name) not in done]
+                if todo:
+                    tasks.append((p, todo, cfg))
+            else:  # one flight per batch: both cores busy, and an interrupted case resumes by run
+                tasks.extend((p, [c], cfg, (i,)) for c in cases for i in range(cfg.runs)
+                             if (p, c.name, i) not in done_runs)
     # The longest batches first, so that the cores finish together.
-    tasks.sort(key=lambda t: -len(t[1]) * t[1][0].duration)
+    tasks.sort(key=lambda t: -len(t[1]) * len(t[3] if len(t) > 3 else range(cfg.runs)) * t[1][0].duration)
     rows = list(done_rows)
     # The stealthy attacks' design flights are flown vehicle-seconds too.
     simulated = sum(v.design_seconds for v in sizes.values())

@@ -11,6 +11,10 @@ magnitude finds the largest one whose statistic, over all design flights, stays 
 guard preset: all of them share the anomaly test and differ only in what they isolate after
 it, and the guard changes nothing in the flight before an isolation.
 
+On another engine (``engine = "rotorpy"``) the attacker still designs on the built-in
+engine with the vehicle file, its own model of the vehicle, and the attack then flies in the
+foreign world: a transfer from the attacker's model to a vehicle it did not simulate.
+
 The campaign then flies that magnitude on its own runs (other seeds, other vehicles): how
 often the attack is still detected, and how far it moved the vehicle, are what is measured.
 A suite case asks for this with ``stealth = 0.99`` and ``search = [lo, hi]``, and writes

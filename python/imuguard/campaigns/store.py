@@ -21,7 +21,9 @@ SCHEMA: Dict[str, type] = {
 }
 FIELDS = tuple(SCHEMA)
 #: What a results file must share with the campaign that resumes it (the presets may differ).
-RESUME_KEYS = ("suite", "runs", "vehicle", "spread", "gust_sigma", "wind", "noise_scale", "seed", "roc")
+RESUME_KEYS = ("suite", "runs", "vehicle", "spread", "gust_sigma", "wind", "noise_scale", "seed", "roc", "engine")
+#: What a settings file written before a key existed meant by it.
+_BEFORE = {"engine": "builtin"}
 
 
 def _row(r: Dict[str, str]) -> dict:
@@ -52,7 +54,8 @@ def check_resume(path: Path, cfg) -> None:
     mine = {k: getattr(cfg, k) for k in RESUME_KEYS}
     if path.exists() and meta.exists():
         theirs = json.loads(meta.read_text())
-        diff = [f"{k}={theirs.get(k)!r}" for k in RESUME_KEYS if theirs.get(k) != mine[k]]
+        diff = [f"{k}={theirs.get(k, _BEFORE.get(k))!r}" for k in RESUME_KEYS
+                if theirs.get(k, _BEFORE.get(k)) != mine[k]]
         if diff:
             raise ValueError(f"{path} holds a campaign with {', '.join(diff)}: resume it with those settings, "
                              "or use another --out (or --force to start over)")

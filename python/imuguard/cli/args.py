@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import argparse
 import math
-from importlib import resources
 import os
 import sys
 from typing import Optional, Tuple
 
-from ..rotorpy.engine import simulate_rotorpy
-from ..rotorpy.vehicle import VEHICLES as ROTORPY_VEHICLES
+from ..rotorpy.vehicle import VEHICLES as ROTORPY_VEHICLES, shipped_file
+from ..sim.engines import ENGINES, flight_function
 from ..sim.wind import parse_wind
 from ..vehicles import VEHICLES
 
@@ -38,7 +37,7 @@ def vehicle(text: str) -> str:
     if text in VEHICLES or (text.endswith(".toml") and os.path.isfile(text)):
         return text
     if text in ROTORPY_VEHICLES:
-        return str(resources.files("imuguard.rotorpy").joinpath("vehicles", f"{text}.toml"))
+        return shipped_file(text)
     choices = ", ".join(repr(v) for v in VEHICLES + ROTORPY_VEHICLES)
     raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {choices}, or a .toml vehicle file)")
 
@@ -52,19 +51,13 @@ def wind(text: str) -> str:
     return text
 
 
-#: The simulators ``--engine`` chooses from.
-ENGINES = ("builtin", "rotorpy")
-
-
 def engine(name: str, preset):
-    """The flight function of engine ``name`` for ``preset`` (None: the built-in simulator),
-    ``argparse``-style errors for a vehicle the engine cannot fly."""
-    if name == "builtin":
-        return None
-    if "rotorpy_vehicle" not in preset.vehicle:
-        raise ValueError(f"--engine rotorpy needs a RotorPy vehicle file (imuguard vehicle from-rotorpy), "
-                         f"not {preset.name!r}")
-    return simulate_rotorpy
+    """The flight function of engine ``name`` for ``preset`` (None: the built-in simulator);
+    ``ValueError`` naming ``--engine`` for a vehicle the engine cannot fly."""
+    try:
+        return flight_function(name, preset)
+    except ValueError as exc:
+        raise ValueError(f"--{exc}") from None
 
 
 def png(text: str) -> str:

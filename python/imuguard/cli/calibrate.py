@@ -8,7 +8,7 @@ import sys
 
 from ..sim.calibration import calibrate_detector, write_preset
 from ..vehicles import load_preset
-from .args import ENGINES, engine, positive
+from .args import ENGINES, engine, positive, vehicle, wind
 
 
 NAME = "calibrate"
@@ -23,12 +23,16 @@ DESCRIPTION = (
 
 
 def arguments(c: argparse.ArgumentParser) -> None:
-    c.add_argument("vehicle", help="preset name (paper, f450) or a .toml path")
+    c.add_argument("vehicle", type=vehicle,
+                   help="preset name (paper, f450), a .toml vehicle file, or a RotorPy vehicle (its shipped file)")
     c.add_argument("--engine", choices=ENGINES, default="builtin",
                    help="simulator to fly: builtin (default) or rotorpy (the vehicle file of a RotorPy vehicle; "
                    "one flight per vehicle, as RotorPy ships it)")
     c.add_argument("--suite", default="nominal", help="attack-free campaign suite to fly (default nominal)")
     c.add_argument("--vehicles", type=int, default=10, help="flights per case and gust level (default 10)")
+    c.add_argument("--wind", type=wind, action="append", metavar="SPEC",
+                   help="fly this wind instead of calm air and 0.5 m/s gusts; repeat for several, "
+                        "none for calm (e.g. --wind none --wind dryden:sigma=0.3)")
     c.add_argument("--duration", type=positive, default=None, help="flight length, s (default: the suite's)")
     c.add_argument("--false-alarms-per-hour", type=positive, default=0.01,
                    help="target false-alarm rate, per flight hour (default 0.01)")
@@ -48,12 +52,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
                                  false_alarms_per_hour=args.false_alarms_per_hour, suite=args.suite,
-                                 fly=engine(args.engine, preset))
+                                 fly=engine(args.engine, preset), winds=args.wind)
     except ValueError as exc:
         parser.error(str(exc))
     if args.write:
-        path = write_preset(preset, res, "" if args.engine == "builtin" else
-                            f"--engine {args.engine} --vehicles {args.vehicles}")
+        options = [] if args.engine == "builtin" else [f"--engine {args.engine} --vehicles {args.vehicles}"]
+        options += [f"--wind {w}" for w in args.wind or ()]
+        path = write_preset(preset, res, " ".join(options))
         sys.stderr.write(f"wrote the [detector] table into {path}\n")
     if args.json:
         print(json.dumps({"nominal": res.nominal, "threshold": res.threshold, "chatter_band": res.chatter_band,

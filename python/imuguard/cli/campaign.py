@@ -11,7 +11,7 @@ import sys
 from ..campaigns import CampaignConfig, load_suite, run_campaign
 from ..campaigns.report import write_report
 from ..guard import GUARD_PRESETS
-from .args import vehicle, wind
+from .args import ENGINES, vehicle, wind
 
 
 NAME = "campaign"
@@ -30,7 +30,11 @@ def arguments(k: argparse.ArgumentParser) -> None:
     k.add_argument("--vehicle", type=vehicle, default="paper",
                    help="vehicle preset or .toml vehicle file, with a calibrated [detector] table (default paper)")
     k.add_argument("--presets", default=",".join(GUARD_PRESETS), help="comma-separated guard presets (default all)")
-    k.add_argument("--spread", type=float, default=0.1, help="mass/inertia spread, fraction (default 0.1)")
+    k.add_argument("--engine", choices=ENGINES, default="builtin",
+                   help="simulator: builtin (batched) or rotorpy (RotorPy's world, one flight per batch; "
+                        "needs a RotorPy vehicle file and pip install \"imuguard[rotorpy]\")")
+    k.add_argument("--spread", type=float, default=None,
+                   help="mass/inertia spread, fraction (default 0.1; 0 on rotorpy, which flies its vehicle as shipped)")
     k.add_argument("--gust", type=float, default=0.0, help="gust sigma, m/s (default 0)")
     k.add_argument("--wind", type=wind, default=None, metavar="SPEC",
                    help="wind instead of --gust: steady:x=,y=,z= | gust:sigma= | dryden:sigma= (imuguard.sim.wind)")
@@ -48,8 +52,9 @@ def arguments(k: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         load_suite(args.suite)
+        spread = args.spread if args.spread is not None else (0.1 if args.engine == "builtin" else 0.0)
         cfg = CampaignConfig(suite=args.suite, runs=args.runs, presets=tuple(p for p in args.presets.split(",") if p),
-                             spread=args.spread, gust_sigma=args.gust, wind=args.wind, seed=args.seed, workers=args.workers,
+                             spread=spread, engine=args.engine, gust_sigma=args.gust, wind=args.wind, seed=args.seed, workers=args.workers,
                              roc=args.roc, vehicle=args.vehicle)
     except ValueError as exc:
         parser.error(str(exc))

@@ -188,4 +188,14 @@ def vehicle_toml(name: str) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["VEHICLES", "ROTORPY_GRAVITY", "quad_params", "vehicle_fields", "vehicle_toml"]
+def shipped_file(name: str) -> str:
+    """The path of the vehicle file shipped for RotorPy vehicle ``name`` (in
+    ``imuguard/rotorpy/vehicles/``, with its ``[detector]`` table calibrated on RotorPy)."""
+    if name not in VEHICLES:
+        raise ValueError(f"unknown RotorPy vehicle {name!r} (shipped: {', '.join(VEHICLES)})")
+    from importlib import resources
+
+    return str(resources.files("imuguard.rotorpy").joinpath("vehicles", f"{name}.toml"))
+
+
+__all__ = ["VEHICLES", "ROTORPY_GRAVITY", "quad_params", "vehicle_fields", "vehicle_toml", "shipped_file"]

@@ -39,6 +39,7 @@ from ..layout import DIAG
 from ..thresholds import tail_threshold
 from ..vehicles import Preset, load_preset
 from .runner import SimConfig, simulate
+from .wind import parse_wind
 from .suite import load_suite
 
 
@@ -128,6 +129,7 @@ def calibrate_detector(
     svsf=None,
     suite: str = "nominal",
     fly=None,
+    winds: Optional[Sequence[str]] = None,
 ) -> CalibrationResult:
     """Calibrate the detector of ``vehicle`` (preset name, path or :class:`Preset`) on
     ``n`` x cases x ``len(gusts)`` nominal flights, gusts in m/s, mass and inertia spread as a
@@ -137,7 +139,10 @@ def calibrate_detector(
 
     ``fly(config, monitor)``: another engine (e.g. :func:`imuguard.rotorpy.engine.simulate_rotorpy`),
     flying one vehicle per call, as shipped: no mass or inertia spread (its vehicle is the
-    foreign simulator's own), gusts as its wind model ``gust:sigma=``."""
+    foreign simulator's own), gusts as its wind model ``gust:sigma=``.
+
+    ``winds``: wind specs (:mod:`imuguard.sim.wind`, ``"none"`` for calm air) flown instead of
+    ``gusts``, e.g. ``("none", "dryden:sigma=0.3")``."""
     preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
@@ -161,15 +166,26 @@ def calibrate_detector(
     ratio_max: List[np.ndarray] = []
     ch_max: List[np.ndarray] = []
     rng = np.random.default_rng(seed)
-    runs = [(sc, du, gs) for sc, du in plan for gs in gusts]
-    for j, (sc, du, gs) in enumerate(runs):
+    if winds is not None:
+        if not winds:
+            raise ValueError("winds: give at least one wind spec (none for calm air)")
+        for w in winds:
+            parse_wind(w)
+    airs = list(gusts) if winds is None else [None if w == "none" else w for w in winds]
+    runs = [(sc, du, air) for sc, du in plan for air in airs]
+    for j, (sc, du, air) in enumerate(runs):
+        # A gust sigma (m/s) for the built-in engine's gusts, or a wind spec for either engine.
+        if winds is None:
+            gs, wind = air, (f"gust:sigma={air!r}" if air > 0 else None)
+        else:
+            gs, wind = 0.0, air
         if fly is None:
             ms = 1.0 + rng.uniform(-spread, spread, n)
             js = 1.0 + rng.uniform(-spread, spread, (n, 3))
             flights = [(SimConfig(vehicle=preset, scenario=sc, duration=du, n=n, seed=seed + 100 * j,
-                                  gust_sigma=gs, mass_scale=ms, inertia_scale=js, guard=g), simulate)]
+                                  gust_sigma=gs, wind_model=None if winds is None else wind, mass_scale=ms,
+                                  inertia_scale=js, guard=g), simulate)]
         else:
-            wind = f"gust:sigma={gs!r}" if gs > 0 else None
             flights = [(SimConfig(vehicle=preset, scenario=sc, duration=du, n=1, seed=seed + 100 * j + i,
                                   wind_model=wind, guard=g), fly) for i in range(n)]
         for cfg, engine in flights:
@@ -193,7 +209,8 @@ def calibrate_detector(
         bands.append(x)
         ev[name] = e
     secs = float(rmax.shape[0])
-    env = (f"{source} ({', '.join(f'{sc} {du:g} s' for sc, du in plan)}); gusts {', '.join(f'{x:g}' for x in gusts)} m/s; "
+    air = (f"gusts {', '.join(f'{x:g}' for x in gusts)} m/s" if winds is None else f"winds {', '.join(winds)}")
+    env = (f"{source} ({', '.join(f'{sc} {du:g} s' for sc, du in plan)}); {air}; "
            + (f"mass and inertia +-{100 * spread:g} %" if fly is None else f"{getattr(fly, '__name__', 'another engine')}, "
               "the vehicle as shipped"))
     return CalibrationResult(tuple(float(v) for v in nominal), tuple(thr), tuple(bands), persist, warmup,
