@@ -228,3 +228,23 @@ def test_a_campaign_in_a_wind_model(tmp_path):
         CampaignConfig(wind="tornado")
     with pytest.raises(ValueError, match="wind="):
         run_campaign(CampaignConfig(suite=str(suite), runs=2, presets=("none",), workers=1), results=str(csv))
+
+
+def test_a_case_flies_its_own_wind(tmp_path):
+    """A suite case's ``wind`` replaces the campaign's for that case only (its runs fly in a
+    batch of their own); a bad spec is an error naming the case."""
+    suite = tmp_path / "w.toml"
+    suite.write_text('name = "w"\n[[case]]\nname = "calm"\nduration = 4.0\n'
+                     '[[case]]\nname = "windy"\nduration = 4.0\nwind = "steady:x=3"\n')
+    assert [c.wind for c in load_suite(str(suite)).cases] == [None, "steady:x=3"]
+    res = run_campaign(CampaignConfig(suite=str(suite), runs=2, presets=("none",), workers=1))
+    err = {c: max(r["position_error_max"] for r in res.rows if r["case"] == c) for c in ("calm", "windy")}
+    assert err["windy"] > 2 * err["calm"]
+    # The campaign's wind reaches the case without one, not the case with its own.
+    both = run_campaign(CampaignConfig(suite=str(suite), runs=2, presets=("none",), workers=1, wind="steady:x=3"))
+    err2 = {c: max(r["position_error_max"] for r in both.rows if r["case"] == c) for c in ("calm", "windy")}
+    assert err2["calm"] > 2 * err["calm"] and err2["windy"] == err["windy"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "b"\n[[case]]\nname = "x"\nduration = 4.0\nwind = "tornado"\n')
+    with pytest.raises(ValueError, match="case 'x': unknown wind kind"):
+        load_suite(str(bad))

@@ -105,9 +105,10 @@ def _task(args) -> List[dict]:
     monitor = None
     if guard is not None and cfg.roc:
         monitor = PeakMonitor(guard.detector, [parse(c.attack).start if c.attack else np.inf for c, _ in owner])
+    gust, wind = case0.air(cfg.gust_sigma, cfg.wind)
     res = simulate(SimConfig(vehicle=vehicle, scenario=case0.scenario, duration=case0.duration, n=len(owner),
                              seed=0, seeds=tuple(seeds), attacks=attacks, mass_scale=np.concatenate(ms),
-                             inertia_scale=np.concatenate(js), gust_sigma=cfg.gust_sigma, wind_model=cfg.wind,
+                             inertia_scale=np.concatenate(js), gust_sigma=gust, wind_model=wind,
                              noise_scale=cfg.noise_scale, guard=guard, record_every=20), monitor=monitor)
     return [_row(preset_name, case, i, seeds[k], res, monitor, k) for k, (case, i) in enumerate(owner)]
 
@@ -117,9 +118,9 @@ def _fly_one(fly, vehicle, case: Case, seed: int, guard, cfg: CampaignConfig):
     monitor = None
     if guard is not None and cfg.roc:
         monitor = PeakMonitor(guard.detector, [parse(case.attack).start if case.attack else np.inf])
+    gust, wind = case.air(cfg.gust_sigma, cfg.wind)
     res = fly(SimConfig(vehicle=vehicle, scenario=case.scenario, duration=case.duration, n=1, seed=seed,
-                        attacks=[[case.attack] if case.attack else []], wind_model=cfg.wind,
-                        gust_sigma=cfg.gust_sigma, noise_scale=cfg.noise_scale, guard=guard, record_every=20),
+                        attacks=[[case.attack] if case.attack else []], wind_model=wind, gust_sigma=gust, noise_scale=cfg.noise_scale, guard=guard, record_every=20),
               monitor=monitor)
     return res, monitor
 
@@ -187,9 +188,9 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     workers = cfg.workers or os.cpu_count() or 1
     t0 = time.perf_counter()
     cases_all, sizes = resolve(suite.cases, cfg, known, progress, workers if scheduler is None else 1)
-    groups: Dict[Tuple[str, float], List[Case]] = {}
-    for c in cases_all:
-        groups.setdefault((c.scenario, c.duration), []).append(c)
+    groups: Dict[Tuple[str, float, Optional[str]], List[Case]] = {}
+    for c in cases_all:  # one batch flies one scenario, length and wind
+        groups.setdefault((c.scenario, c.duration, c.wind), []).append(c)
     tasks = []
     for p in cfg.presets:
         for cases in groups.values():

@@ -98,17 +98,17 @@ def _design(case, cfg, runs: int):
 def design_peaks(cases, cfg, magnitudes: Sequence[float], runs: int = DESIGN_RUNS) -> np.ndarray:
     """Per case, the largest peak after the onset, over its ``runs`` design flights, of the
     held statistic over its threshold, with the attack at ``magnitudes`` (one per case; all
-    cases of one scenario and duration, flown in one batch). The guard monitors only."""
+    cases of one scenario, duration and wind, flown in one batch). The guard monitors only."""
     vehicle = load_preset(cfg.vehicle)
     guard = GuardConfig.preset("default", vehicle, fdi=False, recover=False)
     design = [_design(c, cfg, runs) for c in cases]
     attacks = [[c.attack_for(m)] for c, m in zip(cases, magnitudes) for _ in range(runs)]
     mon = PeakMonitor(guard.detector, [parse(a[0]).start for a in attacks])
+    gust, wind = cases[0].air(cfg.gust_sigma, cfg.wind)
     simulate(SimConfig(vehicle=vehicle, scenario=cases[0].scenario, duration=cases[0].duration, n=len(attacks),
                        seed=0, seeds=tuple(s for d in design for s in d[2]), attacks=attacks,
                        mass_scale=np.concatenate([d[0] for d in design]),
-                       inertia_scale=np.concatenate([d[1] for d in design]), gust_sigma=cfg.gust_sigma,
-                       wind_model=cfg.wind,
+                       inertia_scale=np.concatenate([d[1] for d in design]), gust_sigma=gust, wind_model=wind,
                        noise_scale=cfg.noise_scale, guard=guard, record_every=100), monitor=mon)
     return mon.post.reshape(len(cases), runs).max(axis=1)
 
@@ -172,7 +172,7 @@ def resolve(cases, cfg, known: Dict[str, float], progress: bool = False,
     todo: Dict[Tuple[str, float], List] = {}
     for c in cases:
         if c.stealth is not None and c.name not in known:
-            todo.setdefault((c.scenario, c.duration), []).append(c)
+            todo.setdefault((c.scenario, c.duration, c.wind), []).append(c)
     chunks = [(g[i:i + CHUNK], cfg) for g in todo.values() for i in range(0, len(g), CHUNK)]
     sizes: Dict[str, StealthSize] = {}
     if chunks:

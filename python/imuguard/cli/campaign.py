@@ -17,15 +17,16 @@ from .args import ENGINES, vehicle, wind
 NAME = "campaign"
 HELP = "run an attack suite x seeds x vehicle perturbations for every guard preset, with metrics"
 DESCRIPTION = (
-    "Monte Carlo over a suite (paper, literature, nominal, or a .toml path): every case "
+    "Monte Carlo over a suite (paper, literature, nominal, ramps, foreign, or a .toml path): every case "
     "x --runs runs (truth mass and inertia within +-spread, own noise seed) for the guard presets "
-    "none, residual-only, paper and default, in batches on all local cores. Writes DIR/results.csv "
+    "none, residual-only, paper and default, in batches on all local cores (--engine rotorpy: each run a "
+    "RotorPy flight of the vehicle as shipped). Writes DIR/results.csv "
     "(each batch as it finishes; an interrupted campaign resumes) and DIR/report.md + report.png."
 )
 
 
 def arguments(k: argparse.ArgumentParser) -> None:
-    k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps) or .toml path")
+    k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps, foreign) or .toml path")
     k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
     k.add_argument("--vehicle", type=vehicle, default="paper",
                    help="vehicle preset or .toml vehicle file, with a calibrated [detector] table (default paper)")

@@ -21,9 +21,10 @@ else:  # pragma: no cover
 from ..attacks import parse
 from ..constants import SENSORS
 from .scenarios import SCENARIOS
+from .wind import parse_wind
 
 #: The built-in suites (``suites/<name>.toml``).
-SUITES = ("paper", "literature", "nominal", "ramps")
+SUITES = ("paper", "literature", "nominal", "ramps", "foreign")
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,14 @@ class Case:
     #: attack spec then has ``{magnitude}`` where the size goes.
     stealth: Optional[float] = None
     search: Optional[Tuple[float, float]] = None
+    #: the case's own wind (an :mod:`imuguard.sim.wind` spec), replacing the campaign's wind
+    #: and gusts for this case
+    wind: Optional[str] = None
+
+    def air(self, gust_sigma: float, wind: Optional[str]) -> Tuple[float, Optional[str]]:
+        """The gust sigma (m/s) and wind spec this case flies in a campaign of ``gust_sigma``
+        and ``wind``: its own wind if it has one."""
+        return (0.0, self.wind) if self.wind is not None else (gust_sigma, wind)
 
     def attack_for(self, magnitude: float) -> str:
         """The attack spec with ``{magnitude}`` filled in."""
@@ -74,7 +83,7 @@ def load_suite(name) -> Suite:
     cases = []
     for i, c in enumerate(data.get("case", [])):
         unknown = set(c) - {"name", "attack", "duration", "expect", "scenario", "family", "magnitude", "stealth",
-                            "search"}
+                            "search", "wind"}
         if unknown:
             raise ValueError(f"{source}: case {i}: unknown keys {', '.join(sorted(unknown))}")
         if "name" not in c or "duration" not in c:
@@ -109,13 +118,19 @@ def load_suite(name) -> Suite:
         duration = float(c["duration"])
         if not (math.isfinite(duration) and duration > 0):
             raise ValueError(f"{source}: case {c['name']!r}: duration must be > 0")
+        wind = c.get("wind")
+        if wind is not None:
+            try:
+                parse_wind(str(wind))
+            except ValueError as exc:
+                raise ValueError(f"{source}: case {c['name']!r}: {exc}") from None
         family = c.get("family")
         magnitude = c.get("magnitude")
         if (family is None) != (magnitude is None):
             raise ValueError(f"{source}: case {c['name']!r}: family and magnitude go together")
         cases.append(Case(str(c["name"]), attack, duration, None if expect == "none" else expect, scenario,
                           None if family is None else str(family), None if magnitude is None else float(magnitude),
-                          stealth, search if stealth is not None else None))
+                          stealth, search if stealth is not None else None, None if wind is None else str(wind)))
     if not cases:
         raise ValueError(f"{source}: no [[case]] tables")
     return Suite(str(data.get("name", name)), str(data.get("description", "")), tuple(cases))
