@@ -284,3 +284,22 @@ def test_a_campaign_on_rotorpy_flies_one_flight_per_batch_and_resumes_by_run(tmp
         CampaignConfig(engine="gazebo")
     with pytest.raises(ValueError, match="needs a RotorPy vehicle file"):
         run_campaign(CampaignConfig(suite=str(suite), runs=1, spread=0.0, engine="rotorpy"))
+
+
+def test_a_rotorpy_flight_ends_at_its_crash_with_the_same_result():
+    """The paper's plain recovery loses RotorPy's crazyflie within a second of the isolation
+    (docs/foreign-vehicle.md). Stopping the flight at the crash gives the same summary as flying
+    on, with fewer log rows."""
+    from imuguard.guard import GuardConfig
+    from imuguard.rotorpy.engine import simulate_rotorpy
+    from imuguard.rotorpy.vehicle import shipped_file
+    from imuguard.sim import SimConfig
+
+    preset = load_preset(shipped_file("crazyflie"))
+    cfg = SimConfig(vehicle=preset, duration=3.0, guard=GuardConfig.preset("paper", preset),
+                    attacks=["gyro-resonance:amplitude=3,freq=25,accel=5,start=1.5"])
+    short, full = simulate_rotorpy(cfg), simulate_rotorpy(cfg, stop_at_crash=False)
+    assert full.summary()["crashed"] and full.summary()["isolated"] == "imu"
+    # (as JSON text: the crashed flight's error metrics are NaN, which equals nothing)
+    assert json.dumps(short.summary(), sort_keys=True) == json.dumps(full.summary(), sort_keys=True)
+    assert len(short.t) < len(full.t) - 10

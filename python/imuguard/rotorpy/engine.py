@@ -35,7 +35,8 @@ import numpy as np
 from ..attacks import AttackSet
 from ..guard import make_guard
 from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE
-from ..sim.runner import DT, SimConfig, SimResult, euler_of, finish, new_log, per_vehicle_attacks, record_readings
+from ..sim.runner import (CRASH_TILT, DT, GEOFENCE, SimConfig, SimResult, euler_of, finish, new_log,
+                          per_vehicle_attacks, record_readings)
 from ..sim.scenarios import reference
 from ..sim.wind import Wind, parse_wind
 from ..vehicles import Preset, load_preset
@@ -98,13 +99,25 @@ class _Fusion:
         return self.e
 
 
-def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list] = None) -> SimResult:
+def _crashed(log, r: int, impact_time: float) -> bool:
+    """Whether log row ``r`` trips a crash rule of :mod:`imuguard.sim.runner`."""
+    q = log["q"][r, 0]
+    off = np.linalg.norm(log["p"][r, 0] - log["ref"][r, 0, REFERENCE.p])
+    return bool(1 - 2 * (q[1] ** 2 + q[2] ** 2) < math.cos(CRASH_TILT) or off > GEOFENCE or np.isfinite(impact_time))
+
+
+def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list] = None,
+                     stop_at_crash: bool = True) -> SimResult:
     """Fly one vehicle on RotorPy under ``cfg``. ``cfg.vehicle`` is its vehicle file (written
     by ``imuguard vehicle from-rotorpy``; its ``rotorpy_vehicle`` names RotorPy's vehicle, and
     it gives the sensor rates and the guard's model). ``monitor(t, diag)``, if given, sees the
     guard's diagnostics every tick (as :func:`imuguard.sim.simulate`'s). ``record_frames``, if a
     list, gets each tick's guard frame (a row of :data:`imuguard.layout.FRAME`): the flight
-    recorded as firmware would see it, for ``Guard.run`` or the C library."""
+    recorded as firmware would see it, for ``Guard.run`` or the C library.
+
+    ``stop_at_crash``: end the flight at the first log row where a crash rule trips. No
+    metric reads the time after a crash (the built-in engine, batched, flies on), so the
+    result is the same, except that the guard's events after the crash are not seen."""
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.sensors.external_mocap import MotionCapture
     from rotorpy.sensors.imu import Imu
@@ -236,6 +249,8 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
                 log["omega"][r, 0] = frames.to_frd(st["w"])
                 record_readings(log, r, bus, out, ref, dg if guard is not None else None, fb)
                 r += 1
+                if stop_at_crash and _crashed(log, r - 1, impact_time[0]):
+                    break
     return finish(cfg, t_log, log, r, impact_time, attacks, guard)
 
 
