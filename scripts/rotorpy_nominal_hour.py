@@ -24,7 +24,7 @@ import json
 import sys
 import time
 
-from imuguard.campaigns import CampaignConfig, run_campaign
+from imuguard.campaigns import CampaignConfig, load_suite, run_campaign
 from imuguard.rotorpy.vehicle import VEHICLES, shipped_file
 
 
@@ -43,6 +43,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     a = ap.parse_args(argv)
     winds = a.wind or ["none", "dryden:sigma=0.3"]
+    if any(c.attack for c in load_suite(a.suite).cases):
+        raise SystemExit(f"suite {a.suite!r} has attacked cases: this script counts nominal flights")
     rows, report = [], []
     t0 = time.perf_counter()
     for v in a.vehicles.split(","):
@@ -58,8 +60,6 @@ def main(argv=None) -> int:
             reused = sorted({int(r["seed"]) for r in res.rows} & calib)
             if reused:
                 raise SystemExit(f"seeds {reused[:5]} are calibration seeds: choose another --seed")
-            if any(r["attack"] for r in res.rows):
-                raise SystemExit(f"suite {a.suite!r} has attacked cases: this script counts nominal flights")
             for r in res.rows:
                 rows.append(dict(r, vehicle=v, wind=w))
             report.append({"vehicle": v, "wind": w, "flights": len(res.rows),

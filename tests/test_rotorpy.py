@@ -303,3 +303,30 @@ def test_a_rotorpy_flight_ends_at_its_crash_with_the_same_result():
     # (as JSON text: the crashed flight's error metrics are NaN, which equals nothing)
     assert json.dumps(short.summary(), sort_keys=True) == json.dumps(full.summary(), sort_keys=True)
     assert len(short.t) < len(full.t) - 10
+
+
+def test_the_nominal_hour_script_counts_held_out_flights(tmp_path, capsys):
+    """``scripts/rotorpy_nominal_hour.py`` (the flight-hour check of docs/foreign-vehicle.md),
+    one short flight: it reports the flight time, no isolation, and seeds the calibration never
+    flew; an attacked suite is refused."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "nominal_hour", Path(__file__).resolve().parent.parent / "scripts" / "rotorpy_nominal_hour.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    suite = tmp_path / "s.toml"
+    suite.write_text('name = "s"\n[[case]]\nname = "hover"\nduration = 2.5\n')
+    rc = script.main(["--vehicles", "hummingbird", "--wind", "none", "--runs", "1", "--suite", str(suite),
+                      "--workers", "1", "--out", str(tmp_path / "out"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    assert out["total"]["flight_hours"] == pytest.approx(2.5 / 3600)
+    assert out["total"]["isolations"] == 0 and out["campaigns"][0]["flights"] == 1
+    assert not 1000 <= out["total"]["seeds"][0] < 11000
+    attacked = tmp_path / "a.toml"
+    attacked.write_text('name = "a"\n[[case]]\nname = "x"\nduration = 0.5\nattack = "gyro-bias:value=1,start=0.2"\n')
+    with pytest.raises(SystemExit, match="attacked cases"):
+        script.main(["--vehicles", "hummingbird", "--wind", "none", "--runs", "1", "--suite", str(attacked),
+                     "--workers", "1", "--out", str(tmp_path / "out2")])
