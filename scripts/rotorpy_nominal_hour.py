@@ -25,7 +25,6 @@ import sys
 import time
 
 from imuguard.campaigns import CampaignConfig, load_suite, run_campaign
-from imuguard.rotorpy.vehicle import VEHICLES, shipped_file
 
 
 def main(argv=None) -> int:
@@ -50,7 +49,7 @@ def main(argv=None) -> int:
     for v in a.vehicles.split(","):
         for w in winds:
             cfg = CampaignConfig(suite=a.suite, runs=a.runs, presets=tuple(a.presets.split(",")),
-                                 vehicle=shipped_file(v) if v in VEHICLES else v,
+                                 vehicle=v,
                                  spread=0.0, wind=None if w == "none" else w, seed=a.seed, workers=a.workers,
                                  engine="rotorpy")
             tag = f"{v.rsplit('/', 1)[-1].removesuffix('.toml')}-{w.replace(':', '_').replace('=', '').replace(',', '_')}"

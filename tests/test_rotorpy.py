@@ -258,7 +258,7 @@ def test_a_campaign_on_rotorpy_flies_one_flight_per_batch_and_resumes_by_run(tmp
     suite.write_text('name = "s"\n[[case]]\nname = "hover"\nduration = 2.5\n'
                      '[[case]]\nname = "res"\nduration = 2.5\n'
                      'attack = "gyro-resonance:amplitude=3,freq=25,accel=5,start=1.5"\nexpect = "imu"\n')
-    cfg = CampaignConfig(suite=str(suite), runs=1, presets=("default",), vehicle=shipped_file("hummingbird"),
+    cfg = CampaignConfig(suite=str(suite), runs=1, presets=("default",), vehicle="hummingbird",
                          spread=0.0, engine="rotorpy", workers=1)
     csv = tmp_path / "r.csv"
     res = run_campaign(cfg, results=str(csv))

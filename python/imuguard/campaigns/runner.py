@@ -17,10 +17,9 @@ from .._workers import one_thread
 from ..attacks import parse
 from ..guard import GUARD_PRESETS, guard_for
 from ..sim import SimConfig, simulate
-from ..sim.engines import ENGINES, flight_function
+from ..sim.engines import ENGINES, flight_function, load_vehicle
 from ..sim.suite import Case, load_suite
 from ..sim.wind import parse_wind
-from ..vehicles import load_preset
 from .stats import summarize
 from .stealth import PeakMonitor, StealthSize, resolve
 from .store import Appender, check_resume, read_rows
@@ -31,7 +30,8 @@ class CampaignConfig:
     """What to run: ``runs`` per case and preset, truth mass and inertia within +-``spread``
     (fraction) of the model, gusts ``gust_sigma`` m/s, seeds from ``seed``, on the simulator
     ``engine`` (:mod:`imuguard.sim.engines`; ``rotorpy`` flies its vehicle as shipped, so its
-    ``spread`` is 0, and one run per batch)."""
+    ``spread`` is 0, and one run per batch). ``vehicle``: a preset, a vehicle file, or a
+    RotorPy vehicle's name (its shipped file)."""
 
     suite: str = "paper"
     runs: int = 20
@@ -82,7 +82,7 @@ def _task(args) -> List[dict]:
     side); on another engine, the runs ``only`` of one case, one flight each."""
     preset_name, cases, cfg = args[:3]
     only = args[3] if len(args) > 3 else None
-    vehicle = load_preset(cfg.vehicle)
+    vehicle = load_vehicle(cfg.vehicle)
     n = cfg.runs
     ms, js, seeds, attacks, owner = [], [], [], [], []
     for case in cases:
@@ -176,7 +176,7 @@ def run_campaign(cfg: CampaignConfig, results: Optional[str] = None, progress: b
     address of a Dask distributed scheduler (``tcp://host:8786``) to run the batches on its
     workers instead of local processes (needs ``pip install "imuguard[dask]"``)."""
     suite = load_suite(cfg.suite)
-    flight_function(cfg.engine, load_preset(cfg.vehicle))  # a vehicle the engine cannot fly: now, not in a worker
+    flight_function(cfg.engine, load_vehicle(cfg.vehicle))  # a vehicle the engine cannot fly: now, not in a worker
     path = Path(results) if results else None
     if path:
         check_resume(path, cfg)

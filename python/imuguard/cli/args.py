@@ -42,6 +42,12 @@ def vehicle(text: str) -> str:
     raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {choices}, or a .toml vehicle file)")
 
 
+def vehicle_name(text: str) -> str:
+    """As :func:`vehicle`, but a RotorPy vehicle stays its name (for a campaign's results file,
+    which then resumes wherever the package is installed)."""
+    return text if text in ROTORPY_VEHICLES else vehicle(text)
+
+
 def wind(text: str) -> str:
     """A wind spec (:mod:`imuguard.sim.wind`), checked here and passed on as text."""
     try:

@@ -11,7 +11,7 @@ import sys
 from ..campaigns import CampaignConfig, load_suite, run_campaign
 from ..campaigns.report import write_report
 from ..guard import GUARD_PRESETS
-from .args import ENGINES, vehicle, wind
+from .args import ENGINES, vehicle_name, wind
 
 
 NAME = "campaign"
@@ -28,7 +28,7 @@ DESCRIPTION = (
 def arguments(k: argparse.ArgumentParser) -> None:
     k.add_argument("--suite", default="paper", help="suite name (paper, literature, nominal, ramps, foreign) or .toml path")
     k.add_argument("--runs", type=int, default=20, help="runs per case and preset (default 20)")
-    k.add_argument("--vehicle", type=vehicle, default="paper",
+    k.add_argument("--vehicle", type=vehicle_name, default="paper",
                    help="vehicle preset or .toml vehicle file, with a calibrated [detector] table (default paper)")
     k.add_argument("--presets", default=",".join(GUARD_PRESETS), help="comma-separated guard presets (default all)")
     k.add_argument("--engine", choices=ENGINES, default="builtin",

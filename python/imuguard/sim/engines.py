@@ -17,6 +17,16 @@ from typing import Callable, Optional
 ENGINES = ("builtin", "rotorpy")
 
 
+def load_vehicle(name):
+    """:func:`imuguard.vehicles.load_preset` that also takes a RotorPy vehicle's name
+    (``crazyflie``, ``hummingbird``: its shipped, calibrated vehicle file), so that a campaign
+    can record a vehicle by name rather than by where the package is installed."""
+    from ..rotorpy.vehicle import VEHICLES, shipped_file
+    from ..vehicles import load_preset
+
+    return load_preset(shipped_file(name) if isinstance(name, str) and name in VEHICLES else name)
+
+
 def flight_function(name: str, preset) -> Optional[Callable]:
     """The flight function of engine ``name`` for vehicle ``preset`` (a
     :class:`imuguard.vehicles.Preset`): None for the built-in simulator (batched; call
@@ -34,4 +44,4 @@ def flight_function(name: str, preset) -> Optional[Callable]:
     return simulate_rotorpy
 
 
-__all__ = ["ENGINES", "flight_function"]
+__all__ = ["ENGINES", "flight_function", "load_vehicle"]
