@@ -46,7 +46,7 @@ CASES = [
     ("plot exists, no --force", ["simulate", "--plot", "{d}/exists.png"], "exists"),
     ("log exists, no --force", ["simulate", "--log", "{d}/exists.npz"], "exists"),
     ("demo plot exists", ["demo", "--plot", "{d}/exists.png"], "exists"),
-    ("calibrate unknown vehicle", ["calibrate", "blimp"], "unknown vehicle"),
+    ("calibrate unknown vehicle", ["calibrate", "blimp"], "invalid choice: 'blimp'"),
     ("calibrate 0 vehicles", ["calibrate", "paper", "--vehicles", "0"], "at least 1"),
     ("campaign unknown suite", ["campaign", "--suite", "nope"], "unknown suite"),
     ("campaign bad suite file", ["campaign", "--suite", "{d}/bad.toml"], "needs name and duration"),
