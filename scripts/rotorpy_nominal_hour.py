@@ -2,14 +2,15 @@
 """Nominal RotorPy flights, no attack: how often the guard isolates a sensor that nothing
 attacked (issue 15's flight-hour acceptance).
 
-    python scripts/rotorpy_nominal_hour.py [--vehicles crazyflie,hummingbird] [--runs 10]
+    python scripts/rotorpy_nominal_hour.py [--vehicles crazyflie,hummingbird] [--runs 5]
         [--wind none --wind dryden:sigma=0.3] [--presets default] [--seed 15] [--out DIR] [--json]
 
 For every vehicle and wind, one campaign (``imuguard campaign --engine rotorpy --suite
 nominal``): hover, waypoints and figure-8, 60 s each, ``--runs`` flights of each, on
 RotorPy's dynamics, sensors and SE(3) controller, with the vehicle's shipped `[detector]`
-table. The defaults make one flight-hour per vehicle (3 scenarios x 10 runs x 2 winds x 60 s)
-and take about an hour of wall time per vehicle-hour on one core; the campaigns use all
+table. The defaults make one flight-hour in all, half of it per vehicle (3 scenarios x 5
+runs x 2 winds x 60 s), and take about 3.3 s of one core per second of flight on a machine
+of this kind (3.3 core-hours); the campaigns use all
 local cores and resume if interrupted (``DIR/<vehicle>-<wind>/results.csv``).
 
 The seeds are the campaign's; the script checks that none of them is one of the calibration's
@@ -30,7 +31,7 @@ from imuguard.campaigns import CampaignConfig, load_suite, run_campaign
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicles", default="crazyflie,hummingbird", help="RotorPy vehicles or vehicle files")
-    ap.add_argument("--runs", type=int, default=10, help="flights per scenario, vehicle and wind (default 10)")
+    ap.add_argument("--runs", type=int, default=5, help="flights per scenario, vehicle and wind (default 5)")
     ap.add_argument("--wind", action="append", metavar="SPEC",
                     help="a wind (imuguard.sim.wind spec, or none); repeat for several "
                          "(default: none and dryden:sigma=0.3)")
@@ -38,7 +39,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=15, help="campaign seed (default 15)")
     ap.add_argument("--suite", default="nominal", help="an attack-free suite (default nominal)")
     ap.add_argument("--workers", type=int, default=0, help="processes (default: all cores)")
-    ap.add_argument("--out", default="rotorpy-nominal", help="directory for the campaigns' results")
+    ap.add_argument("--out", default="docs/results/rotorpy-nominal",
+                    help="directory for the campaigns' results (default: the committed ones, which it resumes)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     a = ap.parse_args(argv)
     winds = a.wind or ["none", "dryden:sigma=0.3"]
