@@ -248,3 +248,16 @@ def test_a_case_flies_its_own_wind(tmp_path):
     bad.write_text('name = "b"\n[[case]]\nname = "x"\nduration = 4.0\nwind = "tornado"\n')
     with pytest.raises(ValueError, match="case 'x': unknown wind kind"):
         load_suite(str(bad))
+
+
+def test_an_empty_results_file_gets_its_header(tmp_path):
+    """A campaign interrupted before its first batch leaves an empty results file; the resumed
+    campaign writes the header into it (it had appended headerless rows)."""
+    from imuguard.campaigns.store import Appender, read_rows
+
+    path = tmp_path / "r.csv"
+    path.write_text("")
+    a = Appender(path)
+    a.write([{"preset": "default", "case": "x", "run": 0}])
+    a.close()
+    assert [r["case"] for r in read_rows(path)] == ["x"]

@@ -70,11 +70,12 @@ class Appender:
 
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        new = not path.exists()
+        new = not path.exists() or path.stat().st_size == 0  # a file left empty by an interrupted start
         self._fh = path.open("a", newline="")
         self._writer = csv.DictWriter(self._fh, fieldnames=FIELDS)
         if new:
             self._writer.writeheader()
+            self._fh.flush()
 
     def write(self, rows: Iterable[dict]) -> None:
         self._writer.writerows(rows)
