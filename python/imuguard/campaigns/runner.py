@@ -120,7 +120,8 @@ def _fly_one(fly, vehicle, case: Case, seed: int, guard, cfg: CampaignConfig):
         monitor = PeakMonitor(guard.detector, [parse(case.attack).start if case.attack else np.inf])
     gust, wind = case.air(cfg.gust_sigma, cfg.wind)
     res = fly(SimConfig(vehicle=vehicle, scenario=case.scenario, duration=case.duration, n=1, seed=seed,
-                        attacks=[[case.attack] if case.attack else []], wind_model=wind, gust_sigma=gust, noise_scale=cfg.noise_scale, guard=guard, record_every=20),
+                        attacks=[[case.attack] if case.attack else []], wind_model=wind, gust_sigma=gust,
+                        noise_scale=cfg.noise_scale, guard=guard, record_every=20),
               monitor=monitor)
     return res, monitor
 
