@@ -64,7 +64,9 @@ def test_small_ulog_streams_and_rates():
     assert r.format == "ulog" and r.path.endswith("sample_log_small.ulg")
     assert 190 < mean_rate(r.imu) < 210 and len(r.imu) == 1298
     assert len(r.attitude) == 1298 and len(r.heading) == 1298
-    assert 90 < mean_rate(r.position) < 105 and len(r.position) == 636
+    # xy_valid is false in every sample: no position sample, and the record says why
+    assert r.position is None
+    assert [(k, why) for k, _, _, why in r.invalid] == [("position", "xy_valid false (x, y not aided)")]
     assert 6.0 < r.duration < 7.0
     assert 20.0 < r.t0_log < 20.5  # s since boot
     u = r.motors["u"]
@@ -86,13 +88,11 @@ def test_small_ulog_rest_gravity_and_angles():
     assert np.all(np.abs(e[:, 1]) <= np.pi / 2) and np.all(np.abs(e[:, :2]) < np.radians(10))
     assert np.allclose(r.heading["yaw"][:, 0], e[:, 2])
     assert HEADING_NOTE in r.notes
-    # despite "Takeoff detected" at 2.4 s the IMU never leaves rest (no vibration, no climb):
-    # the 1 m change of z is the estimator's drift, and xy are not aided at all
+    # despite "Takeoff detected" at 2.4 s the IMU never leaves rest (no vibration, no climb);
+    # xy are not aided at all, so there is no position
     norm = np.linalg.norm(r.imu["accel"], axis=1)
     assert norm.std() < 0.05 and np.abs(r.imu["gyro"]).max() < 0.05
-    z = r.position["p"][:, 2]
-    assert -1.3 < z.min() < z.max() < 0
-    assert any("xy_valid is false in every sample" in n for n in r.notes)
+    assert any("xy_valid is false in every sample" in n and "no position sample" in n for n in r.notes)
 
 
 def test_small_ulog_events_and_meta():
@@ -108,8 +108,9 @@ def test_small_ulog_events_and_meta():
 @pytest.mark.parametrize("rel", [SMALL, SAMPLE, APPENDED, LOG171])
 def test_stream_times_strictly_increasing_from_zero(rel):
     r = record(rel)
-    assert set(r.streams()) == {"imu", "attitude", "position", "heading", "motors"}
-    starts = [s.t[0] for s in r.streams().values()]
+    # the PX4 samples' x, y are never aided (xy_valid false): no position stream
+    assert set(r.streams()) == {"imu", "attitude", "heading", "motors"} | ({"position"} if rel == LOG171 else set())
+    starts = [s.t[0] for k, s in r.streams().items() if k != "position"]  # log171's starts at its EKF origin
     assert min(starts) == 0.0 and max(starts) < 0.5
     for name, s in r.streams().items():
         assert np.all(np.diff(s.t) > 0), name
@@ -134,7 +135,7 @@ def test_appended_ulog_reads():
     r = record(APPENDED)
     assert 240 < mean_rate(r.imu) < 255
     assert 9 < r.duration < 10.5
-    assert len(r.attitude) == 306 and len(r.position) == 95
+    assert len(r.attitude) == 306 and r.position is None
     assert any(text.startswith("WARNING:") for _, text in r.events)
     assert r.meta["ver_hw"] == "PX4FMU_V4PRO"
 
@@ -147,7 +148,7 @@ def test_log171_streams_and_rates():
     assert r.format == "dataflash"
     assert 47 < mean_rate(r.imu) < 51 and 235 < r.duration < 250
     assert abs(r.t0_log - 11.46) < 0.01  # the first IMU sample, s since boot
-    assert len(r.attitude) > 2000 and len(r.position) > 2000 and len(r.heading) == len(r.attitude)
+    assert len(r.attitude) > 2000 and len(r.position) > 1800 and len(r.heading) == len(r.attitude)
     e = r.attitude["euler"]
     assert np.all(np.abs(e) <= np.pi) and np.all(np.abs(e[:, 1]) <= np.pi / 2)  # ZYX: pitch within +-90 deg
     u = r.motors["u"]
@@ -170,15 +171,17 @@ def test_log171_flight_rest_airborne_and_crash():
     assert np.degrees(np.abs(end["euler"][:, 1])).max() > 60  # the crash
 
 
-def test_log171_position_zero_before_gps_fix():
+def test_log171_no_position_before_the_ekf_origin():
     r = record(LOG171)
     pos = r.position
     assert "EKF1" in pos.source
-    before, after = pos.between(0, 45)["p"], pos.between(60, 200)["p"]
-    assert np.all(before[:, :2] == 0) and np.abs(after[:, :2]).max() > 1
+    # PN, PE are exactly 0 until the EKF sets its origin (~50 s; first GPS fix ~34 s): no
+    # position there, and the record keeps the stretch and the reason
+    assert 45 < pos.t[0] < 55 and np.all(np.any(pos["p"][:, :2] != 0, axis=1))
+    (name, a, b, why), = r.invalid
+    assert name == "position" and a < 0.1 and b == pytest.approx(pos.t[0]) and "origin not yet set" in why
     note = next(n for n in r.notes if "PN, PE are exactly 0 until" in n)
-    t_moved = float(note.split("until t = ")[1].split(" s")[0])
-    assert 45 < t_moved < 55
+    assert note.endswith("dropped")
 
 
 # --- damaged and foreign files -----------------------------------------------------------

@@ -193,8 +193,15 @@ def test_ardupilot_log_replay_and_the_crash():
     assert 0.37 <= ar["held_out"]["roll_rms_deg"] <= 1.7 and 0.45 <= ar["held_out"]["pitch_rms_deg"] <= 2.0
     g = r["guard"]
     assert g["false_alarms_held_out"] == 0 and g["rate_hz"] == pytest.approx(50, abs=1)
-    # The one detection is the crash at the end of the log (pitch to 86 deg at ~227.5 s).
-    assert len(r["detections"]) == 1 and 225 < r["detections"][0]["t"] < 229
+    # The crash at the end of the log (pitch to 86 deg at ~227.5 s) is a loss of control, not
+    # judged: the guard judges controlled flight only, and says so.
+    assert 220 < g["loss_of_control_at"] < 229 and r["detections"] == [] and r["isolated"] is None
+    lost = [x for x in g["stretches"] if x["reason"] == "loss of control"]
+    assert len(lost) == 1 and lost[0]["from"] == pytest.approx(g["loss_of_control_at"], abs=0.05)
+    # judged: the held-out part of the airborne stretch (the first half calibrates), less nothing
+    assert 0.35 < g["judged_fraction"] < 0.5 and g["judged_s"] == pytest.approx(g["held_out"][1] - g["held_out"][0], abs=1.0)
+    assert set(g["not_judged_s"]) == {"on the ground", "take-off or landing", "calibration part (self-calibration)",
+                                      "loss of control"}
 
 
 def test_injected_resonance_in_the_real_ardupilot_log():
@@ -232,11 +239,12 @@ def test_phantom_whole_flight_with_wind():
 
 
 def test_px4_logs_say_what_was_skipped():
+    # x, y never aided (xy_valid false): nothing position-based runs, and the report says why
     for rel in ("px4_ulog/sample_log_small.ulg", "px4_ulog/sample.ulg", "px4_ulog/sample_appended_multiple.ulg"):
         r = real(rel)
         assert r["samples"] > 1000 and r["duration"] > 5
-        assert "no airborne stretch" in r["skipped"]["guard"]
-        assert "never changes" in r["skipped"]["attitude_recovery"]
+        assert "xy_valid false" in r["skipped"]["guard"] and "xy_valid false" in r["skipped"]["attitude_recovery"]
+        assert r["guard"]["judged_s"] == 0
 
 
 # --- the command line ------------------------------------------------------------------------

@@ -72,7 +72,11 @@ def _print_report(report: dict) -> None:
               f"{ar['pitch_rms_deg']:.2f} deg (valid {100 * ar['valid_fraction']:.0f} %)"
               + (f"; held out: {ho['roll_rms_deg']:.2f} / {ho['pitch_rms_deg']:.2f} deg" if ho else ""))
     g = report["guard"]
-    if g:
+    if g and "judged_s" in g:
+        print(f"guard judged {g['judged_s']:.1f} s of {g['airborne_s']:.1f} s airborne "
+              f"({100 * g['judged_fraction']:.0f} %)" + ("; not judged: " + ", ".join(
+                  f"{k} {v:.1f} s" for k, v in g["not_judged_s"].items()) if g["not_judged_s"] else ""))
+    if g and "skipped" not in g:
         print(f"guard at {g['rate_hz']:g} Hz over {g['from']:.1f}-{g['to']:.1f} s: {len(report['detections'])} "
               f"detections, {g['false_alarms_held_out']} in the held-out nominal part; isolated: {report['isolated']}")
         for d in report["detections"][:20]:

@@ -2,7 +2,8 @@
 NED/FRD, ZYX Euler in rad), the offline replay of the guard, and attack injection into real
 sensor streams.
 
-Readers: PX4 ULog (``.ulg``, pyulog), ArduPilot DataFlash (``.bin``, pymavlink), and CSV
+Readers: PX4 ULog (``.ulg``, pyulog), ArduPilot DataFlash (``.bin`` binary and ``.log``
+text, pymavlink), and CSV
 (:mod:`.csvlog`: imuguard's documented layout, and the DJI layouts of the ANSFL Phantom 4
 dataset and of Airdata exports). :func:`read_log` picks the reader from the file name.
 """
@@ -18,15 +19,15 @@ FORMATS = ("ulog", "dataflash", "csv")
 
 def read_log(path, format: str | None = None) -> FlightRecord:
     """Read a flight log. ``format``: ``"ulog"``, ``"dataflash"`` or ``"csv"``; by default
-    from the suffix (``.ulg``; ``.bin``; ``.csv``). Raises ``FileNotFoundError`` for a
+    from the suffix (``.ulg``; ``.bin`` and ``.log``; ``.csv``). Raises ``FileNotFoundError`` for a
     missing file and ``ValueError`` naming the file and the problem otherwise."""
     p = Path(path)
     if format is None:
         suffix = p.suffix.lower()
-        format = {".ulg": "ulog", ".bin": "dataflash", ".csv": "csv"}.get(suffix)
+        format = {".ulg": "ulog", ".bin": "dataflash", ".log": "dataflash", ".csv": "csv"}.get(suffix)
         if format is None:
             raise ValueError(f"{path}: unknown log type {suffix or '(no suffix)'!r} "
-                             "(.ulg PX4 ULog, .bin ArduPilot DataFlash, .csv)")
+                             "(.ulg PX4 ULog, .bin or .log ArduPilot DataFlash, .csv)")
     if format not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
     if not p.exists():

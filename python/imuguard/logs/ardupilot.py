@@ -6,17 +6,25 @@ What comes from where:
   ``I == 0`` ones) ``GyrX/Y/Z`` rad/s and ``AccX/Y/Z`` m/s^2 (already FRD specific force);
 - ``attitude``: ``ATT`` ``Roll, Pitch, Yaw`` in degrees, to rad and wrapped to (-pi, pi];
 - ``position``: the EKF's local position ``PN, PE, PD`` (m NED) from ``EKF1``, ``NKF1`` or
-  ``XKF1`` (core ``C == 0`` where the field exists); without any, ``GPS`` fixes
-  (``Status >= 3``) put in a local NED frame at the first fix (flat earth);
+  ``XKF1`` (core ``C == 0`` where the field exists), without the samples that have no GPS
+  fix behind them (the latest ``GPS`` message older than 1 s or with ``Status < 3``, or the
+  horizontal position still exactly 0 before the EKF's origin is set); without any EKF
+  message, ``GPS`` fixes (``Status >= 3``) put in a local NED frame at the first fix (flat
+  earth). The record's ``invalid`` stretches say what was dropped and why;
 - ``heading``: the ``ATT`` yaw (the EKF's, magnetometer-aided);
-- ``motors``: ``RCOU`` channels 1..4 PWM mapped to 0..1 with ``MOT_PWM_MIN/MAX`` (when > 0),
-  else ``RC3_MIN/MAX``, else 1000/2000 us. ArduPilot's quad-X numbering (1 front right,
-  2 back left, 3 front left, 4 back right) is the record's order.
+- ``motors``: ``RCOU`` channels 1..n (``MOT`` ``Mot1..n`` in logs without ``RCOU``) PWM
+  mapped to 0..1 with ``MOT_PWM_MIN/MAX`` (when > 0), else ``RC3_MIN/MAX``, else 1000/2000
+  us; n is the frame's rotor count (``FRAME_CLASS``, else the ``Frame:`` message, else 4).
+  ArduPilot's motor numbering is the record's order (quad X: 1 front right, 2 back left,
+  3 front left, 4 back right).
 
 Times come from ``TimeUS`` (us) or ``TimeMS`` (ms) since boot (for ``GPS``, whose ``TimeMS``
 is the GPS time of week in old logs, from ``T`` ms or ``TimeUS``), as seconds from the first
-IMU sample (or ATT without IMU); ``t0_log`` is that time since boot. Messages without a time
-(``MSG``, ``EV``, ``ERR``) take the time of the last timed message before them. Events:
+IMU sample (or ATT without IMU); ``t0_log`` is that time since boot. Events (``MSG``,
+``EV``, ``ERR``) take the time of the last timed message before them. In old logs whose
+``ATT``/``MOT`` carry no time (ArduCopter 3.1), their times are pymavlink's message clock
+shifted onto the boot clock of the timed messages, and each run of equal times is spread
+evenly up to the next (a note says so). Events:
 ``MODE`` changes, ``ERR``, ``EV`` ids and ``MSG`` texts.
 """
 
@@ -31,12 +39,18 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 from pymavlink import mavutil
 
-from .record import FlightRecord, Stream, stream
+from .record import FlightRecord, Stream, invalid_runs, stream
 
 HEADING_NOTE = ("heading: the yaw of ATT (the EKF's, magnetometer-aided); "
                 "the raw magnetometer is not used")
 #: the message types the reader asks pymavlink for
-TYPES = ("IMU", "ATT", "EKF1", "NKF1", "XKF1", "GPS", "RCOU", "PARM", "MODE", "ERR", "EV", "MSG")
+TYPES = ("IMU", "ATT", "EKF1", "NKF1", "XKF1", "GPS", "RCOU", "MOT", "PARM", "MODE", "ERR", "EV", "MSG")
+#: rotors per ArduPilot FRAME_CLASS (1 quad, 2 hexa, 3 octa, 4 octa-quad, 5 Y6, 7 tri)
+FRAME_CLASS_ROTORS = {1: 4, 2: 6, 3: 8, 4: 8, 5: 6, 7: 3}
+#: rotors per the "Frame: ..." message of older firmware
+FRAME_NAME_ROTORS = {"QUAD": 4, "HEXA": 6, "OCTA": 8, "OCTA_QUAD": 8, "Y6": 6, "TRI": 3}
+#: a GPS message older than this gives no fix to the EKF position after it, s
+GPS_STALE_S = 1.0
 #: EKF local-position messages, in the order of preference when the log says nothing
 EKF_TYPES = ("EKF1", "NKF1", "XKF1")
 #: WGS-84 equatorial radius (m), for the local flat-earth frame around the first GPS fix
@@ -86,7 +100,7 @@ class _Log:
     """What the reader keeps from one pass over the log."""
 
     def __init__(self) -> None:
-        self.rows: Dict[str, List[List[float]]] = {k: [] for k in ("IMU", "ATT", "GPS", "RCOU") + EKF_TYPES}
+        self.rows: Dict[str, List[List[float]]] = {k: [] for k in ("IMU", "ATT", "GPS", "RCOU", "MOT") + EKF_TYPES}
         self.params: Dict[str, float] = {}
         self.events: List[Tuple[Optional[float], str]] = []
         self.messages: List[str] = []
@@ -94,10 +108,21 @@ class _Log:
         self.rcou_fields: Optional[Tuple[str, ...]] = None
         self.last_time: Optional[float] = None
         self.imu_instances = False
+        self.mot_fields: Optional[Tuple[str, ...]] = None
+        #: message types without a time field, timed by pymavlink's clock
+        self.untimed: set = set()
+        #: own time minus pymavlink's clock, of timed messages (for the untimed ones)
+        self.offsets: List[float] = []
 
     def add(self, msg) -> None:
         mtype = msg.get_type()
         t = _time(msg, mtype)
+        stamp = getattr(msg, "_timestamp", None)
+        if t is not None and stamp is not None and len(self.offsets) < 2000:
+            self.offsets.append(t - float(stamp))
+        if t is None and mtype in ("ATT", "RCOU", "MOT") and stamp is not None:
+            self.untimed.add(mtype)
+            t = float(stamp)
         if t is not None and mtype != "GPS":
             self.last_time = t
             if self.first_time is None:
@@ -128,11 +153,17 @@ class _Log:
                 self.rows["GPS"].append([t] + v)
         elif mtype == "RCOU":
             if self.rcou_fields is None:
-                self.rcou_fields = next((f for f in (("Ch1", "Ch2", "Ch3", "Ch4"), ("C1", "C2", "C3", "C4"))
-                                         if getattr(msg, f[0], None) is not None), None)
-            v = _fields(msg, self.rcou_fields) if self.rcou_fields else None
-            if v is not None and t is not None:
-                self.rows["RCOU"].append([t] + v)
+                self.rcou_fields = next((tuple(f"{p}{i}" for i in range(1, 9)) for p in ("Ch", "C")
+                                         if getattr(msg, p + "1", None) is not None), None)
+            v = _fields(msg, [f for f in (self.rcou_fields or ()) if getattr(msg, f, None) is not None])
+            if v and t is not None:
+                self.rows["RCOU"].append([t] + (v + [0.0] * 8)[:8])
+        elif mtype == "MOT":
+            if self.mot_fields is None:
+                self.mot_fields = tuple(f"Mot{i}" for i in range(1, 9))
+            v = [float(getattr(msg, f, 0.0) or 0.0) for f in self.mot_fields]
+            if t is not None:
+                self.rows["MOT"].append([t] + v)
         elif mtype == "PARM":
             name, value = getattr(msg, "Name", None), getattr(msg, "Value", None)
             if name is not None and value is not None:
@@ -153,7 +184,37 @@ class _Log:
 
     def array(self, key: str) -> np.ndarray:
         rows = self.rows[key]
-        return np.asarray(rows, dtype=np.float64) if rows else np.zeros((0, 1))
+        a = np.asarray(rows, dtype=np.float64) if rows else np.zeros((0, 1))
+        if key in self.untimed and a.shape[0]:
+            a[:, 0] = _spread(a[:, 0] + (float(np.median(self.offsets)) if self.offsets else 0.0))
+        return a
+
+    def rotors(self) -> Tuple[int, str]:
+        """The frame's rotor count and where it came from."""
+        fc = int(self.params.get("FRAME_CLASS", 0) or 0)
+        if fc in FRAME_CLASS_ROTORS:
+            return FRAME_CLASS_ROTORS[fc], f"FRAME_CLASS {fc}"
+        for m in self.messages:
+            if m.startswith("Frame:"):
+                name = m.split(":", 1)[1].strip().split()[0].upper() if m.split(":", 1)[1].strip() else ""
+                if name in FRAME_NAME_ROTORS:
+                    return FRAME_NAME_ROTORS[name], f"'{m}'"
+        return 4, "4 (no FRAME_CLASS or 'Frame:' message)"
+
+
+def _spread(t: np.ndarray) -> np.ndarray:
+    """Times with each run of equal values spread evenly up to the next distinct time (the
+    last run at the median spacing of the spread times)."""
+    t = np.asarray(t, dtype=np.float64).copy()
+    if t.size < 2:
+        return t
+    starts = np.flatnonzero(np.concatenate(([True], np.diff(t) != 0)))
+    ends = np.append(starts[1:], t.size)
+    step = np.median(np.diff(t[starts])) if starts.size > 1 else 0.0
+    for a, b in zip(starts, ends):
+        nxt = t[b] if b < t.size else t[a] + step
+        t[a:b] = t[a] + (nxt - t[a]) * np.arange(b - a) / (b - a)
+    return t
 
 
 def _read(path: Path) -> Tuple[_Log, List[str]]:
@@ -195,7 +256,22 @@ def _pwm_limits(params: Dict[str, float]) -> Tuple[float, float, str]:
     return DEFAULT_PWM[0], DEFAULT_PWM[1], "default 1000/2000 us (no MOT_PWM_MIN/MAX or RC3_MIN/MAX > 0)"
 
 
-def _position(log: _Log, t0: float, notes: List[str]) -> Optional[Stream]:
+def _gps_fixed(log: _Log, t: np.ndarray, t0: float) -> Optional[np.ndarray]:
+    """Per time in ``t`` (s from ``t0``): is the latest GPS message at or before it a 3-D fix
+    (``Status >= 3``) no older than :data:`GPS_STALE_S`? None when the log has no GPS."""
+    g = log.array("GPS")
+    if g.shape[1] != 5 or not g.shape[0]:
+        return None
+    order = np.argsort(g[:, 0], kind="stable")
+    gt, status = g[order, 0] - t0, g[order, 1]
+    k = np.searchsorted(gt, t, side="right") - 1
+    ok = k >= 0
+    kk = np.clip(k, 0, None)
+    return ok & (status[kk] >= 3) & (t - gt[kk] <= GPS_STALE_S)
+
+
+def _position(log: _Log, t0: float, notes: List[str], invalid: List[Tuple[str, float, float, str]]
+              ) -> Optional[Stream]:
     found = {k: log.array(k) for k in EKF_TYPES if log.rows[k]}
     if found:
         ekf_type = {2: "NKF1", 3: "XKF1"}.get(int(log.params.get("AHRS_EKF_TYPE", 0)))
@@ -206,20 +282,31 @@ def _position(log: _Log, t0: float, notes: List[str]) -> Optional[Stream]:
         notes.append(f"position: the EKF's local position {key} PN, PE, PD{core}")
         if len(found) > 1:
             notes.append(f"position: also logged: {', '.join(k for k in found if k != key)} (not used)")
-        if t.size and not np.any(p[0]):
-            moved_h = np.nonzero(np.any(p[:, :2] != 0, axis=1))[0]
-            moved_d = np.nonzero(p[:, 2] != 0)[0]
-            g = log.array("GPS")
-            fixed = g[g[:, 1] >= 3, 0] - t0 if g.shape[1] == 5 else g[:0, 0]
-            if moved_h.size:
-                notes.append(f"position: {key} PN, PE are exactly 0 until t = {t[moved_h[0]]:.2f} s "
-                             f"({t[moved_h[0]] + t0:.2f} s since boot"
-                             + (f"; first GPS fix at t = {fixed[0]:.2f} s" if fixed.size else "; no GPS fix")
-                             + ")" + (f", PD until t = {t[moved_d[0]]:.2f} s" if moved_d.size else "")
-                             + "; samples kept")
-            else:
-                notes.append(f"position: {key} PN, PE are 0 in every sample (no horizontal aiding); samples kept")
-        return stream(t, source=f"{key} PN, PE, PD", p=p)
+        # Before the EKF sets its origin, PN, PE are exactly 0: no position.
+        moved = np.flatnonzero(np.any(p[:, :2] != 0, axis=1))
+        origin = np.arange(t.size) >= (moved[0] if moved.size else t.size)
+        invalid += invalid_runs(t, origin, "position", f"{key} PN, PE exactly 0 (the EKF's origin not yet set)")
+        if not moved.size:
+            notes.append(f"position: {key} PN, PE are 0 in every sample (no horizontal aiding): no position sample")
+        elif moved[0] > 0:
+            notes.append(f"position: {key} PN, PE are exactly 0 until t = {t[moved[0]]:.2f} s "
+                         f"({t[moved[0]] + t0:.2f} s since boot): dropped")
+        fixed = _gps_fixed(log, t, t0)
+        if fixed is None:
+            notes.append(f"position: no GPS messages in the log; {key} is taken as the log gives it")
+            ok = origin
+        else:
+            ok = origin & fixed
+            lost = origin & ~fixed
+            invalid += invalid_runs(t, fixed | ~origin, "position",
+                                    f"no GPS 3-D fix behind {key} (GPS Status < 3 or no GPS message for > {GPS_STALE_S:g} s)")
+            if lost.any():
+                notes.append(f"position: dropped {int(lost.sum())} of {t.size} {key} samples with no GPS 3-D fix "
+                             f"behind them (GPS Status < 3 or older than {GPS_STALE_S:g} s)")
+        if not ok.any():
+            return None
+        return stream(t[ok], source=f"{key} PN, PE, PD" + (" (GPS-fixed samples)" if fixed is not None else ""),
+                      p=p[ok])
     g = log.array("GPS")
     fix = g[g[:, 1] >= 3] if g.shape[1] == 5 else g[:0]
     if not len(fix):
@@ -246,11 +333,12 @@ def read_dataflash(path) -> FlightRecord:
     try:
         with path.open("rb") as f:
             head = f.read(3)
+            text_head = head + f.read(4093)  # a text log may start with a few lines of banner
     except OSError as e:
         raise ValueError(f"{path}: cannot be read ({e})") from e
     if not head:
         raise _not_dataflash(path, "the file is empty")
-    if head[:2] != _HEAD and head != b"FMT":
+    if head[:2] != _HEAD and b"FMT," not in text_head:
         raise _not_dataflash(path, "it does not start with a DataFlash message header")
     log, notes = _read(path)
     imu, att = log.array("IMU"), log.array("ATT")
@@ -272,26 +360,35 @@ def read_dataflash(path) -> FlightRecord:
             notes.append("attitude: ATT Roll beyond +-180 deg in some samples, wrapped to (-pi, pi]")
     else:
         notes.append("attitude: no ATT messages; no attitude or heading stream")
-    pos = _position(log, t0, notes)
+    invalid: List[Tuple[str, float, float, str]] = []
+    pos = _position(log, t0, notes, invalid)
     if pos is not None:
         streams["position"] = pos
-    rc = log.array("RCOU")
+    n, counted = log.rotors()
+    rc, src = log.array("RCOU"), "RCOU"
+    if not len(rc) and len(log.array("MOT")):
+        rc, src = log.array("MOT"), "MOT"
     if len(rc):
         lo, hi, how = _pwm_limits(log.params)
-        pwm = rc[:, 1:5]
-        streams["motors"] = stream(rc[:, 0] - t0, source=f"RCOU {', '.join(log.rcou_fields or ())} PWM",
+        pwm = rc[:, 1 : 1 + n]
+        names = [f"Mot{i}" for i in range(1, n + 1)] if src == "MOT" else list((log.rcou_fields or ())[:n])
+        streams["motors"] = stream(rc[:, 0] - t0, source=f"{src} {', '.join(names)} PWM",
                                    u=np.clip((pwm - lo) / (hi - lo), 0.0, 1.0))
-        notes.append(f"motors: RCOU {', '.join(log.rcou_fields or ())} PWM mapped (pwm - min)/(max - min) clipped to "
-                     f"[0, 1] with {how}; PWM seen {pwm.min():g}..{pwm.max():g} us; ArduPilot quad-X order kept")
+        notes.append(f"motors: {src} {', '.join(names)} PWM mapped (pwm - min)/(max - min) clipped to "
+                     f"[0, 1] with {how}; PWM seen {pwm.min():g}..{pwm.max():g} us; rotors: {counted}; "
+                     "ArduPilot motor order kept")
     else:
-        notes.append("motors: no RCOU messages; no motors stream")
+        notes.append("motors: no RCOU or MOT messages; no motors stream")
+    for k in sorted(log.untimed):
+        notes.append(f"{k}: no time field in this log; times from pymavlink's message clock on the boot clock, "
+                     "runs of equal times spread evenly")
     start = log.first_time if log.first_time is not None else t0
     events = sorted((((t if t is not None else start) - t0, text) for t, text in log.events), key=lambda e: e[0])
     meta = {"parameters": str(len(log.params))}
     if log.messages:
         meta["firmware"] = log.messages[0]
     return FlightRecord(path=str(path), format="dataflash", notes=tuple(notes), events=tuple(events),
-                        t0_log=t0, meta=meta, **streams).validated()
+                        t0_log=t0, meta=meta, invalid=tuple(invalid), **streams).validated()
 
 
 __all__ = ["read_dataflash", "HEADING_NOTE", "TYPES"]

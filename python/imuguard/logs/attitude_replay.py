@@ -32,7 +32,10 @@ def attitude_recovery(record: FlightRecord, cfg, stretch: Tuple[float, float]) -
     P, H, A = record.position, record.heading, record.attitude
     if P is None or H is None or len(P) < 3 or len(H) < 2:
         missing = [n for n, s in (("position", P), ("heading", H)) if s is None or len(s) < 3]
-        return {"skipped": f"needs position and heading samples; the log has no {' or '.join(missing)}"}
+        whys = sorted({w for k, _, _, w in record.invalid if k == "position"})
+        why = f" (the log marks its position invalid: {'; '.join(whys)})" if "position" in missing and whys else ""
+        return {"skipped": f"not applicable: needs position and heading samples; the log has no valid "
+                           f"{' or '.join(missing)}{why}"}
     if float(np.ptp(P["p"][:, 0])) < 1e-6 and float(np.ptp(P["p"][:, 1])) < 1e-6:
         return {"skipped": "the log's horizontal position never changes (not aided in this log): "
                            "there is no acceleration to rebuild the attitude from"}

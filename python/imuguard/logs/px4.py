@@ -7,12 +7,17 @@ What comes from where (multi_id 0 of each topic):
 - ``attitude``: ``vehicle_attitude`` ``q[0..3]`` (Hamilton ``w, x, y, z``, FRD body to NED)
   as ZYX Euler angles;
 - ``position``: ``vehicle_local_position`` ``x, y, z`` (m NED), without the samples its
-  ``xy_valid`` / ``z_valid`` flags mark invalid (a flag false in every sample means that axis
-  is not aided in this log: the samples are kept and a note says so);
+  ``xy_valid`` / ``z_valid`` flags mark invalid: a position sample is three valid axes. A
+  flag false in every sample (that axis is not aided in this log, e.g. no GPS) leaves no
+  position stream; the record's ``invalid`` stretches say where and why;
 - ``heading``: the yaw of ``vehicle_attitude`` (the EKF's, magnetometer-aided);
-- ``motors``: ``actuator_motors`` ``control[0..3]`` (0..1) when the log has it, else
-  ``actuator_outputs`` ``output[0..3]`` PWM mapped to 0..1 with the log's PWM limits (on a
-  VTOL, the outputs its ``VT_MOT_ID`` parameter names as the multicopter motors).
+- ``motors``: one column per rotor (``CA_ROTOR_COUNT``, else the ``MAV_TYPE``'s rotor
+  count, else 4): ``actuator_motors`` ``control[..]`` (0..1) when the log has it, else
+  ``actuator_outputs`` ``output[..]`` PWM mapped to 0..1 with the log's PWM limits (on a
+  VTOL, the outputs its ``VT_MOT_ID`` parameter names as the multicopter motors); when
+  those are absent or zero in every sample, ``esc_status`` ``esc[i].esc_rpm`` divided by
+  the largest RPM logged (thrust goes with the rotor speed squared, as a command's does in
+  the model; the online calibration fits the scale).
 
 Times are seconds from the earliest sample of those topics (``t0_log``: that time in s since
 boot). Events: ``vehicle_status`` arming and navigation state changes and the logged
@@ -29,11 +34,13 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 from pyulog import ULog
 
-from .record import FlightRecord, Stream, stream
+from .record import MAX_MOTORS, FlightRecord, Stream, invalid_runs, stream
 
 #: the topics the reader uses (pyulog parses only these)
 TOPICS = ("sensor_combined", "vehicle_attitude", "vehicle_local_position", "actuator_motors",
-          "actuator_outputs", "vehicle_status")
+          "actuator_outputs", "esc_status", "vehicle_status")
+#: rotors of the MAV_TYPE values of multirotors (MAVLink MAV_TYPE enum)
+MAV_TYPE_ROTORS = {2: 4, 13: 6, 14: 8, 15: 3}
 HEADING_NOTE = ("heading: the yaw of vehicle_attitude (the EKF's, magnetometer-aided); "
                 "the raw magnetometer is not used")
 #: pyulog's names of the log levels kept as events
@@ -163,52 +170,91 @@ def _attitude(ulog: ULog) -> Optional[_Built]:
         "vehicle_attitude q[0..3] -> ZYX Euler", []
 
 
-def _position(ulog: ULog) -> Optional[_Built]:
+def _position(ulog: ULog, invalid: List[Tuple[str, float, float, str]]) -> Optional[_Built]:
+    """The position; ``invalid`` gains the stretches the flags mark invalid (s since boot)."""
     d = _topic(ulog, "vehicle_local_position")
     if d is None:
         return None
     t, stamped = _timestamps(d)
     p = np.column_stack([np.asarray(d[k], dtype=np.float64) for k in ("x", "y", "z")])
     notes, ok = [], np.ones(t.size, bool)
-    for flag, cols, axes in (("xy_valid", slice(0, 2), "x, y"), ("z_valid", slice(2, 3), "z")):
+    for flag, axes in (("xy_valid", "x, y"), ("z_valid", "z")):
         if flag not in d:
             continue
         valid = np.asarray(d[flag]) != 0
         if not valid.any():
-            v = p[:, cols]
-            held = f"held at {v.flat[0]:g}" if v.size and np.all(v == v.flat[0]) else "as logged"
-            notes.append(f"position: {flag} is false in every sample ({axes} not aided in this log, {held}); "
-                         "samples kept")
+            notes.append(f"position: {flag} is false in every sample ({axes} not aided in this log): "
+                         "no position sample; nothing position-based runs on this log")
         elif not valid.all():
             notes.append(f"position: dropped {int((~valid).sum())} of {valid.size} samples with {flag} false")
-            ok &= valid
+        invalid.extend(invalid_runs(t[stamped], valid[stamped], "position", f"{flag} false ({axes} not aided)"))
+        ok &= valid
     return (t[ok], stamped[ok]), {"p": p[ok]}, "vehicle_local_position x, y, z", notes
 
 
-def _motors(ulog: ULog, status: Optional[Dict[str, np.ndarray]]) -> Optional[_Built]:
-    notes: List[str] = []
-    d = _topic(ulog, "actuator_motors")
-    if d is not None and all(f"control[{i}]" in d for i in range(4)):
-        u = _columns(d, "control", range(4))
-        stopped = ~np.isfinite(u)
-        notes.append("motors: actuator_motors control[0..3] (already 0..1), NaN (motor stopped) as 0"
-                     + (f" in {int(stopped.any(axis=1).sum())} samples" if stopped.any() else ""))
-        return (_timestamps(d), {"u": np.clip(np.where(stopped, 0.0, u), 0.0, 1.0)},
-                "actuator_motors control[0..3]", notes)
-    if d is not None:
-        notes.append("motors: actuator_motors has no control[0..3]; actuator_outputs used instead")
-    d = _topic(ulog, "actuator_outputs")
-    if d is None:
+def _rotor_count(ulog: ULog) -> Tuple[int, str]:
+    """The vehicle's rotors and where the count came from."""
+    params = ulog.initial_parameters
+    n = int(params.get("CA_ROTOR_COUNT", 0) or 0)
+    if 1 <= n <= MAX_MOTORS:
+        return n, f"CA_ROTOR_COUNT {n}"
+    mav = int(params.get("MAV_TYPE", 0) or 0)
+    if mav in MAV_TYPE_ROTORS:
+        return MAV_TYPE_ROTORS[mav], f"MAV_TYPE {mav}"
+    return 4, "4 (no CA_ROTOR_COUNT or multirotor MAV_TYPE in the parameters)"
+
+
+def _esc_rpm(ulog: ULog, n: int) -> Optional[_Built]:
+    d = _topic(ulog, "esc_status")
+    if d is None or not all(f"esc[{i}].esc_rpm" in d for i in range(n)):
         return None
-    vtol = _vtol_motor_channels(ulog, status)
-    channels = vtol or [1, 2, 3, 4]
-    fields = f"output[{_span([c - 1 for c in channels])}]"
-    pwm = _columns(d, "output", [c - 1 for c in channels])
-    lo, hi, how = _pwm_limits(ulog.initial_parameters, channels)
-    why = f" (a VTOL: VT_MOT_ID {''.join(map(str, channels))} names these its multicopter motors)" if vtol else ""
-    notes.append(f"motors: actuator_outputs (multi_id 0) {fields}{why} PWM mapped (pwm - min)/(max - min) "
-                 f"clipped to [0, 1] with {how}; PWM seen {pwm.min():g}..{pwm.max():g} us")
-    return _timestamps(d), {"u": np.clip((pwm - lo) / (hi - lo), 0.0, 1.0)}, f"actuator_outputs {fields} PWM", notes
+    rpm = np.abs(np.column_stack([np.asarray(d[f"esc[{i}].esc_rpm"], dtype=np.float64) for i in range(n)]))
+    top = float(np.nanmax(rpm)) if rpm.size else 0.0
+    if not top > 0:
+        return None
+    note = (f"motors: esc_status esc[0..{n - 1}].esc_rpm divided by the largest RPM logged ({top:g}); "
+            "the actuator outputs are absent or zero")
+    return _timestamps(d), {"u": np.clip(rpm / top, 0.0, 1.0)}, f"esc_status esc[0..{n - 1}].esc_rpm", [note]
+
+
+def _motors(ulog: ULog, status: Optional[Dict[str, np.ndarray]], said: List[str]) -> Optional[_Built]:
+    """The motor stream; without one, ``said`` gains the notes of why."""
+    notes: List[str] = []
+    n, counted = _rotor_count(ulog)
+    d = _topic(ulog, "actuator_motors")
+    cols = f"control[0..{n - 1}]"
+    if d is not None and all(f"control[{i}]" in d for i in range(n)):
+        u = _columns(d, "control", range(n))
+        stopped = ~np.isfinite(u)
+        if np.any(np.where(stopped, 0.0, u) > 0):
+            notes.append(f"motors: actuator_motors {cols} (already 0..1; rotors: {counted}), NaN (motor stopped) "
+                         "as 0" + (f" in {int(stopped.any(axis=1).sum())} samples" if stopped.any() else ""))
+            return (_timestamps(d), {"u": np.clip(np.where(stopped, 0.0, u), 0.0, 1.0)},
+                    f"actuator_motors {cols}", notes)
+        notes.append(f"motors: actuator_motors {cols} is zero in every sample")
+    elif d is not None:
+        notes.append(f"motors: actuator_motors has no {cols}; actuator_outputs used instead")
+    d = _topic(ulog, "actuator_outputs")
+    if d is not None:
+        vtol = _vtol_motor_channels(ulog, status)
+        channels = vtol or list(range(1, n + 1))
+        fields = f"output[{_span([c - 1 for c in channels])}]"
+        pwm = _columns(d, "output", [c - 1 for c in channels])
+        if np.any(pwm > 0):
+            lo, hi, how = _pwm_limits(ulog.initial_parameters, channels)
+            why = f" (a VTOL: VT_MOT_ID {''.join(map(str, channels))} names these its multicopter motors)" if vtol else ""
+            notes.append(f"motors: actuator_outputs (multi_id 0) {fields}{why} PWM mapped (pwm - min)/(max - min) "
+                         f"clipped to [0, 1] with {how}; PWM seen {pwm.min():g}..{pwm.max():g} us; rotors: {counted}")
+            return (_timestamps(d), {"u": np.clip((pwm - lo) / (hi - lo), 0.0, 1.0)},
+                    f"actuator_outputs {fields} PWM", notes)
+        notes.append(f"motors: actuator_outputs {fields} is zero in every sample")
+    esc = _esc_rpm(ulog, n)
+    if esc is not None:
+        esc[3][:0] = notes
+        return esc
+    if notes:
+        said.extend(notes + ["motors: no esc_status RPM either; no motors stream"])
+    return None
 
 
 def _events(ulog: ULog, status: Optional[Dict[str, np.ndarray]], t0: float) -> List[Tuple[float, str]]:
@@ -251,10 +297,11 @@ def read_ulog(path) -> FlightRecord:
         notes.append(f"file: {len(drops)} logger dropouts, {total} ms in all (gaps in every topic)")
 
     status = _topic(ulog, "vehicle_status")
+    invalid: List[Tuple[str, float, float, str]] = []
     builders = (("imu", "sensor_combined", lambda: _imu(ulog)),
                 ("attitude", "vehicle_attitude", lambda: _attitude(ulog)),
-                ("position", "vehicle_local_position", lambda: _position(ulog)),
-                ("motors", "actuator_motors or actuator_outputs", lambda: _motors(ulog, status)))
+                ("position", "vehicle_local_position", lambda: _position(ulog, invalid)),
+                ("motors", "actuator_motors, actuator_outputs or esc_status", lambda: _motors(ulog, status, notes)))
     raw: Dict[str, Tuple[np.ndarray, Dict[str, np.ndarray], str]] = {}
     for name, topic, build in builders:
         try:
@@ -270,7 +317,8 @@ def read_ulog(path) -> FlightRecord:
         if not stamped.all():
             notes.append(f"{name}: dropped {int((~stamped).sum())} samples of {source.split()[0]} with no timestamp")
         if not stamped.any():
-            notes.append(f"{name}: {source.split()[0]} has no samples; no {name} stream")
+            if name != "position" or not invalid:
+                notes.append(f"{name}: {source.split()[0]} has no samples; no {name} stream")
             continue
         raw[name] = (t[stamped], {k: v[stamped] for k, v in values.items()}, source)
     if "attitude" in raw:
@@ -294,8 +342,9 @@ def read_ulog(path) -> FlightRecord:
         notes.append(f"events: unreadable ({type(e).__name__}: {e})")
     info = getattr(ulog, "msg_info_dict", {}) or {}
     meta = {k: str(info[k]) for k in META_KEYS if k in info}
+    bad = tuple((k, a - t0, b - t0, why) for k, a, b, why in invalid)
     return FlightRecord(path=str(path), format="ulog", notes=tuple(notes), events=tuple(events),
-                        t0_log=t0, meta=meta, **streams).validated()
+                        t0_log=t0, meta=meta, invalid=bad, **streams).validated()
 
 
 __all__ = ["read_ulog", "quat_to_euler", "HEADING_NOTE", "TOPICS"]

@@ -14,8 +14,13 @@ Streams:
   watches;
 - ``position``: ``p`` (N, 3) m NED from the log's origin;
 - ``heading``: ``yaw`` (N,) rad, the compass heading (clockwise from north);
-- ``motors``: ``u`` (N, 4) motor commands in [0, 1], in the PX4 / ArduPilot quad-X order
-  (front right, back left, front left, back right).
+- ``motors``: ``u`` (N, k) motor commands in [0, 1] of the vehicle's k rotors, in the
+  autopilot's motor order (for a quad X, PX4 and ArduPilot: front right, back left, front
+  left, back right).
+
+A sample a log marks invalid (a PX4 ``xy_valid`` / ``z_valid`` false, an ArduPilot EKF
+position with no GPS fix behind it) is no sample: the reader drops it, and ``invalid`` keeps
+the stretches and why, so the replay can say what it could not judge.
 """
 
 from __future__ import annotations
@@ -33,8 +38,10 @@ STREAMS: Dict[str, Tuple[Tuple[str, int], ...]] = {
     "attitude": (("euler", 3),),
     "position": (("p", 3),),
     "heading": (("yaw", 1),),
-    "motors": (("u", 4),),
+    "motors": (("u", None),),  # one column per rotor (4, 6, 8, ...)
 }
+#: the most rotors a record's motor stream may have
+MAX_MOTORS = 12
 
 
 @dataclass(frozen=True)
@@ -82,7 +89,15 @@ class FlightRecord:
     events: Tuple[Tuple[float, str], ...] = ()
     #: the time (s from the start of the log) the streams' zero corresponds to
     t0_log: float = 0.0
+    #: stretches where the log marks a stream invalid, dropped by the reader:
+    #: (stream, from s, to s, why), e.g. ("position", 0.0, 92.5, "xy_valid false")
+    invalid: Tuple[Tuple[str, float, float, str], ...] = ()
     meta: Dict[str, str] = field(default_factory=dict)
+
+    @property
+    def motor_count(self) -> int:
+        """Rotors in the motor stream (0 without one)."""
+        return 0 if self.motors is None else int(self.motors["u"].shape[1])
 
     def streams(self) -> Dict[str, Stream]:
         return {k: getattr(self, k) for k in STREAMS if getattr(self, k) is not None}
@@ -118,6 +133,13 @@ class FlightRecord:
                 if key not in s.values:
                     raise ValueError(f"{self.path}: stream {name} has no {key!r} values")
                 v = np.asarray(s.values[key], dtype=np.float64)
+                if k is None:  # any width, at least one column
+                    v = v.reshape(-1, 1) if v.ndim == 1 else v
+                    width = v.shape[1] if v.ndim == 2 else -1
+                    if not 1 <= width <= MAX_MOTORS:
+                        raise ValueError(f"{self.path}: stream {name} {key} has shape {v.shape}, "
+                                         f"expected ({t.size}, 1..{MAX_MOTORS})")
+                    k = width
                 v = v.reshape(-1, k) if v.size == t.size * k else v
                 if v.shape != (t.size, k):
                     raise ValueError(f"{self.path}: stream {name} {key} has shape {v.shape}, "
@@ -148,6 +170,7 @@ class FlightRecord:
             "streams": {k: {"samples": len(s), "rate_hz": round(s.rate_hz, 2), "source": s.source}
                         for k, s in self.streams().items()},
             "notes": list(self.notes),
+            "invalid": [{"stream": a, "from": b, "to": c, "why": d} for a, b, c, d in self.invalid],
         }
 
 
@@ -193,4 +216,16 @@ def check_record(record) -> None:
         raise TypeError(f"record must be a FlightRecord (imuguard.logs.read_log), got {type(record).__name__}")
 
 
-__all__ = ["FlightRecord", "Stream", "STREAMS", "stream", "from_simulation"]
+def invalid_runs(t: np.ndarray, valid: np.ndarray, name: str, why: str) -> List[Tuple[str, float, float, str]]:
+    """The runs of samples with ``valid`` false as ``(name, from, to, why)`` (times of the
+    run's first sample and of the next valid sample, or the last sample)."""
+    t = np.asarray(t, dtype=np.float64)
+    bad = ~np.asarray(valid, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], bad.astype(np.int8), [0]))))
+    out = []
+    for a, b in zip(edges[::2], edges[1::2]):
+        out.append((name, float(t[a]), float(t[b] if b < t.size else t[b - 1]), why))
+    return out
+
+
+__all__ = ["FlightRecord", "Stream", "STREAMS", "MAX_MOTORS", "stream", "from_simulation", "invalid_runs"]

@@ -42,7 +42,11 @@ from ..thresholds import tail_threshold
 from ..vehicles import load_preset
 from .attitude_replay import attitude_recovery
 from .frames import frames_from_record, inject
+from .judged import CALIBRATION, JUDGED, REASONS, TOO_SHORT, WARMUP, Stretch, stretches, summary, timeline, why_not
 from .record import FlightRecord, check_record
+
+#: the grid of the judged-stretch timeline, s
+JUDGE_STEP = 0.02
 
 SENSOR_NAMES = (None,) + SENSORS
 
@@ -80,6 +84,15 @@ class ReplayConfig:
     margin_s: float = field(default=3.0, metadata={"unit": "s"})
     #: the detector is calibrated only on at least this much nominal flight after its warm-up, s
     min_calibration_s: float = field(default=20.0, metadata={"unit": "s"})
+    #: the guard judges only logs whose IMU streams at least this fast (the model's rate
+    #: prediction integrates between samples), Hz
+    min_imu_hz: float = field(default=20.0, metadata={"unit": "Hz"})
+    #: a moment is judged only with an IMU sample within this much of it, s
+    imu_gap_s: float = field(default=0.25, metadata={"unit": "s"})
+    #: ... with a valid position fix within this much of it (or 3 position periods), s
+    position_gap_s: float = field(default=1.0, metadata={"unit": "s"})
+    #: ... with an attitude and a heading sample within this much of it, s
+    attitude_gap_s: float = field(default=1.0, metadata={"unit": "s"})
 
     def __post_init__(self) -> None:
         if not 0.05 <= self.calibration_fraction <= 1.0:
@@ -104,38 +117,22 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
     if cfg.nominal is not None:
         return float(cfg.nominal[0]), float(cfg.nominal[1]), "given"
     if record.motors is not None and len(record.motors) > 10:
-        t = record.motors.t
-        # The mean command over 1 s (a brief dip is not a landing), and controlled flight:
-        # the log's own tilt under max_tilt (a vehicle out of control is not nominal).
-        mean_u = record.motors["u"].mean(axis=1)
-        width = max(1, int(round(1.0 / max(np.median(np.diff(t)), 1e-6))))
-        smooth = np.convolve(mean_u, np.ones(width) / width, mode="same")
-        on = smooth > cfg.airborne_command
-        if record.attitude is not None and len(record.attitude) > 1:
-            e = record.attitude["euler"]
-            tilt = np.arccos(np.clip(np.cos(e[:, 0]) * np.cos(e[:, 1]), -1.0, 1.0))
-            bad = record.attitude.t[tilt > math.radians(cfg.max_tilt_deg)]
-            if on.any():
-                later = bad[bad > t[np.argmax(on)]]
-                if later.size:
-                    on &= t < later[0]
-        best, start = (0.0, 0.0), None
-        for i, flag in enumerate(np.append(on, False)):
-            if flag and start is None:
-                start = i
-            elif not flag and start is not None:
-                if t[i - 1] - t[start] > best[1] - best[0]:
-                    best = (t[start], t[i - 1])
-                start = None
-        a, b = best[0] + cfg.margin_s, best[1] - cfg.margin_s
-        if record.position is not None and len(record.position):
-            moved = np.flatnonzero(np.any(record.position["p"] != 0.0, axis=1))
-            if moved.size:
-                a = max(a, float(record.position.t[moved[0]]) + cfg.margin_s)
-        if b > a:
-            return float(a), float(b), (f"airborne: mean motor command above {cfg.airborne_command:g}, "
-                                        f"{cfg.margin_s:g} s trimmed at each end")
-        how = f"the whole record (the motor commands never stay above {cfg.airborne_command:g} for long)"
+        # The longest stretch the guard could judge (airborne, controlled, every stream
+        # present and valid: imuguard.logs.judged); else the longest airborne, controlled one.
+        t, labels, _ = timeline(record, cfg)
+        runs = stretches(t, labels, JUDGE_STEP)
+        cand = [r for r in runs if r.label == JUDGED]
+        how = ("airborne: mean motor command above the airborne level, "
+               f"{cfg.margin_s:g} s trimmed at each end, with every stream present and valid")
+        if not cand:
+            loose = np.isin(np.asarray(labels, dtype=object), list(REASONS[3:]) + [JUDGED])
+            cand = [r for r in stretches(t, list(np.where(loose, JUDGED, "x")), JUDGE_STEP) if r.label == JUDGED]
+            how = f"airborne: mean motor command above the airborne level, {cfg.margin_s:g} s trimmed at each end"
+        if cand:
+            best = max(cand, key=lambda r: r.seconds)
+            if best.seconds > 1.0:
+                return best.t0, best.t1, how
+        how = "the whole record (the motor commands never stay above the airborne level for long)"
     else:
         how = "the whole record (no motor channel)"
     if record.meta.get("height_reference") == "takeoff" and record.position is not None and len(record.position):
@@ -251,40 +248,83 @@ def _attack_verdict(detections: List[dict], attacks: Sequence[str], onset: float
             "isolated": isolated}
 
 
-def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float],
-                 window: int = 7, flying: bool = True) -> dict:
-    """The guard over the whole record, calibrated on the first part of ``stretch``
-    (module docstring); its recovery and cross-check fit ``window`` position samples (the
-    attitude calibration's choice). Returns the report's ``guard`` block plus ``"series"``."""
-
+def _blocker(record: FlightRecord, cfg: ReplayConfig) -> Optional[str]:
+    """Why the guard cannot judge any of this log, or None."""
     need = {"imu": record.imu, "attitude": record.attitude, "position": record.position,
             "heading": record.heading, "motors": record.motors}
-    missing = [k for k, s in need.items() if s is None or len(s) < 2]
+    missing = [k for k, st in need.items() if st is None or len(st) < 2]
     if missing:
-        return {"skipped": f"the detector needs the {', '.join(missing)} stream{'s' if len(missing) > 1 else ''}, "
-                           "which the log does not have"}
-    if not flying:
-        return {"skipped": "no airborne stretch in the motor commands (mean command above "
-                           f"{cfg.airborne_command:g} for a while): the model-based detector needs flight"}
-    dt = float(np.median(np.diff(record.imu.t)))
-    t_start = max(s.t[0] for s in need.values())
-    t_end = record.imu.t[-1]
-    frames = frames_from_record(record, t_start, t_end)
-    if frames.shape[0] < 100:
-        return {"skipped": "fewer than 100 IMU samples with every stream present"}
-    t = frames[:, FRAME.t]
+        why = (f"the detector needs the {', '.join(missing)} stream{'s' if len(missing) > 1 else ''}, "
+               "which the log does not have")
+        if "position" in missing and any(k == "position" for k, *_ in record.invalid):
+            whys = sorted({w for k, _, _, w in record.invalid if k == "position"})
+            why += f" as valid samples (the log marks its position invalid: {'; '.join(whys)})"
+        return why
+    if record.motor_count != 4:
+        return (f"the vehicle has {record.motor_count} rotors; the guard's model is a quadrotor's "
+                "(multirotors are issue 17)")
+    if record.imu.rate_hz < cfg.min_imu_hz:
+        return (f"the IMU is logged at {record.imu.rate_hz:.1f} Hz, under the {cfg.min_imu_hz:g} Hz the "
+                "model's rate prediction needs")
+    return None
+
+
+def _labelled(record: FlightRecord, cfg: ReplayConfig, blocker: Optional[str],
+              calibration: Optional[Tuple[float, float]]) -> Tuple[np.ndarray, np.ndarray, dict]:
+    """The timeline (imuguard.logs.judged) with the calibration part and the blocker in it."""
+    t, labels, facts = timeline(record, cfg, JUDGE_STEP)
+    lab = np.asarray(labels, dtype=object)
+    if blocker is not None:
+        lab[lab == JUDGED] = blocker
+    elif calibration is not None:
+        lab[(lab == JUDGED) & (t >= calibration[0]) & (t < calibration[1])] = CALIBRATION
+    return t, lab, facts
+
+
+def _judged_block(record: FlightRecord, t: np.ndarray, lab: np.ndarray, facts: dict) -> dict:
+    items = stretches(t, list(lab), JUDGE_STEP)
+    items = [Stretch(x.t0, x.t1, why_not(record, x.label, x.t0, x.t1)) for x in items]
+    out = summary(items, facts["airborne_s"])
+    out.update(airborne_command=round(facts["airborne_command"], 4), loss_of_control_at=facts["loss_of_control_at"],
+               stretches=[x.to_dict() for x in items])
+    return out
+
+
+def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float],
+                 window: int = 7, flying: bool = True) -> dict:
+    """The guard over every stretch of ``record`` it can judge (imuguard.logs.judged),
+    calibrated on the first part of ``stretch`` (module docstring); its recovery and
+    cross-check fit ``window`` position samples (the attitude calibration's choice). Returns
+    the report's ``guard`` block (with ``judged``) plus ``"series"``; when nothing can be
+    judged, ``skipped`` says why and ``judged`` shows the reasons per stretch."""
+    blocker = _blocker(record, cfg)
+    if blocker is None and not flying:
+        blocker = ("no airborne stretch in the motor commands (mean command above the airborne level for a "
+                   "while): the model-based detector needs flight")
     t0, t1 = stretch
     split = cfg.calibration_end(t0, t1)
-    cal = (t >= t0) & (t < split)
-    have = float(cal.sum()) * dt - cfg.warmup_s
-    if have < cfg.min_calibration_s:
-        return {"skipped": f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) gives "
-                           f"{max(have, 0.0):.1f} s after the {cfg.warmup_s:g} s warm-up; the detector needs at "
-                           f"least {cfg.min_calibration_s:g} s of nominal flight to calibrate its thresholds"}
-    ticks = lambda s: max(1, int(round(s / dt)))  # noqa: E731
+    if blocker is None:
+        dt = float(np.median(np.diff(record.imu.t)))
+        t_start = max(st.t[0] for st in (record.imu, record.attitude, record.position, record.heading, record.motors))
+        frames = frames_from_record(record, t_start, record.imu.t[-1])
+        tf = frames[:, FRAME.t]
+        _, lab0, _ = _labelled(record, cfg, None, None)
+        grid = np.arange(lab0.size) * JUDGE_STEP
+        ok_grid = lab0 == JUDGED
+        ok_frames = ok_grid[np.clip((tf / JUDGE_STEP).astype(np.int64), 0, lab0.size - 1)]
+        cal = ok_frames & (tf >= t0) & (tf < split)
+        have = float(cal.sum()) * dt - cfg.warmup_s
+        if have < cfg.min_calibration_s:
+            blocker = (f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) gives {max(have, 0.0):.1f} s "
+                       f"after the {cfg.warmup_s:g} s warm-up; the detector needs at least {cfg.min_calibration_s:g} s "
+                       "of nominal flight to calibrate its thresholds")
+    t, lab, facts = _labelled(record, cfg, blocker, None if blocker else (t0, split))
+    if blocker is not None:
+        return {"skipped": blocker, **_judged_block(record, t, lab, facts)}
+
+    ticks = lambda x: max(1, int(round(x / dt)))  # noqa: E731
     warm, rel, conf = ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s)
-    preset = load_preset(cfg.vehicle)
-    base = preset.model_params()
+    base = load_preset(cfg.vehicle).model_params()
     try:
         calib = _online_calibration(base, frames[cal], dt)
         params, refined, relative, calib_note = calib.params, list(calib.refined), list(calib.relative), None
@@ -297,36 +337,61 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
     detector, evidence = _detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
                                                warm, rel, conf, fit)
-    # Replay from the start of the calibration part (the estimator converges over its warm-up
-    # there) to the end of the record.
-    run_sel = t >= t0
-    g = _guard(params, dt, detector, True, *fit)
-    diag, fb = g.run(frames[run_sel])
-    tr = t[run_sel]
-    onsets = _onsets(diag, tr)
-    held_out = _held_out(onsets, split, t1)
+    # One guard run per candidate stretch (the calibration part's included: the estimator
+    # converges over its warm-up there); each stretch's first warmup_s is not judged.
+    cand = (lab == JUDGED) | (lab == CALIBRATION)
+    runs = [x for x in stretches(t, list(np.where(cand, JUDGED, "-")), JUDGE_STEP) if x.label == JUDGED]
+    onsets, segments, series = [], [], []
+    isolation = None
+    for x in runs:
+        sel = (tf >= x.t0) & (tf < x.t1)
+        g_lab = (t >= x.t0) & (t < x.t1)
+        if sel.sum() <= warm + ticks(1.0):
+            lab[g_lab] = TOO_SHORT
+            continue
+        g = _guard(params, dt, detector, True, *fit)
+        diag, _ = g.run(frames[sel])
+        ts = tf[sel]
+        warm_end = ts[min(warm, ts.size - 1)]
+        lab[g_lab & (t < warm_end) & (lab == JUDGED)] = WARMUP
+        seg_onsets = _onsets(diag, ts)
+        onsets += seg_onsets
+        iso, at = g.isolated()[0], g.isolation_time()[0]
+        segments.append({"from": x.t0, "to": x.t1, "isolated": iso, "isolation_time": None if iso is None else at})
+        if iso is not None and isolation is None:
+            isolation = (iso, at)
+        series.append((ts, diag[:, DIAG.ratio] / np.asarray(detector.threshold), diag[:, DIAG.state], diag[:, DIAG.source]))
+    judged_at = lambda x: lab[min(max(int(x / JUDGE_STEP), 0), lab.size - 1)] == JUDGED  # noqa: E731
+    judged = [o for o in onsets if judged_at(o["t"])]
+    held_out = _held_out(judged, split, t1)
     in_cal = _held_out(onsets, t0, split)
-    iso = g.isolated()[0]
-    ratio_over = diag[:, DIAG.ratio] / np.asarray(detector.threshold)
+    cat = (lambda k: np.concatenate([sr[k] for sr in series]) if series else np.zeros(0))
     return {
         "rate_hz": round(1.0 / dt, 2),
-        "ticks": int(run_sel.sum()),
-        "from": float(tr[0]),
-        "to": float(tr[-1]),
+        "ticks": int(sum(sr[0].size for sr in series)),
+        "from": float(series[0][0][0]) if series else t0,
+        "to": float(series[-1][0][-1]) if series else t1,
         "vehicle_model": cfg.vehicle,
+        "calibration": {"mode": "self", "from": t0, "to": split,
+                        "note": "calibrated on the first part of this log's nominal stretch; judged elsewhere"},
         "recovery_fit": {"window": fit[0], "max_span_s": round(fit[1], 4)},
-        "online_calibration": {"refined": refined, "relative": [round(x, 4) for x in relative],
+        "online_calibration": {"refined": refined, "relative": [round(v, 4) for v in relative],
                                "note": calib_note},
         "detector": {"nominal": list(detector.nominal), "threshold": list(detector.threshold),
                      "calibration_seconds": evidence["seconds"], "persist": cfg.persist,
                      "false_alarms_per_hour_target": cfg.false_alarms_per_hour},
         "detections": onsets,
+        "judged_detections": len(judged),
         "false_alarms_held_out": len(held_out),
         "held_out": [split, t1],
         "detections_in_calibration": len(in_cal),
-        "isolated": iso,
-        "isolation_time": g.isolation_time()[0],
-        "series": {"t": tr, "ratio_over_threshold": ratio_over, "state": diag[:, DIAG.state], "source": diag[:, DIAG.source]},
+        "isolated": isolation[0] if isolation else None,
+        "isolation_time": isolation[1] if isolation else None,
+        "segments": segments,
+        **_judged_block(record, t, lab, facts),
+        "series": {"t": cat(0), "ratio_over_threshold": (np.concatenate([sr[1] for sr in series])
+                                                          if series else np.zeros((0, len(GROUPS)))),
+                   "state": cat(2), "source": cat(3)},
     }
 
 
@@ -368,7 +433,8 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
         "detections": grd.get("detections", []),
         "isolated": grd.get("isolated"),
         "attitude_recovery": att if "skipped" not in att else None,
-        "guard": {k: v for k, v in grd.items() if k != "detections"} if "skipped" not in grd else None,
+        "guard": ({k: v for k, v in grd.items() if k != "detections"} if "skipped" not in grd
+                  else {k: v for k, v in grd.items()}),
         "skipped": skipped,
         "notes": list(rec.notes),
         "events": [{"t": t, "text": s} for t, s in record.events],
