@@ -54,7 +54,7 @@ def kw(start, duration, axis):
 
 
 @settings(max_examples=60, deadline=None)
-@given(kind=st.sampled_from(["gyro-bias", "accel-bias", "position-bias"]), value=st.floats(-10, 10),
+@given(kind=st.sampled_from(["gyro-bias", "accel-bias", "position-bias", "position-jump"]), value=st.floats(-10, 10),
        start=starts, duration=durations, axis=axes, seed=st.integers(0, 1000))
 def test_bias(kind, value, start, duration, axis, seed):
     spec = make(kind, value=value, **kw(start, duration, axis))
@@ -144,6 +144,36 @@ def test_noise_has_the_stated_sigma():
     out = run(spec, clean)
     w = split(out, clean, spec, 1.0, None)
     assert out[w][..., 2].std() == pytest.approx(0.3, rel=0.03)
+
+
+def test_gps_glitch_is_a_jump_a_gauss_markov_wander_and_a_noise_burst():
+    # on zeros: the step alone
+    spec = parse("gps-glitch:value=5,wander=0,noise=0,start=1,axis=x")
+    clean = np.zeros((len(T), 4, 3))
+    out = run(spec, clean, "position")
+    w = split(out, clean, spec, 1.0, None)
+    np.testing.assert_allclose(out[w][..., 0], 5.0)
+    # the noise burst: white, of the stated sigma, independent between samples
+    out = run(parse("gps-glitch:value=0,wander=0,noise=2,start=1,axis=y"), np.zeros((len(T), 200, 3)), "position")
+    y = out[T >= 1][..., 1]
+    assert y.std() == pytest.approx(2.0, rel=0.03) and abs(np.corrcoef(y[1:, 0], y[:-1, 0])[0, 1]) < 0.15
+    # the wander: stationary at the stated sigma, correlated over tau (lag-1 correlation
+    # exp(-dt / tau) at 1 kHz and tau = 0.5 s)
+    out = run(parse("gps-glitch:value=0,wander=3,tau=0.5,noise=0,axis=z"), np.zeros((len(T), 300, 3)), "position")
+    z = out[..., 2]
+    assert z.std() == pytest.approx(3.0, rel=0.1)
+    lag = 250  # 0.25 s: correlation exp(-0.5) = 0.61
+    c = np.mean(z[lag:] * z[:-lag]) / np.mean(z * z)
+    assert c == pytest.approx(math.exp(-0.5), abs=0.08)
+    # seeded: the same seed, the same glitch; another seed, another
+    a1 = AttackSet([["gps-glitch:value=1"]], seed=3).apply("position", 0.0, np.zeros((1, 3)))
+    a2 = AttackSet([["gps-glitch:value=1"]], seed=3).apply("position", 0.0, np.zeros((1, 3)))
+    a3 = AttackSet([["gps-glitch:value=1"]], seed=4).apply("position", 0.0, np.zeros((1, 3)))
+    assert np.array_equal(a1, a2) and not np.array_equal(a1, a3)
+    with pytest.raises(ValueError, match="tau"):
+        parse("gps-glitch:tau=0")
+    with pytest.raises(ValueError, match="wander"):
+        parse("gps-glitch:wander=-1")
 
 
 def test_only_attacked_vehicles_change():

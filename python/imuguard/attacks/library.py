@@ -29,6 +29,8 @@ class _Group:
         self.rows = np.array(rows, dtype=np.intp)
         self.held = None  # gyro-stuck: readings at onset
         self.history: Deque[Tuple[float, np.ndarray]] = deque()  # gyro-replay
+        self.wander = None  # gps-glitch: the Gauss-Markov state per row and axis, m
+        self.last_t = None  # gps-glitch: time of the previous sample, s
 
     def amplitude(self) -> float:
         p = self.spec.params
@@ -50,8 +52,18 @@ class _Group:
         cols = list(s.axes) if x.ndim == 2 else None
         idx = np.ix_(self.rows, cols) if cols is not None else self.rows
         p = s.params
-        if kind.endswith("-bias"):
+        if kind.endswith("-bias") or kind == "position-jump":
             x[idx] += p["value"]
+        elif kind == "gps-glitch":
+            shape = x[idx].shape
+            if self.wander is None:
+                self.wander = p["wander"] * rng.standard_normal(shape)  # stationary from the onset
+            else:
+                dt = max(t - self.last_t, 0.0)
+                a = np.exp(-dt / p["tau"])
+                self.wander = a * self.wander + p["wander"] * np.sqrt(1.0 - a * a) * rng.standard_normal(shape)
+            self.last_t = t
+            x[idx] += p["value"] + self.wander + p["noise"] * rng.standard_normal(shape)
         elif kind in ("gyro-ramp", "position-drift"):
             x[idx] += p["rate"] * tau
         elif kind == "gyro-resonance":
@@ -82,7 +94,7 @@ class AttackSet:
     """The attacks of a batch: ``specs[i]`` is the list of attacks of vehicle ``i``.
 
     Attacks on the same channel are applied in the order in which they first appear in the
-    batch. ``seed`` seeds the noise of ``gyro-noise``.
+    batch. ``seed`` seeds the noise of ``gyro-noise`` and ``gps-glitch``.
     """
 
     def __init__(self, specs: Sequence[Sequence[SpecLike]], seed: int = 0) -> None:

@@ -57,6 +57,23 @@ KINDS: Dict[str, KindInfo] = {
     "gyro-zero": KindInfo(("gyro",), {}, "output forced to zero"),
     "gyro-noise": KindInfo(("gyro",), {"sigma": ("rad/s", None)}, "extra white Gaussian noise"),
     "gyro-replay": KindInfo(("gyro",), {"delay": ("s", None)}, "output replaced by the reading of `delay` s ago"),
+    "position-jump": KindInfo(
+        ("position",), {"value": ("m", None)},
+        "a GPS glitch as a step: the fix jumps by `value` m on each chosen axis at the onset and stays "
+        "there for `duration` (the arithmetic of position-bias, named for the real fault: the position "
+        "jump of ArduPilot's GPS-glitch check and of the RAIM/integrity literature's step failure)",
+    ),
+    "gps-glitch": KindInfo(
+        ("position",),
+        {"value": ("m", 5.0), "wander": ("m", 1.0), "tau": ("s", 20.0), "noise": ("m", 1.0)},
+        "a degraded GNSS fix, three published error shapes added: a step of `value` m at the onset "
+        "(the glitch), multipath wander as a first-order Gauss-Markov process of standard deviation "
+        "`wander` m and correlation time `tau` s (the model of slowly varying GNSS errors in Brown and "
+        "Hwang, Introduction to Random Signals and Applied Kalman Filtering, 4th ed., sec. 9; multipath "
+        "correlation times of seconds to minutes, Kaplan and Hegarty, Understanding GPS/GNSS, 3rd ed., "
+        "ch. 11), and a burst of white noise of `noise` m (a fix of high dilution of precision); on each "
+        "chosen axis, independently; seeded",
+    ),
 }
 
 AXES = {"x": (0,), "y": (1,), "z": (2,), "all": (0, 1, 2)}
@@ -185,10 +202,10 @@ def make(kind: str, **values) -> AttackSpec:
             raise ValueError(f"attack {kind}: missing key {key!r}")
         else:
             params[key] = float(default)
-    for key in ("sigma", "delay", "freq", "low", "high"):
+    for key in ("sigma", "delay", "freq", "low", "high", "tau"):
         if key in params and params[key] <= 0:
             raise ValueError(f"attack {kind}: {key} must be > 0, got {params[key]}")
-    for key in ("amplitude", "accel"):
+    for key in ("amplitude", "accel", "wander", "noise"):
         if key in params and params[key] < 0:
             raise ValueError(f"attack {kind}: {key} must be >= 0, got {params[key]}")
     return AttackSpec(kind, start, duration, axis, params)
