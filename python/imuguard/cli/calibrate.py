@@ -12,19 +12,29 @@ from .args import ENGINES, engine, positive, vehicle, wind
 
 
 NAME = "calibrate"
-HELP = "calibrate the detector thresholds of a vehicle on nominal simulated flight"
+HELP = "calibrate the detector thresholds of a vehicle on nominal simulated flight, or on its real logs"
 DESCRIPTION = (
     "Fly the cases of a nominal campaign suite (default: nominal, hover, waypoints "
     "and figure-8) calm and in 0.5 m/s gusts, with mass and inertia within +-10 % and the "
     "guard monitoring, and set each threshold where a peaks-over-threshold fit of the "
     "per-second maxima predicts the target false-alarm rate (docs/fdi.md). Prints the "
-    "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds."
+    "[detector] table; `imuguard campaign --suite nominal` then checks it on other seeds. "
+    "With --from-logs LOG [LOG ...] --out FILE.toml [--vehicle BASE]: fit the model and the "
+    "detector on the judged airborne parts of several real flights of one vehicle instead, and "
+    "write a vehicle file that `imuguard replay LOG --vehicle FILE.toml` judges new flights with "
+    "(docs/logs.md)."
 )
 
 
 def arguments(c: argparse.ArgumentParser) -> None:
-    c.add_argument("vehicle", type=vehicle,
+    c.add_argument("vehicle", type=vehicle, nargs="?",
                    help="preset name (paper, f450), a .toml vehicle file, or a RotorPy vehicle (its shipped file)")
+    c.add_argument("--from-logs", nargs="+", metavar="LOG",
+                   help="calibrate on these real flight logs of one vehicle (with --out) instead of simulated flight")
+    c.add_argument("--out", metavar="FILE.toml", help="with --from-logs: the vehicle file to write")
+    c.add_argument("--vehicle", dest="base", type=vehicle, default=None,
+                   help="with --from-logs: the preset the model starts from (default f450)")
+    c.add_argument("--force", action="store_true", help="with --from-logs: overwrite an existing --out file")
     c.add_argument("--engine", choices=ENGINES, default="builtin",
                    help="simulator to fly: builtin (default) or rotorpy (the vehicle file of a RotorPy vehicle; "
                    "one flight per vehicle, as RotorPy ships it)")
@@ -41,6 +51,12 @@ def arguments(c: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    if args.from_logs:
+        return _from_logs(args, parser)
+    if args.vehicle is None:
+        parser.error("give a vehicle (preset, .toml file or RotorPy name), or --from-logs LOG ... --out FILE.toml")
+    if args.out or args.base:
+        parser.error("--out and --vehicle go with --from-logs")
     try:
         preset = load_preset(args.vehicle)
     except ValueError as exc:
@@ -65,4 +81,36 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                           "flight_seconds": res.flight_seconds, "evidence": res.evidence}, indent=2))
     else:
         print(res.to_toml(), end="")
+    return 0
+
+
+def _from_logs(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from ..logs import read_log
+    from ..logs.fleet import calibrate_from_logs, write_vehicle
+    from ..logs.replay import ReplayConfig
+    from .args import refuse_overwrite
+
+    if args.vehicle is not None:
+        parser.error("with --from-logs the base vehicle is --vehicle BASE, not a positional argument")
+    if not args.out:
+        parser.error("--from-logs needs --out FILE.toml (the vehicle file to write)")
+    if not args.out.endswith(".toml"):
+        parser.error(f"--out must be a .toml file, got {args.out!r}")
+    refuse_overwrite(parser, args.out, args.force, " it")
+    base = args.base or "f450"
+    try:
+        records = [read_log(p) for p in args.from_logs]
+        params, det, report = calibrate_from_logs(records, ReplayConfig(vehicle=base))
+        path = write_vehicle(args.out, base, params, det)
+    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    if args.json:
+        print(json.dumps({"out": path, "rate_hz": det.rate_hz, "nominal": list(det.nominal),
+                          "threshold": list(det.threshold), "window": det.window, "seconds": det.seconds,
+                          "logs": report["logs"]}, indent=2))
+    else:
+        for x in report["logs"]:
+            print(f"{x['log']}: " + (f"{x['judged_s']:.1f} s judged at {x['rate_hz']:g} Hz, refined "
+                                      f"{', '.join(x['refined']) or 'nothing'}" if x["used"] else f"not used: {x['why']}"))
+        print(f"wrote {path}: [log_detector] at {det.rate_hz:g} Hz from {det.seconds:.0f} s of flight")
     return 0

@@ -16,7 +16,7 @@ from .args import png, refuse_overwrite, span, vehicle
 NAME = "replay"
 HELP = "run the attitude recovery and the guard over a real flight log (ULog, DataFlash, CSV)"
 DESCRIPTION = (
-    "Read a flight log (.ulg PX4 ULog, .bin ArduPilot DataFlash, .csv in the imuguard "
+    "Read a flight log (.ulg PX4 ULog, .bin or .log ArduPilot DataFlash, .csv in the imuguard "
     "layout or a DJI layout; docs/logs.md), find its nominal (airborne) stretch, calibrate on its "
     "first part (the recovery's window, drag and wind; the model's parameter groups; the "
     "detector's thresholds), then report the attitude rebuilt from position + heading against "
@@ -31,7 +31,10 @@ def arguments(lg: argparse.ArgumentParser) -> None:
                     help="attack spec, times in s from the log's start (repeatable)")
     lg.add_argument("--vehicle", type=vehicle, default="f450",
                     help="vehicle model the online calibration starts from: a preset or a .toml vehicle file "
-                    "(default f450)")
+                    "(default f450); a file written by `imuguard calibrate --from-logs` also brings the "
+                    "detector calibrated on other flights, and the log is judged with no calibration of its own")
+    lg.add_argument("--self-calibrate", action="store_true",
+                    help="calibrate on this log even when the --vehicle file has a [log_detector] table")
     lg.add_argument("--nominal", type=span, metavar="T0:T1", help="the nominal stretch, s (default: airborne)")
     lg.add_argument("--calibration-fraction", type=float, default=0.5,
                     help="share of the nominal stretch used to calibrate; the rest is held out (default 0.5)")
@@ -45,7 +48,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         for a in args.inject:
             parse(a)
-        cfg = ReplayConfig(vehicle=args.vehicle, nominal=args.nominal, calibration_fraction=args.calibration_fraction)
+        cfg = ReplayConfig(vehicle=args.vehicle, nominal=args.nominal, calibration_fraction=args.calibration_fraction,
+                           self_calibrate=args.self_calibrate)
         record = read_log(args.log)
         report = replay(record, cfg, args.inject)
     except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
@@ -76,6 +80,10 @@ def _print_report(report: dict) -> None:
         print(f"guard judged {g['judged_s']:.1f} s of {g['airborne_s']:.1f} s airborne "
               f"({100 * g['judged_fraction']:.0f} %)" + ("; not judged: " + ", ".join(
                   f"{k} {v:.1f} s" for k, v in g["not_judged_s"].items()) if g["not_judged_s"] else ""))
+    if g and g.get("calibration"):
+        c = g["calibration"]
+        print("calibration: " + (f"self, on {c['from']:.1f}-{c['to']:.1f} s of this log" if c["mode"] == "self" else
+                                 f"vehicle file {c['file']} ({len(c['logs'])} flights, {c['seconds']:.0f} s)"))
     if g and "skipped" not in g:
         print(f"guard at {g['rate_hz']:g} Hz over {g['from']:.1f}-{g['to']:.1f} s: {len(report['detections'])} "
               f"detections, {g['false_alarms_held_out']} in the held-out nominal part; isolated: {report['isolated']}")

@@ -40,7 +40,7 @@ def attitude_recovery(record: FlightRecord, cfg, stretch: Tuple[float, float]) -
         return {"skipped": "the log's horizontal position never changes (not aided in this log): "
                            "there is no acceleration to rebuild the attitude from"}
     t0, t1 = stretch
-    split = cfg.calibration_end(t0, t1)
+    split = t0 + cfg.calibration_fraction * (t1 - t0)  # (the guard may need a longer part: ReplayConfig.calibration_end)
     yaw_unwrapped = np.unwrap(H["yaw"][:, 0])
     has_ref = A is not None and len(A) >= 2
     wind_ok = (split - t0) >= cfg.wind_min_s

@@ -93,6 +93,8 @@ class ReplayConfig:
     position_gap_s: float = field(default=1.0, metadata={"unit": "s"})
     #: ... with an attitude and a heading sample within this much of it, s
     attitude_gap_s: float = field(default=1.0, metadata={"unit": "s"})
+    #: calibrate on this log even when the vehicle file has a ``[log_detector]`` table
+    self_calibrate: bool = False
 
     def __post_init__(self) -> None:
         if not 0.05 <= self.calibration_fraction <= 1.0:
@@ -105,8 +107,12 @@ class ReplayConfig:
             raise ValueError(f"windows must be fit windows of 3 to 16 samples, got {self.windows!r}")
 
     def calibration_end(self, t0: float, t1: float) -> float:
-        """Where the calibration part of the nominal stretch ``[t0, t1]`` ends (s)."""
-        return t0 + self.calibration_fraction * (t1 - t0)
+        """Where the calibration part of the nominal stretch ``[t0, t1]`` ends (s): after its
+        first ``calibration_fraction``, and at least the warm-up plus ``min_calibration_s``
+        (and 1 s of margin) in, so that a short flight calibrates on what the detector needs
+        and is judged on the rest (never beyond ``t1``)."""
+        need = self.warmup_s + self.min_calibration_s + 1.0
+        return min(t1, t0 + max(self.calibration_fraction * (t1 - t0), need))
 
 
 def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, float, str]:
@@ -173,24 +179,34 @@ def _online_calibration(params, frames: np.ndarray, dt: float):
     return refine_model(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
 
 
-def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, fa_per_hour: float,
+def _detector_calibration(params, dt: float, frames, persist: int, fa_per_hour: float,
                           warmup: int, release: int, confirm: int, fit: Tuple[int, float]
                           ) -> Tuple[DetectorConfig, dict]:
-    """Nominal values and thresholds from a monitoring replay over ``frames`` (the
-    procedure of imuguard.sim.calibrate_detector, on the log)."""
+    """Nominal values and thresholds from monitoring replays over ``frames`` (one array, or
+    a list of stretches, each replayed from its own start; the procedure of
+    imuguard.sim.calibrate_detector, on logs): the mean ratio pooled over every tick after
+    each warm-up, and the per-second maxima of all stretches in one tail fit."""
+    parts = [frames] if isinstance(frames, np.ndarray) else list(frames)
     base = DetectorConfig(persist=persist, warmup=warmup, release=release, confirm=confirm)
-    diag, _ = _guard(params, dt, base, False, *fit).run(frames)
-    r = diag[warmup:, DIAG.ratio]
-    if r.shape[0] < max(10, persist):
+    rs = []
+    for fr in parts:
+        diag, _ = _guard(params, dt, base, False, *fit).run(fr)
+        if diag.shape[0] - warmup >= max(10, persist):
+            rs.append(diag[warmup:, DIAG.ratio])
+    if not rs:
         raise ValueError("the calibration part of the nominal stretch is too short for the detector")
-    seen = r.sum(axis=0) > 0
-    nominal = np.where(seen, r.mean(axis=0), 1.0)
+    r_all = np.concatenate(rs)
+    seen = r_all.sum(axis=0) > 0
+    nominal = np.where(seen, r_all.mean(axis=0), 1.0)
     nominal = np.where(nominal > 0, nominal, 1.0)
-    ratio = r / nominal
-    held = np.lib.stride_tricks.sliding_window_view(ratio, persist, axis=0).min(axis=-1)
     per_s = max(1, int(round(1.0 / dt)))
-    m = held.shape[0] // per_s
-    maxima = held[: m * per_s].reshape(m, per_s, -1).max(axis=1) if m else held.max(axis=0, keepdims=True)
+    blocks = []
+    for r in rs:
+        ratio = r / nominal
+        held = np.lib.stride_tricks.sliding_window_view(ratio, persist, axis=0).min(axis=-1)
+        m = held.shape[0] // per_s
+        blocks.append(held[: m * per_s].reshape(m, per_s, -1).max(axis=1) if m else held.max(axis=0, keepdims=True))
+    maxima = np.concatenate(blocks)
     rate = fa_per_hour / 3600.0 / len(GROUPS)
     thr, ev = [], {}
     for k, name in enumerate(GROUPS):
@@ -203,7 +219,7 @@ def _detector_calibration(params, dt: float, frames: np.ndarray, persist: int, f
         ev[name] = e
     d = DetectorConfig(nominal=tuple(float(v) for v in nominal), threshold=tuple(float(v) for v in thr),
                        persist=persist, warmup=warmup, release=release, confirm=confirm)
-    return d, {"seconds": float(m), "evidence": ev}
+    return d, {"seconds": float(sum(b.shape[0] for b in blocks)), "evidence": ev}
 
 
 def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
@@ -236,7 +252,7 @@ def _held_out(onsets: List[dict], t0: float, t1: float) -> List[dict]:
 
 
 def _attack_verdict(detections: List[dict], attacks: Sequence[str], onset: float, clean_end: float,
-                    isolated: Optional[str]) -> dict:
+                    isolated: Tuple[Optional[str], Optional[float]]) -> dict:
     """The report's ``attack`` block: the first detection from the onset to the end of the
     clean nominal stretch (later ones may be the log's own events, a crash, not the attack's)."""
     after = [d for d in detections if onset <= d["t"] < max(clean_end, onset)]
@@ -245,7 +261,8 @@ def _attack_verdict(detections: List[dict], attacks: Sequence[str], onset: float
             "detected_at": None if first is None else first["t"],
             "delay_s": None if first is None else first["t"] - onset,
             "groups": None if first is None else first["groups"],
-            "isolated": isolated}
+            "isolated": isolated[0],
+            "isolation_delay_s": None if isolated[1] is None else isolated[1] - onset}
 
 
 def _blocker(record: FlightRecord, cfg: ReplayConfig) -> Optional[str]:
@@ -291,7 +308,7 @@ def _judged_block(record: FlightRecord, t: np.ndarray, lab: np.ndarray, facts: d
 
 
 def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, float],
-                 window: int = 7, flying: bool = True) -> dict:
+                 window: int = 7, flying: bool = True, until: Optional[float] = None) -> dict:
     """The guard over every stretch of ``record`` it can judge (imuguard.logs.judged),
     calibrated on the first part of ``stretch`` (module docstring); its recovery and
     cross-check fit ``window`` position samples (the attitude calibration's choice). Returns
@@ -303,40 +320,65 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
                    "while): the model-based detector needs flight")
     t0, t1 = stretch
     split = cfg.calibration_end(t0, t1)
+    preset = load_preset(cfg.vehicle)
+    fleet = None
+    if preset.log_detector and not cfg.self_calibrate:
+        from .fleet import LogDetector
+
+        fleet = LogDetector.from_table(preset.log_detector, preset.source)
+        split = t0 = -math.inf  # no calibration part: every judged stretch is held out
     if blocker is None:
         dt = float(np.median(np.diff(record.imu.t)))
         t_start = max(st.t[0] for st in (record.imu, record.attitude, record.position, record.heading, record.motors))
         frames = frames_from_record(record, t_start, record.imu.t[-1])
         tf = frames[:, FRAME.t]
-        _, lab0, _ = _labelled(record, cfg, None, None)
-        grid = np.arange(lab0.size) * JUDGE_STEP
-        ok_grid = lab0 == JUDGED
-        ok_frames = ok_grid[np.clip((tf / JUDGE_STEP).astype(np.int64), 0, lab0.size - 1)]
-        cal = ok_frames & (tf >= t0) & (tf < split)
-        have = float(cal.sum()) * dt - cfg.warmup_s
-        if have < cfg.min_calibration_s:
-            blocker = (f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) gives {max(have, 0.0):.1f} s "
-                       f"after the {cfg.warmup_s:g} s warm-up; the detector needs at least {cfg.min_calibration_s:g} s "
-                       "of nominal flight to calibrate its thresholds")
-    t, lab, facts = _labelled(record, cfg, blocker, None if blocker else (t0, split))
+        if fleet is not None:
+            if not fleet.fits(1.0 / dt):
+                blocker = (f"the vehicle file's detector was calibrated at {fleet.rate_hz:.1f} Hz; this log's IMU runs at "
+                           f"{1.0 / dt:.1f} Hz (more than {100 * 0.2:.0f} % off): calibrate on logs of this rate")
+        else:
+            _, lab0, _ = _labelled(record, cfg, None, None)
+            ok_frames = (lab0 == JUDGED)[np.clip((tf / JUDGE_STEP).astype(np.int64), 0, lab0.size - 1)]
+            cal = ok_frames & (tf >= t0) & (tf < split)
+            have = float(cal.sum()) * dt - cfg.warmup_s
+            if have < cfg.min_calibration_s:
+                blocker = (f"the calibration part of the nominal stretch ({t0:.1f}-{split:.1f} s) gives {max(have, 0.0):.1f} s "
+                           f"after the {cfg.warmup_s:g} s warm-up; the detector needs at least {cfg.min_calibration_s:g} s "
+                           "of nominal flight to calibrate its thresholds (or a vehicle file calibrated on other "
+                           "flights: imuguard calibrate --from-logs)")
+    t, lab, facts = _labelled(record, cfg, blocker, None if (blocker or fleet) else (t0, split))
     if blocker is not None:
         return {"skipped": blocker, **_judged_block(record, t, lab, facts)}
 
     ticks = lambda x: max(1, int(round(x / dt)))  # noqa: E731
     warm, rel, conf = ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s)
-    base = load_preset(cfg.vehicle).model_params()
-    try:
-        calib = _online_calibration(base, frames[cal], dt)
-        params, refined, relative, calib_note = calib.params, list(calib.refined), list(calib.relative), None
-    except ValueError as exc:
-        # The regressions gave a physically impossible model (e.g. an inertia that breaks the
-        # triangle inequality): keep the preset's model and say so.
+    base = preset.model_params()
+    if fleet is not None:
         params, refined, relative = base, [], []
-        calib_note = f"online calibration rejected ({exc}); the {cfg.vehicle} model is used as is"
-    # The position fit spans window - 1 position periods; allow half as much again for jitter.
-    fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
-    detector, evidence = _detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
-                                               warm, rel, conf, fit)
+        calib_note = f"the model of {preset.source} (calibrated on other flights), no per-log calibration"
+        window = fleet.window
+        fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
+        detector = fleet.detector(dt)
+        warm = detector.warmup
+        evidence = {"seconds": fleet.seconds}
+        calibration = {"mode": "vehicle file", "file": preset.source, "logs": list(fleet.logs),
+                       "seconds": fleet.seconds, "rate_hz": fleet.rate_hz,
+                       "note": "thresholds and model from the vehicle file; every judged stretch is held out"}
+    else:
+        try:
+            calib = _online_calibration(base, frames[cal], dt)
+            params, refined, relative, calib_note = calib.params, list(calib.refined), list(calib.relative), None
+        except ValueError as exc:
+            # The regressions gave a physically impossible model (e.g. an inertia that breaks the
+            # triangle inequality): keep the preset's model and say so.
+            params, refined, relative = base, [], []
+            calib_note = f"online calibration rejected ({exc}); the {cfg.vehicle} model is used as is"
+        # The position fit spans window - 1 position periods; allow half as much again for jitter.
+        fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
+        detector, evidence = _detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
+                                                   warm, rel, conf, fit)
+        calibration = {"mode": "self", "from": t0, "to": split,
+                       "note": "calibrated on the first part of this log's nominal stretch; judged elsewhere"}
     # One guard run per candidate stretch (the calibration part's included: the estimator
     # converges over its warm-up there); each stretch's first warmup_s is not judged.
     cand = (lab == JUDGED) | (lab == CALIBRATION)
@@ -363,7 +405,8 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         series.append((ts, diag[:, DIAG.ratio] / np.asarray(detector.threshold), diag[:, DIAG.state], diag[:, DIAG.source]))
     judged_at = lambda x: lab[min(max(int(x / JUDGE_STEP), 0), lab.size - 1)] == JUDGED  # noqa: E731
     judged = [o for o in onsets if judged_at(o["t"])]
-    held_out = _held_out(judged, split, t1)
+    end = math.inf if fleet is not None else t1  # with a vehicle file every judged stretch is held out
+    held_out = _held_out(judged, split, end if until is None else min(end, until))
     in_cal = _held_out(onsets, t0, split)
     cat = (lambda k: np.concatenate([sr[k] for sr in series]) if series else np.zeros(0))
     return {
@@ -372,8 +415,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         "from": float(series[0][0][0]) if series else t0,
         "to": float(series[-1][0][-1]) if series else t1,
         "vehicle_model": cfg.vehicle,
-        "calibration": {"mode": "self", "from": t0, "to": split,
-                        "note": "calibrated on the first part of this log's nominal stretch; judged elsewhere"},
+        "calibration": calibration,
         "recovery_fit": {"window": fit[0], "max_span_s": round(fit[1], 4)},
         "online_calibration": {"refined": refined, "relative": [round(v, 4) for v in relative],
                                "note": calib_note},
@@ -383,7 +425,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         "detections": onsets,
         "judged_detections": len(judged),
         "false_alarms_held_out": len(held_out),
-        "held_out": [split, t1],
+        "held_out": [max(split, 0.0), end],
         "detections_in_calibration": len(in_cal),
         "isolated": isolation[0] if isolation else None,
         "isolation_time": isolation[1] if isolation else None,
@@ -419,7 +461,8 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
     att = attitude_recovery(rec, cfg, (stretch_t0, stretch_t1))
     window = (att.get("calibration") or {}).get("window", 7)
     flying = how == "given" or how.startswith("airborne")
-    grd = guard_replay(rec, cfg, (stretch_t0, stretch_t1), window, flying)
+    # The guard calibrates on the clean stretch's first part, whatever the attack's onset.
+    grd = guard_replay(rec, cfg, (stretch_t0, clean_end), window, flying, until=min(starts) if starts else None)
     series = {"attitude": att.pop("series", None), "guard": grd.pop("series", None)}
     skipped = {k: v["skipped"] for k, v in (("attitude_recovery", att), ("guard", grd)) if "skipped" in v}
     report = {
@@ -429,7 +472,7 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
         "duration": round(record.duration, 3),
         "streams": record.summary()["streams"],
         "nominal_stretch": {"from": stretch_t0, "to": stretch_t1, "chosen": how,
-                            "calibration_until": cfg.calibration_end(stretch_t0, stretch_t1)},
+                            "calibration_until": cfg.calibration_end(stretch_t0, clean_end)},
         "detections": grd.get("detections", []),
         "isolated": grd.get("isolated"),
         "attitude_recovery": att if "skipped" not in att else None,
@@ -441,7 +484,7 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
     }
     if attacks:
         report["attack"] = _attack_verdict(report["detections"], attacks, min(starts), clean_end,
-                                           grd.get("isolated"))
+                                           (grd.get("isolated"), grd.get("isolation_time")))
     report["_series"] = series
     return report
 

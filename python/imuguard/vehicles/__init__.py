@@ -45,6 +45,9 @@ class Preset:
     source: str = ""
     #: calibrated detector thresholds (``[detector]`` table; see imuguard.guard), may be empty
     detector: Mapping[str, object] = field(default_factory=dict)
+    #: detector calibrated on real flight logs (``[log_detector]`` table, written by
+    #: ``imuguard calibrate --from-logs``; see imuguard.logs.fleet), may be empty
+    log_detector: Mapping[str, object] = field(default_factory=dict)
 
     def model_params(self, gravity: float = GRAVITY) -> VehicleParams:
         """The estimator's nominal model of this vehicle."""
@@ -90,7 +93,11 @@ def load_preset(name: Union[str, Path]) -> Preset:
     detector = data.get("detector", {})
     if not isinstance(detector, dict):
         raise ValueError(f"{source}: [detector] must be a table")
-    preset = Preset(str(v.get("name", name)), str(v.get("description", "")), v, sensors, source, detector)
+    log_detector = data.get("log_detector", {})
+    if not isinstance(log_detector, dict):
+        raise ValueError(f"{source}: [log_detector] must be a table")
+    preset = Preset(str(v.get("name", name)), str(v.get("description", "")), v, sensors, source, detector,
+                    log_detector)
     preset.model_params()  # validates the physical parameters, naming a bad field
     return preset
 
