@@ -6,7 +6,10 @@ and attacks injected at random judged times (issue 16's acceptance table, docs/l
         [--only SUBSTRING]
 
 For each log under ``--data`` (.ulg, .bin, .log, and the Phantom 4 CSVs): ``imuguard replay``
-self-calibrated (the first half of its nominal stretch calibrates, the rest is judged), then
+self-calibrated (the first half of its nominal stretch calibrates, the rest is judged), and,
+for vehicles with several flights (the same autopilot board: ArduPilot's boot message with
+the board serial), calibrated on the vehicle's other flights (``imuguard calibrate
+--from-logs``, leave one out) and judged whole; then
 ``--n`` injections of each of ``imuguard.logs.injections.DEFAULT_ATTACKS`` (a 3 rad/s, 7 Hz
 gyro resonance expected "imu"; a 5 m position jump expected "position") at random judged
 times, each judged correct when the first isolation names the right sensor within 1 s.
@@ -34,8 +37,32 @@ def logs_under(root: Path, only: str | None):
     return [p for p in files if only is None or only in str(p)]
 
 
-def one(path: Path, n: int, seed: int) -> dict:
-    return inject_at_random(read_log(path), ReplayConfig(), DEFAULT_ATTACKS, n=n, seed=seed)
+def one(path: Path, n: int, seed: int, cfg: ReplayConfig = ReplayConfig()) -> dict:
+    return inject_at_random(read_log(path), cfg, DEFAULT_ATTACKS, n=n, seed=seed)
+
+
+def fleets(paths):
+    """Logs of the same vehicle (the same board serial), groups of two or more."""
+    groups = {}
+    for p in paths:
+        if p.suffix.lower() in (".bin", ".log"):
+            board = read_log(p).meta.get("board")
+            if board:
+                groups.setdefault(board, []).append(p)
+    return [g for g in groups.values() if len(g) > 1]
+
+
+def leave_one_out(group, n: int, seed: int, tmp: Path) -> dict:
+    """Each flight of ``group`` judged with a vehicle file calibrated on the others."""
+    from imuguard.logs.fleet import calibrate_from_logs, write_vehicle
+
+    out = {}
+    for p in group:
+        others = [read_log(q) for q in group if q != p]
+        params, det, _ = calibrate_from_logs(others)
+        vf = write_vehicle(tmp / f"{p.stem}-fleet.toml", "f450", params, det)
+        out[str(p)] = one(p, n, seed, ReplayConfig(vehicle=vf))
+    return out
 
 
 def row(root: Path, r: dict) -> str:
@@ -76,18 +103,30 @@ def main(argv=None) -> int:
     except ImportError:  # pragma: no cover
         tqdm = None
     results = []
-    it = tqdm(files, desc="flights", file=sys.stderr) if tqdm else files
+    it = tqdm(files, desc="flights, self-calibrated", file=sys.stderr) if tqdm else files
     for p in it:
         results.append(one(p, args.n, args.seed))
+    import tempfile
+
+    fleet = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for group in fleets(files):
+            fleet.update(leave_one_out(group, args.n, args.seed, Path(tmp)))
     head = ["log", "judged", "isolation, nothing injected", "attitude RMS roll / pitch, held out (deg)"] + \
         [f"`{t.split(':')[0]}` -> {e} within 1 s" for t, e in DEFAULT_ATTACKS]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in results:
         print(row(root, r))
+    if fleet:
+        print("\nCalibrated on the vehicle's other flights (leave one out), judged whole:\n")
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+        for r in fleet.values():
+            print(row(root, r))
     if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=1, default=float))
-    return 1 if any(r["clean"]["isolated"] for r in results) else 0
+        Path(args.json).write_text(json.dumps({"self": results, "fleet": list(fleet.values())}, indent=1, default=float))
+    return 1 if any(r["clean"]["isolated"] for r in results + list(fleet.values())) else 0
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import re
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
@@ -56,6 +57,8 @@ EKF_TYPES = ("EKF1", "NKF1", "XKF1")
 #: WGS-84 equatorial radius (m), for the local flat-earth frame around the first GPS fix
 EARTH_RADIUS = 6378137.0
 DEFAULT_PWM = (1000.0, 2000.0)
+#: the boot message naming the board and its serial ("PX4v2 003A0027 34324708 31323533")
+_BOARD = re.compile(r"^\S+ [0-9A-F]{8} [0-9A-F]{8} [0-9A-F]{8}$")
 #: a binary DataFlash message starts with these two bytes; a text log with "FMT"
 _HEAD = b"\xa3\x95"
 
@@ -387,6 +390,9 @@ def read_dataflash(path) -> FlightRecord:
     meta = {"parameters": str(len(log.params))}
     if log.messages:
         meta["firmware"] = log.messages[0]
+    board = next((m for m in log.messages if _BOARD.match(m)), None)
+    if board is not None:
+        meta["board"] = board  # the autopilot's serial: one board, one vehicle (for fleet calibration)
     return FlightRecord(path=str(path), format="dataflash", notes=tuple(notes), events=tuple(events),
                         t0_log=t0, meta=meta, invalid=tuple(invalid), **streams).validated()
 

@@ -19,105 +19,34 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
-from typing import List, Mapping, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..guard import GROUPS, DetectorConfig
 from ..layout import FRAME
 from ..vehicles import VehicleParams, load_preset
 from .attitude_replay import attitude_recovery
+from .calibration import RATE_TOLERANCE, LogDetector, detector_calibration, online_calibration
+from .config import ReplayConfig
 from .frames import frames_from_record
-from .judged import JUDGED, stretches
+from .judged import JUDGED, STEP, blocker, labelled, stretches
 from .record import FlightRecord, check_record
-
-#: a [log_detector] table is used on logs whose IMU rate is within this share of its own
-RATE_TOLERANCE = 0.2
-
-
-@dataclass(frozen=True)
-class LogDetector:
-    """A detector calibrated on logs (the ``[log_detector]`` table of a vehicle file)."""
-
-    rate_hz: float
-    nominal: Tuple[float, ...]
-    threshold: Tuple[float, ...]
-    window: int = 7
-    persist: int = 3
-    warmup_s: float = 2.0
-    release_s: float = 0.2
-    confirm_s: float = 0.05
-    seconds: float = 0.0
-    false_alarms_per_hour: float = 0.01
-    logs: Tuple[str, ...] = ()
-
-    def detector(self, dt: float) -> DetectorConfig:
-        """The detector at a tick of ``dt`` s."""
-        ticks = lambda s: max(1, int(round(s / dt)))  # noqa: E731
-        return DetectorConfig(nominal=self.nominal, threshold=self.threshold, persist=self.persist,
-                              warmup=ticks(self.warmup_s), release=ticks(self.release_s), confirm=ticks(self.confirm_s))
-
-    def fits(self, rate_hz: float) -> bool:
-        return abs(rate_hz - self.rate_hz) <= RATE_TOLERANCE * self.rate_hz
-
-    @classmethod
-    def from_table(cls, d: Mapping[str, object], source: str = "") -> "LogDetector":
-        try:
-            out = cls(rate_hz=float(d["rate_hz"]), nominal=tuple(float(x) for x in d["nominal"]),
-                      threshold=tuple(float(x) for x in d["threshold"]),
-                      **{f.name: (tuple(d[f.name]) if f.name == "logs" else type(f.default)(d[f.name]))
-                         for f in dataclasses.fields(cls) if f.name not in ("rate_hz", "nominal", "threshold")
-                         and f.name in d})
-        except (KeyError, TypeError, ValueError) as e:
-            raise ValueError(f"{source}: [log_detector] is not a log-calibrated detector ({type(e).__name__}: {e})") from None
-        if len(out.nominal) != len(GROUPS) or len(out.threshold) != len(GROUPS):
-            raise ValueError(f"{source}: [log_detector] nominal and threshold need {len(GROUPS)} values each")
-        return out
-
-    def to_toml(self) -> str:
-        def arr(v):
-            return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
-
-        logs = ", ".join('"' + s.replace("\\", "/").replace('"', "'") + '"' for s in self.logs)
-        return "\n".join([
-            "[log_detector]",
-            "# Calibrated by imuguard calibrate --from-logs (imuguard.logs.fleet) on the judged stretches of",
-            f"# {len(self.logs)} flight(s), {self.seconds:.0f} s in all; target {self.false_alarms_per_hour:g} "
-            "false alarms per flight hour.",
-            f"# Per group: {', '.join(GROUPS)}.",
-            f"rate_hz = {self.rate_hz:.6g}  # Hz; the logs' IMU rate (used on logs within "
-            f"{100 * RATE_TOLERANCE:.0f} % of it)",
-            f"nominal = {arr(self.nominal)}  # m^2, rad^2, rad^2, (rad/s)^2, rad^2; mean squared innovation",
-            f"threshold = {arr(self.threshold)}  # ratio to nominal; pooled peaks-over-threshold fit",
-            f"window = {self.window}  # position samples; the recovery's and cross-check's fit window",
-            f"persist = {self.persist}  # ticks over threshold",
-            f"warmup_s = {self.warmup_s:g}  # s",
-            f"release_s = {self.release_s:g}  # s",
-            f"confirm_s = {self.confirm_s:g}  # s",
-            f"seconds = {self.seconds:.1f}  # s of judged flight calibrated on",
-            f"false_alarms_per_hour = {self.false_alarms_per_hour:g}  # 1/h",
-            f"logs = [{logs}]",
-            "",
-        ])
-
 
 def judged_frames(record: FlightRecord, cfg) -> Tuple[Optional[float], List[np.ndarray], Optional[str]]:
     """The IMU tick ``dt`` and the guard frames of each stretch of ``record`` the guard can
     judge (imuguard.logs.judged, without a calibration part), or the reason it can judge none."""
-    from .replay import JUDGE_STEP, _blocker, _labelled
-
-    why = _blocker(record, cfg)
+    why = blocker(record, cfg)
     if why is not None:
         return None, [], why
-    t, lab, _ = _labelled(record, cfg, None, None)
+    t, lab, _ = labelled(record, cfg, None, None)
     dt = float(np.median(np.diff(record.imu.t)))
     t_start = max(s.t[0] for s in (record.imu, record.attitude, record.position, record.heading, record.motors))
     frames = frames_from_record(record, t_start, record.imu.t[-1])
     tf = frames[:, FRAME.t]
     out = []
-    for x in stretches(t, list(lab), JUDGE_STEP):
+    for x in stretches(t, list(lab), STEP):
         if x.label != JUDGED:
             continue
         sel = (tf >= x.t0) & (tf < x.t1)
@@ -132,8 +61,6 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
     the detector and a report (per log: judged seconds, refined groups, or why it was not
     used). ``ValueError`` when no log can be used or the logs' IMU rates differ by more than
     :data:`RATE_TOLERANCE`."""
-    from .replay import ReplayConfig, _detector_calibration, _online_calibration
-
     cfg = ReplayConfig() if cfg is None else cfg
     if isinstance(records, FlightRecord) or not records:
         raise ValueError("records must be a non-empty list of FlightRecord")
@@ -162,7 +89,7 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
         secs = sum(len(p) for p in parts) * dt
         entry = {"log": r.path, "used": True, "judged_s": round(secs, 1), "rate_hz": round(1 / dt, 2)}
         try:
-            cal = _online_calibration(base, longest, dt)
+            cal = online_calibration(base, longest, dt)
             p = cal.params
             entry["refined"] = list(cal.refined)
         except ValueError as e:
@@ -188,7 +115,7 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
         parts += ps
         spans.append(span)
     fit = (window, float(np.median(spans)))
-    det, ev = _detector_calibration(params, dt, parts, cfg.persist, cfg.false_alarms_per_hour,
+    det, ev = detector_calibration(params, dt, parts, cfg.persist, cfg.false_alarms_per_hour,
                                     ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s), fit)
     ld = LogDetector(rate_hz=round(1.0 / dt, 3), nominal=det.nominal, threshold=det.threshold, window=window,
                      persist=cfg.persist, warmup_s=cfg.warmup_s, release_s=cfg.release_s, confirm_s=cfg.confirm_s,

@@ -29,6 +29,8 @@ REASONS = (
     "no attitude or heading",   # no attitude / heading sample within attitude_gap_s
 )
 JUDGED = "judged"
+#: the timeline's grid, s
+STEP = 0.02
 #: Labels the replay adds inside the candidate stretches.
 CALIBRATION = "calibration part (self-calibration)"
 WARMUP = "estimator warm-up"
@@ -178,5 +180,38 @@ def summary(items: List[Stretch], airborne_s: float) -> dict:
             "not_judged_s": {k: round(v, 2) for k, v in reasons.items()}}
 
 
-__all__ = ["REASONS", "JUDGED", "CALIBRATION", "WARMUP", "TOO_SHORT", "Stretch", "timeline", "stretches",
+def blocker(record: FlightRecord, cfg) -> Optional[str]:
+    """Why the guard cannot judge any of this log, or None."""
+    need = {"imu": record.imu, "attitude": record.attitude, "position": record.position,
+            "heading": record.heading, "motors": record.motors}
+    missing = [k for k, st in need.items() if st is None or len(st) < 2]
+    if missing:
+        why = (f"the detector needs the {', '.join(missing)} stream{'s' if len(missing) > 1 else ''}, "
+               "which the log does not have")
+        if "position" in missing and any(k == "position" for k, *_ in record.invalid):
+            whys = sorted({w for k, _, _, w in record.invalid if k == "position"})
+            why += f" as valid samples (the log marks its position invalid: {'; '.join(whys)})"
+        return why
+    if record.motor_count != 4:
+        return (f"the vehicle has {record.motor_count} rotors; the guard's model is a quadrotor's "
+                "(multirotors are issue 17)")
+    if record.imu.rate_hz < cfg.min_imu_hz:
+        return (f"the IMU is logged at {record.imu.rate_hz:.1f} Hz, under the {cfg.min_imu_hz:g} Hz the "
+                "model's rate prediction needs")
+    return None
+
+
+def labelled(record: FlightRecord, cfg, blocker: Optional[str],
+              calibration: Optional[Tuple[float, float]]) -> Tuple[np.ndarray, np.ndarray, dict]:
+    """The timeline with the calibration part and the blocker in it."""
+    t, labels, facts = timeline(record, cfg, STEP)
+    lab = np.asarray(labels, dtype=object)
+    if blocker is not None:
+        lab[lab == JUDGED] = blocker
+    elif calibration is not None:
+        lab[(lab == JUDGED) & (t >= calibration[0]) & (t < calibration[1])] = CALIBRATION
+    return t, lab, facts
+
+
+__all__ = ["STEP", "blocker", "labelled", "REASONS", "JUDGED", "CALIBRATION", "WARMUP", "TOO_SHORT", "Stretch", "timeline", "stretches",
            "summary", "why_not", "airborne_mask", "tilt_onset"]

@@ -21,9 +21,19 @@ def plot_replay(report: dict, path: str) -> str:
     fig, ax = plt.subplots(rows, 1, figsize=(11, 2.6 * rows + 0.6), sharex=True, squeeze=False)
     ax = ax[:, 0]
     ns = report["nominal_stretch"]
-    for a in ax:
-        a.axvspan(ns["from"], ns["calibration_until"], color="0.92", lw=0)
-        a.axvspan(ns["calibration_until"], ns["to"], color="#e8f2e8", lw=0)
+    gb = report.get("guard") or {}
+    if gb.get("stretches"):
+        # the guard's judged stretches (green), its calibration part (grey), the rest (pink,
+        # with the reason written on the guard's panel)
+        for x in gb["stretches"]:
+            calib = x["reason"] == "calibration part (self-calibration)"
+            color = "#e8f2e8" if x["judged"] else ("0.92" if calib else "#f6e4e4")
+            for a in ax:
+                a.axvspan(x["from"], x["to"], color=color, lw=0)
+    else:
+        for a in ax:
+            a.axvspan(ns["from"], ns["calibration_until"], color="0.92", lw=0)
+            a.axvspan(ns["calibration_until"], ns["to"], color="#e8f2e8", lw=0)
     title = "/".join(report["log"].split("/")[-3:])
     if att is not None:
         for k, (name, a) in enumerate(zip(("roll", "pitch"), ax[:2])):
@@ -55,7 +65,15 @@ def plot_replay(report: dict, path: str) -> str:
             a.axvline(report["attack"]["start"], color="m", lw=1.5, label="attack onset")
         a.set_ylabel("statistic / threshold")
         a.legend(fontsize=7, ncol=3, loc="upper left")
-    ax[-1].set_xlabel("time from the log's start (s); grey: calibration part, green: held-out nominal part")
+    if gb.get("stretches"):
+        a = ax[-1]
+        for x in gb["stretches"]:
+            if not x["judged"] and x["to"] - x["from"] > 0.06 * max(report["duration"], 1e-9):
+                a.text(0.5 * (x["from"] + x["to"]), 0.02, x["reason"].split(":")[0], rotation=90, fontsize=7,
+                       ha="center", va="bottom", transform=a.get_xaxis_transform(), color="0.35")
+    judged = (f"; judged {gb['judged_s']:.0f} s of {gb['airborne_s']:.0f} s airborne" if gb.get("stretches") else "")
+    ax[-1].set_xlabel("time from the log's start (s); green: judged, grey: calibration part, pink: not judged"
+                      + judged)
     fig.suptitle(f"imuguard replay: {title}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

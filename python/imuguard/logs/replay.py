@@ -27,92 +27,26 @@ Units: SI, seconds from the record's start, NED/FRD, rad (degrees only in the re
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..attacks import parse
-from ..attitude import RecoveryConfig
 from ..constants import SENSORS
-from ..estimator import MASK, SvsfConfig, refine_model
-from ..guard import GROUPS, DetectorConfig, GuardConfig, make_guard
-from ..layout import DIAG, FRAME, FRESH, STATE
-from ..thresholds import tail_threshold
+from ..guard import GROUPS
+from ..layout import DIAG, FRAME
 from ..vehicles import load_preset
 from .attitude_replay import attitude_recovery
+from .calibration import RATE_TOLERANCE, LogDetector, detector_calibration, log_guard, online_calibration
+from .config import ReplayConfig
 from .frames import frames_from_record, inject
-from .judged import CALIBRATION, JUDGED, REASONS, TOO_SHORT, WARMUP, Stretch, stretches, summary, timeline, why_not
+from .judged import blocker as log_blocker
+from .judged import (CALIBRATION, JUDGED, REASONS, STEP, TOO_SHORT, WARMUP, Stretch, labelled, stretches,
+                     summary, timeline, why_not)
 from .record import FlightRecord, check_record
 
-#: the grid of the judged-stretch timeline, s
-JUDGE_STEP = 0.02
 
 SENSOR_NAMES = (None,) + SENSORS
-
-
-@dataclass(frozen=True)
-class ReplayConfig:
-    """Settings of a replay. ``nominal``: the nominal stretch (s, from the record's start);
-    None finds the airborne stretch. Its first ``calibration_fraction`` calibrates, the rest
-    is held out for the false-alarm count. ``vehicle``: the preset whose model the online
-    calibration starts from."""
-
-    vehicle: str = "f450"
-    nominal: Optional[Tuple[float, float]] = None
-    calibration_fraction: float = field(default=0.5, metadata={"unit": "-"})
-    #: fit windows (position samples) the attitude calibration chooses from
-    windows: Tuple[int, ...] = (5, 7, 9, 11)
-    #: rotor-drag coefficient per unit mass allowed to the attitude calibration, 1/s
-    drag_range: Tuple[float, float] = field(default=(0.0, 1.5), metadata={"unit": "1/s"})
-    #: a constant wind is fitted only on calibration parts at least this long (on short
-    #: stretches of steady flight drag and wind cannot be told apart), s
-    wind_min_s: float = field(default=60.0, metadata={"unit": "s"})
-    max_span_s: float = field(default=1.5, metadata={"unit": "s"})
-    false_alarms_per_hour: float = field(default=0.01, metadata={"unit": "1/h"})
-    persist: int = field(default=3, metadata={"unit": "ticks"})
-    #: counts of the detector in seconds (converted to ticks at the log's rate)
-    warmup_s: float = field(default=2.0, metadata={"unit": "s"})
-    release_s: float = field(default=0.2, metadata={"unit": "s"})
-    confirm_s: float = field(default=0.05, metadata={"unit": "s"})
-    #: below this mean motor command (averaged over 1 s) the vehicle counts as on the ground
-    airborne_command: float = field(default=0.25, metadata={"unit": "-"})
-    #: beyond this tilt of the log's own attitude the flight is no longer nominal (from the
-    #: first such sample after take-off on)
-    max_tilt_deg: float = field(default=45.0, metadata={"unit": "deg"})
-    #: trimmed from each end of the airborne stretch (take-off and landing transients), s
-    margin_s: float = field(default=3.0, metadata={"unit": "s"})
-    #: the detector is calibrated only on at least this much nominal flight after its warm-up, s
-    min_calibration_s: float = field(default=20.0, metadata={"unit": "s"})
-    #: the guard judges only logs whose IMU streams at least this fast (the model's rate
-    #: prediction integrates between samples), Hz
-    min_imu_hz: float = field(default=20.0, metadata={"unit": "Hz"})
-    #: a moment is judged only with an IMU sample within this much of it, s
-    imu_gap_s: float = field(default=0.25, metadata={"unit": "s"})
-    #: ... with a valid position fix within this much of it (or 3 position periods), s
-    position_gap_s: float = field(default=1.0, metadata={"unit": "s"})
-    #: ... with an attitude and a heading sample within this much of it, s
-    attitude_gap_s: float = field(default=1.0, metadata={"unit": "s"})
-    #: calibrate on this log even when the vehicle file has a ``[log_detector]`` table
-    self_calibrate: bool = False
-
-    def __post_init__(self) -> None:
-        if not 0.05 <= self.calibration_fraction <= 1.0:
-            raise ValueError(f"calibration_fraction must be in [0.05, 1], got {self.calibration_fraction!r}")
-        if self.nominal is not None:
-            a, b = self.nominal
-            if not (math.isfinite(a) and math.isfinite(b) and b > a):
-                raise ValueError(f"nominal must be (t0, t1) with t1 > t0, got {self.nominal!r}")
-        if not self.windows or any(not (3 <= w <= 16) for w in self.windows):
-            raise ValueError(f"windows must be fit windows of 3 to 16 samples, got {self.windows!r}")
-
-    def calibration_end(self, t0: float, t1: float) -> float:
-        """Where the calibration part of the nominal stretch ``[t0, t1]`` ends (s): after its
-        first ``calibration_fraction``, and at least the warm-up plus ``min_calibration_s``
-        (and 1 s of margin) in, so that a short flight calibrates on what the detector needs
-        and is judged on the rest (never beyond ``t1``)."""
-        need = self.warmup_s + self.min_calibration_s + 1.0
-        return min(t1, t0 + max(self.calibration_fraction * (t1 - t0), need))
 
 
 def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, float, str]:
@@ -126,13 +60,13 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
         # The longest stretch the guard could judge (airborne, controlled, every stream
         # present and valid: imuguard.logs.judged); else the longest airborne, controlled one.
         t, labels, _ = timeline(record, cfg)
-        runs = stretches(t, labels, JUDGE_STEP)
+        runs = stretches(t, labels, STEP)
         cand = [r for r in runs if r.label == JUDGED]
         how = ("airborne: mean motor command above the airborne level, "
                f"{cfg.margin_s:g} s trimmed at each end, with every stream present and valid")
         if not cand:
             loose = np.isin(np.asarray(labels, dtype=object), list(REASONS[3:]) + [JUDGED])
-            cand = [r for r in stretches(t, list(np.where(loose, JUDGED, "x")), JUDGE_STEP) if r.label == JUDGED]
+            cand = [r for r in stretches(t, list(np.where(loose, JUDGED, "x")), STEP) if r.label == JUDGED]
             how = f"airborne: mean motor command above the airborne level, {cfg.margin_s:g} s trimmed at each end"
         if cand:
             best = max(cand, key=lambda r: r.seconds)
@@ -156,70 +90,6 @@ def nominal_stretch(record: FlightRecord, cfg: ReplayConfig) -> Tuple[float, flo
     if not spans:
         return 0.0, record.duration, "the whole record"
     return float(max(t[0] for t in spans)), float(min(t[-1] for t in spans)), how
-
-
-def _guard(params, dt: float, detector: DetectorConfig, fdi: bool, window: int = 7, max_span_s: float = 0.5):
-    g = GuardConfig(detector=detector, fdi=fdi, recover=True, chattering=False,
-                    recovery=RecoveryConfig(window=window, max_span_s=max_span_s))
-    return make_guard([params], replace(g, svsf=replace(g.svsf, dt=dt)), 1.0 / dt)
-
-
-def _online_calibration(params, frames: np.ndarray, dt: float):
-    """The model's parameter groups refined on ``frames`` (imuguard.refine_model)."""
-    n = frames.shape[0]
-    z = np.zeros((n, STATE.width))
-    z[:, STATE.position] = frames[:, FRAME.position]
-    z[:, STATE.attitude] = frames[:, FRAME.attitude]
-    z[:, STATE.rates] = frames[:, FRAME.gyro]
-    bits = frames[:, FRAME.fresh].astype(np.int64)
-    fresh = np.full(n, MASK["rates"], dtype=np.int64)
-    fresh[(bits & FRESH.position) != 0] |= MASK["position"]
-    fresh[(bits & FRESH.attitude) != 0] |= MASK["roll_pitch"] | MASK["yaw"]
-    u = frames[:, FRAME.u_prev]
-    return refine_model(params, u, z, fresh.astype(np.uint16), SvsfConfig(dt=dt))
-
-
-def _detector_calibration(params, dt: float, frames, persist: int, fa_per_hour: float,
-                          warmup: int, release: int, confirm: int, fit: Tuple[int, float]
-                          ) -> Tuple[DetectorConfig, dict]:
-    """Nominal values and thresholds from monitoring replays over ``frames`` (one array, or
-    a list of stretches, each replayed from its own start; the procedure of
-    imuguard.sim.calibrate_detector, on logs): the mean ratio pooled over every tick after
-    each warm-up, and the per-second maxima of all stretches in one tail fit."""
-    parts = [frames] if isinstance(frames, np.ndarray) else list(frames)
-    base = DetectorConfig(persist=persist, warmup=warmup, release=release, confirm=confirm)
-    rs = []
-    for fr in parts:
-        diag, _ = _guard(params, dt, base, False, *fit).run(fr)
-        if diag.shape[0] - warmup >= max(10, persist):
-            rs.append(diag[warmup:, DIAG.ratio])
-    if not rs:
-        raise ValueError("the calibration part of the nominal stretch is too short for the detector")
-    r_all = np.concatenate(rs)
-    seen = r_all.sum(axis=0) > 0
-    nominal = np.where(seen, r_all.mean(axis=0), 1.0)
-    nominal = np.where(nominal > 0, nominal, 1.0)
-    per_s = max(1, int(round(1.0 / dt)))
-    blocks = []
-    for r in rs:
-        ratio = r / nominal
-        held = np.lib.stride_tricks.sliding_window_view(ratio, persist, axis=0).min(axis=-1)
-        m = held.shape[0] // per_s
-        blocks.append(held[: m * per_s].reshape(m, per_s, -1).max(axis=1) if m else held.max(axis=0, keepdims=True))
-    maxima = np.concatenate(blocks)
-    rate = fa_per_hour / 3600.0 / len(GROUPS)
-    thr, ev = [], {}
-    for k, name in enumerate(GROUPS):
-        if not seen[k]:
-            thr.append(1e30)
-            ev[name] = {"unused": True}
-            continue
-        x, e = tail_threshold(maxima[:, k], rate)
-        thr.append(max(x, 1.0 + 1e-6))
-        ev[name] = e
-    d = DetectorConfig(nominal=tuple(float(v) for v in nominal), threshold=tuple(float(v) for v in thr),
-                       persist=persist, warmup=warmup, release=release, confirm=confirm)
-    return d, {"seconds": float(sum(b.shape[0] for b in blocks)), "evidence": ev}
 
 
 def _onsets(diag: np.ndarray, t: np.ndarray) -> List[dict]:
@@ -265,41 +135,8 @@ def _attack_verdict(detections: List[dict], attacks: Sequence[str], onset: float
             "isolation_delay_s": None if isolated[1] is None else isolated[1] - onset}
 
 
-def _blocker(record: FlightRecord, cfg: ReplayConfig) -> Optional[str]:
-    """Why the guard cannot judge any of this log, or None."""
-    need = {"imu": record.imu, "attitude": record.attitude, "position": record.position,
-            "heading": record.heading, "motors": record.motors}
-    missing = [k for k, st in need.items() if st is None or len(st) < 2]
-    if missing:
-        why = (f"the detector needs the {', '.join(missing)} stream{'s' if len(missing) > 1 else ''}, "
-               "which the log does not have")
-        if "position" in missing and any(k == "position" for k, *_ in record.invalid):
-            whys = sorted({w for k, _, _, w in record.invalid if k == "position"})
-            why += f" as valid samples (the log marks its position invalid: {'; '.join(whys)})"
-        return why
-    if record.motor_count != 4:
-        return (f"the vehicle has {record.motor_count} rotors; the guard's model is a quadrotor's "
-                "(multirotors are issue 17)")
-    if record.imu.rate_hz < cfg.min_imu_hz:
-        return (f"the IMU is logged at {record.imu.rate_hz:.1f} Hz, under the {cfg.min_imu_hz:g} Hz the "
-                "model's rate prediction needs")
-    return None
-
-
-def _labelled(record: FlightRecord, cfg: ReplayConfig, blocker: Optional[str],
-              calibration: Optional[Tuple[float, float]]) -> Tuple[np.ndarray, np.ndarray, dict]:
-    """The timeline (imuguard.logs.judged) with the calibration part and the blocker in it."""
-    t, labels, facts = timeline(record, cfg, JUDGE_STEP)
-    lab = np.asarray(labels, dtype=object)
-    if blocker is not None:
-        lab[lab == JUDGED] = blocker
-    elif calibration is not None:
-        lab[(lab == JUDGED) & (t >= calibration[0]) & (t < calibration[1])] = CALIBRATION
-    return t, lab, facts
-
-
 def _judged_block(record: FlightRecord, t: np.ndarray, lab: np.ndarray, facts: dict) -> dict:
-    items = stretches(t, list(lab), JUDGE_STEP)
+    items = stretches(t, list(lab), STEP)
     items = [Stretch(x.t0, x.t1, why_not(record, x.label, x.t0, x.t1)) for x in items]
     out = summary(items, facts["airborne_s"])
     out.update(airborne_command=round(facts["airborne_command"], 4), loss_of_control_at=facts["loss_of_control_at"],
@@ -314,7 +151,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     cross-check fit ``window`` position samples (the attitude calibration's choice). Returns
     the report's ``guard`` block (with ``judged``) plus ``"series"``; when nothing can be
     judged, ``skipped`` says why and ``judged`` shows the reasons per stretch."""
-    blocker = _blocker(record, cfg)
+    blocker = log_blocker(record, cfg)
     if blocker is None and not flying:
         blocker = ("no airborne stretch in the motor commands (mean command above the airborne level for a "
                    "while): the model-based detector needs flight")
@@ -323,8 +160,6 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
     preset = load_preset(cfg.vehicle)
     fleet = None
     if preset.log_detector and not cfg.self_calibrate:
-        from .fleet import LogDetector
-
         fleet = LogDetector.from_table(preset.log_detector, preset.source)
         split = t0 = -math.inf  # no calibration part: every judged stretch is held out
     if blocker is None:
@@ -335,10 +170,10 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         if fleet is not None:
             if not fleet.fits(1.0 / dt):
                 blocker = (f"the vehicle file's detector was calibrated at {fleet.rate_hz:.1f} Hz; this log's IMU runs at "
-                           f"{1.0 / dt:.1f} Hz (more than {100 * 0.2:.0f} % off): calibrate on logs of this rate")
+                           f"{1.0 / dt:.1f} Hz (more than {100 * RATE_TOLERANCE:.0f} % off): calibrate on logs of this rate")
         else:
-            _, lab0, _ = _labelled(record, cfg, None, None)
-            ok_frames = (lab0 == JUDGED)[np.clip((tf / JUDGE_STEP).astype(np.int64), 0, lab0.size - 1)]
+            _, lab0, _ = labelled(record, cfg, None, None)
+            ok_frames = (lab0 == JUDGED)[np.clip((tf / STEP).astype(np.int64), 0, lab0.size - 1)]
             cal = ok_frames & (tf >= t0) & (tf < split)
             have = float(cal.sum()) * dt - cfg.warmup_s
             if have < cfg.min_calibration_s:
@@ -346,7 +181,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
                            f"after the {cfg.warmup_s:g} s warm-up; the detector needs at least {cfg.min_calibration_s:g} s "
                            "of nominal flight to calibrate its thresholds (or a vehicle file calibrated on other "
                            "flights: imuguard calibrate --from-logs)")
-    t, lab, facts = _labelled(record, cfg, blocker, None if (blocker or fleet) else (t0, split))
+    t, lab, facts = labelled(record, cfg, blocker, None if (blocker or fleet) else (t0, split))
     if blocker is not None:
         return {"skipped": blocker, **_judged_block(record, t, lab, facts)}
 
@@ -366,7 +201,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
                        "note": "thresholds and model from the vehicle file; every judged stretch is held out"}
     else:
         try:
-            calib = _online_calibration(base, frames[cal], dt)
+            calib = online_calibration(base, frames[cal], dt)
             params, refined, relative, calib_note = calib.params, list(calib.refined), list(calib.relative), None
         except ValueError as exc:
             # The regressions gave a physically impossible model (e.g. an inertia that breaks the
@@ -375,14 +210,14 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
             calib_note = f"online calibration rejected ({exc}); the {cfg.vehicle} model is used as is"
         # The position fit spans window - 1 position periods; allow half as much again for jitter.
         fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
-        detector, evidence = _detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
+        detector, evidence = detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
                                                    warm, rel, conf, fit)
         calibration = {"mode": "self", "from": t0, "to": split,
                        "note": "calibrated on the first part of this log's nominal stretch; judged elsewhere"}
     # One guard run per candidate stretch (the calibration part's included: the estimator
     # converges over its warm-up there); each stretch's first warmup_s is not judged.
     cand = (lab == JUDGED) | (lab == CALIBRATION)
-    runs = [x for x in stretches(t, list(np.where(cand, JUDGED, "-")), JUDGE_STEP) if x.label == JUDGED]
+    runs = [x for x in stretches(t, list(np.where(cand, JUDGED, "-")), STEP) if x.label == JUDGED]
     onsets, segments, series = [], [], []
     isolation = None
     for x in runs:
@@ -391,7 +226,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         if sel.sum() <= warm + ticks(1.0):
             lab[g_lab] = TOO_SHORT
             continue
-        g = _guard(params, dt, detector, True, *fit)
+        g = log_guard(params, dt, detector, True, *fit)
         diag, _ = g.run(frames[sel])
         ts = tf[sel]
         warm_end = ts[min(warm, ts.size - 1)]
@@ -403,7 +238,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         if iso is not None and isolation is None:
             isolation = (iso, at)
         series.append((ts, diag[:, DIAG.ratio] / np.asarray(detector.threshold), diag[:, DIAG.state], diag[:, DIAG.source]))
-    judged_at = lambda x: lab[min(max(int(x / JUDGE_STEP), 0), lab.size - 1)] == JUDGED  # noqa: E731
+    judged_at = lambda x: lab[min(max(int(x / STEP), 0), lab.size - 1)] == JUDGED  # noqa: E731
     judged = [o for o in onsets if judged_at(o["t"])]
     end = math.inf if fleet is not None else t1  # with a vehicle file every judged stretch is held out
     held_out = _held_out(judged, split, end if until is None else min(end, until))
@@ -451,7 +286,8 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
         raise TypeError("attacks must be a list of attack specs, not one string")
     stretch_t0, stretch_t1, how = nominal_stretch(record, cfg)
     starts = [parse(a).start for a in attacks]
-    if starts and min(starts) < cfg.calibration_end(stretch_t0, stretch_t1):
+    fleet = bool(load_preset(cfg.vehicle).log_detector) and not cfg.self_calibrate  # no calibration part
+    if starts and not fleet and min(starts) < cfg.calibration_end(stretch_t0, stretch_t1):
         raise ValueError(f"the attack starts at {min(starts):g} s, inside the calibration part of the nominal "
                          f"stretch ({stretch_t0:.1f}-{cfg.calibration_end(stretch_t0, stretch_t1):.1f} s): start it later")
     clean_end = stretch_t1
