@@ -711,3 +711,14 @@ def test_held_out_and_attack_verdict():
     # Onset after the clean stretch: the window is empty.
     v = _attack_verdict(ons, ["x"], 3.0, 2.0, None)
     assert v["window_end"] == 3.0 and v["detected_at"] is None
+
+
+def test_gps_faults_are_isolated_as_the_position_never_the_imu():
+    """The real position fault shapes (issue 16): a 5 m jump and a GPS glitch (jump +
+    multipath wander + noise burst) are the position sensor's, under the default guard."""
+    specs = ["position-jump:axis=x,value=5,start=5", "gps-glitch:axis=y,value=3,wander=1,noise=0.5,start=5"]
+    res = fly(GuardConfig.preset("default", PAPER), attacks=specs)
+    for i in range(len(specs)):
+        s = res.summary(i)
+        # measured 7 ms for both
+        assert s["isolated"] == "position" and 0.0 <= s["isolation_time"] - ONSET <= 0.02, s

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from imuguard.logs import read_log
-from imuguard.logs.judged import JUDGED, Stretch, stretches, summary
+from imuguard.logs.judged import JUDGED, Stretch, envelope, envelope_limits, stretches, summary
 from imuguard.logs.record import FlightRecord, invalid_runs, stream
 from imuguard.logs.replay import ReplayConfig, replay
 
@@ -48,6 +48,34 @@ def test_invalid_runs_and_stretches():
     assert items == [Stretch(0.0, 1.0, JUDGED), Stretch(1.0, 2.0, "a"), Stretch(2.0, 2.5, JUDGED), Stretch(2.5, 3.0, "b")]
     s = summary(items, airborne_s=3.0)
     assert s["judged_s"] == 1.5 and s["judged_fraction"] == 0.5 and s["not_judged_s"] == {"a": 1.0, "b": 0.5}
+
+
+def test_the_envelope_marks_flight_harder_than_the_calibration():
+    # tilt 5 deg, then 20 deg from 10 s; motor spread 0.05, then 0.2 from 15 s
+    t = np.arange(0.0, 20.0, 0.01)
+    roll = np.radians(np.where(t < 10, 5.0, 20.0))
+    u = np.full((t.size, 4), 0.5)
+    u[t >= 15, 0] += 0.2
+    u[t < 15, 0] += 0.05
+    rec = FlightRecord("x", "csv", attitude=stream(t, euler=np.stack([roll, 0 * t, 0 * t], 1)),
+                       motors=stream(t, u=u)).validated()
+    grid = np.arange(0.0, 20.0, 0.02)
+    env = envelope(rec, grid)
+    spread = np.abs(u[0] - u[0].mean()).max()
+    assert env[100, 0] == pytest.approx(np.radians(5)) and env[100, 1] == pytest.approx(spread)
+    lim = envelope_limits(env, grid < 8, 1.25)
+    assert lim == pytest.approx((1.25 * np.radians(5), 1.25 * spread))
+    out = (env[:, 0] > lim[0]) | (env[:, 1] > lim[1])
+    assert not out[grid < 10].any() and out[grid >= 10.02].all()
+    # the running max holds a peak for 1 s: a 20 deg blip at 3 s marks 3-4 s
+    blip = roll.copy()
+    blip[(t >= 3) & (t < 3.05)] = np.radians(20)
+    rec2 = FlightRecord("x", "csv", attitude=stream(t, euler=np.stack([blip, 0 * t, 0 * t], 1)),
+                        motors=stream(t, u=u)).validated()
+    e2 = envelope(rec2, grid)[:, 0]
+    hot = grid[e2 > np.radians(10)]
+    assert hot.min() == pytest.approx(3.0, abs=0.03) and hot[hot < 9].max() == pytest.approx(4.04, abs=0.05)
+    assert envelope_limits(env, np.zeros(grid.size, bool), 1.25) == (float("inf"), float("inf"))
 
 
 def test_a_motor_stream_of_six_rotors_is_a_record_and_thirteen_is_not():

@@ -103,6 +103,9 @@ class LogDetector:
     confirm_s: float = 0.05
     seconds: float = 0.0
     false_alarms_per_hour: float = 0.01
+    #: the flight it vouches for: the calibration's largest tilt (rad) and motor-command
+    #: spread over 1 s, times the envelope margin (imuguard.logs.judged.envelope)
+    envelope: Tuple[float, float] = (float("inf"), float("inf"))
     logs: Tuple[str, ...] = ()
 
     def detector(self, dt: float) -> DetectorConfig:
@@ -119,7 +122,8 @@ class LogDetector:
         try:
             out = cls(rate_hz=float(d["rate_hz"]), nominal=tuple(float(x) for x in d["nominal"]),
                       threshold=tuple(float(x) for x in d["threshold"]),
-                      **{f.name: (tuple(d[f.name]) if f.name == "logs" else type(f.default)(d[f.name]))
+                      **{f.name: (tuple(d[f.name]) if f.name == "logs" else tuple(float(x) for x in d[f.name])
+                                 if f.name == "envelope" else type(f.default)(d[f.name]))
                          for f in dataclasses.fields(cls) if f.name not in ("rate_hz", "nominal", "threshold")
                          and f.name in d})
         except (KeyError, TypeError, ValueError) as e:
@@ -150,6 +154,7 @@ class LogDetector:
             f"confirm_s = {self.confirm_s:g}  # s",
             f"seconds = {self.seconds:.1f}  # s of judged flight calibrated on",
             f"false_alarms_per_hour = {self.false_alarms_per_hour:g}  # 1/h",
+            f"envelope = {arr(self.envelope)}  # rad, -; largest tilt and motor-command spread judged (with margin)",
             f"logs = [{logs}]",
             "",
         ])

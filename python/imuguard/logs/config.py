@@ -50,6 +50,9 @@ class ReplayConfig:
     position_gap_s: float = field(default=1.0, metadata={"unit": "s"})
     #: ... with an attitude and a heading sample within this much of it, s
     attitude_gap_s: float = field(default=1.0, metadata={"unit": "s"})
+    #: moments flown harder than the calibration was (the log's tilt or the motor-command
+    #: spread over 1 s beyond this times the calibration's largest) are not judged
+    envelope_margin: float = field(default=1.25, metadata={"unit": "-"})
     #: calibrate on this log even when the vehicle file has a ``[log_detector]`` table
     self_calibrate: bool = False
 

@@ -31,20 +31,26 @@ from .attitude_replay import attitude_recovery
 from .calibration import RATE_TOLERANCE, LogDetector, detector_calibration, online_calibration
 from .config import ReplayConfig
 from .frames import frames_from_record
-from .judged import JUDGED, STEP, blocker, labelled, stretches
+from .judged import JUDGED, STEP, blocker, envelope, envelope_limits, labelled, stretches
 from .record import FlightRecord, check_record
 
 def judged_frames(record: FlightRecord, cfg) -> Tuple[Optional[float], List[np.ndarray], Optional[str]]:
     """The IMU tick ``dt`` and the guard frames of each stretch of ``record`` the guard can
     judge (imuguard.logs.judged, without a calibration part), or the reason it can judge none."""
+    return _judged(record, cfg)[:3]
+
+
+def _judged(record: FlightRecord, cfg):
+    """:func:`judged_frames` and the envelope limits (margin included) of those stretches."""
     why = blocker(record, cfg)
     if why is not None:
-        return None, [], why
+        return None, [], why, None
     t, lab, _ = labelled(record, cfg, None, None)
     dt = float(np.median(np.diff(record.imu.t)))
     t_start = max(s.t[0] for s in (record.imu, record.attitude, record.position, record.heading, record.motors))
     frames = frames_from_record(record, t_start, record.imu.t[-1])
     tf = frames[:, FRAME.t]
+    limits = envelope_limits(envelope(record, t), lab == JUDGED, cfg.envelope_margin)
     out = []
     for x in stretches(t, list(lab), STEP):
         if x.label != JUDGED:
@@ -52,7 +58,7 @@ def judged_frames(record: FlightRecord, cfg) -> Tuple[Optional[float], List[np.n
         sel = (tf >= x.t0) & (tf < x.t1)
         if sel.sum() * dt > cfg.warmup_s + 1.0:
             out.append(frames[sel])
-    return dt, out, (None if out else "no stretch long enough to judge")
+    return dt, out, (None if out else "no stretch long enough to judge"), limits
 
 
 def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[VehicleParams, LogDetector, dict]:
@@ -67,13 +73,14 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
     for r in records:
         check_record(r)
     base = load_preset(cfg.vehicle).model_params()
-    used, report = [], []
+    used, report, limits = [], [], []
     for r in records:
-        dt, parts, why = judged_frames(r, cfg)
+        dt, parts, why, lim = _judged(r, cfg)
         if why is not None:
             report.append({"log": r.path, "used": False, "why": why})
             continue
         used.append((r, dt, parts))
+        limits.append(lim)
     if not used:
         raise ValueError("no log has a stretch the guard can judge: " + "; ".join(f"{x['log']}: {x['why']}" for x in report))
     rates = [1.0 / dt for _, dt, _ in used]
@@ -120,6 +127,7 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
     ld = LogDetector(rate_hz=round(1.0 / dt, 3), nominal=det.nominal, threshold=det.threshold, window=window,
                      persist=cfg.persist, warmup_s=cfg.warmup_s, release_s=cfg.release_s, confirm_s=cfg.confirm_s,
                      seconds=ev["seconds"], false_alarms_per_hour=cfg.false_alarms_per_hour,
+                     envelope=(max(x[0] for x in limits), max(x[1] for x in limits)),
                      logs=tuple(Path(r.path).name for r, _, _ in used))
     return params, ld, {"logs": report, "seconds": ev["seconds"], "window": window}
 

@@ -33,6 +33,7 @@ JUDGED = "judged"
 STEP = 0.02
 #: Labels the replay adds inside the candidate stretches.
 CALIBRATION = "calibration part (self-calibration)"
+OUTSIDE = "outside the calibrated envelope"
 WARMUP = "estimator warm-up"
 TOO_SHORT = "stretch too short to judge"
 
@@ -145,6 +146,44 @@ def timeline(record: FlightRecord, cfg, step: float = 0.02) -> Tuple[np.ndarray,
     return t, list(labels), facts
 
 
+def envelope(record: FlightRecord, t: np.ndarray) -> np.ndarray:
+    """Per grid time (N, 2): how hard the vehicle is flown, from what an attack on the
+    sensors does not change: the largest tilt of the log's own attitude (rad) and the largest
+    spread of the motor commands about their mean (the torque demand, 0..1), each over the
+    1 s up to that time. NaN where a stream is missing."""
+    out = np.full((t.size, 2), np.nan)
+    width = max(1, int(round(1.0 / (t[1] - t[0])))) if t.size > 1 else 1
+
+    def running_max(x: np.ndarray) -> np.ndarray:
+        if x.size < width:
+            return np.maximum.accumulate(x)
+        w = np.lib.stride_tricks.sliding_window_view(np.concatenate((np.full(width - 1, x[0]), x)), width)
+        return w.max(axis=1)
+
+    a, m = record.attitude, record.motors
+    if a is not None and len(a) > 1:
+        e = a["euler"]
+        tilt = np.arccos(np.clip(np.cos(e[:, 0]) * np.cos(e[:, 1]), -1.0, 1.0))
+        k = np.clip(np.searchsorted(a.t, t, side="right") - 1, 0, len(a) - 1)
+        out[:, 0] = running_max(tilt[k])
+    if m is not None and len(m) > 1:
+        u = m["u"]
+        spread = np.abs(u - u.mean(axis=1, keepdims=True)).max(axis=1)
+        k = np.clip(np.searchsorted(m.t, t, side="right") - 1, 0, len(m) - 1)
+        out[:, 1] = running_max(spread[k])
+    return out
+
+
+def envelope_limits(env: np.ndarray, mask: np.ndarray, margin: float) -> Tuple[float, float]:
+    """``margin`` times the largest envelope values over ``mask`` (inf where none)."""
+    lim = []
+    for j in range(2):
+        x = env[mask, j]
+        x = x[np.isfinite(x)]
+        lim.append(float(margin * x.max()) if x.size else float("inf"))
+    return lim[0], lim[1]
+
+
 def stretches(t: np.ndarray, labels: List[str], step: float) -> List[Stretch]:
     """Runs of equal labels as :class:`Stretch` es."""
     out: List[Stretch] = []
@@ -202,16 +241,25 @@ def blocker(record: FlightRecord, cfg) -> Optional[str]:
 
 
 def labelled(record: FlightRecord, cfg, blocker: Optional[str],
-              calibration: Optional[Tuple[float, float]]) -> Tuple[np.ndarray, np.ndarray, dict]:
-    """The timeline with the calibration part and the blocker in it."""
+              calibration: Optional[Tuple[float, float]],
+              limits: Optional[Tuple[float, float]] = None) -> Tuple[np.ndarray, np.ndarray, dict]:
+    """The timeline with the blocker, the calibration part and, with ``limits`` (tilt rad,
+    command spread), the moments flown harder than the calibration was (:func:`envelope`)."""
     t, labels, facts = timeline(record, cfg, STEP)
     lab = np.asarray(labels, dtype=object)
     if blocker is not None:
         lab[lab == JUDGED] = blocker
-    elif calibration is not None:
+        return t, lab, facts
+    if calibration is not None:
         lab[(lab == JUDGED) & (t >= calibration[0]) & (t < calibration[1])] = CALIBRATION
+    if limits is not None:
+        env = envelope(record, t)
+        with np.errstate(invalid="ignore"):
+            out = (env[:, 0] > limits[0]) | (env[:, 1] > limits[1])
+        lab[(lab == JUDGED) & out] = OUTSIDE
+        facts["envelope"] = [round(limits[0], 4), round(limits[1], 4)]
     return t, lab, facts
 
 
-__all__ = ["STEP", "blocker", "labelled", "REASONS", "JUDGED", "CALIBRATION", "WARMUP", "TOO_SHORT", "Stretch", "timeline", "stretches",
+__all__ = ["STEP", "OUTSIDE", "envelope", "envelope_limits", "blocker", "labelled", "REASONS", "JUDGED", "CALIBRATION", "WARMUP", "TOO_SHORT", "Stretch", "timeline", "stretches",
            "summary", "why_not", "airborne_mask", "tilt_onset"]

@@ -41,7 +41,7 @@ from .calibration import RATE_TOLERANCE, LogDetector, detector_calibration, log_
 from .config import ReplayConfig
 from .frames import frames_from_record, inject
 from .judged import blocker as log_blocker
-from .judged import (CALIBRATION, JUDGED, REASONS, STEP, TOO_SHORT, WARMUP, Stretch, labelled, stretches,
+from .judged import (CALIBRATION, JUDGED, envelope, envelope_limits, REASONS, STEP, TOO_SHORT, WARMUP, Stretch, labelled, stretches,
                      summary, timeline, why_not)
 from .record import FlightRecord, check_record
 
@@ -140,7 +140,7 @@ def _judged_block(record: FlightRecord, t: np.ndarray, lab: np.ndarray, facts: d
     items = [Stretch(x.t0, x.t1, why_not(record, x.label, x.t0, x.t1)) for x in items]
     out = summary(items, facts["airborne_s"])
     out.update(airborne_command=round(facts["airborne_command"], 4), loss_of_control_at=facts["loss_of_control_at"],
-               stretches=[x.to_dict() for x in items])
+               envelope=facts.get("envelope"), stretches=[x.to_dict() for x in items])
     return out
 
 
@@ -181,7 +181,15 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
                            f"after the {cfg.warmup_s:g} s warm-up; the detector needs at least {cfg.min_calibration_s:g} s "
                            "of nominal flight to calibrate its thresholds (or a vehicle file calibrated on other "
                            "flights: imuguard calibrate --from-logs)")
-    t, lab, facts = labelled(record, cfg, blocker, None if (blocker or fleet) else (t0, split))
+    limits = None
+    if blocker is None:
+        if fleet is not None:
+            limits = fleet.envelope
+        else:
+            tg, lab0, _ = labelled(record, cfg, None, None)
+            limits = envelope_limits(envelope(record, tg), (lab0 == JUDGED) & (tg >= t0) & (tg < split),
+                                     cfg.envelope_margin)
+    t, lab, facts = labelled(record, cfg, blocker, None if (blocker or fleet) else (t0, split), limits)
     if blocker is not None:
         return {"skipped": blocker, **_judged_block(record, t, lab, facts)}
 
