@@ -148,7 +148,7 @@ def test_log171_streams_and_rates():
     assert r.format == "dataflash"
     assert 47 < mean_rate(r.imu) < 51 and 235 < r.duration < 250
     assert abs(r.t0_log - 11.46) < 0.01  # the first IMU sample, s since boot
-    assert len(r.attitude) > 2000 and len(r.position) > 1800 and len(r.heading) == len(r.attitude)
+    assert len(r.attitude) > 2000 and len(r.position) > 1600 and len(r.heading) == len(r.attitude)
     e = r.attitude["euler"]
     assert np.all(np.abs(e) <= np.pi) and np.all(np.abs(e[:, 1]) <= np.pi / 2)  # ZYX: pitch within +-90 deg
     u = r.motors["u"]
@@ -177,9 +177,13 @@ def test_log171_no_position_before_the_ekf_origin():
     assert "EKF1" in pos.source
     # PN, PE are exactly 0 until the EKF sets its origin (~50 s; first GPS fix ~34 s): no
     # position there, and the record keeps the stretch and the reason
-    assert 45 < pos.t[0] < 55 and np.all(np.any(pos["p"][:, :2] != 0, axis=1))
-    (name, a, b, why), = r.invalid
-    assert name == "position" and a < 0.1 and b == pytest.approx(pos.t[0]) and "origin not yet set" in why
+    assert np.all(np.any(pos["p"][:, :2] != 0, axis=1))
+    (name, a, b, why), *ekf = r.invalid
+    assert name == "position" and a < 0.1 and b == pytest.approx(50.21, abs=0.01) and "origin not yet set" in why
+    # the EKF's own status (EKF4 SS) says no good absolute position until ~63 s, before the
+    # take-off, and again in the crash: dropped too
+    assert [(round(x[1]), round(x[2])) for x in ekf] == [(50, 63), (229, 238)] and all("EKF4 SS" in x[3] for x in ekf)
+    assert 63 < pos.t[0] < 64
     note = next(n for n in r.notes if "PN, PE are exactly 0 until" in n)
     assert note.endswith("dropped")
 

@@ -7,8 +7,9 @@ What comes from where:
 - ``attitude``: ``ATT`` ``Roll, Pitch, Yaw`` in degrees, to rad and wrapped to (-pi, pi];
 - ``position``: the EKF's local position ``PN, PE, PD`` (m NED) from ``EKF1``, ``NKF1`` or
   ``XKF1`` (core ``C == 0`` where the field exists), without the samples that have no GPS
-  fix behind them (the latest ``GPS`` message older than 1 s or with ``Status < 3``, or the
-  horizontal position still exactly 0 before the EKF's origin is set); without any EKF
+  fix behind them (the latest ``GPS`` message older than 1 s or with ``Status < 3``, the
+  horizontal position still exactly 0 before the EKF's origin is set, or the EKF's own status
+  ``EKF4/NKF4/XKF4 SS`` without a good absolute horizontal position or GPS-glitching); without any EKF
   message, ``GPS`` fixes (``Status >= 3``) put in a local NED frame at the first fix (flat
   earth). The record's ``invalid`` stretches say what was dropped and why;
 - ``heading``: the ``ATT`` yaw (the EKF's, magnetometer-aided);
@@ -45,7 +46,13 @@ from .record import FlightRecord, Stream, invalid_runs, stream
 HEADING_NOTE = ("heading: the yaw of ATT (the EKF's, magnetometer-aided); "
                 "the raw magnetometer is not used")
 #: the message types the reader asks pymavlink for
-TYPES = ("IMU", "ATT", "EKF1", "NKF1", "XKF1", "GPS", "RCOU", "MOT", "PARM", "MODE", "ERR", "EV", "MSG")
+TYPES = ("IMU", "ATT", "EKF1", "NKF1", "XKF1", "EKF4", "NKF4", "XKF4", "GPS", "RCOU", "MOT", "PARM", "MODE", "ERR",
+         "EV", "MSG")
+#: the EKF status message of each EKF position message (its SS field: nav_filter_status bits)
+EKF_STATUS = {"EKF1": "EKF4", "NKF1": "NKF4", "XKF1": "XKF4"}
+#: nav_filter_status bits (AP_Nav_Common.h): horiz_pos_abs (a good absolute horizontal
+#: position) and gps_glitching
+SS_HORIZ_POS_ABS, SS_GPS_GLITCHING = 1 << 4, 1 << 14
 #: rotors per ArduPilot FRAME_CLASS (1 quad, 2 hexa, 3 octa, 4 octa-quad, 5 Y6, 7 tri)
 FRAME_CLASS_ROTORS = {1: 4, 2: 6, 3: 8, 4: 8, 5: 6, 7: 3}
 #: rotors per the "Frame: ..." message of older firmware
@@ -103,7 +110,8 @@ class _Log:
     """What the reader keeps from one pass over the log."""
 
     def __init__(self) -> None:
-        self.rows: Dict[str, List[List[float]]] = {k: [] for k in ("IMU", "ATT", "GPS", "RCOU", "MOT") + EKF_TYPES}
+        self.rows: Dict[str, List[List[float]]] = {k: [] for k in ("IMU", "ATT", "GPS", "RCOU", "MOT") + EKF_TYPES
+                                                   + tuple(EKF_STATUS.values())}
         self.params: Dict[str, float] = {}
         self.events: List[Tuple[Optional[float], str]] = []
         self.messages: List[str] = []
@@ -148,6 +156,10 @@ class _Log:
             v = _fields(msg, ("PN", "PE", "PD"))
             if v is not None and t is not None:
                 self.rows[mtype].append([t] + v)
+        elif mtype in EKF_STATUS.values():
+            ss = getattr(msg, "SS", None)
+            if getattr(msg, "C", 0) == 0 and ss is not None and t is not None:
+                self.rows[mtype].append([t, float(ss)])
         elif mtype == "GPS":
             if getattr(msg, "I", 0) != 0:
                 return
@@ -294,6 +306,19 @@ def _position(log: _Log, t0: float, notes: List[str], invalid: List[Tuple[str, f
         elif moved[0] > 0:
             notes.append(f"position: {key} PN, PE are exactly 0 until t = {t[moved[0]]:.2f} s "
                          f"({t[moved[0]] + t0:.2f} s since boot): dropped")
+        status = log.array(EKF_STATUS[key])
+        if status.shape[1] == 2 and status.shape[0]:
+            # The EKF's own word on its position: a good absolute horizontal position, no GPS glitch.
+            k = np.clip(np.searchsorted(status[:, 0] - t0, t, side="right") - 1, 0, status.shape[0] - 1)
+            ss = status[k, 1].astype(np.int64)
+            good = ((ss & SS_HORIZ_POS_ABS) != 0) & ((ss & SS_GPS_GLITCHING) == 0)
+            bad = origin & ~good
+            invalid += invalid_runs(t, good | ~origin, "position",
+                                    f"{EKF_STATUS[key]} SS: no good absolute horizontal position, or a GPS glitch")
+            if bad.any():
+                notes.append(f"position: dropped {int(bad.sum())} of {t.size} {key} samples its EKF marks without a good "
+                             f"absolute horizontal position or as GPS-glitching ({EKF_STATUS[key]} SS)")
+            origin = origin & good
         fixed = _gps_fixed(log, t, t0)
         if fixed is None:
             notes.append(f"position: no GPS messages in the log; {key} is taken as the log gives it")
