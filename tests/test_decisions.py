@@ -700,16 +700,19 @@ def test_held_out_and_attack_verdict():
     ons = [{"t": x, "groups": [g], "isolated": None} for x, g in ((1.0, "a"), (2.0, "b"), (3.0, "c"), (4.0, "d"))]
     assert [o["t"] for o in _held_out(ons, 2.0, 4.0)] == [2.0, 3.0]
     assert _held_out(ons, 4.5, 9.0) == []
-    v = _attack_verdict(ons, ["gyro-zero:start=2"], 2.0, 3.5, "imu")
+    v = _attack_verdict(ons, ["gyro-zero:start=2"], 2.0, 3.5, ("imu", 2.25))
     assert v == {"specs": ["gyro-zero:start=2"], "start": 2.0, "window_end": 3.5, "detected_at": 2.0,
-                 "delay_s": 0.0, "groups": ["b"], "isolated": "imu"}
-    v = _attack_verdict(ons, ("x",), 2.5, 3.5, None)
+                 "delay_s": 0.0, "groups": ["b"], "isolated": "imu", "isolation_delay_s": 0.25}
+    v = _attack_verdict(ons, ("x",), 2.5, 3.5, (None, None))
     assert (v["detected_at"], v["delay_s"], v["groups"], v["specs"]) == (3.0, 0.5, ["c"], ["x"])
+    assert v["isolated"] is None and v["isolation_delay_s"] is None
+    # An isolation before the onset has a negative delay (a false isolation had latched).
+    assert _attack_verdict(ons, ["x"], 3.0, 4.0, ("position", 1.5))["isolation_delay_s"] == -1.5
     # A detection at the end of the clean stretch or later is the log's own, not the attack's.
-    v = _attack_verdict(ons, ["x"], 3.5, 4.0, None)
+    v = _attack_verdict(ons, ["x"], 3.5, 4.0, (None, None))
     assert v["detected_at"] is None and v["delay_s"] is None and v["groups"] is None
     # Onset after the clean stretch: the window is empty.
-    v = _attack_verdict(ons, ["x"], 3.0, 2.0, None)
+    v = _attack_verdict(ons, ["x"], 3.0, 2.0, (None, None))
     assert v["window_end"] == 3.0 and v["detected_at"] is None
 
 
