@@ -95,6 +95,7 @@ def test_px4_local_flight_has_no_position_and_no_position_alarm():
     assert a < 0.1 and b > 92.0  # the whole flight
     out = rep(LOCAL)
     assert out["detections"] == [] and out["isolated"] is None
+    assert out["invalid"][0]["stream"] == "position" and out["invalid"][0]["why"].startswith("xy_valid false")
     # attitude recovery and position tests: not applicable, with the reason
     assert out["skipped"]["attitude_recovery"].startswith("not applicable") and "xy_valid" in out["skipped"]["attitude_recovery"]
     g = out["guard"]

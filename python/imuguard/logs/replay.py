@@ -315,6 +315,7 @@ def replay(record: FlightRecord, cfg: ReplayConfig = ReplayConfig(), attacks: Se
         "samples": record.samples,
         "duration": round(record.duration, 3),
         "streams": record.summary()["streams"],
+        "invalid": record.summary()["invalid"],
         "nominal_stretch": {"from": stretch_t0, "to": stretch_t1, "chosen": how,
                             "calibration_until": cfg.calibration_end(stretch_t0, clean_end)},
         "detections": grd.get("detections", []),
