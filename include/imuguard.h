@@ -226,6 +226,10 @@ typedef struct ImuguardConfig {
   uint16_t release;
   // Decision ticks (see docs/fdi.md).
   uint16_t confirm;
+  // Ticks a rates-only anomaly (and a heading anomaly) must last before it isolates the
+  // IMU (the compass) under the innovation rule; 0: at once (see docs/fdi.md). It fills
+  // what was padding: the struct's size and the other fields' offsets are unchanged.
+  uint16_t imu_confirm;
   // Ticks before testing starts.
   uint32_t warmup;
 } ImuguardConfig;

@@ -261,3 +261,17 @@ def test_an_empty_results_file_gets_its_header(tmp_path):
     a.write([{"preset": "default", "case": "x", "run": 0}])
     a.close()
     assert [r["case"] for r in read_rows(path)] == ["x"]
+
+
+def test_gps_fault_kinds_in_a_campaign_suite(tmp_path):
+    """The real position fault shapes (issue 16) run in a campaign like any attack: a 5 m jump
+    and a GPS glitch are isolated as the position by the default guard."""
+    suite = tmp_path / "gps.toml"
+    suite.write_text('name = "gps"\n'
+                     '[[case]]\nname = "jump"\nduration = 6.0\nattack = "position-jump:axis=x,value=5,start=4"\n'
+                     'expect = "position"\n'
+                     '[[case]]\nname = "glitch"\nduration = 6.0\n'
+                     'attack = "gps-glitch:axis=y,value=3,wander=1,noise=0.5,start=4"\nexpect = "position"\n')
+    res = run_campaign(CampaignConfig(suite=str(suite), runs=2, presets=("default",), workers=1))
+    assert len(res.rows) == 4
+    assert all(r["isolated"] == "position" for r in res.rows), [(r["case"], r["isolated"]) for r in res.rows]

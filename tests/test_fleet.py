@@ -56,6 +56,25 @@ def test_calibrated_on_one_flight_judges_the_other_whole(cal, new, tmp_path_fact
     assert own["calibration"]["mode"] == "self" and own["judged_fraction"] < 0.5
 
 
+@pytest.mark.parametrize("onset", [87.479, 95.607])
+def test_imu_confirm_keeps_a_resonance_off_the_compass(onset, tmp_path_factory):
+    """Calibrated on B, a resonance injected into A at these times crosses the heading test
+    first (the estimator's yaw integrates the injected r): isolated at once (imu_confirm 0)
+    the rule names the compass (measured 92 and 85 ms); waiting 0.3 s for the rates test,
+    the IMU (measured 0.39 and 0.37 s)."""
+    from dataclasses import replace
+
+    params, det, _ = calibrate_from_logs([rec(B)])
+    spec = [f"gyro-resonance:amplitude=3,freq=7,start={onset}"]
+    got = {}
+    for wait in (0.0, 0.3):
+        path = write_vehicle(tmp_path_factory.mktemp("w") / "q.toml", "f450", params, replace(det, imu_confirm_s=wait))
+        a = replay(rec(A), ReplayConfig(vehicle=path), spec)["attack"]
+        got[wait] = (a["isolated"], a["isolation_delay_s"])
+    assert got[0.0][0] == "compass" and 0 < got[0.0][1] < 0.2
+    assert got[0.3][0] == "imu" and 0.3 <= got[0.3][1] < 0.8
+
+
 def test_a_vehicle_file_is_not_used_at_another_imu_rate(tmp_path_factory):
     path, det, _ = vehicle_from(A, tmp_path_factory)
     sim = from_simulation(simulate(SimConfig(vehicle="paper", scenario="hover", duration=40.0, n=1, seed=2,

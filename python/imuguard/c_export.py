@@ -85,6 +85,7 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .persist = {d.persist},    /* ticks */
     .release = {d.release},
     .confirm = {d.confirm},
+    .imu_confirm = {d.imu_confirm},
     .warmup = {d.warmup},
 }};
 

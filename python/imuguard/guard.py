@@ -84,6 +84,10 @@ class DetectorConfig:
     persist: int = field(default=3, metadata={"unit": "ticks"})
     release: int = field(default=200, metadata={"unit": "ticks"})
     confirm: int = field(default=50, metadata={"unit": "ticks"})
+    #: innovation rule: ticks a rates anomaly without roll/pitch or cross-check agreement
+    #: (and a heading anomaly) must last before it isolates the IMU (the compass); 0: at once.
+    #: The log replay sets it (real data's torque model is crude; docs/logs.md)
+    imu_confirm: int = field(default=0, metadata={"unit": "ticks"})
     warmup: int = field(default=1000, metadata={"unit": "ticks"})
 
     def __post_init__(self) -> None:
@@ -95,6 +99,7 @@ class DetectorConfig:
         integer("persist", self.persist, 1, 65535)
         integer("release", self.release, 1, 65535)
         integer("confirm", self.confirm, 1, 65535)
+        integer("imu_confirm", self.imu_confirm, 0, 65535)
         integer("warmup", self.warmup, 0, 2**31)
 
     @classmethod
@@ -106,7 +111,7 @@ class DetectorConfig:
                 f"vehicle {preset.name!r} has no calibrated [detector] table; "
                 "run imuguard.sim.calibrate_detector for it"
             )
-        keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "warmup")
+        keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm", "warmup")
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 

@@ -185,6 +185,10 @@ pub struct ImuguardConfig {
     pub release: u16,
     /// Decision ticks (see docs/fdi.md).
     pub confirm: u16,
+    /// Ticks a rates-only anomaly (and a heading anomaly) must last before it isolates the
+    /// IMU (the compass) under the innovation rule; 0: at once (see docs/fdi.md). It fills
+    /// what was padding: the struct's size and the other fields' offsets are unchanged.
+    pub imu_confirm: u16,
     /// Ticks before testing starts.
     pub warmup: u32,
 }
@@ -259,6 +263,7 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
             persist: c.persist,
             release: c.release,
             confirm: c.confirm,
+            imu_confirm: c.imu_confirm,
             warmup: c.warmup,
         },
         recovery: RecoveryConfig {
@@ -339,6 +344,7 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         persist: d.persist,
         release: d.release,
         confirm: d.confirm,
+        imu_confirm: d.imu_confirm,
         warmup: d.warmup,
     };
     IMUGUARD_OK

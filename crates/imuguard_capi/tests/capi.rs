@@ -330,6 +330,7 @@ fn expected(
             persist: c.persist,
             release: c.release,
             confirm: c.confirm,
+            imu_confirm: c.imu_confirm,
             warmup: c.warmup,
         },
         recovery: imuguard_core::RecoveryConfig {
@@ -483,4 +484,24 @@ fn a_non_finite_motor_command_alone_is_an_input_fault() {
             IMUGUARD_OK
         );
     }
+}
+
+#[test]
+fn imu_confirm_fills_the_padding_before_warmup() {
+    // The field added after `confirm` sits in what was padding: the struct's size and the
+    // other fields' offsets are those of the ABI before it (firmware built against the older
+    // header, with designated initialisers, reads 0: the old behaviour).
+    use core::mem::{offset_of, size_of};
+    assert_eq!(
+        offset_of!(ImuguardConfig, imu_confirm),
+        offset_of!(ImuguardConfig, confirm) + 2
+    );
+    assert_eq!(
+        offset_of!(ImuguardConfig, warmup),
+        offset_of!(ImuguardConfig, confirm) + 4
+    );
+    assert_eq!(
+        size_of::<ImuguardConfig>(),
+        offset_of!(ImuguardConfig, warmup) + 4
+    );
 }

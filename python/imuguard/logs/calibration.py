@@ -101,6 +101,7 @@ class LogDetector:
     warmup_s: float = 2.0
     release_s: float = 0.2
     confirm_s: float = 0.05
+    imu_confirm_s: float = 0.3
     seconds: float = 0.0
     false_alarms_per_hour: float = 0.01
     #: the flight it vouches for: the calibration's largest tilt (rad) and motor-command
@@ -112,7 +113,8 @@ class LogDetector:
         """The detector at a tick of ``dt`` s."""
         ticks = lambda s: max(1, int(round(s / dt)))  # noqa: E731
         return DetectorConfig(nominal=self.nominal, threshold=self.threshold, persist=self.persist,
-                              warmup=ticks(self.warmup_s), release=ticks(self.release_s), confirm=ticks(self.confirm_s))
+                              warmup=ticks(self.warmup_s), release=ticks(self.release_s), confirm=ticks(self.confirm_s),
+                              imu_confirm=ticks(self.imu_confirm_s) if self.imu_confirm_s > 0 else 0)
 
     def fits(self, rate_hz: float) -> bool:
         return abs(rate_hz - self.rate_hz) <= RATE_TOLERANCE * self.rate_hz
@@ -152,6 +154,7 @@ class LogDetector:
             f"warmup_s = {self.warmup_s:g}  # s",
             f"release_s = {self.release_s:g}  # s",
             f"confirm_s = {self.confirm_s:g}  # s",
+            f"imu_confirm_s = {self.imu_confirm_s:g}  # s; a lone rates (or heading) anomaly lasts this long to isolate",
             f"seconds = {self.seconds:.1f}  # s of judged flight calibrated on",
             f"false_alarms_per_hour = {self.false_alarms_per_hour:g}  # 1/h",
             f"envelope = {arr(self.envelope)}  # rad, -; largest tilt and motor-command spread judged (with margin)",

@@ -32,6 +32,11 @@ class ReplayConfig:
     warmup_s: float = field(default=2.0, metadata={"unit": "s"})
     release_s: float = field(default=0.2, metadata={"unit": "s"})
     confirm_s: float = field(default=0.05, metadata={"unit": "s"})
+    #: a rates anomaly without roll/pitch or cross-check agreement (and a heading anomaly)
+    #: must last this long to isolate the IMU (the compass): on a log the model's torque
+    #: prediction is crude, and its misfit comes and goes with the manoeuvre, while a broken
+    #: gyro stays broken (DetectorConfig.imu_confirm), s
+    imu_confirm_s: float = field(default=0.3, metadata={"unit": "s"})
     #: below this mean motor command (averaged over 1 s) the vehicle counts as on the ground
     airborne_command: float = field(default=0.25, metadata={"unit": "-"})
     #: beyond this tilt of the log's own attitude the flight is no longer nominal (from the

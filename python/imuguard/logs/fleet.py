@@ -126,6 +126,7 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
                                     ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s), fit)
     ld = LogDetector(rate_hz=round(1.0 / dt, 3), nominal=det.nominal, threshold=det.threshold, window=window,
                      persist=cfg.persist, warmup_s=cfg.warmup_s, release_s=cfg.release_s, confirm_s=cfg.confirm_s,
+                     imu_confirm_s=cfg.imu_confirm_s,
                      seconds=ev["seconds"], false_alarms_per_hour=cfg.false_alarms_per_hour,
                      envelope=(max(x[0] for x in limits), max(x[1] for x in limits)),
                      logs=tuple(Path(r.path).name for r, _, _ in used))

@@ -27,6 +27,7 @@ Units: SI, seconds from the record's start, NED/FRD, rad (degrees only in the re
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -220,6 +221,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         fit = (int(window), float(1.5 * (window - 1) / max(record.position.rate_hz, 1e-6)))
         detector, evidence = detector_calibration(params, dt, frames[cal], cfg.persist, cfg.false_alarms_per_hour,
                                                    warm, rel, conf, fit)
+        detector = replace(detector, imu_confirm=ticks(cfg.imu_confirm_s) if cfg.imu_confirm_s > 0 else 0)
         calibration = {"mode": "self", "from": t0, "to": split,
                        "note": "calibrated on the first part of this log's nominal stretch; judged elsewhere"}
     # One guard run per candidate stretch (the calibration part's included: the estimator
@@ -263,6 +265,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         "online_calibration": {"refined": refined, "relative": [round(v, 4) for v in relative],
                                "note": calib_note},
         "detector": {"nominal": list(detector.nominal), "threshold": list(detector.threshold),
+                     "imu_confirm_s": round(detector.imu_confirm * dt, 4),
                      "calibration_seconds": evidence["seconds"], "persist": cfg.persist,
                      "false_alarms_per_hour_target": cfg.false_alarms_per_hour},
         "detections": onsets,

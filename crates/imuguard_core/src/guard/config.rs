@@ -40,6 +40,13 @@ pub struct DetectorConfig {
     /// anomaly must last to isolate the IMU. [`DetectorKind::Paper`]: how long the chattering
     /// is watched after a residual anomaly before it is put on the position sensor or compass.
     pub confirm: u16,
+    /// [`DetectorKind::Innovation`] on data whose torque model is crude (real logs): ticks a
+    /// rates anomaly must last before it isolates the IMU on its own, when neither the
+    /// roll/pitch group nor the cross-check agrees; a heading anomaly waits as long before it
+    /// isolates the compass (the estimator's yaw integrates the gyro, so a gyro fault can
+    /// cross the heading test first). While either waits, nothing is isolated. 0: at once
+    /// (the simulator's presets).
+    pub imu_confirm: u16,
     /// Ticks after start (or reset) before testing, while the estimator converges.
     pub warmup: u32,
 }
@@ -56,6 +63,7 @@ impl Default for DetectorConfig {
             persist: 3,
             release: 200,
             confirm: 50,
+            imu_confirm: 0,
             warmup: 1000,
         }
     }

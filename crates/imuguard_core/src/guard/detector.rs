@@ -18,6 +18,10 @@ pub(super) struct Detector {
     /// Ticks since the current run of over-threshold ticks began (for the trusted start).
     pub(super) run: u16,
     chatter_age: [u16; 3],
+    /// Ticks the rates and the heading anomaly bits have been set with the statistic at
+    /// least half its threshold (for `imu_confirm`).
+    rates_for: u16,
+    heading_for: u16,
 }
 
 impl Detector {
@@ -29,6 +33,8 @@ impl Detector {
             deciding: 0,
             run: 0,
             chatter_age: [u16::MAX; 3],
+            rates_for: 0,
+            heading_for: 0,
         }
     }
 
@@ -87,6 +93,17 @@ impl Detector {
                 }
             }
         }
+        // How long the anomaly has been up with its statistic still at least half its
+        // threshold (the hysteresis hold after the statistic fell does not count).
+        let held = |g: usize, n: u16| {
+            if self.anomaly & (1 << g) != 0 && ratio[g] >= 0.5 * d.threshold[g] {
+                n.saturating_add(1)
+            } else {
+                0
+            }
+        };
+        self.rates_for = held(GROUP_RATES, self.rates_for);
+        self.heading_for = held(GROUP_HEADING, self.heading_for);
         self.run = if any_over || self.anomaly != 0 {
             self.run.saturating_add(1)
         } else {
@@ -116,7 +133,16 @@ impl Detector {
         let has = |g: usize| a & (1 << g) != 0;
         match d.kind {
             DetectorKind::Innovation => {
-                if has(GROUP_RATES) {
+                // With `imu_confirm`, a rates anomaly needs the roll/pitch or cross-check
+                // group beside it, or to last `imu_confirm` ticks; until then (and while a
+                // heading anomaly waits as long) nothing is isolated.
+                let agreed = has(GROUP_ROLL_PITCH) || has(GROUP_CROSS);
+                // (With `imu_confirm` 0 no count is below it: nothing waits.)
+                let waiting = (has(GROUP_RATES) && !agreed && self.rates_for < d.imu_confirm)
+                    || (has(GROUP_HEADING) && self.heading_for < d.imu_confirm);
+                if waiting {
+                    Sensor::None
+                } else if has(GROUP_RATES) {
                     Sensor::Imu
                 } else if has(GROUP_POSITION) {
                     Sensor::Position

@@ -54,6 +54,10 @@
 //!   fused attitude, not the gyro, and the position-derived attitude disagrees with it). A
 //!   roll/pitch anomaly alone is not isolated: hard manoeuvres (e.g. after a spoofed position
 //!   drift) raise it too, through the attitude filter's accelerometer correction.
+//!   With [`DetectorConfig::imu_confirm`] > 0 (for data with a crude torque model, such as
+//!   real logs), a rates anomaly that neither roll/pitch nor the cross-check agrees with,
+//!   and a heading anomaly, must last that many ticks (with the statistic at least half its
+//!   threshold) before they isolate; while one waits, nothing is isolated.
 //! - [`DetectorKind::Paper`]: the paper's rule (section III): any residual anomaly is an
 //!   anomaly; chattering of p, q or r beyond its band (at any tick from the anomaly on)
 //!   points at the IMU; no chattering within [`DetectorConfig::confirm`] ticks of the anomaly

@@ -29,6 +29,7 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         persist: 3,
         release: 5,
         confirm: 4,
+        imu_confirm: 0,
         warmup: 10,
     }
 }
@@ -108,6 +109,103 @@ fn innovation_rule_needs_roll_pitch_and_cross_check_for_confirm_ticks() {
         }
         assert_eq!(isolate_with(&mut g, &[RP, CR], 0), Sensor::Imu);
     }
+}
+
+/// One detector tick with the groups of `over` at twice their threshold and the rest at
+/// zero, then the rule's decision.
+fn tick_with(g: &mut DefaultGuard, over: &[usize]) -> Sensor {
+    let d = g.cfg.detector;
+    let mut ratio = [0.0f32; GROUPS];
+    for &k in over {
+        ratio[k] = 2.0 * d.threshold[k];
+    }
+    g.detector.update(&ratio, &d);
+    g.detector.isolate(&d, &ratio, 0)
+}
+
+#[test]
+fn imu_confirm_holds_a_lone_rates_or_heading_anomaly_for_its_ticks() {
+    let with = |n: u16| {
+        let mut cfg = GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
+        cfg.detector.imu_confirm = n;
+        DefaultGuard::new(params(), cfg).unwrap()
+    };
+    let persist = detector(DetectorKind::Innovation).persist as usize;
+    // 0 (the presets): the IMU as soon as the rates bit is up (persist ticks).
+    let mut g = with(0);
+    for k in 1..persist {
+        assert_eq!(tick_with(&mut g, &[RT]), Sensor::None, "tick {k}");
+    }
+    assert_eq!(tick_with(&mut g, &[RT]), Sensor::Imu);
+    // 7: rates alone, 7 ticks after the bit rose (the bit's first tick counts as 1).
+    let n = 7u16;
+    let mut g = with(n);
+    for k in 1..(persist + n as usize - 1) {
+        assert_eq!(
+            tick_with(&mut g, &[RT]),
+            Sensor::None,
+            "rates alone, tick {k}"
+        );
+    }
+    assert_eq!(tick_with(&mut g, &[RT]), Sensor::Imu);
+    // An interruption (the bit cleared after `release` ticks below half) starts the wait again.
+    let mut g = with(n);
+    for _ in 0..persist + 2 {
+        assert_eq!(tick_with(&mut g, &[RT]), Sensor::None);
+    }
+    let release = detector(DetectorKind::Innovation).release as usize;
+    for _ in 0..release {
+        assert_eq!(tick_with(&mut g, &[]), Sensor::None);
+    }
+    assert_eq!(g.detector.anomaly, 0);
+    for k in 1..(persist + n as usize - 1) {
+        assert_eq!(
+            tick_with(&mut g, &[RT]),
+            Sensor::None,
+            "after the interruption, tick {k}"
+        );
+    }
+    assert_eq!(tick_with(&mut g, &[RT]), Sensor::Imu);
+    // ... at once with roll/pitch or the cross-check beside it.
+    for agree in [RP, CR] {
+        let mut g = with(n);
+        for _ in 1..persist {
+            assert_eq!(tick_with(&mut g, &[RT, agree]), Sensor::None);
+        }
+        assert_eq!(tick_with(&mut g, &[RT, agree]), Sensor::Imu, "{agree}");
+    }
+    // A lone heading anomaly waits as long, and a rates anomaly rising meanwhile wins: the
+    // gyro, not the compass (the estimator's yaw integrates the gyro).
+    let mut g = with(n);
+    for k in 1..(persist + n as usize - 1) {
+        assert_eq!(
+            tick_with(&mut g, &[HD]),
+            Sensor::None,
+            "heading alone, tick {k}"
+        );
+    }
+    assert_eq!(tick_with(&mut g, &[HD]), Sensor::Compass);
+    let mut g = with(n);
+    for _ in 0..persist + 2 {
+        assert_eq!(tick_with(&mut g, &[HD]), Sensor::None);
+    }
+    for _ in 0..persist {
+        assert_eq!(tick_with(&mut g, &[HD, RT, RP]), Sensor::None); // heading still waits
+    }
+    let mut got = Sensor::None;
+    for _ in 0..n {
+        got = tick_with(&mut g, &[HD, RT, RP]);
+        if got != Sensor::None {
+            break;
+        }
+    }
+    assert_eq!(got, Sensor::Imu);
+    // A position anomaly does not wait.
+    let mut g = with(n);
+    for _ in 1..persist {
+        assert_eq!(tick_with(&mut g, &[P]), Sensor::None);
+    }
+    assert_eq!(tick_with(&mut g, &[P]), Sensor::Position);
 }
 
 // ---------------------------------------------------------------- the paper's rule

@@ -311,6 +311,7 @@ pub struct PyDetector {
     persist: u16,
     release: u16,
     confirm: u16,
+    imu_confirm: u16,
     warmup: u32,
 }
 
@@ -333,6 +334,7 @@ impl PyDetector {
             persist: self.persist,
             release: self.release,
             confirm: self.confirm,
+            imu_confirm: self.imu_confirm,
             warmup: self.warmup,
         };
         d.validate().map_err(errors::core)?;
