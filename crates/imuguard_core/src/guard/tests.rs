@@ -166,6 +166,43 @@ fn imu_confirm_holds_a_lone_rates_or_heading_anomaly_for_its_ticks() {
         );
     }
     assert_eq!(tick_with(&mut g, &[RT]), Sensor::Imu);
+    // The wait counts while the statistic stays at least half its threshold (the anomaly
+    // bit is held then), and starts again when it falls below half (the hysteresis hold).
+    let rates_at = |g: &mut DefaultGuard, x: f32| {
+        let d = g.cfg.detector;
+        let mut ratio = [0.0f32; GROUPS];
+        ratio[RT] = x * d.threshold[RT];
+        g.detector.update(&ratio, &d);
+        g.detector.isolate(&d, &ratio, 0)
+    };
+    let mut g = with(n);
+    for _ in 0..persist {
+        assert_eq!(rates_at(&mut g, 2.0), Sensor::None); // the bit rises: 1 tick
+    }
+    for k in 2..n {
+        assert_eq!(
+            rates_at(&mut g, 0.75),
+            Sensor::None,
+            "at 0.75 of the threshold, tick {k}"
+        );
+    }
+    assert_eq!(rates_at(&mut g, 0.75), Sensor::Imu);
+    let mut g = with(n);
+    for _ in 0..persist + 3 {
+        assert_eq!(rates_at(&mut g, 2.0), Sensor::None);
+    }
+    for _ in 0..2 {
+        assert_eq!(rates_at(&mut g, 0.4), Sensor::None); // held bit, count reset
+    }
+    assert_ne!(g.detector.anomaly & (1 << RT), 0);
+    for k in 1..n {
+        assert_eq!(
+            rates_at(&mut g, 2.0),
+            Sensor::None,
+            "after the dip, tick {k}"
+        );
+    }
+    assert_eq!(rates_at(&mut g, 2.0), Sensor::Imu);
     // ... at once with roll/pitch or the cross-check beside it.
     for agree in [RP, CR] {
         let mut g = with(n);
