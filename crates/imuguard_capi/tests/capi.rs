@@ -362,8 +362,14 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
         (1e-3, 0, 1, 1, 1, 0)
     );
     assert_eq!(
-        (c0.persist, c0.release, c0.confirm, c0.warmup),
-        (3, 200, 50, 1000)
+        (
+            c0.persist,
+            c0.release,
+            c0.confirm,
+            c0.imu_confirm,
+            c0.warmup
+        ),
+        (3, 200, 50, 0, 1000)
     );
     for (code, kind) in [(0u8, K::Innovation), (1, K::Paper), (2, K::ResidualOnly)] {
         for (rcode, mode) in [(0u8, M::Paper), (1, M::Observer)] {
@@ -378,6 +384,7 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
                 c.persist = 7;
                 c.release = 11;
                 c.confirm = 13;
+                c.imu_confirm = 15;
                 c.warmup = 17;
                 let got = to_core(&p, &c);
                 assert_eq!(
