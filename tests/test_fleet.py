@@ -122,8 +122,10 @@ def test_cli_calibrate_from_logs_and_its_errors(tmp_path):
     assert s["out"] == str(out) and s["logs"][0]["used"] and len(s["threshold"]) == 5
     r = cli("replay", str(data_file(B)), "--vehicle", str(out), "--json")
     assert r.returncode == 0, r.stderr
+    assert "Infinity" not in r.stdout and "NaN" not in r.stdout  # strict JSON
     g = json.loads(r.stdout)["guard"]
     assert g["calibration"]["mode"] == "vehicle file" and {"judged_s", "judged_fraction"} <= set(g)
+    assert g["held_out"][1] is None
     for args in (["calibrate", "--from-logs", str(data_file(A))],  # no --out
                  ["calibrate", "--from-logs", str(data_file(A)), "--out", str(out)],  # exists
                  ["calibrate", "--from-logs", str(data_file(A)), "--out", str(tmp_path / "x.txt")],

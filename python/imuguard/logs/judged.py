@@ -257,7 +257,7 @@ def labelled(record: FlightRecord, cfg, blocker: Optional[str],
         with np.errstate(invalid="ignore"):
             out = (env[:, 0] > limits[0]) | (env[:, 1] > limits[1])
         lab[(lab == JUDGED) & out] = OUTSIDE
-        facts["envelope"] = [round(limits[0], 4), round(limits[1], 4)]
+        facts["envelope"] = [round(x, 4) if math.isfinite(x) else None for x in limits]
     return t, lab, facts
 
 
