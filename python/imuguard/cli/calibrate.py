@@ -100,7 +100,8 @@ def _from_logs(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     base = args.base or "f450"
     try:
         records = [read_log(p) for p in args.from_logs]
-        params, det, report = calibrate_from_logs(records, ReplayConfig(vehicle=base))
+        params, det, report = calibrate_from_logs(
+            records, ReplayConfig(vehicle=base, false_alarms_per_hour=args.false_alarms_per_hour))
         path = write_vehicle(args.out, base, params, det)
     except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
         parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
