@@ -95,15 +95,18 @@ impl Detector {
         }
         // How long the anomaly has been up with its statistic still at least half its
         // threshold (the hysteresis hold after the statistic fell does not count).
-        let held = |g: usize, n: u16| {
-            if self.anomaly & (1 << g) != 0 && ratio[g] >= 0.5 * d.threshold[g] {
-                n.saturating_add(1)
-            } else {
-                0
-            }
-        };
-        self.rates_for = held(GROUP_RATES, self.rates_for);
-        self.heading_for = held(GROUP_HEADING, self.heading_for);
+        // (Only with `imu_confirm` set: the presets' 1 kHz tick does not pay for it.)
+        if d.imu_confirm > 0 {
+            let held = |g: usize, n: u16| {
+                if self.anomaly & (1 << g) != 0 && ratio[g] >= 0.5 * d.threshold[g] {
+                    n.saturating_add(1)
+                } else {
+                    0
+                }
+            };
+            self.rates_for = held(GROUP_RATES, self.rates_for);
+            self.heading_for = held(GROUP_HEADING, self.heading_for);
+        }
         self.run = if any_over || self.anomaly != 0 {
             self.run.saturating_add(1)
         } else {
