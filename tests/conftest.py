@@ -41,6 +41,19 @@ DATA = Path(os.environ.get("IMUGUARD_DATA", Path(__file__).resolve().parents[1].
 REQUIRE_DATA = os.environ.get("IMUGUARD_REQUIRE_DATA", "") not in ("", "0")
 
 
+_LOGS = {}
+
+
+def shared_log(rel: str):
+    """The shared real flight log ``rel`` read by ``imuguard.logs.read_log``, once per test
+    session (skipped or failed like :func:`data_file` when absent)."""
+    if rel not in _LOGS:
+        from imuguard.logs import read_log
+
+        _LOGS[rel] = read_log(data_file(rel))
+    return _LOGS[rel]
+
+
 def data_file(rel: str) -> Path:
     """A shared real flight log; the test is skipped, saying where it looked, without it (or
     fails, with IMUGUARD_REQUIRE_DATA=1)."""

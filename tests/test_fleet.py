@@ -8,24 +8,19 @@ import sys
 
 import pytest
 
-from imuguard.logs import from_simulation, read_log
+from imuguard.logs import from_simulation
 from imuguard.logs.fleet import LogDetector, calibrate_from_logs, write_vehicle
 from imuguard.logs.injections import DEFAULT_ATTACKS, inject_at_random, judge, onsets
 from imuguard.logs.replay import ReplayConfig, replay
 from imuguard.sim import SimConfig, simulate
 from imuguard.vehicles import load_preset
 
-from conftest import data_file
+from conftest import data_file, shared_log
 
 A = "ardupilot_text/2015-10-11_19-53-46.log"
 B = "ardupilot_text/2015-10-11_20-17-22.log"
-_R, _V = {}, {}
-
-
-def rec(rel):
-    if rel not in _R:
-        _R[rel] = read_log(data_file(rel))
-    return _R[rel]
+_V = {}
+rec = shared_log
 
 
 def vehicle_from(rel, tmp_path_factory):

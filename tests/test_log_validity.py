@@ -5,12 +5,11 @@ hexacopter motor streams, ESC RPM as the motor stream, and the judged stretches 
 import numpy as np
 import pytest
 
-from imuguard.logs import read_log
 from imuguard.logs.judged import JUDGED, Stretch, envelope, envelope_limits, stretches, summary
 from imuguard.logs.record import FlightRecord, invalid_runs, stream
 from imuguard.logs.replay import ReplayConfig, replay
 
-from conftest import data_file
+from conftest import shared_log
 
 LOCAL = "px4_ulog_rs/quadrotor_local.ulg"
 ESC = "px4_ulog_rs/esc_status_log.ulg"
@@ -19,13 +18,8 @@ TEXT_B = "ardupilot_text/2015-10-11_20-17-22.log"
 HEXA = "ardupilot_text/randyBachtell_AC35.log"
 FAIL = "ardupilot_text/mechanical_fail.log"
 
-_READ, _REPLAY = {}, {}
-
-
-def rec(rel):
-    if rel not in _READ:
-        _READ[rel] = read_log(data_file(rel))
-    return _READ[rel]
+_REPLAY = {}
+rec = shared_log
 
 
 def rep(rel):

@@ -306,31 +306,32 @@ def _position(log: _Log, t0: float, notes: List[str], invalid: List[Tuple[str, f
         elif moved[0] > 0:
             notes.append(f"position: {key} PN, PE are exactly 0 until t = {t[moved[0]]:.2f} s "
                          f"({t[moved[0]] + t0:.2f} s since boot): dropped")
+        keep = origin
+
+        def drop(good: np.ndarray, why: str, note: str) -> None:
+            """Drop the kept samples ``good`` is false at: their stretches, and a note."""
+            nonlocal keep
+            invalid.extend(invalid_runs(t, good | ~keep, "position", why))
+            lost = keep & ~good
+            if lost.any():
+                notes.append(f"position: dropped {int(lost.sum())} of {t.size} {key} samples {note}")
+            keep = keep & good
+
         status = log.array(EKF_STATUS[key])
         if status.shape[1] == 2 and status.shape[0]:
             # The EKF's own word on its position: a good absolute horizontal position, no GPS glitch.
             k = np.clip(np.searchsorted(status[:, 0] - t0, t, side="right") - 1, 0, status.shape[0] - 1)
             ss = status[k, 1].astype(np.int64)
-            good = ((ss & SS_HORIZ_POS_ABS) != 0) & ((ss & SS_GPS_GLITCHING) == 0)
-            bad = origin & ~good
-            invalid += invalid_runs(t, good | ~origin, "position",
-                                    f"{EKF_STATUS[key]} SS: no good absolute horizontal position, or a GPS glitch")
-            if bad.any():
-                notes.append(f"position: dropped {int(bad.sum())} of {t.size} {key} samples its EKF marks without a good "
-                             f"absolute horizontal position or as GPS-glitching ({EKF_STATUS[key]} SS)")
-            origin = origin & good
+            drop(((ss & SS_HORIZ_POS_ABS) != 0) & ((ss & SS_GPS_GLITCHING) == 0),
+                 f"{EKF_STATUS[key]} SS: no good absolute horizontal position, or a GPS glitch",
+                 f"its EKF marks without a good absolute horizontal position or as GPS-glitching ({EKF_STATUS[key]} SS)")
         fixed = _gps_fixed(log, t, t0)
         if fixed is None:
             notes.append(f"position: no GPS messages in the log; {key} is taken as the log gives it")
-            ok = origin
         else:
-            ok = origin & fixed
-            lost = origin & ~fixed
-            invalid += invalid_runs(t, fixed | ~origin, "position",
-                                    f"no GPS 3-D fix behind {key} (GPS Status < 3 or no GPS message for > {GPS_STALE_S:g} s)")
-            if lost.any():
-                notes.append(f"position: dropped {int(lost.sum())} of {t.size} {key} samples with no GPS 3-D fix "
-                             f"behind them (GPS Status < 3 or older than {GPS_STALE_S:g} s)")
+            drop(fixed, f"no GPS 3-D fix behind {key} (GPS Status < 3 or no GPS message for > {GPS_STALE_S:g} s)",
+                 f"with no GPS 3-D fix behind them (GPS Status < 3 or older than {GPS_STALE_S:g} s)")
+        ok = keep
         if not ok.any():
             return None
         return stream(t[ok], source=f"{key} PN, PE, PD" + (" (GPS-fixed samples)" if fixed is not None else ""),

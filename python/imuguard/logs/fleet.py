@@ -21,7 +21,7 @@ import dataclasses
 import math
 from dataclasses import replace
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -34,14 +34,10 @@ from .frames import frames_from_record
 from .judged import JUDGED, STEP, blocker, envelope, envelope_limits, labelled, stretches
 from .record import FlightRecord, check_record
 
-def judged_frames(record: FlightRecord, cfg) -> Tuple[Optional[float], List[np.ndarray], Optional[str]]:
-    """The IMU tick ``dt`` and the guard frames of each stretch of ``record`` the guard can
-    judge (imuguard.logs.judged, without a calibration part), or the reason it can judge none."""
-    return _judged(record, cfg)[:3]
-
-
-def _judged(record: FlightRecord, cfg):
-    """:func:`judged_frames` and the envelope limits (margin included) of those stretches."""
+def judged_frames(record: FlightRecord, cfg):
+    """The IMU tick ``dt``, the guard frames of each stretch of ``record`` the guard can
+    judge (imuguard.logs.judged, without a calibration part) or the reason it can judge none,
+    and the envelope limits (margin included) of those stretches."""
     why = blocker(record, cfg)
     if why is not None:
         return None, [], why, None
@@ -75,7 +71,7 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
     base = load_preset(cfg.vehicle).model_params()
     used, report, limits = [], [], []
     for r in records:
-        dt, parts, why, lim = _judged(r, cfg)
+        dt, parts, why, lim = judged_frames(r, cfg)
         if why is not None:
             report.append({"log": r.path, "used": False, "why": why})
             continue

@@ -173,7 +173,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
                 blocker = (f"the vehicle file's detector was calibrated at {fleet.rate_hz:.1f} Hz; this log's IMU runs at "
                            f"{1.0 / dt:.1f} Hz (more than {100 * RATE_TOLERANCE:.0f} % off): calibrate on logs of this rate")
         else:
-            _, lab0, _ = labelled(record, cfg, None, None)
+            tg, lab0, _ = labelled(record, cfg, None, None)  # the candidates, before calibration
             ok_frames = (lab0 == JUDGED)[np.clip((tf / STEP).astype(np.int64), 0, lab0.size - 1)]
             cal = ok_frames & (tf >= t0) & (tf < split)
             have = float(cal.sum()) * dt - cfg.warmup_s
@@ -187,7 +187,6 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
         if fleet is not None:
             limits = fleet.envelope
         else:
-            tg, lab0, _ = labelled(record, cfg, None, None)
             limits = envelope_limits(envelope(record, tg), (lab0 == JUDGED) & (tg >= t0) & (tg < split),
                                      cfg.envelope_margin)
     t, lab, facts = labelled(record, cfg, blocker, None if (blocker or fleet) else (t0, split), limits)
