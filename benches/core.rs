@@ -101,7 +101,7 @@ fn bench_observer(c: &mut Criterion) {
     use imuguard_core::recovery::{DefaultRecovery as Observer, RecoveryConfig, RecoveryMode};
     let p = VehicleParams::example_125g();
     let mut obs = Observer::new(p, RecoveryConfig::default(), RecoveryMode::Observer).unwrap();
-    obs.start(0, [0.0; 3], [0.0; 3], [p.hover_command(); 4]);
+    obs.start(0, [0.0; 3], [0.0; 3], [p.hover_command(); 8]);
     let h = p.hover_command();
     let mut k = 0u32;
     // The 1 kHz tick with a 50 Hz fix and a 100 Hz compass sample, as in flight.

@@ -6,7 +6,8 @@
  * R = Rz(yaw) Ry(pitch) Rx(roll) mapping body to world; body rates p, q, r in rad/s (FRD);
  * quaternions are not used at this interface (where the project uses them: Hamilton,
  * scalar first). All floats are 32-bit; times are wrapping uint32_t microseconds; motor
- * commands are normalised to [0, 1] in PX4 order.
+ * commands are normalised to [0, 1] in PX4 order (IMUGUARD_MAX_ROTORS slots; those past the
+ * vehicle's motor count are ignored).
  *
  * One call per 1 kHz tick (imuguard_step); state in caller-allocated ImuguardStorage; no
  * heap, no panic, no global state; every function returns a status code (IMUGUARD_OK,
@@ -39,8 +40,10 @@
 // The storage was not initialised by `imuguard_init` (or was overwritten).
 #define IMUGUARD_ERR_NOT_INITIALISED -3
 
-// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used).
-#define IMUGUARD_STORAGE_BYTES 4096
+// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.25 KiB
+// since the guard knows up to 8 motors and tests the actuators (`imuguard_state_bytes` gives
+// the size actually used).
+#define IMUGUARD_STORAGE_BYTES 4352
 
 // `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 #define IMUGUARD_FRESH_GYRO 1
@@ -90,11 +93,31 @@
 // `ImuguardConfig::recovery_mode`: the delay-compensated model observer (ours).
 #define IMUGUARD_RECOVERY_OBSERVER 1
 
-// `ImuguardParams::layout`: quad X, PX4 motor order.
+// `ImuguardParams::layout`: quad X, PX4 motor order (4 motors).
 #define IMUGUARD_LAYOUT_QUAD_X 0
 
-// `ImuguardParams::layout`: quad +, PX4 motor order.
+// `ImuguardParams::layout`: quad +, PX4 motor order (4 motors).
 #define IMUGUARD_LAYOUT_QUAD_PLUS 1
+
+// `ImuguardParams::layout`: hexa X, PX4 motor order (6 motors).
+#define IMUGUARD_LAYOUT_HEXA_X 2
+
+// `ImuguardParams::layout`: hexa +, PX4 motor order (6 motors).
+#define IMUGUARD_LAYOUT_HEXA_PLUS 3
+
+// `ImuguardParams::layout`: octo X, PX4 motor order (8 motors).
+#define IMUGUARD_LAYOUT_OCTO_X 4
+
+// `ImuguardParams::layout`: octo +, PX4 motor order (8 motors).
+#define IMUGUARD_LAYOUT_OCTO_PLUS 5
+
+// `ImuguardParams::layout`: the table `ImuguardParams::rotors` (`motor_count` of them, 3 to
+// `IMUGUARD_MAX_ROTORS`), as PX4's `CA_ROTORn_*` parameters give it.
+#define IMUGUARD_LAYOUT_CUSTOM 6
+
+// Size of every motor array (`ImuguardFrame::u_prev`, `ImuguardParams::rotors`); entries past
+// the vehicle's motor count are ignored.
+#define IMUGUARD_MAX_ROTORS 8
 
 // Words of [`ImuguardStorage`] (8 bytes each).
 #define IMUGUARD_STORAGE_WORDS (IMUGUARD_STORAGE_BYTES / 8)
@@ -159,6 +182,11 @@ enum ImuguardSensor
   IMUGUARD_SENSOR_POSITION = 2,
   // The compass.
   IMUGUARD_SENSOR_COMPASS = 3,
+  // A motor (or its propeller or ESC) delivers less thrust than commanded: an actuator
+  // fault, not a sensor attack ([`Output::isolated_motor`] names it). The controller keeps
+  // its IMU feedback; the estimator models the weak motor from then on, and the sensors
+  // are still tested (a later sensor isolation replaces this one in `isolated`).
+  IMUGUARD_SENSOR_ACTUATOR = 4,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -168,8 +196,25 @@ typedef uint8_t ImuguardSensor;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// One rotor of a custom layout: where it is, which way it spins, and its coefficients
+// relative to the vehicle's `thrust_coeff` and `drag_torque_coeff` (as PX4's `CA_ROTORn_PX`,
+// `_PY`, `_CT`, `_KM`).
+typedef struct ImuguardRotor {
+  // Position forward of the centre of mass, m (body x).
+  float x;
+  // Position right of the centre of mass, m (body y).
+  float y;
+  // +1 counter-clockwise seen from above, -1 clockwise.
+  float spin;
+  // Thrust at `u = 1` over the vehicle's `thrust_coeff` (1 for identical rotors).
+  float thrust_scale;
+  // Reaction torque at `u = 1` over the vehicle's `drag_torque_coeff` (1 for identical rotors).
+  float torque_scale;
+} ImuguardRotor;
+
 // Vehicle parameters (SI). Thrust of a motor is `thrust_coeff * u^2` (N), its reaction torque
-// `drag_torque_coeff * u^2` (N m), `u` the normalised command.
+// `drag_torque_coeff * u^2` (N m), `u` the normalised command (a custom rotor's: times its
+// `thrust_scale` and `torque_scale`).
 typedef struct ImuguardParams {
   // Mass, kg.
   float mass;
@@ -193,8 +238,14 @@ typedef struct ImuguardParams {
   float rotational_drag;
   // Gravity, m/s^2 (9.80665).
   float gravity;
-  // `IMUGUARD_LAYOUT_QUAD_X` or `IMUGUARD_LAYOUT_QUAD_PLUS`.
+  // `IMUGUARD_LAYOUT_*`.
   uint8_t layout;
+  // Number of motors: the layout's (4, 6 or 8; checked), or the custom table's.
+  uint8_t motor_count;
+  // `IMUGUARD_LAYOUT_CUSTOM` only (zeros otherwise): each rotor's position (m, body FRD),
+  // spin (+1 CCW seen from above, -1 CW) and coefficients relative to `thrust_coeff` and
+  // `drag_torque_coeff`, in motor order.
+  struct ImuguardRotor rotors[IMUGUARD_MAX_ROTORS];
 } ImuguardParams;
 
 // Guard settings. Thresholds must come from a calibration on nominal flight of the vehicle
@@ -230,6 +281,10 @@ typedef struct ImuguardConfig {
   // IMU (the compass) under the innovation rule; 0: at once (see docs/fdi.md). It fills
   // what was padding: the struct's size and the other fields' offsets are unchanged.
   uint16_t imu_confirm;
+  // Ticks of evidence the actuator test gathers before it calls a rates anomaly a failing
+  // motor (`out.isolated` `Actuator`, `out.isolated_motor`) rather than the IMU, under
+  // `IMUGUARD_DETECTOR_INNOVATION`; 0: no actuator test (see docs/fdi.md).
+  uint16_t actuator_window;
   // Ticks before testing starts.
   uint32_t warmup;
 } ImuguardConfig;
@@ -241,6 +296,9 @@ typedef struct ImuguardStorage {
   // Opaque.
   uint64_t opaque[IMUGUARD_STORAGE_WORDS];
 } ImuguardStorage;
+
+// One value per motor, PX4 order; entries past the vehicle's rotor count are ignored.
+typedef float ImuguardMotors[IMUGUARD_MAX_ROTORS];
 
 // One tick's sensor frame. Units SI, world NED, body FRD, ZYX Euler angles, times in wrapping
 // `u32` microseconds.
@@ -262,8 +320,9 @@ typedef struct ImuguardFrame {
   uint32_t position_time_us;
   // Which channels hold a new sample this tick (bits of [`fresh`]).
   uint8_t fresh;
-  // Motor commands sent last tick, normalised `[0, 1]`, PX4 order.
-  float u_prev[4];
+  // Motor commands sent last tick, normalised `[0, 1]`, PX4 order of the vehicle's layout
+  // (entries past its rotor count are ignored).
+  ImuguardMotors u_prev;
 } ImuguardFrame;
 
 // What the controller gets.
@@ -294,8 +353,12 @@ typedef struct ImuguardOutput {
   ImuguardFeedbackSource source;
   // The detection state.
   ImuguardDetectionState state;
-  // The isolated sensor (latched).
+  // The isolated sensor (latched), or [`Sensor::Actuator`].
   ImuguardSensor isolated;
+  // The failing motor, counted from 1 in PX4 order (0: none), latched.
+  uint8_t isolated_motor;
+  // Its estimated efficiency, the fraction of the modelled thrust it delivers (1: none).
+  float motor_efficiency;
   // Anomaly bit per group (bit `GROUP_*`), after persistence and hysteresis.
   uint8_t anomaly;
   // Chattering beyond its band within the last residual window, bit per axis p, q, r.
@@ -314,10 +377,8 @@ typedef struct ImuguardOutput {
   struct ImuguardStepReport report;
 } ImuguardOutput;
 
-// The `paper` vehicle preset (python/imuguard/vehicles/presets/paper.toml: the paper's 125 g,
-// 100 mm quadrotor, quad X; inertia and propulsion are estimates, see the preset), the vehicle
-// the default thresholds were calibrated for. A test checks the two agree.
-#define PAPER_PARAMS (ImuguardParams){ .mass = 0.125, .jx = 6.0e-5, .jy = 6.5e-5, .jz = 1.02e-4, .arm_length = 0.050, .thrust_coeff = 0.80, .drag_torque_coeff = 0.0064, .motor_time_constant = 0.020, .linear_drag = 0.046, .rotational_drag = 1.0e-4, .gravity = 9.80665, .layout = IMUGUARD_LAYOUT_QUAD_X }
+// No rotor (the unused entries of `ImuguardParams::rotors`).
+#define IMUGUARD_NO_ROTOR (ImuguardRotor){ .x = 0.0, .y = 0.0, .spin = 0.0, .thrust_scale = 0.0, .torque_scale = 0.0 }
 
 #ifdef __cplusplus
 extern "C" {

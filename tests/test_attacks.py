@@ -188,8 +188,9 @@ def test_only_attacked_vehicles_change():
 
 @given(kind=st.sampled_from(sorted(KINDS)), start=st.floats(0, 100), axis=axes)
 def test_spec_round_trip(kind, start, axis):
-    required = {k: 1.5 for k, (_u, d) in KINDS[kind].keys.items() if d is None}
-    if kind == "heading-bias":
+    # (motor faults: a motor number and an efficiency in [0, 1])
+    required = {k: {"motor": 2, "value": 0.5}.get(k, 1.5) for k, (_u, d) in KINDS[kind].keys.items() if d is None}
+    if kind in ("heading-bias", "motor-efficiency", "motor-loss"):
         axis = "all"
     s = make(kind, start=start, axis=axis, **required)
     assert parse(str(s)) == s

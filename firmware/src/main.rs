@@ -33,7 +33,7 @@ const INSTRUCTIONS_PER_COUNT: u32 = 40;
 
 fn word(at: usize) -> u32 {
     let mut b = [0u8; 4];
-    b.copy_from_slice(VECTORS.get(at..at + 4).unwrap_or(&[0; 4]));
+    b.copy_from_slice(VECTORS.get(at..at + 4).unwrap_or(&[0; 8]));
     u32::from_le_bytes(b)
 }
 

@@ -47,7 +47,7 @@ pub fn near_hover(k: u32, b: &[u8]) -> Frame {
         position: [0.001 * s(10), 0.001 * s(11), -1.0 + 0.001 * s(12)],
         position_time_us: k.wrapping_mul(1000).wrapping_sub(25_000),
         fresh: 0b0_0111 | if k % 10 == 0 { 8 } else { 0 } | if k % 20 == 0 { 16 } else { 0 },
-        u_prev: [0.6; 4],
+        u_prev: [0.6; 8],
     };
     if wild {
         // An attack-like excursion of size up to 2^(b[1] / 8) on one channel.

@@ -17,7 +17,18 @@ from .vehicles import Preset
 _DETECTOR = {"innovation": "IMUGUARD_DETECTOR_INNOVATION", "paper": "IMUGUARD_DETECTOR_PAPER",
              "residual-only": "IMUGUARD_DETECTOR_RESIDUAL_ONLY"}
 _RECOVERY = {"observer": "IMUGUARD_RECOVERY_OBSERVER", "paper": "IMUGUARD_RECOVERY_PAPER"}
-_LAYOUT = {"x": "IMUGUARD_LAYOUT_QUAD_X", "+": "IMUGUARD_LAYOUT_QUAD_PLUS", "plus": "IMUGUARD_LAYOUT_QUAD_PLUS"}
+_LAYOUT = {"x": "IMUGUARD_LAYOUT_QUAD_X", "+": "IMUGUARD_LAYOUT_QUAD_PLUS", "plus": "IMUGUARD_LAYOUT_QUAD_PLUS",
+           "hexa-x": "IMUGUARD_LAYOUT_HEXA_X", "hexa+": "IMUGUARD_LAYOUT_HEXA_PLUS",
+           "octo-x": "IMUGUARD_LAYOUT_OCTO_X", "octo+": "IMUGUARD_LAYOUT_OCTO_PLUS",
+           "custom": "IMUGUARD_LAYOUT_CUSTOM"}
+
+
+def _rotors(m) -> str:
+    """The custom layout's rotor table as C initialisers (empty for the built-in layouts)."""
+    if m.layout != "custom":
+        return ""
+    rows = ", ".join(f"{{{_f(x)}, {_f(y)}, {_f(s)}, {_f(c)}, {_f(k)}}}" for x, y, s, c, k in m.rotors)
+    return f"\n    .rotors = {{{rows}}}, /* x m, y m, spin (+1 CCW), thrust_scale, torque_scale */"
 
 
 def _f(v: float) -> str:
@@ -70,6 +81,7 @@ static const ImuguardParams IMUGUARD_{tag}_PARAMS = {{
     .rotational_drag = {_f(m.rotational_drag)},     /* N m s/rad */
     .gravity = {_f(m.gravity)},             /* m/s^2 */
     .layout = {layout},
+    .motor_count = {m.rotor_count},{_rotors(m)}
 }};
 
 static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
@@ -86,6 +98,7 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .release = {d.release},
     .confirm = {d.confirm},
     .imu_confirm = {d.imu_confirm},
+    .actuator_window = {d.actuator_window}, /* ticks */
     .warmup = {d.warmup},
 }};
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _core
 from ._validate import finite_number, float_array, instance, integer, same_length
-from .vehicles.model import VehicleParams
+from .vehicles.model import VehicleParams, motor_rows
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
 CH_NAMES = ("zdot", "p", "q", "r")
@@ -117,21 +117,23 @@ class Svsf:
         self._f = _core.Svsf(self.params, self.config)
 
     def step(self, u, z, fresh: int) -> Tuple[int, int, int]:
-        """One tick. ``u`` (4,) last motor commands, ``z`` (12,) measurements, ``fresh`` bit
-        mask. Returns ``(corrected, rejected, flags)`` masks."""
-        u = float_array("u", u, (4,))
+        """One tick. ``u`` (k,) last motor commands (PX4 order, k from the rotor count to
+        8), ``z`` (12,) measurements, ``fresh`` bit mask. Returns ``(corrected, rejected,
+        flags)`` masks."""
+        u = motor_rows("u", np.reshape(np.asarray(u, float), (1, -1)), self.params.rotor_count)[0]
         z = float_array("z", z, (12,))
         fresh = integer("fresh", fresh, 0, 0x0FFF)
         return self._f.step(tuple(u), tuple(z), fresh)
 
     def run(self, u, z, fresh) -> Dict[str, np.ndarray]:
-        """Process T ticks. ``u`` (T, 4), ``z`` (T, 12), ``fresh`` (T,) masks or (T, 12) bool.
+        """Process T ticks. ``u`` (T, k) (k motor columns, from the rotor count to 8),
+        ``z`` (T, 12), ``fresh`` (T,) masks or (T, 12) bool.
 
         Returns arrays with a leading time axis: ``x_post``, ``x_prior``, ``e_prior``,
         ``residual`` (T, 12); ``ch`` (T, 4); ``param_deviation`` (T, 7) in the order of
         :data:`DEVIATION_NAMES`; ``corrected``, ``rejected`` (T,) masks; ``flags`` (T,).
         """
-        u = float_array("u", u, (None, 4))
+        u = motor_rows("u", u, self.params.rotor_count)
         z = float_array("z", z, (None, 12))
         same_length(("u", "z"), u, z)
         m = _fresh_mask(fresh, u.shape[0])
@@ -211,7 +213,7 @@ def refine_model(
     """
     params = _check_params(params)
     config = _check_config(config)
-    u = float_array("u", u, (None, 4))
+    u = motor_rows("u", u, params.rotor_count)
     z = float_array("z", z, (None, 12))
     same_length(("u", "z"), u, z)
     m = _fresh_mask(fresh, u.shape[0])

@@ -88,6 +88,10 @@ class DetectorConfig:
     #: (and a heading anomaly) must last before it isolates the IMU (the compass); 0: at once.
     #: The log replay sets it (real data's torque model is crude; docs/logs.md)
     imu_confirm: int = field(default=0, metadata={"unit": "ticks"})
+    #: innovation rule: ticks of evidence the actuator test gathers before it calls a rates
+    #: anomaly a failing motor (isolated "actuator") rather than the IMU; 0: no actuator test
+    #: (docs/fdi.md)
+    actuator_window: int = field(default=20, metadata={"unit": "ticks"})
     warmup: int = field(default=1000, metadata={"unit": "ticks"})
 
     def __post_init__(self) -> None:
@@ -100,6 +104,7 @@ class DetectorConfig:
         integer("release", self.release, 1, 65535)
         integer("confirm", self.confirm, 1, 65535)
         integer("imu_confirm", self.imu_confirm, 0, 65535)
+        integer("actuator_window", self.actuator_window, 0, 65535)
         integer("warmup", self.warmup, 0, 2**31)
 
     @classmethod
@@ -111,7 +116,8 @@ class DetectorConfig:
                 f"vehicle {preset.name!r} has no calibrated [detector] table; "
                 "run imuguard.sim.calibrate_detector for it"
             )
-        keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm", "warmup")
+        keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm",
+                "actuator_window", "warmup")
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 

@@ -7,7 +7,8 @@ namespace: a field one column wide is that column's index, a wider one a ``slice
 
 - :data:`BUS`: the simulator's sensor bus (gyro, accel, heading, position, ...), one row per
   vehicle per tick;
-- :data:`CONTROL`: what the flight software sent (motor commands ``u``, ``fused`` attitude);
+- :data:`CONTROL`: what the flight software sent (motor commands ``u``, 8 slots in PX4 order,
+  those past the vehicle's rotor count 0; ``fused`` attitude);
 - :data:`FEEDBACK`: attitude and rate feedback for the controller (``use``, ``attitude``,
   ``rates``);
 - :data:`REFERENCE`: the reference trajectory (``p``, ``v``, ``a``, ``yaw``);
@@ -45,4 +46,13 @@ STATE = _layout(_core.LAYOUTS["state"])
 TRUTH = _layout(_core.LAYOUTS["truth"])
 FRESH = SimpleNamespace(**_core.FRESH)
 
-__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH", "FRESH"]
+
+def first(field: slice, n: int) -> slice:
+    """The first ``n`` columns of a wide field (e.g. the motors of a vehicle with ``n``
+    rotors: ``CONTROL.u``, ``FRAME.u_prev`` and ``TRUTH.rotors`` have 8 slots)."""
+    if not 0 <= n <= field.stop - field.start:
+        raise ValueError(f"n must be 0 to {field.stop - field.start}, got {n}")
+    return slice(field.start, field.start + n)
+
+
+__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH", "FRESH", "first"]

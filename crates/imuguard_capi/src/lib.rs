@@ -6,7 +6,8 @@
 //!
 //! Conventions: SI units; world NED, body FRD; ZYX Euler angles (roll, pitch, yaw) with
 //! `R = Rz(yaw) Ry(pitch) Rx(roll)` mapping body to world; `float` (f32) everywhere; times in
-//! wrapping `uint32_t` microseconds; motor commands normalised to [0, 1] in PX4 order.
+//! wrapping `uint32_t` microseconds; motor commands normalised to [0, 1] in PX4 order (4, 6 or
+//! 8 motors, or a custom table: `ImuguardParams::layout`).
 //!
 //! Use:
 //!
@@ -35,14 +36,14 @@ use core::mem::{align_of, size_of, MaybeUninit};
 use imuguard_core::{
     DefaultGuard, DetectorConfig, DetectorKind, GuardConfig, RecoveryConfig, RecoveryMode,
 };
-use svsf_core::{MotorLayout, SvsfConfig, VehicleParams};
+use svsf_core::{MotorLayout, Rotors, SvsfConfig, VehicleParams};
 
 pub use imuguard_core::guard::{
     DetectionState, FeedbackSource, Frame as ImuguardFrame, Output as ImuguardOutput, Sensor,
 };
 use imuguard_core::guard::{Frame, Output};
 pub use imuguard_core::recovery::Feedback;
-pub use svsf_core::StepReport;
+pub use svsf_core::{Rotor, StepReport};
 
 /// Success.
 pub const IMUGUARD_OK: i32 = 0;
@@ -56,8 +57,10 @@ pub const IMUGUARD_ERR_CONFIG: i32 = -2;
 /// The storage was not initialised by `imuguard_init` (or was overwritten).
 pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
 
-/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used).
-pub const IMUGUARD_STORAGE_BYTES: usize = 4096;
+/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.25 KiB
+/// since the guard knows up to 8 motors and tests the actuators (`imuguard_state_bytes` gives
+/// the size actually used).
+pub const IMUGUARD_STORAGE_BYTES: usize = 4352;
 
 /// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 pub const IMUGUARD_FRESH_GYRO: u8 = 1;
@@ -106,10 +109,25 @@ pub const IMUGUARD_DETECTOR_RESIDUAL_ONLY: u8 = 2;
 pub const IMUGUARD_RECOVERY_PAPER: u8 = 0;
 /// `ImuguardConfig::recovery_mode`: the delay-compensated model observer (ours).
 pub const IMUGUARD_RECOVERY_OBSERVER: u8 = 1;
-/// `ImuguardParams::layout`: quad X, PX4 motor order.
+/// `ImuguardParams::layout`: quad X, PX4 motor order (4 motors).
 pub const IMUGUARD_LAYOUT_QUAD_X: u8 = 0;
-/// `ImuguardParams::layout`: quad +, PX4 motor order.
+/// `ImuguardParams::layout`: quad +, PX4 motor order (4 motors).
 pub const IMUGUARD_LAYOUT_QUAD_PLUS: u8 = 1;
+/// `ImuguardParams::layout`: hexa X, PX4 motor order (6 motors).
+pub const IMUGUARD_LAYOUT_HEXA_X: u8 = 2;
+/// `ImuguardParams::layout`: hexa +, PX4 motor order (6 motors).
+pub const IMUGUARD_LAYOUT_HEXA_PLUS: u8 = 3;
+/// `ImuguardParams::layout`: octo X, PX4 motor order (8 motors).
+pub const IMUGUARD_LAYOUT_OCTO_X: u8 = 4;
+/// `ImuguardParams::layout`: octo +, PX4 motor order (8 motors).
+pub const IMUGUARD_LAYOUT_OCTO_PLUS: u8 = 5;
+/// `ImuguardParams::layout`: the table `ImuguardParams::rotors` (`motor_count` of them, 3 to
+/// `IMUGUARD_MAX_ROTORS`), as PX4's `CA_ROTORn_*` parameters give it.
+pub const IMUGUARD_LAYOUT_CUSTOM: u8 = 6;
+/// Size of every motor array (`ImuguardFrame::u_prev`, `ImuguardParams::rotors`); entries past
+/// the vehicle's motor count are ignored.
+pub const IMUGUARD_MAX_ROTORS: usize = 8;
+const _: () = assert!(IMUGUARD_MAX_ROTORS == svsf_core::MAX_ROTORS);
 
 /// Words of [`ImuguardStorage`] (8 bytes each).
 pub const IMUGUARD_STORAGE_WORDS: usize = IMUGUARD_STORAGE_BYTES / 8;
@@ -124,7 +142,8 @@ pub struct ImuguardStorage {
 }
 
 /// Vehicle parameters (SI). Thrust of a motor is `thrust_coeff * u^2` (N), its reaction torque
-/// `drag_torque_coeff * u^2` (N m), `u` the normalised command.
+/// `drag_torque_coeff * u^2` (N m), `u` the normalised command (a custom rotor's: times its
+/// `thrust_scale` and `torque_scale`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImuguardParams {
@@ -150,9 +169,24 @@ pub struct ImuguardParams {
     pub rotational_drag: f32,
     /// Gravity, m/s^2 (9.80665).
     pub gravity: f32,
-    /// `IMUGUARD_LAYOUT_QUAD_X` or `IMUGUARD_LAYOUT_QUAD_PLUS`.
+    /// `IMUGUARD_LAYOUT_*`.
     pub layout: u8,
+    /// Number of motors: the layout's (4, 6 or 8; checked), or the custom table's.
+    pub motor_count: u8,
+    /// `IMUGUARD_LAYOUT_CUSTOM` only (zeros otherwise): each rotor's position (m, body FRD),
+    /// spin (+1 CCW seen from above, -1 CW) and coefficients relative to `thrust_coeff` and
+    /// `drag_torque_coeff`, in motor order.
+    pub rotors: [Rotor; IMUGUARD_MAX_ROTORS],
 }
+
+/// No rotor (the unused entries of `ImuguardParams::rotors`).
+pub const IMUGUARD_NO_ROTOR: Rotor = Rotor {
+    x: 0.0,
+    y: 0.0,
+    spin: 0.0,
+    thrust_scale: 0.0,
+    torque_scale: 0.0,
+};
 
 /// Guard settings. Thresholds must come from a calibration on nominal flight of the vehicle
 /// (`imuguard calibrate VEHICLE` prints them; docs/fdi.md).
@@ -189,13 +223,34 @@ pub struct ImuguardConfig {
     /// IMU (the compass) under the innovation rule; 0: at once (see docs/fdi.md). It fills
     /// what was padding: the struct's size and the other fields' offsets are unchanged.
     pub imu_confirm: u16,
+    /// Ticks of evidence the actuator test gathers before it calls a rates anomaly a failing
+    /// motor (`out.isolated` `Actuator`, `out.isolated_motor`) rather than the IMU, under
+    /// `IMUGUARD_DETECTOR_INNOVATION`; 0: no actuator test (see docs/fdi.md).
+    pub actuator_window: u16,
     /// Ticks before testing starts.
     pub warmup: u32,
 }
 
 impl ImuguardParams {
-    /// The core's parameter set (not validated here), or None for an unknown layout code.
+    /// The core's parameter set (not validated here), or None for an unknown layout code or
+    /// a motor count the layout does not have.
     pub fn to_vehicle_params(&self) -> Option<VehicleParams> {
+        let layout = layout(self.layout)?;
+        let n = self.motor_count as usize;
+        let custom = if layout == MotorLayout::Custom {
+            if !(3..=IMUGUARD_MAX_ROTORS).contains(&n) {
+                return None;
+            }
+            Rotors {
+                count: self.motor_count,
+                rotor: self.rotors,
+            }
+        } else {
+            if n != layout.count() {
+                return None;
+            }
+            Rotors::default()
+        };
         Some(VehicleParams {
             mass: self.mass,
             jx: self.jx,
@@ -208,7 +263,8 @@ impl ImuguardParams {
             linear_drag: self.linear_drag,
             rotational_drag: self.rotational_drag,
             gravity: self.gravity,
-            layout: layout(self.layout)?,
+            layout,
+            custom,
         })
     }
 }
@@ -229,6 +285,11 @@ fn layout(code: u8) -> Option<MotorLayout> {
     match code {
         IMUGUARD_LAYOUT_QUAD_X => Some(MotorLayout::QuadX),
         IMUGUARD_LAYOUT_QUAD_PLUS => Some(MotorLayout::QuadPlus),
+        IMUGUARD_LAYOUT_HEXA_X => Some(MotorLayout::HexaX),
+        IMUGUARD_LAYOUT_HEXA_PLUS => Some(MotorLayout::HexaPlus),
+        IMUGUARD_LAYOUT_OCTO_X => Some(MotorLayout::OctoX),
+        IMUGUARD_LAYOUT_OCTO_PLUS => Some(MotorLayout::OctoPlus),
+        IMUGUARD_LAYOUT_CUSTOM => Some(MotorLayout::Custom),
         _ => None,
     }
 }
@@ -264,6 +325,7 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
             release: c.release,
             confirm: c.confirm,
             imu_confirm: c.imu_confirm,
+            actuator_window: c.actuator_window,
             warmup: c.warmup,
         },
         recovery: RecoveryConfig {
@@ -299,6 +361,8 @@ pub const PAPER_PARAMS: ImuguardParams = ImuguardParams {
     rotational_drag: 1.0e-4,
     gravity: 9.80665,
     layout: IMUGUARD_LAYOUT_QUAD_X,
+    motor_count: 4,
+    rotors: [IMUGUARD_NO_ROTOR; IMUGUARD_MAX_ROTORS],
 };
 
 /// Fill `out` with the `paper` vehicle preset (125 g, 100 mm, quad X), the vehicle the
@@ -345,6 +409,7 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         release: d.release,
         confirm: d.confirm,
         imu_confirm: d.imu_confirm,
+        actuator_window: d.actuator_window,
         warmup: d.warmup,
     };
     IMUGUARD_OK

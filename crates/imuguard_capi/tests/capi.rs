@@ -40,7 +40,7 @@ fn frame(k: u32, hover: f32) -> ImuguardFrame {
             } else {
                 0
             },
-        u_prev: [hover; 4],
+        u_prev: [hover; 8],
     }
 }
 
@@ -236,7 +236,7 @@ fn the_abi_numbers_are_the_published_ones() {
     );
     assert_eq!(
         (IMUGUARD_STORAGE_BYTES, IMUGUARD_STORAGE_WORDS),
-        (4096, 512)
+        (4352, 544)
     );
     assert_eq!(
         core::mem::size_of::<ImuguardStorage>(),
@@ -317,6 +317,7 @@ fn expected(
         rotational_drag: 1e-4,
         gravity: 9.80665,
         layout: svsf_core::MotorLayout::QuadX,
+        custom: Default::default(),
     };
     let mut svsf = svsf_core::SvsfConfig::paper(c.dt);
     svsf.chattering.enabled = c.chattering != 0;

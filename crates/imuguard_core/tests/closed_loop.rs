@@ -57,12 +57,7 @@ fn fly(mode: RecoveryMode, seconds: f64, mass_scale: f64) -> Option<f64> {
             )
         });
         let head = r.heading_fresh.then_some(r.heading as f32);
-        let u = [
-            last.u[0] as f32,
-            last.u[1] as f32,
-            last.u[2] as f32,
-            last.u[3] as f32,
-        ];
+        let u = last.u.map(|v| v as f32);
         let over = if k < switch {
             if let Some(pf) = pos {
                 rec.feed(pf);
@@ -126,12 +121,17 @@ fn papers_plain_recovery_loses_this_vehicle() {
 fn garbage_in_stays_finite() {
     let mut rec =
         DefaultRecovery::new(params(), RecoveryConfig::default(), RecoveryMode::Observer).unwrap();
-    rec.start(0, [f32::NAN, 0.0, 0.0], [0.0; 3], [0.6; 4]);
+    rec.start(0, [f32::NAN, 0.0, 0.0], [0.0; 3], [0.6; 8]);
     let specials = [f32::NAN, f32::INFINITY, -1e30, 1e30, 0.0];
     for k in 0..3000u32 {
         let v = specials[(k % 5) as usize];
         let pos = (k % 20 == 0).then_some((k.wrapping_mul(997), [v, 1.0, -v]));
-        let fb = rec.step(&[v, 0.6, 0.6, 0.6], k * 1000, pos, Some(v));
+        let fb = rec.step(
+            &[v, 0.6, 0.6, 0.6, 0.0, 0.0, 0.0, 0.0],
+            k * 1000,
+            pos,
+            Some(v),
+        );
         assert!(
             fb.attitude
                 .iter()

@@ -247,7 +247,7 @@ fn frame(k: u32) -> Frame {
         t_us: k * 1000,
         attitude: [0.0; 3],
         fresh: fresh::GYRO | fresh::ACCEL | fresh::ATTITUDE,
-        u_prev: [params().hover_command(); 4],
+        u_prev: [params().hover_command(); 8],
         ..Frame::default()
     }
 }
@@ -263,7 +263,7 @@ fn warmup_then_nominal_then_bad_samples_are_faults_not_nan() {
     f.gyro = [f32::NAN, 0.0, 0.0];
     f.heading = f32::INFINITY;
     f.fresh |= fresh::HEADING;
-    f.u_prev = [f32::NAN; 4];
+    f.u_prev = [f32::NAN; 8];
     let out = g.step(&f);
     assert_eq!(out.faults, fresh::GYRO | fresh::HEADING);
     assert!(out.ratio.iter().all(|v| v.is_finite()));

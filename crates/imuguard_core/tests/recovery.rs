@@ -18,8 +18,8 @@ fn it_starts_from_the_trusted_attitude_and_rates() {
     for mode in [RecoveryMode::Observer, RecoveryMode::Paper] {
         let mut r = recovery(mode);
         let hover = params().hover_command();
-        r.start(1_000_000, [0.1, -0.2, 0.3], [0.4, -0.5, 0.6], [hover; 4]);
-        let fb = r.step(&[hover; 4], 1_001_000, None, None);
+        r.start(1_000_000, [0.1, -0.2, 0.3], [0.4, -0.5, 0.6], [hover; 8]);
+        let fb = r.step(&[hover; 8], 1_001_000, None, None);
         assert!(!fb.valid, "{mode:?}: no recovered attitude yet");
         // One tick later: the start values (propagated by 1 ms in the observer).
         for i in 0..3 {
@@ -40,8 +40,8 @@ fn it_starts_from_the_trusted_attitude_and_rates() {
     // A non-finite start is not taken: level, at rest.
     let mut r = recovery(RecoveryMode::Observer);
     let hover = params().hover_command();
-    r.start(0, [f32::NAN, 0.1, 0.1], [0.4, 0.5, 0.6], [hover; 4]);
-    let fb = r.step(&[hover; 4], 1000, None, None);
+    r.start(0, [f32::NAN, 0.1, 0.1], [0.4, 0.5, 0.6], [hover; 8]);
+    let fb = r.step(&[hover; 8], 1000, None, None);
     assert!(
         fb.attitude
             .iter()
@@ -163,9 +163,9 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
     for k in 0..10u32 {
         r.feed((k * 20_000, [0.0, 0.0, -1.0]));
     }
-    r.start(200_000, [0.1, -0.05, 0.0], [0.0; 3], [hover; 4]);
+    r.start(200_000, [0.1, -0.05, 0.0], [0.0; 3], [hover; 8]);
     let mut corrections = 0;
-    let mut last_fb = r.step(&[hover; 4], 200_000, None, None);
+    let mut last_fb = r.step(&[hover; 8], 200_000, None, None);
     for tick in 201..=700u32 {
         let t_us = tick * 1000;
         let pos = tick
@@ -177,7 +177,7 @@ fn a_correction_shifts_the_history_it_postdates_as_if_applied_at_its_reference_t
         let before: Vec<[f32; 2]> = probes.iter().map(|t| r.attitude_at(*t).unwrap()).collect();
         let bias0 = r.bias();
         let fb0 = last_fb;
-        let fb = r.step(&[hover; 4], t_us, pos, None);
+        let fb = r.step(&[hover; 8], t_us, pos, None);
         last_fb = fb;
         let bias1 = r.bias();
         if bias1 == bias0 {
@@ -254,38 +254,38 @@ fn the_compass_steers_the_yaw() {
     let hover = params().hover_command();
     // Observer: gains 0.2 per sample on the yaw, 1.0 /s on the yaw rate.
     let mut r = recovery(RecoveryMode::Observer);
-    r.start(0, [0.0; 3], [0.0; 3], [hover; 4]);
-    let mut fb = r.step(&[hover; 4], 1000, None, Some(0.5));
+    r.start(0, [0.0; 3], [0.0; 3], [hover; 8]);
+    let mut fb = r.step(&[hover; 8], 1000, None, Some(0.5));
     // The first sample: yaw 0.2 x 0.5, rate 1.0 x 0.5 (then one tick of it).
     assert!((fb.attitude[2] - 0.1).abs() < 1e-3, "{fb:?}");
     assert!((fb.rates[2] - 0.5).abs() < 0.05, "{fb:?}");
     for k in 2..=3000u32 {
         let h = k.is_multiple_of(10).then_some(0.5);
-        fb = r.step(&[hover; 4], k * 1000, None, h);
+        fb = r.step(&[hover; 8], k * 1000, None, h);
     }
     assert!((fb.attitude[2] - 0.5).abs() < 0.01, "{fb:?}");
     assert!(fb.rates[2].abs() < 0.05, "{fb:?}");
     // Across +-pi: the short way round.
     let mut r = recovery(RecoveryMode::Observer);
-    r.start(0, [0.0, 0.0, 3.0], [0.0; 3], [hover; 4]);
-    let fb = r.step(&[hover; 4], 1000, None, Some(-3.0));
+    r.start(0, [0.0, 0.0, 3.0], [0.0; 3], [hover; 8]);
+    let fb = r.step(&[hover; 8], 1000, None, Some(-3.0));
     let e = 2.0 * core::f32::consts::PI - 6.0; // +0.283 rad
     assert!((fb.attitude[2] - (3.0 + 0.2 * e)).abs() < 1e-3, "{fb:?}");
     // Paper: the compass's yaw as it is, the yaw rate from differencing two samples.
     let mut r = recovery(RecoveryMode::Paper);
-    r.start(0, [0.0; 3], [0.0; 3], [hover; 4]);
-    let fb = r.step(&[hover; 4], 10_000, None, Some(0.5));
+    r.start(0, [0.0; 3], [0.0; 3], [hover; 8]);
+    let fb = r.step(&[hover; 8], 10_000, None, Some(0.5));
     assert_eq!(fb.attitude[2], 0.5);
     assert_eq!(fb.rates[2], 0.0);
-    let fb = r.step(&[hover; 4], 20_000, None, Some(0.6));
+    let fb = r.step(&[hover; 8], 20_000, None, Some(0.6));
     assert_eq!(fb.attitude[2], 0.6);
     assert!((fb.rates[2] - 10.0).abs() < 1e-3, "{fb:?}");
     // A second sample at the same time moves the yaw but gives no rate (no division by 0).
-    let fb = r.step(&[hover; 4], 20_000, None, Some(0.7));
+    let fb = r.step(&[hover; 8], 20_000, None, Some(0.7));
     assert_eq!(fb.attitude[2], 0.7);
     assert!((fb.rates[2] - 10.0).abs() < 1e-3, "{fb:?}");
     // A non-finite sample is ignored.
-    let fb = r.step(&[hover; 4], 30_000, None, Some(f32::NAN));
+    let fb = r.step(&[hover; 8], 30_000, None, Some(f32::NAN));
     assert_eq!(fb.attitude[2], 0.7);
 }
 
@@ -302,16 +302,16 @@ fn the_papers_recovery_feeds_back_each_recovered_attitude_and_its_difference_rat
     for k in 0..10u32 {
         r.feed((k * 20_000, path(k * 20_000)));
     }
-    r.start(200_000, [0.0; 3], [0.0; 3], [hover; 4]);
+    r.start(200_000, [0.0; 3], [0.0; 3], [hover; 8]);
     let mut last: Option<(u32, f32, f32)> = None;
     let mut shown = 0;
-    let mut prev = r.step(&[hover; 4], 200_000, None, None);
+    let mut prev = r.step(&[hover; 8], 200_000, None, None);
     for tick in 201..=800u32 {
         let t_us = tick * 1000;
         let pos = tick
             .is_multiple_of(20)
             .then(|| (t_us - 25_000, path(t_us - 25_000)));
-        let fb = r.step(&[hover; 4], t_us, pos, None);
+        let fb = r.step(&[hover; 8], t_us, pos, None);
         if fb.attitude != prev.attitude {
             // A correction: the attitude the fit gives (yaw 0, no compass), as it is.
             let (t_ref, roll, pitch) = r.fit_attitude(0.0).unwrap();

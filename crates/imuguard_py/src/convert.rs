@@ -17,8 +17,8 @@ use crate::layout::{cols, feedback};
 
 /// Columns of a 3-vector row (a position, thrust, wind, attitude or rates array).
 pub const XYZ: usize = 3;
-/// Columns of a motor-command row (PX4 order).
-pub const MOTORS: usize = 4;
+/// Columns of a motor-command row (PX4 order; entries past the rotor count are ignored).
+pub const MOTORS: usize = svsf_core::MAX_ROTORS;
 
 /// `a` must be `(rows, width)` (`rows` None: any number of rows).
 pub fn check_rows(
@@ -36,6 +36,31 @@ pub fn check_rows(
         return Err(errors::shape(name, &want, s));
     }
     Ok(())
+}
+
+/// `a` must be motor rows `(rows, k)`, `1 <= k <= MOTORS` (PX4 order; the missing columns
+/// read as 0: a quadrotor's four commands need not be padded to eight).
+pub fn check_motor_rows(name: &str, a: &ArrayView2<f64>, rows: Option<usize>) -> PyResult<()> {
+    let s = a.shape();
+    if !(1..=MOTORS).contains(&s[1]) || rows.is_some_and(|r| r != s[0]) {
+        let want = match rows {
+            Some(r) => format!("({r}, 1 to {MOTORS})"),
+            None => format!("(N, 1 to {MOTORS})"),
+        };
+        return Err(errors::shape(name, &want, s));
+    }
+    Ok(())
+}
+
+/// Motor row `i` (callers checked it with [`check_motor_rows`]), zeros past its columns.
+pub fn motor_row(a: &ArrayView2<f64>, i: usize) -> [f64; MOTORS] {
+    let k = a.shape()[1].min(MOTORS);
+    core::array::from_fn(|j| if j < k { a[[i, j]] } else { 0.0 })
+}
+
+/// [`motor_row`] as f32, for the core.
+pub fn motor_row_f32(a: &ArrayView2<f64>, i: usize) -> [f32; MOTORS] {
+    motor_row(a, i).map(|v| v as f32)
 }
 
 /// `a` must be `(n,)`.

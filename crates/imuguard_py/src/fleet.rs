@@ -5,7 +5,9 @@ use pyo3::prelude::*;
 
 use crate::batch::par_zip;
 use crate::convert::config::PyParams;
-use crate::convert::{check_positive, check_rows, out_len, out_rows, rows, MOTORS, XYZ};
+use crate::convert::{
+    check_motor_rows, check_positive, check_rows, motor_row, out_len, out_rows, rows, MOTORS, XYZ,
+};
 
 /// A batch of truth vehicles (`quadsim`): state arrays of shape (N, 17) advanced in place.
 #[pyclass(name = "Fleet", module = "imuguard._core")]
@@ -52,13 +54,13 @@ impl PyFleet {
         check_positive("dt", dt)?;
         let u = u.as_array();
         let wind = wind.as_array();
-        check_rows("u", &u, MOTORS, Some(n))?;
+        check_motor_rows("u", &u, Some(n))?;
         check_rows("wind", &wind, XYZ, Some(n))?;
         let x = out_rows("x", x.as_slice_mut(), n, quadsim::NS)?;
         let sf = out_rows("sf", sf.as_slice_mut(), n, XYZ)?;
         let ground = out_len("ground", ground.as_slice_mut(), n)?;
         let impact = out_len("impact", impact.as_slice_mut(), n)?;
-        let uv: Vec<[f64; MOTORS]> = rows(&u);
+        let uv: Vec<[f64; MOTORS]> = (0..n).map(|i| motor_row(&u, i)).collect();
         let wv: Vec<[f64; XYZ]> = rows(&wind);
         let rows = x
             .chunks_mut(quadsim::NS)

@@ -264,7 +264,8 @@ impl PyGuard {
         ))
     }
 
-    /// Per vehicle: the isolated sensor (`"imu"`, `"position"`, `"compass"` or None).
+    /// Per vehicle: the isolated sensor (`"imu"`, `"position"`, `"compass"`, `"actuator"` or
+    /// None).
     fn isolated(&self) -> Vec<Option<&'static str>> {
         self.items
             .iter()
@@ -273,6 +274,15 @@ impl PyGuard {
                     .checked_sub(1)
                     .and_then(|k| layout::SENSORS.get(k).copied())
             })
+            .collect()
+    }
+
+    /// Per vehicle: the failing motor the actuator test named (from 1, PX4 order) and its
+    /// estimated efficiency, or None.
+    fn isolated_motor(&self) -> Vec<Option<(usize, f32)>> {
+        self.items
+            .iter()
+            .map(|g| g.isolated_motor().map(|(k, e)| (k + 1, e)))
             .collect()
     }
 
@@ -312,4 +322,6 @@ fn write_output(out: &imuguard_core::Output, row: &mut [f64], d: &mut [f64]) {
     put(&mut d[cols(diag::CH, out.chatter.len())], &out.chatter);
     d[diag::SOURCE] = out.source as u8 as f64;
     d[diag::STALE] = out.stale as f64;
+    d[diag::MOTOR] = out.isolated_motor as f64;
+    d[diag::MOTOR_EFFICIENCY] = out.motor_efficiency as f64;
 }

@@ -64,8 +64,8 @@ layout! {
 layout! {
     /// What the flight software sent last tick (`Sim.control` writes it).
     control {
-        /// Motor commands, normalised [0, 1], PX4 order.
-        U = "u" (4),
+        /// Motor commands, normalised [0, 1], PX4 order (8 slots; past the rotor count 0).
+        U = "u" (svsf_core::MAX_ROTORS),
         /// The onboard fused roll, pitch, yaw, rad.
         FUSED = "fused" (3),
     }
@@ -115,8 +115,8 @@ layout! {
         POSITION = "position" (3),
         /// Measurement time of the fix, s.
         POSITION_TIME = "position_time" (1),
-        /// Motor commands sent last tick.
-        U_PREV = "u_prev" (4),
+        /// Motor commands sent last tick (8 slots, PX4 order; past the rotor count ignored).
+        U_PREV = "u_prev" (svsf_core::MAX_ROTORS),
         /// Fresh bits (`imuguard_core::guard::fresh`).
         FRESH = "fresh" (1),
     }
@@ -143,6 +143,10 @@ layout! {
         SOURCE = "source" (1),
         /// Stale bits (fresh bits of channels past their timeout).
         STALE = "stale" (1),
+        /// The failing motor, from 1 in PX4 order (0: none).
+        MOTOR = "motor" (1),
+        /// Its estimated efficiency (1: none).
+        MOTOR_EFFICIENCY = "motor_efficiency" (1),
     }
 }
 
@@ -173,7 +177,7 @@ layout! {
         /// Body rates, rad/s FRD.
         OMEGA = "omega" (3),
         /// Rotor states in [0, 1], PX4 motor order.
-        ROTORS = "rotors" (4),
+        ROTORS = "rotors" (svsf_core::MAX_ROTORS),
     }
 }
 
@@ -187,9 +191,9 @@ pub const FRESH: &[(&str, u8)] = &[
     ("position", imuguard_core::guard::fresh::POSITION),
 ];
 
-/// The names of `imuguard_core::Sensor` codes 1, 2, 3 (0: none), as the `isolated`
+/// The names of `imuguard_core::Sensor` codes 1 to 4 (0: none), as the `isolated`
 /// diagnostic reports them.
-pub const SENSORS: [&str; 3] = ["imu", "position", "compass"];
+pub const SENSORS: [&str; 4] = ["imu", "position", "compass", "actuator"];
 
 /// Every layout by name, as Python reads them.
 pub const LAYOUTS: &[(&str, &[Field], usize)] = &[

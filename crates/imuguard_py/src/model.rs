@@ -5,7 +5,8 @@ use pyo3::prelude::*;
 use svsf_core::{Model, State, NX};
 
 use crate::convert::config::PyParams;
-use crate::convert::{check_len, check_rows, put_row, row_f32, to_array2, MOTORS};
+use crate::convert::{check_len, put_row, to_array2, MOTORS};
+use crate::convert::{check_motor_rows, motor_row_f32};
 use crate::errors;
 
 /// Roll out the discrete model from `x0` under motor commands `u` (T, 4); rotor states start
@@ -22,14 +23,18 @@ pub fn propagate<'py>(
     let x0 = x0.as_array();
     check_len("x0", &x0, NX)?;
     let u = u.as_array();
-    check_rows("u", &u, MOTORS, None)?;
+    check_motor_rows("u", &u, None)?;
     let n = u.shape()[0];
     let out = py.detach(|| {
         let mut x = State::from_iterator(x0.iter().map(|v| *v as f32));
-        let mut w = if n > 0 { row_f32(&u, 0) } else { [0.0; MOTORS] };
+        let mut w = if n > 0 {
+            motor_row_f32(&u, 0)
+        } else {
+            [0.0; MOTORS]
+        };
         let mut out = vec![0.0f64; n * NX];
         for k in 0..n {
-            let uk = row_f32(&u, k);
+            let uk = motor_row_f32(&u, k);
             model.motor_step(&mut w, &uk);
             x = model.predict(&x, &w).x;
             put_row(&mut out, k, x.as_slice());

@@ -10,6 +10,7 @@ use crate::convert::config::{parse_recovery_mode, per_vehicle, PyParams, PyRecov
 use crate::convert::{
     check_len, check_rows, field_f32, flag, out_rows, row_f32, to_us, write_feedback, MOTORS, XYZ,
 };
+use crate::convert::{check_motor_rows, motor_row_f32};
 use crate::layout::{bus, feedback};
 
 /// A batch of flight recoveries (`imuguard_core::recovery`), one per vehicle, each active
@@ -63,11 +64,11 @@ impl PyRecovery {
         check_len("mask", &m, n)?;
         check_rows("attitude", &a, XYZ, Some(n))?;
         check_rows("rates", &r, XYZ, Some(n))?;
-        check_rows("rotor", &w, MOTORS, Some(n))?;
+        check_motor_rows("rotor", &w, Some(n))?;
         let t_us = to_us(t);
         for i in 0..n {
             if m[i] {
-                let rot = row_f32(&w, i);
+                let rot = motor_row_f32(&w, i);
                 self.items[i].start(t_us, row_f32(&a, i), row_f32(&r, i), rot);
                 self.active[i] = true;
             }
@@ -94,7 +95,7 @@ impl PyRecovery {
         let n = self.items.len();
         let (b, u) = (bus.as_array(), u.as_array());
         check_rows("bus", &b, bus::WIDTH, Some(n))?;
-        check_rows("u", &u, MOTORS, Some(n))?;
+        check_motor_rows("u", &u, Some(n))?;
         let fb = out_rows("feedback", feedback.as_slice_mut(), n, feedback::WIDTH)?;
         let t_us = to_us(t);
         let inputs: Vec<_> = (0..n)
@@ -106,7 +107,7 @@ impl PyRecovery {
                     )
                 });
                 let hd = flag(&b, i, bus::HEADING_FRESH).then(|| b[[i, bus::HEADING]] as f32);
-                let ui: [f32; MOTORS] = row_f32(&u, i);
+                let ui: [f32; MOTORS] = motor_row_f32(&u, i);
                 (ui, pos, hd)
             })
             .collect();

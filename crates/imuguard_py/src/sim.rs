@@ -5,7 +5,7 @@ use pyo3::prelude::*;
 
 use crate::batch::par_zip;
 use crate::convert::config::{PyGains, PyParams, PySensorSpec};
-use crate::convert::{check_len, check_rows, field, flag, out_rows, row, rows, XYZ};
+use crate::convert::{check_len, check_rows, field, flag, out_rows, row, rows, MOTORS, XYZ};
 use crate::errors;
 use crate::layout::{bus, cols, control, feedback, reference};
 
@@ -62,6 +62,19 @@ impl PySim {
 
     fn __len__(&self) -> usize {
         self.loops.len()
+    }
+
+    /// Set each vehicle's truth motor efficiencies `eff` (N, 8), PX4 order: motor `i`'s
+    /// thrust and reaction torque scaled by `eff[:, i]` in [0, 1] (1 healthy, 0 lost; values
+    /// outside are clamped, non-finite ones read as 1). A physical fault: the flight software
+    /// and the guard are not told.
+    fn set_efficiency(&mut self, eff: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let e = eff.as_array();
+        check_rows("eff", &e, MOTORS, Some(self.loops.len()))?;
+        for (i, l) in self.loops.iter_mut().enumerate() {
+            l.set_efficiency(&row(&e, i));
+        }
+        Ok(())
     }
 
     /// Advance the truth one tick and write the sensor readings into `bus` (N, 16) and the

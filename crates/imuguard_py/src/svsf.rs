@@ -11,6 +11,7 @@ use crate::convert::config::{params_dict, PyParams, PySvsfConfig};
 use crate::convert::{
     check_len, check_rows, f64s, put_row, row_f32, set_array1, set_array2, MOTORS,
 };
+use crate::convert::{check_motor_rows, motor_row_f32};
 use crate::errors;
 
 /// CH signals of the chattering monitor (`DefaultSvsf::ch`).
@@ -27,12 +28,12 @@ struct Inputs {
 
 impl Inputs {
     fn new(u: &ArrayView2<f64>, z: &ArrayView2<f64>, fresh: &ArrayView1<u16>) -> PyResult<Self> {
-        check_rows("u", u, MOTORS, None)?;
+        check_motor_rows("u", u, None)?;
         let n = u.shape()[0];
         check_rows("z", z, NX, Some(n))?;
         check_len("fresh", fresh, n)?;
         Ok(Inputs {
-            u: (0..n).map(|k| row_f32(u, k)).collect(),
+            u: (0..n).map(|k| motor_row_f32(u, k)).collect(),
             z: (0..n).map(|k| row_f32(z, k)).collect(),
             fresh: fresh.to_vec(),
         })

@@ -19,10 +19,17 @@
 pub mod sensors;
 pub mod sim;
 
-use svsf_core::MotorLayout;
+use svsf_core::{MotorLayout, Rotors, MAX_ROTORS};
 
-/// Length of one vehicle's state vector.
-pub const NS: usize = 17;
+/// Length of one vehicle's state vector: position, velocity, quaternion, rates, and
+/// [`MAX_ROTORS`] rotor states (those past the vehicle's rotor count stay 0).
+pub const NS: usize = 13 + MAX_ROTORS;
+
+/// Index of the first rotor state in the state vector.
+pub const ROTOR0: usize = 13;
+
+/// One value per motor slot, float64.
+pub type Motors64 = [f64; MAX_ROTORS];
 
 /// Physical constants of one vehicle, float64, validated by [`Vehicle::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,8 +42,12 @@ pub struct Vehicle {
     lin_drag: f64,
     rot_drag: f64,
     gravity: f64,
-    // Mixer rows per motor: (-y_i d, x_i d, spin_i).
-    mix: [[f64; 3]; 4],
+    // Mixer columns per motor: (c_i, -y_i c_i, x_i c_i, spin_i k_i); zeros past `n`.
+    mix: [[f64; 4]; MAX_ROTORS],
+    n: usize,
+    // Efficiency of each motor (thrust and torque scaled by it): 1 healthy, 0 lost; set by a
+    // motor fault (`Loop::set_efficiency`), never seen by the flight software.
+    eff: Motors64,
 }
 
 /// Why a vehicle could not be built.
@@ -74,6 +85,8 @@ pub struct VehicleSpec {
     pub gravity: f64,
     /// motor layout
     pub layout: MotorLayout,
+    /// the rotor table of a custom layout (positions in m)
+    pub custom: Rotors,
 }
 
 impl From<&svsf_core::VehicleParams> for VehicleSpec {
@@ -90,6 +103,29 @@ impl From<&svsf_core::VehicleParams> for VehicleSpec {
             rotational_drag: p.rotational_drag as f64,
             gravity: p.gravity as f64,
             layout: p.layout,
+            custom: p.custom,
+        }
+    }
+}
+
+impl VehicleSpec {
+    /// The estimator's parameter set of this vehicle (narrowed to float32), whose validation
+    /// and rotor table the simulator shares.
+    pub fn to_params(&self) -> svsf_core::VehicleParams {
+        svsf_core::VehicleParams {
+            mass: self.mass as f32,
+            jx: self.j[0] as f32,
+            jy: self.j[1] as f32,
+            jz: self.j[2] as f32,
+            arm_length: self.arm_length as f32,
+            thrust_coeff: self.thrust_coeff as f32,
+            drag_torque_coeff: self.drag_torque_coeff as f32,
+            motor_time_constant: self.motor_time_constant as f32,
+            linear_drag: self.linear_drag as f32,
+            rotational_drag: self.rotational_drag as f32,
+            gravity: self.gravity as f32,
+            layout: self.layout,
+            custom: self.custom,
         }
     }
 }
@@ -121,11 +157,39 @@ impl Vehicle {
                 return Err(InvalidVehicle(name));
             }
         }
+        let p = s.to_params();
+        match p.validate() {
+            Err(svsf_core::Error::InvalidParameter(name)) if name.contains("custom") => {
+                return Err(InvalidVehicle(name))
+            }
+            _ => {}
+        }
+        // The rotor table: built-in directions scaled in float64 (not through f32), or the
+        // custom table.
+        let table = p.rotors();
         let (dirs, spin) = s.layout.geometry();
-        let mut mix = [[0.0; 3]; 4];
-        for i in 0..4 {
-            let (x, y) = (dirs[i].0 as f64, dirs[i].1 as f64);
-            mix[i] = [-y * s.arm_length, x * s.arm_length, spin[i] as f64];
+        let n = table.count as usize;
+        let mut mix = [[0.0; 4]; MAX_ROTORS];
+        for (i, m) in mix.iter_mut().enumerate().take(n) {
+            let r = &table.rotor[i];
+            let (x, y, sp, c, k) = if s.layout == MotorLayout::Custom {
+                (
+                    r.x as f64,
+                    r.y as f64,
+                    r.spin as f64,
+                    r.thrust_scale as f64,
+                    r.torque_scale as f64,
+                )
+            } else {
+                (
+                    dirs[i].0 as f64 * s.arm_length,
+                    dirs[i].1 as f64 * s.arm_length,
+                    spin[i] as f64,
+                    1.0,
+                    1.0,
+                )
+            };
+            *m = [c, -y * c, x * c, sp * k];
         }
         Ok(Vehicle {
             mass: s.mass,
@@ -137,7 +201,31 @@ impl Vehicle {
             rot_drag: s.rotational_drag,
             gravity: s.gravity,
             mix,
+            n,
+            eff: [1.0; MAX_ROTORS],
         })
+    }
+
+    /// Number of rotors.
+    pub fn rotor_count(&self) -> usize {
+        self.n
+    }
+
+    /// This vehicle with motor efficiencies `eff` (each clamped to [0, 1]; non-finite -> 1).
+    pub fn with_efficiency(mut self, eff: &Motors64) -> Self {
+        for (e, v) in self.eff.iter_mut().zip(eff.iter()) {
+            *e = if v.is_finite() {
+                v.clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+        }
+        self
+    }
+
+    /// The motor efficiencies.
+    pub fn efficiency(&self) -> &Motors64 {
+        &self.eff
     }
 
     /// Total thrust (N, along body -z) and body torque (N m) of rotor states `w`.
@@ -145,12 +233,18 @@ impl Vehicle {
     pub fn wrench(&self, w: &[f64]) -> (f64, [f64; 3]) {
         let mut f = 0.0;
         let mut t = [0.0; 3];
-        for i in 0..4 {
-            let sq = w[i] * w[i];
-            f += sq;
-            t[0] += self.mix[i][0] * sq;
-            t[1] += self.mix[i][1] * sq;
-            t[2] += self.mix[i][2] * sq;
+        for ((m, wi), e) in self
+            .mix
+            .iter()
+            .zip(w.iter())
+            .zip(self.eff.iter())
+            .take(self.n)
+        {
+            let sq = e * wi * wi;
+            f += m[0] * sq;
+            t[0] += m[1] * sq;
+            t[1] += m[2] * sq;
+            t[2] += m[3] * sq;
         }
         (
             self.cl * f,
@@ -163,14 +257,14 @@ impl Vehicle {
     pub fn derivative(
         &self,
         x: &[f64; NS],
-        u: &[f64; 4],
+        u: &Motors64,
         wind: &[f64; 3],
     ) -> ([f64; NS], [f64; 3]) {
         let mut d = [0.0; NS];
         let (q0, q1, q2, q3) = (x[6], x[7], x[8], x[9]);
         let r = rot(q0, q1, q2, q3);
         let (p, qr, rr) = (x[10], x[11], x[12]);
-        let w = &x[13..17];
+        let w = &x[ROTOR0..ROTOR0 + MAX_ROTORS];
         let (thrust, tau) = self.wrench(w);
         // Forces in the world frame: thrust along body -z, drag against the air-relative
         // velocity, gravity.
@@ -200,8 +294,8 @@ impl Vehicle {
         d[12] = ((jx - jy) * p * qr + tau[2] - self.rot_drag * rr) / jz;
         // Rotor lag.
         if self.tau_m > 0.0 {
-            for i in 0..4 {
-                d[13 + i] = (u[i] - w[i]) / self.tau_m;
+            for i in 0..self.n {
+                d[ROTOR0 + i] = (u[i] - w[i]) / self.tau_m;
             }
         }
         (d, sf)
@@ -209,9 +303,9 @@ impl Vehicle {
 
     /// One RK4 step of `dt` seconds; commands are clamped to [0, 1]. Renormalises the
     /// quaternion, applies the ground (z <= 0) and returns what happened.
-    pub fn step(&self, x: &mut [f64; NS], u: &[f64; 4], wind: &[f64; 3], dt: f64) -> StepInfo {
-        let mut uc = [0.0; 4];
-        for i in 0..4 {
+    pub fn step(&self, x: &mut [f64; NS], u: &Motors64, wind: &[f64; 3], dt: f64) -> StepInfo {
+        let mut uc = [0.0; MAX_ROTORS];
+        for i in 0..self.n {
             uc[i] = if u[i].is_finite() {
                 u[i].clamp(0.0, 1.0)
             } else {
@@ -219,7 +313,7 @@ impl Vehicle {
             };
         }
         if self.tau_m == 0.0 {
-            x[13..17].copy_from_slice(&uc);
+            x[ROTOR0..ROTOR0 + MAX_ROTORS].copy_from_slice(&uc);
         }
         let add = |a: &[f64; NS], k: &[f64; NS], h: f64| {
             let mut o = *a;
@@ -269,9 +363,10 @@ impl Vehicle {
         info
     }
 
-    /// Hover command (all four equal) of this vehicle.
+    /// Hover command (all motors equal) of this vehicle, healthy.
     pub fn hover_command(&self) -> f64 {
-        (self.mass * self.gravity / (4.0 * self.cl)).sqrt()
+        let scale: f64 = self.mix.iter().take(self.n).map(|m| m[0]).sum();
+        (self.mass * self.gravity / (scale * self.cl)).sqrt()
     }
 }
 
@@ -346,6 +441,7 @@ mod tests {
             rotational_drag: 1e-6,
             gravity: 9.80665,
             layout: MotorLayout::QuadX,
+            custom: Rotors::default(),
         }
     }
 
@@ -354,15 +450,21 @@ mod tests {
         x[2] = -1.0;
         x[6] = 1.0;
         let h = v.hover_command();
-        x[13..17].copy_from_slice(&[h; 4]);
+        x[ROTOR0..ROTOR0 + 4].copy_from_slice(&[h; 4]);
         x
+    }
+
+    fn motors(h: f64) -> Motors64 {
+        let mut u = [0.0; MAX_ROTORS];
+        u[..4].copy_from_slice(&[h; 4]);
+        u
     }
 
     #[test]
     fn hover_holds_and_accelerometer_reads_minus_g() {
         let v = Vehicle::new(&spec()).unwrap();
         let mut x = hover_state(&v);
-        let u = [v.hover_command(); 4];
+        let u = motors(v.hover_command());
         let mut info = StepInfo::default();
         for _ in 0..5000 {
             info = v.step(&mut x, &u, &[0.0; 3], 1e-3);
@@ -390,7 +492,7 @@ mod tests {
         let v = Vehicle::new(&spec()).unwrap();
         let mut x = hover_state(&v);
         x[6..10].copy_from_slice(&quat(0.0, -0.1, 0.0)); // nose down
-        let u = [v.hover_command(); 4];
+        let u = motors(v.hover_command());
         v.step(&mut x, &u, &[0.0; 3], 1e-3);
         assert!(x[3] > 0.0, "nose down accelerates north");
     }
@@ -401,7 +503,7 @@ mod tests {
         let mut x = hover_state(&v);
         let mut impact = 0.0;
         for _ in 0..2000 {
-            let i = v.step(&mut x, &[0.0; 4], &[0.0; 3], 1e-3);
+            let i = v.step(&mut x, &[0.0; MAX_ROTORS], &[0.0; 3], 1e-3);
             if i.on_ground && impact == 0.0 {
                 impact = i.impact_speed;
             }
@@ -435,15 +537,17 @@ mod tests {
             .map(|a| a as f32),
         );
         let h = v.hover_command();
-        let mut w = [h as f32; 4];
+        let mut w = [0.0f32; MAX_ROTORS];
+        w[..4].copy_from_slice(&[h as f32; 4]);
         for k in 0..2000 {
             let t = k as f64 * 1e-4;
-            let u = [
+            let mut u = [0.0; MAX_ROTORS];
+            u[..4].copy_from_slice(&[
                 h + 0.02 * (9.0 * t).sin(),
                 h - 0.01,
                 h + 0.01 * (5.0 * t).cos(),
                 h,
-            ];
+            ]);
             v.step(&mut x, &u, &[0.0; 3], 1e-4);
             m.motor_step(&mut w, &u.map(|a| a as f32));
             xe = m.predict(&xe, &w).x;

@@ -13,10 +13,11 @@
 //! Units: SI, NED/FRD, rad; one tick is `dt` s.
 
 use crate::sensors::{DelayLine, Imu, Mahony, NoiseSpec};
-use crate::{euler, quat, Vehicle, NS};
+use crate::{euler, quat, Motors64, Vehicle, NS, ROTOR0};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use svsf_core::MAX_ROTORS;
 
 /// Sensor suite of one vehicle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,8 +146,8 @@ pub struct Override {
 /// What the flight software did this tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ControlOut {
-    /// Motor commands, [0, 1].
-    pub u: [f64; 4],
+    /// Motor commands, [0, 1], PX4 order (zeros past the rotor count).
+    pub u: Motors64,
     /// The fused attitude (roll, pitch, yaw), rad.
     pub fused: [f64; 3],
     /// Position and velocity the controller used, NED.
@@ -161,7 +162,7 @@ pub struct Loop {
     truth: Vehicle,
     model: Vehicle,
     pub(crate) x: [f64; NS],
-    u: [f64; 4],
+    u: Motors64,
     imu: Imu,
     fusion: Mahony,
     mocap: DelayLine<[f64; 3]>,
@@ -217,12 +218,16 @@ impl Loop {
         x[..3].copy_from_slice(&p0);
         x[6..10].copy_from_slice(&quat(0.0, 0.0, yaw0));
         let h = truth.hover_command();
-        x[13..17].copy_from_slice(&[h; 4]);
+        for w in &mut x[ROTOR0..ROTOR0 + truth.rotor_count()] {
+            *w = h;
+        }
+        let mut u = [0.0; MAX_ROTORS];
+        u[..model.rotor_count()].fill(model.hover_command());
         Ok(Loop {
             truth,
             model,
             x,
-            u: [model.hover_command(); 4],
+            u,
             imu,
             fusion: Mahony::new(quat(0.0, 0.0, yaw0), 2.0, 0.3, 1.0),
             mocap: DelayLine::new(spec.position_delay_s),
@@ -238,6 +243,12 @@ impl Loop {
             last_fix: p0,
             gyro_last: [0.0; 3],
         })
+    }
+
+    /// Set the truth motors' efficiencies (a motor fault: thrust and torque of motor `i`
+    /// scaled by `eff[i]` in [0, 1]); the flight software does not know.
+    pub fn set_efficiency(&mut self, eff: &Motors64) {
+        self.truth = self.truth.with_efficiency(eff);
     }
 
     /// The truth state `[p, v, q, omega, rotors]`.
@@ -353,7 +364,7 @@ impl Loop {
 
     /// The cascade PD law: position -> desired thrust vector -> roll/pitch set points ->
     /// attitude PD -> torques -> inverse mixer (nominal model).
-    fn pd(&self, rf: &Reference, att: &[f64; 3], rates: &[f64; 3]) -> [f64; 4] {
+    fn pd(&self, rf: &Reference, att: &[f64; 3], rates: &[f64; 3]) -> Motors64 {
         let g = &self.gains;
         let m = &self.model;
         let mut a = [0.0; 3];
@@ -400,34 +411,60 @@ impl Loop {
 
 impl Vehicle {
     /// Motor commands (in [0, 1]) producing `thrust` (N) and body torques `tau` (N m) as
-    /// closely as the limits allow: the mixer's rows are orthogonal, so its inverse is the
-    /// transpose scaled by the squared row norms.
-    pub fn allocate(&self, thrust: f64, tau: &[f64; 3]) -> [f64; 4] {
+    /// closely as the limits allow: the least-norm inverse of the mixer in `u^2`,
+    /// `M^T (M M^T)^-1` (for the symmetric built-in layouts, the transpose scaled by the
+    /// squared row norms), clipped to [0, 1] as PX4's pseudo-inverse allocation does.
+    pub fn allocate(&self, thrust: f64, tau: &[f64; 3]) -> Motors64 {
         let s = [
             thrust / self.cl,
             tau[0] / self.cl,
             tau[1] / self.cl,
             tau[2] / self.cd,
         ];
-        let mut n2 = [4.0, 0.0, 0.0, 4.0];
-        for i in 0..4 {
-            n2[1] += self.mix[i][0] * self.mix[i][0];
-            n2[2] += self.mix[i][1] * self.mix[i][1];
-        }
-        let mut u = [0.0; 4];
-        for i in 0..4 {
-            let row = [1.0, self.mix[i][0], self.mix[i][1], self.mix[i][2]];
-            let mut sq = 0.0;
-            for r in 0..4 {
-                sq += row[r] * s[r] / n2[r];
-            }
-            u[i] = if sq.is_finite() {
+        let mut u = [0.0; MAX_ROTORS];
+        let Some(y) = self.solve_mmt(&s) else {
+            return u;
+        };
+        for (ui, m) in u.iter_mut().zip(self.mix.iter()).take(self.n) {
+            let sq = m[0] * y[0] + m[1] * y[1] + m[2] * y[2] + m[3] * y[3];
+            *ui = if sq.is_finite() {
                 sq.clamp(0.0, 1.0).sqrt()
             } else {
                 0.0
             };
         }
         u
+    }
+
+    /// y with `M M^T y = s` (Gauss-Jordan, partial pivoting), None when singular.
+    fn solve_mmt(&self, s: &[f64; 4]) -> Option<[f64; 4]> {
+        let mut a = [[0.0f64; 5]; 4];
+        for (r, row) in a.iter_mut().enumerate() {
+            for c in 0..4 {
+                row[c] = self.mix[..self.n].iter().map(|m| m[r] * m[c]).sum();
+            }
+            row[4] = s[r];
+        }
+        for k in 0..4 {
+            let p = (k..4).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
+            a.swap(k, p);
+            let d = a[k][k];
+            if !(d.abs() > 1e-300) {
+                return None;
+            }
+            for c in 0..5 {
+                a[k][c] /= d;
+            }
+            for i in 0..4 {
+                if i != k {
+                    let f = a[i][k];
+                    for c in 0..5 {
+                        a[i][c] -= f * a[k][c];
+                    }
+                }
+            }
+        }
+        Some([a[0][4], a[1][4], a[2][4], a[3][4]])
     }
 }
 
@@ -449,6 +486,7 @@ mod tests {
             rotational_drag: 1e-4,
             gravity: 9.80665,
             layout: MotorLayout::QuadX,
+            custom: Default::default(),
         })
         .unwrap()
     }

@@ -40,7 +40,7 @@ pub mod svsf;
 pub use calibration::{Calibrated, Calibration};
 pub use chattering::{ChatterConfig, Chattering, ParamDeviation};
 pub use model::{Model, Trig};
-pub use params::{MotorLayout, VehicleParams, Wrench};
+pub use params::{MotorLayout, Motors, Rotor, Rotors, VehicleParams, Wrench, MAX_ROTORS};
 pub use svsf::{flags, mask, Measurement, StepReport, Svsf, SvsfConfig};
 
 /// Number of model states.
@@ -130,6 +130,7 @@ impl VehicleParams {
             rotational_drag: 0.0,
             gravity: 9.80665,
             layout: MotorLayout::QuadX,
+            custom: Rotors::default(),
         }
     }
 }

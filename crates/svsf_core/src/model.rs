@@ -18,7 +18,7 @@
 //! ([`crate::params::MixSums`]). The rotor states follow the commands through a first-order lag
 //! discretised by backward Euler: `w += a (u - w)`, `a = dt / (tau_m + dt)`.
 
-use crate::params::{MixSums, Mixer, VehicleParams};
+use crate::params::{MixSums, Mixer, Motors, VehicleParams};
 use crate::{Error, State};
 
 /// Smallest |cos(theta)| used in the Euler kinematics; closer to +-90 deg pitch the kinematics
@@ -130,7 +130,7 @@ pub struct Prediction {
 /// The discrete 12-state model with fixed step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    params: VehicleParams,
+    gravity: f32,
     mixer: Mixer,
     groups: Groups,
     drag_over_m: f32,
@@ -149,7 +149,7 @@ impl Model {
             return Err(Error::InvalidConfig("dt"));
         }
         Ok(Model {
-            params,
+            gravity: params.gravity,
             mixer,
             groups: Groups::of(&params),
             drag_over_m: params.linear_drag / params.mass,
@@ -163,9 +163,9 @@ impl Model {
         })
     }
 
-    /// The parameters this model was built from.
-    pub fn params(&self) -> &VehicleParams {
-        &self.params
+    /// Gravitational acceleration, m/s^2.
+    pub fn gravity(&self) -> f32 {
+        self.gravity
     }
 
     /// The parameter groups of eq. 6.
@@ -185,8 +185,8 @@ impl Model {
 
     /// Advance the rotor states `w` one step towards the commands `u` (both normalised).
     #[inline]
-    pub fn motor_step(&self, w: &mut [f32; 4], u: &[f32; 4]) {
-        for (wi, ui) in w.iter_mut().zip(u.iter()) {
+    pub fn motor_step(&self, w: &mut Motors, u: &Motors) {
+        for (wi, ui) in w.iter_mut().zip(u.iter()).take(self.mixer.count()) {
             *wi += self.motor_alpha * (*ui - *wi);
         }
     }
@@ -195,7 +195,7 @@ impl Model {
     /// arithmetic, bit for bit) without the position and velocity part or the yaw
     /// trigonometry: `[phi, theta, psi, p, q, r]` one step on. For the recovery observer.
     #[inline]
-    pub fn predict_attitude(&self, att: &[f32; 6], w: &[f32; 4]) -> [f32; 6] {
+    pub fn predict_attitude(&self, att: &[f32; 6], w: &Motors) -> [f32; 6] {
         let (s_phi, c_phi) = fmath::sin_cos(att[0]);
         let (s_theta, c_theta) = fmath::sin_cos(att[1]);
         let c = c_theta.abs().max(MIN_COS_PITCH).copysign(c_theta);
@@ -218,7 +218,7 @@ impl Model {
 
     /// `F(x, w, dt)`: one forward-Euler step of the model with rotor states `w`.
     #[inline]
-    pub fn predict(&self, x: &State, w: &[f32; 4]) -> Prediction {
+    pub fn predict(&self, x: &State, w: &Motors) -> Prediction {
         let trig = Trig::of(x[6], x[7], x[8]);
         let sums = self.mixer.sums(w);
         let g = &self.groups;
@@ -232,7 +232,7 @@ impl Model {
         for i in 0..3 {
             accel[i] = a_thrust * b3[i] - self.drag_over_m * x[3 + i];
         }
-        accel[2] += self.params.gravity;
+        accel[2] += self.gravity;
         for i in 0..3 {
             n[i] = x[i] + dt * x[3 + i];
             n[3 + i] = x[3 + i] + dt * accel[i];
@@ -273,7 +273,7 @@ mod tests {
         let m = Model::new(p, 1e-3).unwrap();
         let u = p.hover_command();
         let x = State::zeros();
-        let pr = m.predict(&x, &[u; 4]);
+        let pr = m.predict(&x, &[u; 8]);
         for i in 0..12 {
             assert!(pr.x[i].abs() < 1e-5, "state {i} moved: {}", pr.x[i]);
         }
@@ -286,15 +286,15 @@ mod tests {
         let m = Model::new(p, 1e-3).unwrap();
         let mut x = State::zeros();
         x[7] = -0.2;
-        let pr = m.predict(&x, &[p.hover_command(); 4]);
+        let pr = m.predict(&x, &[p.hover_command(); 8]);
         assert!(pr.x[3] > 0.0);
         // Right wing down (positive roll) accelerates east (+y).
         let mut x = State::zeros();
         x[6] = 0.2;
-        let pr = m.predict(&x, &[p.hover_command(); 4]);
+        let pr = m.predict(&x, &[p.hover_command(); 8]);
         assert!(pr.x[4] > 0.0);
         // Front motors harder: positive pitch acceleration.
-        let pr = m.predict(&State::zeros(), &[0.8, 0.7, 0.8, 0.7]);
+        let pr = m.predict(&State::zeros(), &[0.8, 0.7, 0.8, 0.7, 0.0, 0.0, 0.0, 0.0]);
         assert!(pr.x[10] > 0.0);
     }
 
@@ -317,7 +317,7 @@ mod tests {
         x[7] = core::f32::consts::FRAC_PI_2;
         x[10] = 1.0;
         x[11] = 1.0;
-        let pr = m.predict(&x, &[0.5; 4]);
+        let pr = m.predict(&x, &[0.5; 8]);
         assert!(pr.trig.gimbal_clamped);
         assert!(pr.x.iter().all(|v| v.is_finite()));
     }
@@ -339,7 +339,16 @@ mod predict_attitude_tests {
             x[9] = 2.0 * (5.0 * t).sin();
             x[10] = -(4.0 * t).cos();
             x[11] = 0.5;
-            let w = [0.6, 0.55 + 0.1 * (t * 9.0).sin(), 0.62, 0.58];
+            let w = [
+                0.6,
+                0.55 + 0.1 * (t * 9.0).sin(),
+                0.62,
+                0.58,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ];
             let full = m.predict(&x, &w).x;
             let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
             let part = m.predict_attitude(&att, &w);

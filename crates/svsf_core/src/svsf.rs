@@ -26,7 +26,7 @@
 
 use crate::chattering::{ChatterConfig, Chattering, ParamDeviation};
 use crate::model::{Model, Trig};
-use crate::params::VehicleParams;
+use crate::params::{Motors, VehicleParams, MAX_ROTORS};
 use crate::residual::Residual;
 use crate::{Bits, Error, State, NX};
 
@@ -69,7 +69,7 @@ pub mod mask {
 
 /// Flags of [`StepReport::flags`].
 pub mod flags {
-    /// A motor command was non-finite (the previous one was used) or outside `[0, 1]`
+    /// A motor command was non-finite (its rotor state was held) or outside `[0, 1]`
     /// (clamped).
     pub const MOTOR_CLAMPED: u8 = 1;
     /// The pitch estimate was at the Euler singularity; the kinematics were clamped.
@@ -205,8 +205,12 @@ pub struct Svsf<const W: usize> {
     x_prior: State,
     e_prior: [f32; NX],
     e_post: [f32; NX],
-    rotor: [f32; 4],
-    last_u: [f32; 4],
+    rotor: Motors,
+    // A motor known to be weak: (index, sqrt of its efficiency), applied to its rotor state
+    // in the prediction (thrust and torque scale with the state squared).
+    weak: Option<(u8, f32)>,
+    // The last prediction's thrust over mass, C_L s_f / m (m/s^2).
+    thrust_accel: f32,
     initialized: u16,
     since_position: f32,
     // 1 / boundary layer width (0 for the sign form), precomputed: no division per tick.
@@ -225,7 +229,7 @@ impl<const W: usize> Svsf<W> {
     /// let mut f = DefaultSvsf::new(VehicleParams::example_125g(), SvsfConfig::default()).unwrap();
     /// let hover = VehicleParams::example_125g().hover_command();
     /// let m = Measurement { z: [0.0; 12], fresh: mask::ALL };
-    /// let report = f.step(&[hover; 4], &m);
+    /// let report = f.step(&[hover; svsf_core::MAX_ROTORS], &m);
     /// assert_eq!(report.corrected, mask::ALL);
     /// ```
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
@@ -240,8 +244,9 @@ impl<const W: usize> Svsf<W> {
             x_prior: State::zeros(),
             e_prior: [0.0; NX],
             e_post: [0.0; NX],
-            rotor: [hover; 4],
-            last_u: [hover; 4],
+            rotor: [hover; MAX_ROTORS],
+            weak: None,
+            thrust_accel: 0.0,
             initialized: 0,
             since_position: 0.0,
             inv_boundary: cfg.boundary.map(|b| if b > 0.0 { 1.0 / b } else { 0.0 }),
@@ -264,32 +269,69 @@ impl<const W: usize> Svsf<W> {
         self.e_post = [0.0; NX];
         self.initialized = if finite { mask::ALL } else { 0 };
         self.since_position = 0.0;
+        self.weak = None;
         self.residual.reset();
         self.chatter.reset();
     }
 
-    /// One tick: predict with the motor commands `u_prev` sent last tick (normalised, `[0, 1]`),
-    /// correct with the fresh measurements in `m`.
-    pub fn step(&mut self, u_prev: &[f32; 4], m: &Measurement) -> StepReport {
+    /// From now on, predict with motor `k` (index, PX4 order) delivering the fraction
+    /// `efficiency` (in [0, 1]) of its modelled thrust and torque (a failing motor the guard
+    /// has identified); `reset` forgets it. An index past the rotor count, or a non-finite
+    /// efficiency, clears it.
+    pub fn set_motor_efficiency(&mut self, k: usize, efficiency: f32) {
+        self.weak = (k < self.model.mixer().count() && efficiency.is_finite())
+            .then(|| (k as u8, fmath::sqrt(efficiency.clamp(0.0, 1.0))));
+    }
+
+    /// The motor the prediction takes as weak, and its efficiency.
+    pub fn motor_efficiency(&self) -> Option<(usize, f32)> {
+        self.weak.map(|(k, s)| (k as usize, s * s))
+    }
+
+    /// The last prediction's thrust over mass `C_L s_f / m`, m/s^2 (the model's specific
+    /// force along body z is minus this).
+    pub fn thrust_accel(&self) -> f32 {
+        self.thrust_accel
+    }
+
+    /// One tick: predict with the motor commands `u_prev` sent last tick (normalised, `[0, 1]`,
+    /// PX4 order; entries past the vehicle's rotor count are ignored), correct with the fresh
+    /// measurements in `m`.
+    pub fn step(&mut self, u_prev: &Motors, m: &Measurement) -> StepReport {
         let mut report = StepReport::default();
-        // Motor commands: finite and within [0, 1].
-        let mut u = [0.0f32; 4];
+        // Motor commands: finite and within [0, 1]; a non-finite one holds its rotor state.
+        let mut u = self.rotor;
         let mut clamped = false;
-        for i in 0..4 {
-            let ui = u_prev[i];
-            let ok = ui.is_finite();
-            let c = ui.clamp(0.0, 1.0);
-            clamped |= !ok | (c != ui);
-            u[i] = if ok { c } else { self.last_u[i] };
+        // (Entries past the rotor count keep their last value: never read.)
+        for (ui, &v) in u
+            .iter_mut()
+            .zip(u_prev.iter())
+            .take(self.model.mixer().count())
+        {
+            let ok = v.is_finite();
+            let c = v.clamp(0.0, 1.0);
+            clamped |= !ok | (c != v);
+            if ok {
+                *ui = c;
+            }
         }
         if clamped {
             report.flags |= flags::MOTOR_CLAMPED;
         }
-        self.last_u = u;
         self.model.motor_step(&mut self.rotor, &u);
 
         // Prediction.
-        let pred = self.model.predict(&self.x_post, &self.rotor);
+        let pred = match self.weak {
+            None => self.model.predict(&self.x_post, &self.rotor),
+            Some((k, s)) => {
+                let mut w = self.rotor;
+                if let Some(v) = w.get_mut(k as usize) {
+                    *v *= s;
+                }
+                self.model.predict(&self.x_post, &w)
+            }
+        };
+        self.thrust_accel = self.model.groups().cl_over_m * pred.sums[0];
         if pred.trig.gimbal_clamped {
             report.flags |= flags::GIMBAL_CLAMPED;
         }
@@ -457,7 +499,7 @@ impl<const W: usize> Svsf<W> {
     }
 
     /// Rotor states of the model (normalised).
-    pub fn rotor(&self) -> &[f32; 4] {
+    pub fn rotor(&self) -> &Motors {
         &self.rotor
     }
 

@@ -35,12 +35,12 @@ fn reference(k: usize, amp: f32) -> [f32; 3] {
 /// [`reference`] and an altitude PD holding 1 m, with the `truth` vehicle. The controller
 /// sees the true state (this is a flight generator, not a sensor model).
 /// Returns (states after each tick, motor commands of each tick).
-fn fly(truth: &VehicleParams, ticks: usize, amp: f32) -> (Vec<State>, Vec<[f32; 4]>) {
+fn fly(truth: &VehicleParams, ticks: usize, amp: f32) -> (Vec<State>, Vec<svsf_core::Motors>) {
     let m = Model::new(*truth, DT).unwrap();
     let mx = truth.mixer().unwrap();
     let mut x = State::zeros();
     x[2] = -1.0;
-    let mut w = [truth.hover_command(); 4];
+    let mut w = [truth.hover_command(); 8];
     let mut xs = Vec::with_capacity(ticks);
     let mut us = Vec::with_capacity(ticks);
     for k in 0..ticks {
@@ -350,7 +350,7 @@ fn bad_samples_are_flagged_and_never_poison_the_state() {
                 *v = specials[s];
             }
         }
-        let mut u = [p.hover_command(); 4];
+        let mut u = [p.hover_command(); 8];
         if k % 13 == 0 {
             u[k % 4] = specials[k % specials.len()];
         }

@@ -13,7 +13,16 @@ fn model_step_matches_golden_vectors() {
     for line in text.lines().skip(1) {
         let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
         let x = State::from_iterator(v[0..12].iter().map(|a| *a as f32));
-        let w = [v[12] as f32, v[13] as f32, v[14] as f32, v[15] as f32];
+        let w = [
+            v[12] as f32,
+            v[13] as f32,
+            v[14] as f32,
+            v[15] as f32,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
         let got = m.predict(&x, &w).x;
         for j in 0..12 {
             let want = v[16 + j];

@@ -5,7 +5,9 @@ sample time ``t`` (s, common to the batch) and the genuine readings of all vehic
 (N, 3) for ``gyro`` (rad/s, FRD), ``accel`` (m/s^2 specific force, FRD) and ``position``
 (m, NED), shape (N,) for ``heading`` (rad). It returns the readings the flight software sees.
 Only the rows of vehicles with an active attack on that channel are touched; the work per
-call is a few numpy operations per distinct attack in the batch, not per vehicle.
+call is a few numpy operations per distinct attack in the batch, not per vehicle. The
+``motors`` channel is the truth's motor efficiencies, (N, 8) in [0, 1] (a physical fault,
+which the simulator applies to its vehicles, not to a reading).
 """
 
 from __future__ import annotations
@@ -86,6 +88,8 @@ class _Group:
         elif kind == "gyro-replay":
             old = self.history[0][1]
             x[idx] = old[:, cols] if cols is not None else old
+        elif kind in ("motor-efficiency", "motor-loss"):
+            x[self.rows, s.motor - 1] *= s.efficiency
         else:  # pragma: no cover - spec.parse admits only known kinds
             raise ValueError(f"unknown attack kind {kind!r}")
 

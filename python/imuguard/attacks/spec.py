@@ -13,8 +13,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Dict, Mapping, Optional, Tuple
 
-#: Sensor channels an attack can act on.
-CHANNELS = ("gyro", "accel", "position", "heading")
+#: Channels an attack can act on: the sensors, and ``motors`` (a physical fault of the
+#: vehicle: the motor efficiencies of the truth, in [0, 1] per motor, PX4 order).
+CHANNELS = ("gyro", "accel", "position", "heading", "motors")
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,18 @@ KINDS: Dict[str, KindInfo] = {
         "ch. 11), and a burst of white noise of `noise` m (a fix of high dilution of precision); on each "
         "chosen axis, independently; seeded",
     ),
+    "motor-efficiency": KindInfo(
+        ("motors",), {"motor": ("-", None), "value": ("-", None)},
+        "a failing motor or propeller (worn bearing, chipped or damaged propeller, weak ESC): motor "
+        "`motor`'s thrust and reaction torque scaled by `value` in [0, 1]; `motor` counts from 1 in the "
+        "layout's PX4 motor order. In a replayed log (no physics to change) motor `motor`'s recorded "
+        "command is raised to u / sqrt(value): what the guard would see of a motor delivering `value` "
+        "of its thrust, without the vehicle's reaction",
+    ),
+    "motor-loss": KindInfo(
+        ("motors",), {"motor": ("-", None)},
+        "motor `motor` lost (motor-efficiency with value 0): no thrust and no torque from it",
+    ),
 }
 
 AXES = {"x": (0,), "y": (1,), "z": (2,), "all": (0, 1, 2)}
@@ -101,6 +114,19 @@ class AttackSpec:
     @property
     def axes(self) -> Tuple[int, ...]:
         return AXES[self.axis]
+
+    @property
+    def motor(self) -> Optional[int]:
+        """The motor (from 1, PX4 order) of a motor fault, else None."""
+        m = self.params.get("motor")
+        return None if m is None else int(m)
+
+    @property
+    def efficiency(self) -> float:
+        """The efficiency a motor fault leaves its motor (0 for a loss; 1 for other kinds)."""
+        if self.kind == "motor-loss":
+            return 0.0
+        return float(self.params["value"]) if self.kind == "motor-efficiency" else 1.0
 
     def active(self, t: float) -> bool:
         return self.start <= t < self.end
@@ -184,8 +210,8 @@ def make(kind: str, **values) -> AttackSpec:
     axis = str(values.get("axis", "all"))
     if axis not in AXES:
         raise ValueError(f"attack {kind}: axis must be x, y, z or all, got {axis!r}")
-    if kind == "heading-bias" and axis != "all":
-        raise ValueError("attack heading-bias: the heading has no axes (omit axis)")
+    if kind in ("heading-bias", "motor-efficiency", "motor-loss") and axis != "all":
+        raise ValueError(f"attack {kind}: it has no axes (omit axis)")
     start = _number(kind, "start", str(values.get("start", 0.0)))
     if start < 0:
         raise ValueError(f"attack {kind}: start must be >= 0, got {start}")
@@ -208,4 +234,10 @@ def make(kind: str, **values) -> AttackSpec:
     for key in ("amplitude", "accel", "wander", "noise"):
         if key in params and params[key] < 0:
             raise ValueError(f"attack {kind}: {key} must be >= 0, got {params[key]}")
+    if "motor" in params:
+        m = params["motor"]
+        if not (m == int(m) and 1 <= m <= 8):
+            raise ValueError(f"attack {kind}: motor must be a whole number from 1 to 8, got {_fmt(m)}")
+    if kind == "motor-efficiency" and not 0.0 <= params["value"] <= 1.0:
+        raise ValueError(f"attack {kind}: value must be in [0, 1], got {_fmt(params['value'])}")
     return AttackSpec(kind, start, duration, axis, params)

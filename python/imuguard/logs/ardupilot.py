@@ -57,6 +57,11 @@ SS_HORIZ_POS_ABS, SS_GPS_GLITCHING = 1 << 4, 1 << 14
 FRAME_CLASS_ROTORS = {1: 4, 2: 6, 3: 8, 4: 8, 5: 6, 7: 3}
 #: rotors per the "Frame: ..." message of older firmware
 FRAME_NAME_ROTORS = {"QUAD": 4, "HEXA": 6, "OCTA": 8, "OCTA_QUAD": 8, "Y6": 6, "TRI": 3}
+#: the motor layout (imuguard.vehicles.LAYOUTS) of (FRAME_CLASS, FRAME_TYPE 0 plus / 1 X):
+#: ArduPilot's AP_MotorsMatrix numbers these frames' motors as PX4's geometries do (quad X:
+#: front right CCW, rear left CCW, front left CW, rear right CW; hexa X: right CW, left CCW,
+#: ...), so the motor columns keep their order
+FRAME_LAYOUTS = {(1, 0): "+", (1, 1): "x", (2, 0): "hexa+", (2, 1): "hexa-x", (3, 0): "octo+", (3, 1): "octo-x"}
 #: a GPS message older than this gives no fix to the EKF position after it, s
 GPS_STALE_S = 1.0
 #: EKF local-position messages, in the order of preference when the log says nothing
@@ -203,6 +208,20 @@ class _Log:
         if key in self.untimed and a.shape[0]:
             a[:, 0] = _spread(a[:, 0] + (float(np.median(self.offsets)) if self.offsets else 0.0))
         return a
+
+    def layout(self) -> Optional[str]:
+        """The frame's motor layout name (imuguard.vehicles.LAYOUTS), None when the frame is
+        not one the guard models (Y6, tri, V, H, ... frames, or no frame parameters)."""
+        fc = int(self.params.get("FRAME_CLASS", 0) or 0)
+        ft = self.params.get("FRAME_TYPE", self.params.get("FRAME"))
+        if not fc:
+            for m in self.messages:
+                if m.startswith("Frame:"):
+                    name = m.split(":", 1)[1].strip().split()[0].upper() if m.split(":", 1)[1].strip() else ""
+                    fc = {"QUAD": 1, "HEXA": 2, "OCTA": 3}.get(name, 0)
+        if ft is None:
+            return None
+        return FRAME_LAYOUTS.get((fc, int(ft)))
 
     def rotors(self) -> Tuple[int, str]:
         """The frame's rotor count and where it came from."""
@@ -414,6 +433,9 @@ def read_dataflash(path) -> FlightRecord:
     start = log.first_time if log.first_time is not None else t0
     events = sorted((((t if t is not None else start) - t0, text) for t, text in log.events), key=lambda e: e[0])
     meta = {"parameters": str(len(log.params))}
+    layout = log.layout()
+    if layout is not None:
+        meta["layout"] = layout  # FRAME_CLASS / FRAME_TYPE (or the Frame: message)
     if log.messages:
         meta["firmware"] = log.messages[0]
     board = next((m for m in log.messages if _BOARD.match(m)), None)

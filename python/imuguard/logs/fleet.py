@@ -68,7 +68,7 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
         raise ValueError("records must be a non-empty list of FlightRecord")
     for r in records:
         check_record(r)
-    base = load_preset(cfg.vehicle).model_params()
+    base = load_preset(cfg.vehicle).model_params()  # on each log's frame: record.model(base)
     used, report, limits = [], [], []
     for r in records:
         dt, parts, why, lim = judged_frames(r, cfg)
@@ -79,12 +79,16 @@ def calibrate_from_logs(records: Sequence[FlightRecord], cfg=None) -> Tuple[Vehi
         limits.append(lim)
     if not used:
         raise ValueError("no log has a stretch the guard can judge: " + "; ".join(f"{x['log']}: {x['why']}" for x in report))
+    layouts = {r.layout for r, _, _ in used}
+    if len(layouts) > 1:
+        raise ValueError(f"the logs' frames differ ({', '.join(sorted(str(x) for x in layouts))}): one vehicle per file")
+    base = used[0][0].model(base)  # the logs' frame
     rates = [1.0 / dt for _, dt, _ in used]
     if max(rates) > (1 + RATE_TOLERANCE) * min(rates):
         raise ValueError(f"the logs' IMU rates differ ({min(rates):.1f} to {max(rates):.1f} Hz): calibrate each rate "
                          "on its own")
     # The model: each log's online calibration on its longest stretch, averaged by seconds.
-    fields = [f.name for f in dataclasses.fields(VehicleParams) if f.name not in ("layout", "gravity", "mass")]
+    fields = [f.name for f in dataclasses.fields(VehicleParams) if f.name not in ("layout", "rotors", "gravity", "mass")]
     acc, weight = {k: 0.0 for k in fields}, 0.0
     windows = []
     for r, dt, parts in used:
@@ -138,7 +142,7 @@ def write_vehicle(path, base: str, params: VehicleParams, detector: LogDetector,
         raise ValueError(f"--out must be a .toml file, got {str(path)!r}")
     v = dict(preset.vehicle)
     for f in dataclasses.fields(VehicleParams):
-        if f.name in v and f.name != "layout":
+        if f.name in v and f.name not in ("layout", "rotors"):
             v[f.name] = getattr(params, f.name)
     v["name"] = name or path.stem
     v["description"] = (f"calibrated on {len(detector.logs)} real flight(s) by imuguard calibrate --from-logs, "

@@ -16,7 +16,7 @@ from typing import Dict, Sequence
 import numpy as np
 
 from ..attacks import AttackSet, parse
-from ..layout import FRAME, FRESH
+from ..layout import FRAME, FRESH, first
 from .record import FlightRecord, Stream, check_record
 
 
@@ -36,7 +36,8 @@ def inject(record: FlightRecord, attacks: Sequence[str], seed: int = 0) -> Fligh
         return record
     aset = AttackSet.single(specs, seed)
     need = {ch for s in specs for ch in s.channels}
-    have = {"gyro": record.imu, "accel": record.imu, "position": record.position, "heading": record.heading}
+    have = {"gyro": record.imu, "accel": record.imu, "position": record.position, "heading": record.heading,
+            "motors": record.motors}
     for s in specs:
         # An attack needs its first channel (gyro-resonance with accel=0 needs no accelerometer).
         if have[s.channels[0]] is None:
@@ -60,8 +61,29 @@ def inject(record: FlightRecord, attacks: Sequence[str], seed: int = 0) -> Fligh
             y[i] = aset.apply("heading", t, y[i : i + 1])[0]
         y = (y + np.pi) % (2 * np.pi) - np.pi
         changes["heading"] = Stream(record.heading.t, {"yaw": y[:, None]}, record.heading.source + " (attacked)")
+    if record.motors is not None and "motors" in need:
+        changes["motors"] = _weak_motor_commands(record.motors, specs)
     return replace(record, notes=record.notes + (f"attacks injected: {', '.join(str(s) for s in specs)}",),
                    **changes)
+
+
+def _weak_motor_commands(motors: Stream, specs) -> Stream:
+    """The recorded commands as a guard would see them with the motor faults of ``specs``: a
+    motor delivering a fraction E of its thrust needs the command u / sqrt(E) for the thrust
+    the log recorded (clipped at 1). Open loop: the vehicle's reaction is not in the log, so
+    a lost motor (E = 0) cannot be injected."""
+    u = motors["u"].copy()
+    for s in specs:
+        if s.motor is None:
+            continue
+        if s.motor > u.shape[1]:
+            raise ValueError(f"attack {s}: the log has {u.shape[1]} motors (motor counts from 1)")
+        if s.efficiency <= 0.0:
+            raise ValueError(f"attack {s}: a lost motor cannot be injected into a log (the recorded "
+                             "motion would need the vehicle's reaction); use motor-efficiency with value > 0")
+        on = (motors.t >= s.start) & (motors.t < s.end)
+        u[on, s.motor - 1] = np.minimum(u[on, s.motor - 1] / np.sqrt(s.efficiency), 1.0)
+    return Stream(motors.t, {"u": u}, motors.source + " (motor fault injected)")
 
 
 # ---------------------------------------------------------------------------------------
@@ -101,8 +123,9 @@ def frames_from_record(record: FlightRecord, t_start: float, t_end: float) -> np
     fr[:, FRAME.position_time] = pt
     bits[new] |= FRESH.position
     u, _, _, _ = held(record.motors, "u")
-    fr[1:, FRAME.u_prev] = u[:-1]
-    fr[0, FRAME.u_prev] = u[0]
+    cols = first(FRAME.u_prev, min(u.shape[1], FRAME.u_prev.stop - FRAME.u_prev.start))
+    fr[1:, cols] = u[:-1, : cols.stop - cols.start]
+    fr[0, cols] = u[0, : cols.stop - cols.start]
     fr[:, FRAME.fresh] = bits
     return fr
 

@@ -11,12 +11,14 @@ Units: s from the record's start.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..vehicles import LAYOUTS
 from .record import FlightRecord
 
 #: Labels in the order they are tested; the first that applies names a moment.
@@ -231,9 +233,14 @@ def blocker(record: FlightRecord, cfg) -> Optional[str]:
             whys = sorted({w for k, _, _, w in record.invalid if k == "position"})
             why += f" as valid samples (the log marks its position invalid: {'; '.join(whys)})"
         return why
-    if record.motor_count != 4:
-        return (f"the vehicle has {record.motor_count} rotors; the guard's model is a quadrotor's "
-                "(multirotors are issue 17)")
+    from_log = LAYOUTS.get(record.layout or "", 0) or (len(json.loads(record.meta.get("rotors", "[]")))
+                                                       if record.layout == "custom" else 0)
+    if record.layout is None and record.motor_count != 4:
+        return (f"the log has {record.motor_count} motors but does not say its frame (ArduPilot FRAME_CLASS and "
+                "FRAME_TYPE, PX4 CA_ROTORn_* or MAV_TYPE), so the motor geometry is unknown")
+    if record.layout is not None and from_log != record.motor_count:
+        return (f"the log's frame ({record.layout}, {from_log} motors) does not match its {record.motor_count} "
+                "motor outputs")
     if record.imu.rate_hz < cfg.min_imu_hz:
         return (f"the IMU is logged at {record.imu.rate_hz:.1f} Hz, under the {cfg.min_imu_hz:g} Hz the "
                 "model's rate prediction needs")

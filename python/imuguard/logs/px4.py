@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -41,6 +42,8 @@ TOPICS = ("sensor_combined", "vehicle_attitude", "vehicle_local_position", "actu
           "actuator_outputs", "esc_status", "vehicle_status")
 #: rotors of the MAV_TYPE values of multirotors (MAVLink MAV_TYPE enum)
 MAV_TYPE_ROTORS = {2: 4, 13: 6, 14: 8, 15: 3}
+#: the layout assumed for a MAV_TYPE without a CA_ROTOR geometry (the X forms)
+MAV_TYPE_LAYOUTS = {2: "x", 13: "hexa-x", 14: "octo-x"}
 HEADING_NOTE = ("heading: the yaw of vehicle_attitude (the EKF's, magnetometer-aided); "
                 "the raw magnetometer is not used")
 #: pyulog's names of the log levels kept as events
@@ -190,6 +193,25 @@ def _position(ulog: ULog, invalid: List[Tuple[str, float, float, str]]) -> Optio
         invalid.extend(invalid_runs(t[stamped], valid[stamped], "position", f"{flag} false ({axes} not aided)"))
         ok &= valid
     return (t[ok], stamped[ok]), {"p": p[ok]}, "vehicle_local_position x, y, z", notes
+
+
+def rotor_table(params) -> Optional[list]:
+    """The control-allocation geometry ``CA_ROTORn_PX, _PY, _KM, _CT`` as custom-layout rows
+    ``(x m, y m, spin, thrust_scale, torque_scale)`` in PX4 motor order (spin from the sign of
+    ``KM``, positive counter-clockwise; scales relative to rotor 0), or None without it."""
+    n = int(params.get("CA_ROTOR_COUNT", 0) or 0)
+    keys = [f"CA_ROTOR{i}_{k}" for i in range(n) for k in ("PX", "PY", "KM")]
+    if not 3 <= n <= 8 or any(k not in params for k in keys):
+        return None
+    ct0 = float(params.get("CA_ROTOR0_CT", 1.0) or 1.0)
+    km0 = abs(float(params["CA_ROTOR0_KM"])) or 1.0
+    rows = []
+    for i in range(n):
+        km = float(params[f"CA_ROTOR{i}_KM"])
+        ct = float(params.get(f"CA_ROTOR{i}_CT", ct0) or ct0)
+        rows.append((float(params[f"CA_ROTOR{i}_PX"]), float(params[f"CA_ROTOR{i}_PY"]),
+                     1.0 if km > 0 else -1.0, ct / ct0, abs(km) / km0))
+    return rows
 
 
 def _rotor_count(ulog: ULog) -> Tuple[int, str]:
@@ -342,6 +364,14 @@ def read_ulog(path) -> FlightRecord:
         notes.append(f"events: unreadable ({type(e).__name__}: {e})")
     info = getattr(ulog, "msg_info_dict", {}) or {}
     meta = {k: str(info[k]) for k in META_KEYS if k in info}
+    table = rotor_table(ulog.initial_parameters)
+    if table is not None:
+        meta["layout"] = "custom"  # the CA_ROTORn_* geometry, exact
+        meta["rotors"] = json.dumps(table)
+    else:
+        mav = int(ulog.initial_parameters.get("MAV_TYPE", 0) or 0)
+        if mav in MAV_TYPE_LAYOUTS:
+            meta["layout"] = MAV_TYPE_LAYOUTS[mav]  # the X form assumed (the MAV_TYPE does not say)
     bad = tuple((k, a - t0, b - t0, why) for k, a, b, why in invalid)
     return FlightRecord(path=str(path), format="ulog", notes=tuple(notes), events=tuple(events),
                         t0_log=t0, meta=meta, invalid=bad, **streams).validated()

@@ -25,6 +25,8 @@ the stretches and why, so the replay can say what it could not judge.
 
 from __future__ import annotations
 
+import json
+
 from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Tuple
 
@@ -98,6 +100,27 @@ class FlightRecord:
     def motor_count(self) -> int:
         """Rotors in the motor stream (0 without one)."""
         return 0 if self.motors is None else int(self.motors["u"].shape[1])
+
+    @property
+    def layout(self) -> Optional[str]:
+        """The frame's motor layout as the log states it (``meta["layout"]``: a name of
+        imuguard.vehicles.LAYOUTS), None when it does not."""
+        return self.meta.get("layout")
+
+    def model(self, base):
+        """The vehicle model ``base`` (a VehicleParams) on this log's frame: its layout (and
+        custom rotor table) replaced by the log's, the per-motor thrust and torque
+        coefficients scaled so that all motors together give the base's (the hover command
+        is kept; the calibration on the log refines the groups). ``base`` itself when the log
+        does not state its layout or states the base's."""
+        layout = self.layout
+        if layout is None or (layout == base.layout and layout != "custom"):
+            return base
+        rotors = tuple(tuple(r) for r in json.loads(self.meta.get("rotors", "[]"))) if layout == "custom" else ()
+        new = base.replace(layout=layout, rotors=rotors)
+        scale = sum(r[3] for r in rotors) if rotors else float(new.rotor_count)
+        k = base.rotor_count / scale
+        return new.replace(thrust_coeff=base.thrust_coeff * k, drag_torque_coeff=base.drag_torque_coeff * k)
 
     def streams(self) -> Dict[str, Stream]:
         return {k: getattr(self, k) for k in STREAMS if getattr(self, k) is not None}
@@ -199,7 +222,7 @@ def from_simulation(result, i: int = 0) -> FlightRecord:
         attitude=stream(t[fresh_att], "onboard fusion", euler=fused[fresh_att]),
         position=stream(t[pf] - delay, "simulated motion capture (measurement times)", p=log["position"][pf, i]),
         heading=stream(t[hf], "simulated compass", yaw=log["heading"][hf, i]),
-        motors=stream(t, "motor commands", u=log["u"][:, i]),
+        motors=stream(t, "motor commands", u=log["u"][:, i, : vehicle.rotor_count]),
         notes=("a simulated flight",),
     ).validated()
 

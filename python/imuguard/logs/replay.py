@@ -195,7 +195,7 @@ def guard_replay(record: FlightRecord, cfg: ReplayConfig, stretch: Tuple[float, 
 
     ticks = lambda x: max(1, int(round(x / dt)))  # noqa: E731
     warm, rel, conf = ticks(cfg.warmup_s), ticks(cfg.release_s), ticks(cfg.confirm_s)
-    base = preset.model_params()
+    base = record.model(preset.model_params())
     if fleet is not None:
         params, refined, relative = base, [], []
         calib_note = f"the model of {preset.source} (calibrated on other flights), no per-log calibration"

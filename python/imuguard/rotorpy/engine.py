@@ -34,7 +34,7 @@ import numpy as np
 
 from ..attacks import AttackSet
 from ..guard import make_guard
-from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE
+from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE, first
 from ..sim.runner import (CRASH_TILT, DT, GEOFENCE, SimConfig, SimResult, euler_of, finish, new_log,
                           per_vehicle_attacks, record_readings)
 from ..sim.scenarios import reference
@@ -160,7 +160,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
     fusion = _Fusion()
     s = Multirotor._pack_state(s0)
     cmd = s0["rotor_speeds"].copy()
-    out[0, CONTROL.u] = frames.commands_from_speeds(cmd, order, w_max)
+    out[0, first(CONTROL.u, 4)] = frames.commands_from_speeds(cmd, order, w_max)
     pipe: deque = deque()  # (delivery time, measurement time, x_ned, v_ned, yaw)
     held = None  # the last delivered fix
     block = 10_000  # reference rows computed at a time (memory does not grow with the flight)
@@ -238,7 +238,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
                 "x_ddot": frames.to_ned(ref[REFERENCE.a]), "x_dddot": np.zeros(3), "x_ddddot": np.zeros(3),
                 "yaw": -float(ref[REFERENCE.yaw]), "yaw_dot": 0.0}
         cmd = np.clip(ctrl.update(t, state_est, flat)["cmd_motor_speeds"], p["rotor_speed_min"], w_max)
-        out[0, CONTROL.u] = frames.commands_from_speeds(cmd, order, w_max)
+        out[0, first(CONTROL.u, 4)] = frames.commands_from_speeds(cmd, order, w_max)
         if st["x"][2] < 0 and not np.isfinite(impact_time[0]):
             impact_time[0] = t
         if (k + 1) % cfg.record_every == 0 or k == ticks - 1:

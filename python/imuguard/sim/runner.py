@@ -87,6 +87,8 @@ class SimResult:
     first_detection_time: List[Optional[float]] = field(default_factory=list)
     isolated: List[Optional[str]] = field(default_factory=list)
     isolation_time: List[Optional[float]] = field(default_factory=list)
+    #: per vehicle: (motor from 1, estimated efficiency) of an actuator isolation, or None
+    isolated_motor: List[Optional[Tuple[int, float]]] = field(default_factory=list)
     recovery_active_from: List[Optional[float]] = field(default_factory=list)
 
     def attack_start(self, i: int = 0) -> Optional[float]:
@@ -142,6 +144,9 @@ class SimResult:
             "first_detection_time": self.first_detection_time[i] if self.first_detection_time else None,
             "isolated": self.isolated[i] if self.isolated else None,
             "isolation_time": self.isolation_time[i] if self.isolation_time else None,
+            "isolated_motor": self.isolated_motor[i][0] if self.isolated_motor and self.isolated_motor[i] else None,
+            "motor_efficiency": (round(float(self.isolated_motor[i][1]), 4)
+                                 if self.isolated_motor and self.isolated_motor[i] else None),
             "false_alarm": self.false_alarm(i),
             "recovery": self.recovery_metrics(i),
         }
@@ -237,6 +242,9 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     rng = np.random.default_rng(cfg.seed + 7919)
     a_g = math.exp(-DT / 1.0)
     has = {ch: bool(aset.groups[ch]) for ch in aset.groups}
+    check_motor_faults(attacks, preset.rotor_count)
+    healthy = np.ones((n, CONTROL.u.stop - CONTROL.u.start))
+    eff = healthy
     guard = None
     if cfg.guard is not None:
         guard = make_guard([preset.model_params()] * n, cfg.guard, preset.sensors["attitude"]["rate_hz"])
@@ -258,6 +266,11 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
             w = wind + gust
         else:
             w = wind
+        if has["motors"]:
+            e = aset.apply("motors", t, healthy)
+            if not np.array_equal(e, eff):
+                eff = e
+                sim.set_efficiency(eff)
         sim.physics(w, bus, truth_x)
         if has["gyro"]:
             bus[:, BUS.gyro] = aset.apply("gyro", t, bus[:, BUS.gyro])
@@ -302,6 +315,14 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     return finish(cfg, t_log, log, r, impact_time, attacks, guard)
 
 
+def check_motor_faults(attacks, rotors: int) -> None:
+    """Every motor fault names a motor of the vehicle (1 to ``rotors``)."""
+    for lst in attacks:
+        for s in lst:
+            if s.motor is not None and s.motor > rotors:
+                raise ValueError(f"attack {s}: the vehicle has {rotors} motors (motor counts from 1)")
+
+
 def new_log(rows: int, n: int, with_guard: bool) -> Dict[str, np.ndarray]:
     """The log arrays of ``rows`` rows of ``n`` vehicles (the layout every engine records):
     truth (``p`` NED, ``q`` Hamilton body to NED, ``omega`` FRD), the readings as the flight
@@ -311,7 +332,7 @@ def new_log(rows: int, n: int, with_guard: bool) -> Dict[str, np.ndarray]:
     log = {
         "p": np.zeros((rows, n, 3)), "q": np.zeros((rows, n, 4)), "omega": np.zeros((rows, n, 3)),
         "gyro": np.zeros((rows, n, 3)), "accel": np.zeros((rows, n, 3)), "fused": np.zeros((rows, n, 3)),
-        "u": np.zeros((rows, n, 4)), "ref": np.zeros((rows, n, REFERENCE.width)),
+        "u": np.zeros((rows, n, CONTROL.u.stop - CONTROL.u.start)), "ref": np.zeros((rows, n, REFERENCE.width)),
         "heading": np.zeros((rows, n)), "heading_fresh": np.zeros((rows, n), bool),
         "position": np.zeros((rows, n, 3)), "position_fresh": np.zeros((rows, n), bool),
     }
@@ -346,6 +367,7 @@ def finish(cfg, t_log, log, rows: int, impact_time, attacks, guard) -> SimResult
         res.first_detection_time = guard.first_detection_time()
         res.isolated = guard.isolated()
         res.isolation_time = guard.isolation_time()
+        res.isolated_motor = guard.isolated_motor()
         res.recovery_active_from = guard.recovery_active_from()
     return res
 

@@ -1,8 +1,11 @@
 """Vehicle presets: parameter files with a unit and a source on every field.
 
-``load_preset("paper")`` (the paper's 125 g, 100 mm quadrotor) and ``load_preset("f450")``
-(a 1.5 kg, 450 mm F450/iris-class quadrotor) read ``presets/<name>.toml``; a path to a TOML
-file of the same layout loads a user's vehicle. See ``presets/README.md`` for the sources.
+``load_preset("paper")`` (the paper's 125 g, 100 mm quadrotor), ``load_preset("f450")``
+(a 1.5 kg, 450 mm F450/iris-class quadrotor) and ``load_preset("hexa")`` (a 2 kg, 550 mm
+F550-class hexacopter) read ``presets/<name>.toml``; a path to a TOML file of the same layout
+loads a user's vehicle. See ``presets/README.md`` for the sources. A custom rotor layout is
+``layout = "custom"`` with ``rotors = [{x = ..., y = ..., spin = "ccw", thrust_scale = 1,
+torque_scale = 1}, ...]`` in ``[vehicle]`` (m, body FRD; PX4 motor order).
 Units: SI, NED/FRD (docs/conventions.md).
 """
 
@@ -16,7 +19,7 @@ from types import SimpleNamespace
 from typing import Dict, Mapping, Union
 
 from ..constants import GRAVITY
-from .model import VehicleParams, propagate
+from .model import LAYOUTS, MAX_ROTORS, VehicleParams, propagate
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -24,7 +27,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: The built-in vehicles (``presets/<name>.toml``).
-VEHICLES = ("paper", "f450")
+VEHICLES = ("paper", "f450", "hexa")
 
 _MODEL_FIELDS = (
     "mass", "jx", "jy", "jz", "arm_length", "thrust_coeff", "drag_torque_coeff",
@@ -51,18 +54,56 @@ class Preset:
 
     def model_params(self, gravity: float = GRAVITY) -> VehicleParams:
         """The estimator's nominal model of this vehicle."""
-        return VehicleParams(gravity=gravity, **{k: self.vehicle[k] for k in _MODEL_FIELDS})
+        return VehicleParams(gravity=gravity, rotors=self.rotors,
+                             **{k: self.vehicle[k] for k in _MODEL_FIELDS})
+
+    @property
+    def rotors(self) -> tuple:
+        """The custom layout's rotor table as ``(x, y, spin, thrust_scale, torque_scale)`` rows
+        (empty for the built-in layouts)."""
+        return rotor_rows(self.vehicle.get("rotors", ()), self.source)
+
+    @property
+    def rotor_count(self) -> int:
+        """Number of rotors."""
+        return self.model_params().rotor_count
 
     def truth_spec(self, gravity: float = GRAVITY, **overrides) -> SimpleNamespace:
         """Parameters of the simulator's truth vehicle (``imuguard._core.Fleet``); keyword
         arguments override fields (e.g. a perturbed mass)."""
         d = {k: self.vehicle[k] for k in _TRUTH_FIELDS}
-        d.update(gravity=gravity)
+        d.update(gravity=gravity, rotors=self.rotors)
         for k in overrides:
             if k not in d:
                 raise ValueError(f"unknown truth parameter {k!r}")
         d.update(overrides)
         return SimpleNamespace(**d)
+
+
+def rotor_rows(table, source: str = "rotors") -> tuple:
+    """A vehicle file's rotor table (a list of ``{x, y, spin, thrust_scale, torque_scale}``
+    tables, spin ``"ccw"``/``"cw"`` or +1/-1, scales default 1; or 5-number rows) as
+    ``(x, y, spin, thrust_scale, torque_scale)`` tuples."""
+    rows = []
+    for i, r in enumerate(table):
+        if isinstance(r, Mapping):
+            unknown = set(r) - {"x", "y", "spin", "thrust_scale", "torque_scale", "name"}
+            if unknown or not {"x", "y", "spin"} <= set(r):
+                raise ValueError(f"{source}: rotor {i + 1} needs x, y, spin (and optional thrust_scale, "
+                                 f"torque_scale){'; unknown ' + ', '.join(sorted(unknown)) if unknown else ''}")
+            spin = r["spin"]
+            if isinstance(spin, str):
+                if spin.lower() not in ("ccw", "cw"):
+                    raise ValueError(f"{source}: rotor {i + 1} spin must be 'ccw' or 'cw', got {spin!r}")
+                spin = 1.0 if spin.lower() == "ccw" else -1.0
+            rows.append((float(r["x"]), float(r["y"]), float(spin), float(r.get("thrust_scale", 1.0)),
+                         float(r.get("torque_scale", 1.0))))
+        else:
+            vals = tuple(float(v) for v in r)
+            if len(vals) != 5:
+                raise ValueError(f"{source}: rotor {i + 1} must be (x, y, spin, thrust_scale, torque_scale)")
+            rows.append(vals)
+    return tuple(rows)
 
 
 def load_preset(name: Union[str, Path]) -> Preset:
@@ -102,4 +143,5 @@ def load_preset(name: Union[str, Path]) -> Preset:
     return preset
 
 
-__all__ = ["Preset", "load_preset", "VEHICLES", "VehicleParams", "propagate"]
+__all__ = ["Preset", "load_preset", "rotor_rows", "VEHICLES", "VehicleParams", "propagate", "MAX_ROTORS",
+           "LAYOUTS"]

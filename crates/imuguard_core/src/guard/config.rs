@@ -47,6 +47,10 @@ pub struct DetectorConfig {
     /// cross the heading test first). While either waits, nothing is isolated. 0: at once
     /// (the simulator's presets).
     pub imu_confirm: u16,
+    /// [`DetectorKind::Innovation`]: ticks of evidence the actuator test (`actuator.rs`)
+    /// gathers before it calls a rates anomaly a failing motor rather than the IMU (the IMU
+    /// is named at once when the evidence points at no motor); 0: no actuator test.
+    pub actuator_window: u16,
     /// Ticks after start (or reset) before testing, while the estimator converges.
     pub warmup: u32,
 }
@@ -64,6 +68,7 @@ impl Default for DetectorConfig {
             release: 200,
             confirm: 50,
             imu_confirm: 0,
+            actuator_window: 20,
             warmup: 1000,
         }
     }

@@ -69,6 +69,7 @@
 //! Work per tick: the SVSF step, four group sums, the chattering dot products and, while
 //! recovering, the recovery step: O(1) (the recovery's O(H) history walk once per position fix).
 
+mod actuator;
 mod config;
 mod cross;
 mod detector;
@@ -78,10 +79,11 @@ mod trust;
 pub use config::{DetectorConfig, DetectorKind, GuardConfig};
 
 use crate::recovery::{Feedback, Recovery};
+use actuator::{ActuatorTest, Verdict};
 use cross::CrossCheck;
 use detector::Detector;
 use stale::StaleMonitor;
-use svsf_core::{idx, mask, Error, Measurement, StepReport, Svsf, VehicleParams, NX};
+use svsf_core::{idx, mask, Error, Measurement, Motors, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
 
 /// Bits of [`Frame::fresh`] and of [`Output::faults`].
@@ -120,8 +122,9 @@ pub struct Frame {
     pub position_time_us: u32,
     /// Which channels hold a new sample this tick (bits of [`fresh`]).
     pub fresh: u8,
-    /// Motor commands sent last tick, normalised `[0, 1]`, PX4 order.
-    pub u_prev: [f32; 4],
+    /// Motor commands sent last tick, normalised `[0, 1]`, PX4 order of the vehicle's layout
+    /// (entries past its rotor count are ignored).
+    pub u_prev: Motors,
 }
 
 /// How long each channel may go without a good (fresh, finite) sample before it is reported
@@ -157,6 +160,11 @@ pub enum Sensor {
     Position = 2,
     /// The compass.
     Compass = 3,
+    /// A motor (or its propeller or ESC) delivers less thrust than commanded: an actuator
+    /// fault, not a sensor attack ([`Output::isolated_motor`] names it). The controller keeps
+    /// its IMU feedback; the estimator models the weak motor from then on, and the sensors
+    /// are still tested (a later sensor isolation replaces this one in `isolated`).
+    Actuator = 4,
 }
 
 /// Where the guard stands.
@@ -199,8 +207,12 @@ pub struct Output {
     pub source: FeedbackSource,
     /// The detection state.
     pub state: DetectionState,
-    /// The isolated sensor (latched).
+    /// The isolated sensor (latched), or [`Sensor::Actuator`].
     pub isolated: Sensor,
+    /// The failing motor, counted from 1 in PX4 order (0: none), latched.
+    pub isolated_motor: u8,
+    /// Its estimated efficiency, the fraction of the modelled thrust it delivers (1: none).
+    pub motor_efficiency: f32,
     /// Anomaly bit per group (bit `GROUP_*`), after persistence and hysteresis.
     pub anomaly: u8,
     /// Chattering beyond its band within the last residual window, bit per axis p, q, r.
@@ -253,6 +265,12 @@ pub struct Guard<const W: usize, const H: usize> {
     last_imu: [f32; 6],
     recovering: bool,
     held: [f32; 3],
+    actuator: ActuatorTest,
+    /// The failing motor (from 1; 0 none); its efficiency is the estimator's.
+    motor: u8,
+    /// After an actuator isolation, no isolation until every anomaly has cleared (the
+    /// statistics settle on the corrected model).
+    settling: bool,
 }
 
 /// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
@@ -277,6 +295,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             ));
         }
         let svsf = Svsf::new(params, cfg.svsf)?;
+        let actuator = ActuatorTest::new();
         let recovery = Recovery::new(params, cfg.recovery, cfg.recovery_mode)?;
         Ok(Guard {
             svsf,
@@ -299,6 +318,9 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             last_imu: [0.0; 6],
             recovering: false,
             held: [0.0; 3],
+            actuator,
+            motor: 0,
+            settling: false,
         })
     }
 
@@ -319,6 +341,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.last_imu = [0.0; 6];
         self.recovering = false;
         self.held = [0.0; 3];
+        self.actuator.reset();
+        self.motor = 0;
+        self.settling = false;
+        self.recovery.set_motor_efficiency(None);
     }
 
     /// One tick.
@@ -374,6 +400,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             DetectionState::Nominal
         };
         out.isolated = self.isolated;
+        out.isolated_motor = self.motor;
+        out.motor_efficiency = self.isolated_motor().map_or(1.0, |(_, e)| e);
         out.anomaly = self.detector.anomaly;
         out.chattering = chattering;
         out.ratio = self.ratio;
@@ -405,14 +433,42 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if self.detector.anomaly != 0 && self.first_detection_us.is_none() {
             self.first_detection_us = Some(f.t_us);
         }
-        if !self.cfg.fdi || self.isolated != Sensor::None {
+        let open = matches!(self.isolated, Sensor::None | Sensor::Actuator);
+        if !self.cfg.fdi || !open {
             return;
+        }
+        if self.settling {
+            if self.detector.anomaly != 0 {
+                return;
+            }
+            self.settling = false;
         }
         let s = self
             .detector
             .isolate(&self.cfg.detector, &self.ratio, chattering);
         if s == Sensor::None {
             return;
+        }
+        // A rates anomaly under the innovation rule: a failing motor, or the IMU?
+        if s == Sensor::Imu && self.actuator_testing() {
+            match self.actuator.verdict(
+                self.cfg.detector.actuator_window,
+                self.svsf.model(),
+                self.svsf.rotor(),
+            ) {
+                Verdict::Wait => return,
+                Verdict::Imu => {}
+                Verdict::Motor(k, e) => {
+                    self.motor = k as u8 + 1;
+                    self.svsf.set_motor_efficiency(k, e);
+                    self.recovery.set_motor_efficiency(Some((k, e)));
+                    self.isolated = Sensor::Actuator;
+                    self.isolation_us = Some(f.t_us);
+                    self.settling = true;
+                    self.actuator.clear();
+                    return;
+                }
+            }
         }
         self.isolated = s;
         self.isolation_us = Some(f.t_us);
@@ -491,6 +547,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             m.z[idx::P..idx::P + 3].copy_from_slice(&f.gyro);
             m.fresh |= mask::RATES;
         }
+        let before = self.svsf.x_post();
+        let rates_before = [before[idx::P], before[idx::Q], before[idx::R]];
         out.report = self.svsf.step(&f.u_prev, &m);
 
         // Statistics: per group, the windowed squared innovations per measured tick, over the
@@ -520,6 +578,36 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 self.ratio[g] = if fmath::finite(r) { r } else { 1.0e30 };
             }
         }
+
+        // The actuator test's evidence, while it can still decide.
+        if self.actuator_testing() {
+            let d = &self.cfg.detector;
+            let run = self.ratio[GROUP_RATES] > d.threshold[GROUP_RATES]
+                || self.detector.anomaly & (1 << GROUP_RATES) != 0;
+            if !run {
+                self.actuator.clear();
+            }
+            let prior = self.svsf.x_prior();
+            let rates_after = [prior[idx::P], prior[idx::Q], prior[idx::R]];
+            self.actuator.update(
+                (ok & fresh::GYRO != 0).then_some(&f.gyro),
+                &rates_before,
+                &rates_after,
+                (ok & fresh::ACCEL != 0).then_some(f.accel[2]),
+                self.svsf.thrust_accel(),
+                run,
+            );
+        }
+    }
+
+    /// The actuator test runs: the innovation rule with a window, no motor isolated yet.
+    #[inline]
+    fn actuator_testing(&self) -> bool {
+        let d = &self.cfg.detector;
+        d.kind == DetectorKind::Innovation
+            && d.actuator_window > 0
+            && self.motor == 0
+            && self.cfg.fdi
     }
 
     /// The newest trusted (attitude, rates) from before the run of anomalous ticks, with a
@@ -543,9 +631,15 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.isolation_us
     }
 
-    /// The isolated sensor.
+    /// The isolated sensor (or [`Sensor::Actuator`]).
     pub fn isolated(&self) -> Sensor {
         self.isolated
+    }
+
+    /// The failing motor (index from 0, PX4 order) and its estimated efficiency, once the
+    /// actuator test has named one.
+    pub fn isolated_motor(&self) -> Option<(usize, f32)> {
+        self.svsf.motor_efficiency().filter(|_| self.motor != 0)
     }
 
     /// The estimator.

@@ -493,7 +493,7 @@ fn hover_frame(k: u32) -> Frame {
             } else {
                 0
             },
-        u_prev: [params().hover_command(); 4],
+        u_prev: [params().hover_command(); 8],
     }
 }
 

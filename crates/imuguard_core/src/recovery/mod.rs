@@ -36,7 +36,7 @@ use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig}
 use history::History;
 use observer::Observer;
 use paper::Paper;
-use svsf_core::{idx, Error, Model, State, VehicleParams};
+use svsf_core::{idx, Error, Model, Motors, State, VehicleParams, MAX_ROTORS};
 
 /// How the feedback is formed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,7 +99,10 @@ pub struct Recovery<const H: usize> {
     mode: RecoveryMode,
     /// The feedback's attitude (both modes) and rates (observer) in the state's slots.
     x: State,
-    rotor: [f32; 4],
+    rotor: Motors,
+    // A motor known to be weak: (index, sqrt of its efficiency), applied to its command (the
+    // motor lag is linear, so its rotor state scales alike).
+    weak: Option<(u8, f32)>,
     history: History<H>,
     /// A position fix arrived last tick: correct on this one.
     pending: bool,
@@ -146,7 +149,8 @@ impl<const H: usize> Recovery<H> {
             cfg,
             mode,
             x: State::zeros(),
-            rotor: [params.hover_command(); 4],
+            rotor: [params.hover_command(); MAX_ROTORS],
+            weak: None,
             history: History::new(),
             pending: false,
             pipeline,
@@ -158,7 +162,7 @@ impl<const H: usize> Recovery<H> {
 
     /// Start recovering at `t_us` from the last trusted attitude (rad) and rates (rad/s), with
     /// the rotors at `rotor` (normalised); forgets everything else.
-    pub fn start(&mut self, t_us: u32, attitude: [f32; 3], rates: [f32; 3], rotor: [f32; 4]) {
+    pub fn start(&mut self, t_us: u32, attitude: [f32; 3], rates: [f32; 3], rotor: Motors) {
         let ok = attitude
             .iter()
             .chain(rates.iter())
@@ -240,22 +244,32 @@ impl<const H: usize> Recovery<H> {
         self.history.clear();
     }
 
+    /// Fly the model with motor `k` (index) delivering the fraction `efficiency` of its
+    /// thrust (the guard's actuator isolation); None forgets it.
+    pub fn set_motor_efficiency(&mut self, weak: Option<(usize, f32)>) {
+        self.weak = weak
+            .filter(|(_, e)| e.is_finite())
+            .map(|(k, e)| (k.min(255) as u8, fmath::sqrt(e.clamp(0.0, 1.0))));
+    }
+
     /// One tick at `t_us`: `u_prev` the motor commands sent last tick, `position` a delivered
     /// fix `(measurement time, NED m)` if one arrived, `heading` a compass sample (rad).
     pub fn step(
         &mut self,
-        u_prev: &[f32; 4],
+        u_prev: &Motors,
         t_us: u32,
         position: Option<(u32, [f32; 3])>,
         heading: Option<f32>,
     ) -> Feedback {
-        let mut u = [0.0f32; 4];
-        for i in 0..4 {
-            u[i] = if u_prev[i].is_finite() {
-                u_prev[i].clamp(0.0, 1.0)
-            } else {
-                self.rotor[i]
-            };
+        // (Past the rotor count the model reads nothing: all entries are cleaned alike.)
+        let mut u = [0.0f32; MAX_ROTORS];
+        for ((ui, &v), &w) in u.iter_mut().zip(u_prev.iter()).zip(self.rotor.iter()) {
+            *ui = if v.is_finite() { v.clamp(0.0, 1.0) } else { w };
+        }
+        if let Some((k, s)) = self.weak {
+            if let Some(v) = u.get_mut(k as usize) {
+                *v *= s;
+            }
         }
         if self.mode == RecoveryMode::Observer {
             self.observer

@@ -10,7 +10,7 @@
 
 use super::history::{Correction, History};
 use fmath::time::{not_before, since_s};
-use svsf_core::{idx, Model, State};
+use svsf_core::{idx, Model, Motors, State};
 
 /// The observer's own state: the estimated torque-bias angular accelerations (roll, pitch),
 /// rad/s^2.
@@ -38,8 +38,8 @@ impl Observer {
     pub(super) fn predict(
         &self,
         model: &Model,
-        rotor: &mut [f32; 4],
-        u: &[f32; 4],
+        rotor: &mut Motors,
+        u: &Motors,
         x: &mut State,
         dt: f32,
     ) {

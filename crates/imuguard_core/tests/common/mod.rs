@@ -18,6 +18,7 @@ pub fn params() -> VehicleParams {
         rotational_drag: 1e-4,
         gravity: 9.80665,
         layout: MotorLayout::QuadX,
+        custom: Default::default(),
     }
 }
 

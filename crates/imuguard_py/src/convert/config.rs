@@ -9,7 +9,9 @@ use pyo3::types::PyDict;
 
 use attitude_recover::AccelFitConfig;
 use imuguard_core::{DetectorKind, RecoveryMode};
-use svsf_core::{ChatterConfig, MotorLayout, SvsfConfig, VehicleParams, NX};
+use svsf_core::{
+    ChatterConfig, MotorLayout, Rotor, Rotors, SvsfConfig, VehicleParams, MAX_ROTORS, NX,
+};
 
 use crate::errors;
 
@@ -25,13 +27,55 @@ fn choose<T: Copy>(name: &str, text: &str, table: &[(&str, T)]) -> PyResult<T> {
     }
 }
 
-/// `'x'` or `'+'` (PX4 motor order) to the core's layout.
+/// The layout names of Python (`VehicleParams.layout`), PX4 motor order: `'x'` and `'+'` are
+/// the quadrotors.
+pub const LAYOUT_NAMES: &[(&str, MotorLayout)] = &[
+    ("x", MotorLayout::QuadX),
+    ("+", MotorLayout::QuadPlus),
+    ("hexa-x", MotorLayout::HexaX),
+    ("hexa+", MotorLayout::HexaPlus),
+    ("octo-x", MotorLayout::OctoX),
+    ("octo+", MotorLayout::OctoPlus),
+    ("custom", MotorLayout::Custom),
+];
+
+/// A layout name to the core's layout.
 fn parse_layout(text: &str) -> PyResult<MotorLayout> {
-    choose(
-        "layout",
-        text,
-        &[("x", MotorLayout::QuadX), ("+", MotorLayout::QuadPlus)],
-    )
+    choose("layout", text, LAYOUT_NAMES)
+}
+
+/// The name of a layout.
+fn layout_name(l: MotorLayout) -> &'static str {
+    LAYOUT_NAMES
+        .iter()
+        .find(|(_, v)| *v == l)
+        .map(|(k, _)| *k)
+        .unwrap_or("x")
+}
+
+/// A custom rotor table from `(x m, y m, spin +1 CCW / -1 CW, thrust_scale, torque_scale)`
+/// rows (checked by the core's validation; more than the maximum is an error here).
+fn rotor_table(rows: &[(f64, f64, f64, f64, f64)]) -> PyResult<Rotors> {
+    if rows.len() > MAX_ROTORS {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "rotors: at most {MAX_ROTORS} rotors, got {}",
+            rows.len()
+        )));
+    }
+    let mut t = Rotors {
+        count: rows.len() as u8,
+        ..Rotors::default()
+    };
+    for (r, &(x, y, spin, c, k)) in t.rotor.iter_mut().zip(rows.iter()) {
+        *r = Rotor {
+            x: x as f32,
+            y: y as f32,
+            spin: spin as f32,
+            thrust_scale: c as f32,
+            torque_scale: k as f32,
+        };
+    }
+    Ok(t)
 }
 
 /// `'paper'` or `'observer'` to the recovery's mode (`name`: the argument, for the error).
@@ -64,6 +108,9 @@ pub struct PyParams {
     rotational_drag: f64,
     gravity: f64,
     layout: String,
+    /// The custom layout's rotors: `(x, y, spin, thrust_scale, torque_scale)` rows.
+    #[pyo3(default)]
+    rotors: Vec<(f64, f64, f64, f64, f64)>,
 }
 
 impl PyParams {
@@ -81,6 +128,7 @@ impl PyParams {
             rotational_drag: self.rotational_drag as f32,
             gravity: self.gravity as f32,
             layout: parse_layout(&self.layout)?,
+            custom: rotor_table(&self.rotors)?,
         };
         p.validate().map_err(errors::core)?;
         Ok(p)
@@ -98,6 +146,7 @@ impl PyParams {
             rotational_drag: self.rotational_drag,
             gravity: self.gravity,
             layout: parse_layout(&self.layout)?,
+            custom: rotor_table(&self.rotors)?,
         })
         .map_err(errors::truth)
     }
@@ -129,13 +178,14 @@ pub fn params_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'p
     d.set_item("linear_drag", p.linear_drag)?;
     d.set_item("rotational_drag", p.rotational_drag)?;
     d.set_item("gravity", p.gravity)?;
-    d.set_item(
-        "layout",
-        match p.layout {
-            MotorLayout::QuadX => "x",
-            MotorLayout::QuadPlus => "+",
-        },
-    )?;
+    d.set_item("layout", layout_name(p.layout))?;
+    if p.layout == MotorLayout::Custom {
+        let rows: Vec<(f32, f32, f32, f32, f32)> = p.custom.rotor[..p.rotor_count()]
+            .iter()
+            .map(|r| (r.x, r.y, r.spin, r.thrust_scale, r.torque_scale))
+            .collect();
+        d.set_item("rotors", rows)?;
+    }
     Ok(d)
 }
 
@@ -312,6 +362,8 @@ pub struct PyDetector {
     release: u16,
     confirm: u16,
     imu_confirm: u16,
+    #[pyo3(default)]
+    actuator_window: u16,
     warmup: u32,
 }
 
@@ -335,6 +387,7 @@ impl PyDetector {
             release: self.release,
             confirm: self.confirm,
             imu_confirm: self.imu_confirm,
+            actuator_window: self.actuator_window,
             warmup: self.warmup,
         };
         d.validate().map_err(errors::core)?;

@@ -1,0 +1,233 @@
+//! The actuator test: is a rates anomaly a failing motor rather than a compromised IMU?
+//!
+//! A motor (or its propeller or ESC) delivering a fraction `1 - delta` of its thrust changes
+//! the torques by `-delta u_K^2` times its mixer column, whatever the controller commands:
+//! the model, driven by the commands, then predicts an angular acceleration that the gyro
+//! does not see, by a persistent vector along motor K's column `h_K = [C_L m_1K / Jx,
+//! C_L m_2K / Jy, C_D m_3K / Jz]` (rad/s^2 per unit `u^2`), and a thrust the accelerometer does
+//! not see, by `delta u_K^2 C_L m_0K / m` (m/s^2, the specific force along body z less
+//! negative). A compromised IMU does not do that: a bias is a step of the gyro (one tick of
+//! large angular acceleration, then nothing), a resonance or noise has no persistent mean, and
+//! neither moves the accelerometer's thrust; an arbitrary direction matches no motor.
+//!
+//! Per tick, over the current run of rates anomaly, the test sums the angular-acceleration
+//! error times dt, `(gyro_k - gyro_{k-1}) - (x_prior - x_post_prev)[p, q, r]` (the gyro's
+//! rate change against the model's, independent of the filter's gains) and its square, and the vertical specific-force error against its value before the run. The
+//! decision, after `actuator_window` ticks of evidence:
+//!
+//! - **actuator K**: the mean error lies along one motor's loss direction (cos^2 >=
+//!   [`COS2_MIN`]), is persistent (|mean|^2 / mean square >= [`CONSISTENCY_MIN`]), the loss
+//!   `delta = -(mean . h_K) / (|h_K|^2 u_K^2)` is physical ([`DELTA_MIN`] to [`DELTA_MAX`]),
+//!   and the accelerometer's thrust deficit agrees (within a factor [`THRUST_AGREE`]);
+//! - **IMU** otherwise, and at once when one tick's error is beyond what a lost motor can
+//!   cause ([`PEAK_FACTOR`] times the largest `|h_K| u_K^2`: a gyro step, a resonance), when
+//!   the error points along no motor (cos^2 below [`COS2_REJECT`] for every motor) or when it
+//!   needs more than a whole motor ([`DELTA_IMPOSSIBLE`]).
+//!
+//! Cost: a few dozen multiply-adds per tick during a run, the per-motor dot products only at
+//! the decision (at most [`MAX_ROTORS`] of them); outside runs, one multiply-add (the
+//! vertical baseline).
+
+use svsf_core::{Model, Motors};
+
+/// Smallest cos^2 between the mean error and the chosen motor's loss direction.
+pub const COS2_MIN: f32 = 0.8;
+/// Below this cos^2 for every motor, the error is no motor's: the IMU at once.
+pub const COS2_REJECT: f32 = 0.4;
+/// Smallest persistence |mean|^2 / mean square of the error over the run.
+pub const CONSISTENCY_MIN: f32 = 0.5;
+/// Smallest loss fraction called a motor fault.
+pub const DELTA_MIN: f32 = 0.05;
+/// Largest loss fraction (1 is a lost motor; the margin is for the model's errors).
+pub const DELTA_MAX: f32 = 1.6;
+/// A loss beyond this is no motor's (the IMU at once).
+pub const DELTA_IMPOSSIBLE: f32 = 3.0;
+/// One tick's error beyond this many times the largest a lost motor can cause is no motor's
+/// (a gyro step or a resonance): the IMU at once.
+pub const PEAK_FACTOR: f32 = 1.5;
+/// The accelerometer's thrust deficit within this factor of the one the loss predicts.
+pub const THRUST_AGREE: f32 = 3.0;
+/// Time constant of the vertical specific-force baseline, ticks.
+const BASELINE_TICKS: f32 = 500.0;
+
+/// What the test concluded about the current run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Verdict {
+    /// Not enough evidence yet: wait.
+    Wait,
+    /// Not an actuator: the rates anomaly stands for the IMU.
+    Imu,
+    /// Motor `0` (index, PX4 order) delivers the fraction `1` of its thrust.
+    Motor(usize, f32),
+}
+
+/// The test's state: the run's sums (the motors' directions come from the estimator's
+/// model at the decision).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct ActuatorTest {
+    last_gyro: [f32; 3],
+    have_gyro: bool,
+    /// Vertical specific-force error, its slow baseline (m/s^2).
+    fz_base: f32,
+    fz_init: bool,
+    /// The run: ticks, sums of the angular-acceleration error and of its square, and of the
+    /// vertical error minus the baseline.
+    n: u16,
+    sum: [f32; 3],
+    sum2: f32,
+    /// The largest one-tick squared error of the run.
+    peak2: f32,
+    sum_fz: f32,
+}
+
+impl ActuatorTest {
+    pub(super) fn new() -> Self {
+        ActuatorTest {
+            last_gyro: [0.0; 3],
+            have_gyro: false,
+            fz_base: 0.0,
+            fz_init: false,
+            n: 0,
+            sum: [0.0; 3],
+            sum2: 0.0,
+            peak2: 0.0,
+            sum_fz: 0.0,
+        }
+    }
+
+    /// Forget everything (a new flight).
+    pub(super) fn reset(&mut self) {
+        self.have_gyro = false;
+        self.fz_init = false;
+        self.clear();
+    }
+
+    /// End the run.
+    pub(super) fn clear(&mut self) {
+        self.n = 0;
+        self.sum = [0.0; 3];
+        self.sum2 = 0.0;
+        self.peak2 = 0.0;
+        self.sum_fz = 0.0;
+    }
+
+    /// One tick: `gyro` (rad/s) when fresh, the model's rates before (`x_post` of the last
+    /// tick) and after the prediction (`x_prior`), `accel_z` the accelerometer's specific
+    /// force along body z (m/s^2, None when not fresh), the model's thrust over mass `a_thrust`
+    /// (m/s^2, `C_L s_f / m` of the prediction), and whether a run is on (the rates anomaly
+    /// being decided).
+    #[inline]
+    pub(super) fn update(
+        &mut self,
+        gyro: Option<&[f32; 3]>,
+        rates_before: &[f32; 3],
+        rates_after: &[f32; 3],
+        accel_z: Option<f32>,
+        a_thrust: f32,
+        run: bool,
+    ) {
+        if let Some(az) = accel_z {
+            // Measured minus modelled specific force along body z (the model's is -a_thrust).
+            let fz = az + a_thrust;
+            if !self.fz_init {
+                self.fz_base = fz;
+                self.fz_init = true;
+            }
+            if run {
+                self.sum_fz += fz - self.fz_base;
+            } else {
+                self.fz_base += (fz - self.fz_base) * (1.0 / BASELINE_TICKS);
+            }
+        }
+        let Some(g) = gyro else {
+            self.have_gyro = false;
+            return;
+        };
+        if run && self.have_gyro {
+            // (Per tick: the sums are of the rate change per tick, rad/s; the decision's
+            // directions and ratios do not depend on the scale, its loss is divided by dt.)
+            let mut e2 = 0.0f32;
+            for k in 0..3 {
+                let e = (g[k] - self.last_gyro[k]) - (rates_after[k] - rates_before[k]);
+                self.sum[k] += e;
+                e2 += e * e;
+            }
+            self.sum2 += e2;
+            self.peak2 = self.peak2.max(e2);
+            self.n = self.n.saturating_add(1);
+        }
+        self.last_gyro = *g;
+        self.have_gyro = true;
+    }
+
+    /// The verdict on the run so far, with `window` ticks of evidence required, the
+    /// estimator's `model` and its rotor states `rotor` (normalised).
+    pub(super) fn verdict(&self, window: u16, model: &Model, rotor: &Motors) -> Verdict {
+        if self.n == 0 {
+            return Verdict::Wait;
+        }
+        let inv_n = 1.0 / self.n as f32;
+        // The mean angular-acceleration error, rad/s^2.
+        let inv = inv_n / model.dt();
+        let m = [self.sum[0] * inv, self.sum[1] * inv, self.sum[2] * inv];
+        let m2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
+        let ms = self.sum2 * inv_n / (model.dt() * model.dt());
+        if !(m2 > 0.0 && ms > 0.0) {
+            return if self.n >= window {
+                Verdict::Imu
+            } else {
+                Verdict::Wait
+            };
+        }
+        // The motor whose loss direction the mean error follows best: its column as angular
+        // acceleration per unit u^2 (rad/s^2), and its thrust over mass (m/s^2).
+        let g = model.groups();
+        let mx = model.mixer();
+        let column = |k: usize| {
+            let c = mx.column(k);
+            [
+                g.cl_over_jx * c[1],
+                g.cl_over_jy * c[2],
+                g.cd_over_jz * c[3],
+                g.cl_over_m * c[0],
+            ]
+        };
+        let mut best = (0usize, 0.0f32, 0.0f32, 0.0f32); // (motor, cos^2, delta, u^2)
+        let mut reach2 = 0.0f32; // the largest squared error a lost motor causes, (rad/s^2)^2
+        for (k, u) in rotor.iter().enumerate().take(mx.count()) {
+            let h = column(k);
+            let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+            let u2 = u * u;
+            reach2 = reach2.max(hh * u2 * u2);
+            let dot = m[0] * h[0] + m[1] * h[1] + m[2] * h[2];
+            // A loss makes the error point against the column (less torque than modelled).
+            if dot >= 0.0 || !(hh > 0.0) {
+                continue;
+            }
+            let cos2 = dot * dot / (hh * m2);
+            if cos2 > best.1 {
+                let u2 = u2.max(1.0e-3);
+                best = (k, cos2, -dot / (hh * u2), u2);
+            }
+        }
+        let (k, cos2, delta, u2) = best;
+        let peak2 = self.peak2 / (model.dt() * model.dt());
+        let beyond = peak2 > PEAK_FACTOR * PEAK_FACTOR * reach2;
+        if beyond || cos2 < COS2_REJECT || delta > DELTA_IMPOSSIBLE {
+            return Verdict::Imu;
+        }
+        if self.n < window {
+            return Verdict::Wait;
+        }
+        let consistent = m2 >= CONSISTENCY_MIN * ms;
+        // The accelerometer: the thrust deficit the loss implies, m/s^2 (positive).
+        let want = delta * u2 * column(k)[3];
+        let got = self.sum_fz * inv_n;
+        let thrust = want > 0.0 && got * THRUST_AGREE >= want && got <= want * THRUST_AGREE;
+        if cos2 >= COS2_MIN && consistent && (DELTA_MIN..=DELTA_MAX).contains(&delta) && thrust {
+            Verdict::Motor(k, (1.0 - delta).clamp(0.0, 1.0))
+        } else {
+            Verdict::Imu
+        }
+    }
+}
