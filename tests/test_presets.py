@@ -9,7 +9,7 @@ import pytest
 
 from imuguard import _core
 from imuguard.vehicles import VEHICLES, load_preset
-from imuguard.layout import TRUTH
+from imuguard.layout import TRUTH, first
 
 Z = TRUTH.p.start + 2  # the truth's down position (NED)
 
@@ -40,8 +40,9 @@ def test_preset_is_physical_and_hovers(name):
     x = np.zeros((1, TRUTH.width))
     x[0, Z] = -1.0
     x[0, TRUTH.q] = (1.0, 0.0, 0.0, 0.0)
-    x[0, TRUTH.rotors] = f.hover_commands()[0]
-    u = np.full((1, 4), f.hover_commands()[0])
+    n = p.rotor_count
+    x[0, first(TRUTH.rotors, n)] = f.hover_commands()[0]
+    u = np.full((1, n), f.hover_commands()[0])
     sf, g, imp = np.zeros((1, 3)), np.zeros(1, bool), np.zeros(1)
     for _ in range(1000):
         f.step(x, u, np.zeros((1, 3)), 1e-3, sf, g, imp)

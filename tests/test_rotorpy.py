@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from imuguard import _core
-from imuguard.layout import TRUTH
+from imuguard.layout import TRUTH, first
 from imuguard.rotorpy import frames
 from imuguard.vehicles import load_preset
 
@@ -77,7 +77,7 @@ def test_the_two_rigid_bodies_agree_through_the_conversions(name):
         x[0, TRUTH.q] = frames.quat_to_ned(q_rp)
         x[0, TRUTH.omega] = frames.to_frd(w_rp)
         u = frames.commands_from_speeds(speeds, order, w_max)[None, :]
-        x[0, TRUTH.rotors] = u  # at their commands: no motor lag in the step
+        x[0, first(TRUTH.rotors, 4)] = u  # at their commands: no motor lag in the step
         v0, w0, dt = x[0, TRUTH.v].copy(), x[0, TRUTH.omega].copy(), 1e-6
         fleet.step(x, u, np.zeros((1, 3)), dt, np.zeros((1, 3)), np.zeros(1, bool), np.zeros(1))
         return (x[0, TRUTH.v] - v0) / dt, (x[0, TRUTH.omega] - w0) / dt

@@ -77,6 +77,18 @@ impl PySim {
         Ok(())
     }
 
+    /// Set each vehicle's flight-software motor efficiencies `eff` (N, 8), PX4 order (the
+    /// guard's estimate of a weak motor): the controller's allocation uses them
+    /// (re-allocation). Values as `set_efficiency`.
+    fn set_model_efficiency(&mut self, eff: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let e = eff.as_array();
+        check_rows("eff", &e, MOTORS, Some(self.loops.len()))?;
+        for (i, l) in self.loops.iter_mut().enumerate() {
+            l.set_model_efficiency(&row(&e, i));
+        }
+        Ok(())
+    }
+
     /// Advance the truth one tick and write the sensor readings into `bus` (N, 16) and the
     /// truth state into `truth` (N, 17). `wind` (N, 3) NED m/s. The bus row is the layout
     /// `LAYOUTS["bus"]` (`imuguard.layout.BUS`): gyro (rad/s FRD), accel (m/s^2 FRD), heading

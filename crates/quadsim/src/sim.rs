@@ -251,6 +251,13 @@ impl Loop {
         self.truth = self.truth.with_efficiency(eff);
     }
 
+    /// Tell the flight software's mixer the motor efficiencies `eff` (the guard's estimate
+    /// of a weak motor): its allocation then distributes the wrench over the motors as they
+    /// are (re-allocation, the fault-tolerant controller's part).
+    pub fn set_model_efficiency(&mut self, eff: &Motors64) {
+        self.model = self.model.with_efficiency(eff);
+    }
+
     /// The truth state `[p, v, q, omega, rotors]`.
     pub fn truth(&self) -> &[f64; NS] {
         &self.x
@@ -413,7 +420,8 @@ impl Vehicle {
     /// Motor commands (in [0, 1]) producing `thrust` (N) and body torques `tau` (N m) as
     /// closely as the limits allow: the least-norm inverse of the mixer in `u^2`,
     /// `M^T (M M^T)^-1` (for the symmetric built-in layouts, the transpose scaled by the
-    /// squared row norms), clipped to [0, 1] as PX4's pseudo-inverse allocation does.
+    /// squared row norms), clipped to [0, 1] as PX4's pseudo-inverse allocation does. The
+    /// mixer's columns are scaled by the motors' efficiencies (1 unless set).
     pub fn allocate(&self, thrust: f64, tau: &[f64; 3]) -> Motors64 {
         let s = [
             thrust / self.cl,
@@ -425,8 +433,14 @@ impl Vehicle {
         let Some(y) = self.solve_mmt(&s) else {
             return u;
         };
-        for (ui, m) in u.iter_mut().zip(self.mix.iter()).take(self.n) {
-            let sq = m[0] * y[0] + m[1] * y[1] + m[2] * y[2] + m[3] * y[3];
+        for ((ui, m), e) in u
+            .iter_mut()
+            .zip(self.mix.iter())
+            .zip(self.eff.iter())
+            .take(self.n)
+        {
+            // (u^2 = x of M diag(e) x = s, least norm: x_i = e_i m_i . y.)
+            let sq = e * (m[0] * y[0] + m[1] * y[1] + m[2] * y[2] + m[3] * y[3]);
             *ui = if sq.is_finite() {
                 sq.clamp(0.0, 1.0).sqrt()
             } else {
@@ -438,10 +452,15 @@ impl Vehicle {
 
     /// y with `M M^T y = s` (Gauss-Jordan, partial pivoting), None when singular.
     fn solve_mmt(&self, s: &[f64; 4]) -> Option<[f64; 4]> {
+        // M diag(eff) (M diag(eff))^T.
         let mut a = [[0.0f64; 5]; 4];
         for (r, row) in a.iter_mut().enumerate() {
             for c in 0..4 {
-                row[c] = self.mix[..self.n].iter().map(|m| m[r] * m[c]).sum();
+                row[c] = self.mix[..self.n]
+                    .iter()
+                    .zip(self.eff.iter())
+                    .map(|(m, e)| e * e * m[r] * m[c])
+                    .sum();
             }
             row[4] = s[r];
         }

@@ -67,6 +67,9 @@ class SimConfig:
     record_every: int = 10  # ticks between log rows (100 Hz)
     #: the guard in the loop (FDI + recovery), one batched Rust call per tick; None: no guard
     guard: Optional[GuardConfig] = None
+    #: with a guard: once it names a failing motor (isolated "actuator"), the controller's
+    #: allocation uses its estimated efficiency (re-allocation, docs/fdi.md "Actuators")
+    reallocate: bool = False
 
 
 @dataclass
@@ -244,7 +247,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     has = {ch: bool(aset.groups[ch]) for ch in aset.groups}
     check_motor_faults(attacks, preset.rotor_count)
     healthy = np.ones((n, CONTROL.u.stop - CONTROL.u.start))
-    eff = healthy
+    eff = known_eff = healthy
     guard = None
     if cfg.guard is not None:
         guard = make_guard([preset.model_params()] * n, cfg.guard, preset.sensors["attitude"]["rate_hz"])
@@ -288,6 +291,11 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
         if guard is not None:
             guard.step(t, bus, out, guard_fb, guard_diag)
             feedback = guard_fb
+            if cfg.reallocate:
+                known = _known_efficiency(guard_diag, healthy.shape[1])
+                if not np.array_equal(known, known_eff):
+                    known_eff = known
+                    sim.set_model_efficiency(known_eff)
             if monitor is not None:
                 monitor(t, guard_diag)
         if override is not None:
@@ -313,6 +321,15 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
                                 guard_fb if guard is not None else None)
                 r += 1
     return finish(cfg, t_log, log, r, impact_time, attacks, guard)
+
+
+def _known_efficiency(diag: np.ndarray, width: int) -> np.ndarray:
+    """(N, width) motor efficiencies the guard has named: 1, except the failing motor's."""
+    e = np.ones((diag.shape[0], width))
+    m = diag[:, DIAG.motor].astype(np.int64)
+    rows = np.nonzero(m > 0)[0]
+    e[rows, m[rows] - 1] = diag[rows, DIAG.motor_efficiency]
+    return e
 
 
 def check_motor_faults(attacks, rotors: int) -> None:

@@ -449,8 +449,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if s == Sensor::None {
             return;
         }
-        // A rates anomaly under the innovation rule: a failing motor, or the IMU?
-        if s == Sensor::Imu && self.actuator_testing() {
+        // A rates anomaly under the innovation rule: a failing motor, or the IMU? (Decided
+        // within a few windows: a run the test cannot gather evidence on is the IMU's.)
+        let rates = self.detector.anomaly & (1 << GROUP_RATES) != 0;
+        let deciding = (self.detector.run as u32) < 4 * self.cfg.detector.actuator_window as u32;
+        if s == Sensor::Imu && rates && deciding && self.actuator_testing() {
             match self.actuator.verdict(
                 self.cfg.detector.actuator_window,
                 self.svsf.model(),
@@ -458,6 +461,18 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             ) {
                 Verdict::Wait => return,
                 Verdict::Imu => {}
+                // The motor already named, weaker than modelled: its efficiency refined (the
+                // verdict is relative to the model, which has it at its estimate already).
+                Verdict::Motor(k, e) if self.motor == k as u8 + 1 => {
+                    let old = self.isolated_motor().map_or(1.0, |(_, o)| o);
+                    self.svsf.set_motor_efficiency(k, old * e);
+                    self.recovery.set_motor_efficiency(Some((k, old * e)));
+                    self.settling = true;
+                    self.actuator.clear();
+                    return;
+                }
+                // A second motor: not modelled (one weak motor at a time); the IMU's.
+                Verdict::Motor(..) if self.motor != 0 => {}
                 Verdict::Motor(k, e) => {
                     self.motor = k as u8 + 1;
                     self.svsf.set_motor_efficiency(k, e);
@@ -600,14 +615,12 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         }
     }
 
-    /// The actuator test runs: the innovation rule with a window, no motor isolated yet.
+    /// The actuator test runs: the innovation rule with a window (also after a motor is
+    /// named: a later rates anomaly may be the same motor, weaker).
     #[inline]
     fn actuator_testing(&self) -> bool {
         let d = &self.cfg.detector;
-        d.kind == DetectorKind::Innovation
-            && d.actuator_window > 0
-            && self.motor == 0
-            && self.cfg.fdi
+        d.kind == DetectorKind::Innovation && d.actuator_window > 0 && self.cfg.fdi
     }
 
     /// The newest trusted (attitude, rates) from before the run of anomalous ticks, with a
