@@ -11,7 +11,7 @@ use criterion::{criterion_group, Criterion};
 use svsf_core::chattering::Chattering;
 use svsf_core::{mask, DefaultSvsf, Measurement, SvsfConfig, VehicleParams};
 
-fn measurements() -> Vec<(Measurement, [f32; 4])> {
+fn measurements() -> Vec<(Measurement, svsf_core::Motors)> {
     let p = VehicleParams::example_125g();
     let h = p.hover_command();
     (0..1000)
@@ -31,7 +31,7 @@ fn measurements() -> Vec<(Measurement, [f32; 4])> {
                     z,
                     fresh: mask::table1(k as u32),
                 },
-                [h + 0.01 * s, h - 0.01 * s, h, h],
+                [h + 0.01 * s, h - 0.01 * s, h, h, 0.0, 0.0, 0.0, 0.0],
             )
         })
         .collect()
@@ -55,7 +55,7 @@ fn bench_chattering(c: &mut Criterion) {
     let model = svsf_core::Model::new(p, 1e-3).unwrap();
     let mut ch = Chattering::new(Default::default(), 1e-3).unwrap();
     let x = svsf_core::State::from_iterator((0..12).map(|i| 0.01 * i as f32));
-    let pred = model.predict(&x, &[0.6, 0.62, 0.61, 0.59]);
+    let pred = model.predict(&x, &[0.6, 0.62, 0.61, 0.59, 0.0, 0.0, 0.0, 0.0]);
     let mut k = 0u32;
     c.bench_function("chattering_update", |b| {
         b.iter(|| {
@@ -114,7 +114,7 @@ fn bench_observer(c: &mut Criterion) {
                 .is_multiple_of(20)
                 .then_some((t.wrapping_sub(25_000), [0.01 * s.sin(), 0.0, -1.0]));
             let head = k.is_multiple_of(10).then_some(0.0f32);
-            black_box(obs.step(black_box(&[h, h, h, h]), t, fix, head))
+            black_box(obs.step(black_box(&[h, h, h, h, 0.0, 0.0, 0.0, 0.0]), t, fix, head))
         })
     });
 }
@@ -142,7 +142,7 @@ fn guard_frame(k: u32, h: f32) -> imuguard_core::Frame {
         position: [0.0, 0.0, -1.0 + 0.01 * s],
         position_time_us: t.wrapping_sub(25_000),
         fresh: f,
-        u_prev: [h + 0.01 * s, h - 0.01 * s, h, h],
+        u_prev: [h + 0.01 * s, h - 0.01 * s, h, h, 0.0, 0.0, 0.0, 0.0],
     }
 }
 

@@ -691,7 +691,9 @@ def test_onsets_group_anomaly_runs():
         {"t": 2.0, "until": 2.0, "groups": ["position"], "isolated": None}]
     d2[2, DIAG.isolated] = -1
     assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] is None
-    d2[2, DIAG.isolated] = 4  # one past the last sensor code
+    d2[2, DIAG.isolated] = 4  # the last code: a failing motor
+    assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] == "actuator"
+    d2[2, DIAG.isolated] = 5  # one past the last sensor code
     assert _onsets(d2, np.array([0.0, 1.0, 2.0]))[1]["isolated"] is None
     assert _onsets(np.zeros((4, DIAG.width)), np.arange(4.0)) == []
 

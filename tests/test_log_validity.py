@@ -123,14 +123,20 @@ def test_ardupilot_text_logs_read_and_replay_without_isolation(rel):
     assert g["stretches"][0]["reason"] == "on the ground"
 
 
-def test_hexacopter_motors_are_read_and_the_guard_says_it_cannot_judge():
+def test_the_hexacopter_is_judged_on_its_own_frame_and_isolates_nothing():
     r = rec(HEXA)
     assert r.motor_count == 6 and "C1, C2, C3, C4, C5, C6" in r.motors.source
     assert any("FRAME_CLASS 2" in n for n in r.notes)
+    assert r.layout == "hexa-x"  # FRAME_CLASS 2, FRAME_TYPE 1
     airborne = r.motors.between(30, 60)["u"]
     assert np.all(airborne.mean(axis=0) > 0.2)  # all six spin in flight
-    g = rep(HEXA)["guard"]
-    assert "6 rotors" in g["skipped"] and g["judged_s"] == 0
+    out = rep(HEXA)
+    g = out["guard"]
+    # Self-calibrated on the first half of its nominal stretch, judged on the rest (measured:
+    # 38 s of 95 s airborne judged); nothing detected or isolated there.
+    assert g["frame"] == {"layout": "hexa-x", "motors": 6, "from": "the log"}
+    assert g["judged_s"] > 15 and g["false_alarms_held_out"] == 0
+    assert out["isolated"] is None and g["isolated"] is None
 
 
 def test_mechanical_failure_log_without_imu():

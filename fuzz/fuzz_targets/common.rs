@@ -4,8 +4,8 @@
 use imuguard_core::{Frame, Output};
 
 /// Bytes per frame: t (4), gyro, accel, attitude (3 x 3 x 4), heading (4), position (12),
-/// position time (4), fresh (1), u_prev (16).
-pub const FRAME_BYTES: usize = 4 + 36 + 4 + 12 + 4 + 1 + 16;
+/// position time (4), fresh (1), u_prev (32: 8 motors).
+pub const FRAME_BYTES: usize = 4 + 36 + 4 + 12 + 4 + 1 + 32;
 
 fn f32_at(b: &[u8], i: usize) -> f32 {
     f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]])
@@ -28,7 +28,7 @@ pub fn frame(b: &[u8]) -> Frame {
         position: [v(10), v(11), v(12)],
         position_time_us: u32_at(b, 56),
         fresh: b[60],
-        u_prev: [f32_at(b, 61), f32_at(b, 65), f32_at(b, 69), f32_at(b, 73)],
+        u_prev: core::array::from_fn(|m| f32_at(b, 61 + 4 * m)),
     }
 }
 
@@ -58,7 +58,7 @@ pub fn near_hover(k: u32, b: &[u8]) -> Frame {
             2 => f.position[(at(4) % 3) as usize] += m,
             3 => f.heading += m,
             4 => f.attitude[(at(4) % 3) as usize] += m,
-            _ => f.u_prev[(at(4) % 4) as usize] = m,
+            _ => f.u_prev[(at(4) % 8) as usize] = m,
         }
     }
     f

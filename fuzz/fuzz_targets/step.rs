@@ -48,6 +48,7 @@ fuzz_target!(|data: &[u8]| {
         rotational_drag: 1e-4,
         gravity: 9.80665,
         layout: svsf_core::MotorLayout::QuadX,
+        custom: Default::default(),
     };
     let mut cfg = GuardConfig::improved(
         1e-3,

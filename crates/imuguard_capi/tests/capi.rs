@@ -332,6 +332,7 @@ fn expected(
             release: c.release,
             confirm: c.confirm,
             imu_confirm: c.imu_confirm,
+            actuator_window: c.actuator_window,
             warmup: c.warmup,
         },
         recovery: imuguard_core::RecoveryConfig {
@@ -368,9 +369,10 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
             c0.release,
             c0.confirm,
             c0.imu_confirm,
+            c0.actuator_window,
             c0.warmup
         ),
-        (3, 200, 50, 0, 1000)
+        (3, 200, 50, 0, 20, 1000)
     );
     for (code, kind) in [(0u8, K::Innovation), (1, K::Paper), (2, K::ResidualOnly)] {
         for (rcode, mode) in [(0u8, M::Paper), (1, M::Observer)] {
@@ -386,6 +388,7 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
                 c.release = 11;
                 c.confirm = 13;
                 c.imu_confirm = 15;
+                c.actuator_window = 16;
                 c.warmup = 17;
                 let got = to_core(&p, &c);
                 assert_eq!(
@@ -414,9 +417,36 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
         edit(&mut c);
         assert_eq!(to_core(&p, &c), None);
     }
-    q.layout = 2;
+    // Hexa X needs its six motors; a custom table its count and valid rotors.
+    q.layout = IMUGUARD_LAYOUT_HEXA_X;
     assert_eq!(to_core(&q, &c0), None);
     assert_eq!(q.to_vehicle_params(), None);
+    q.motor_count = 6;
+    let hexa = q.to_vehicle_params().unwrap();
+    assert_eq!(
+        (hexa.layout, hexa.rotor_count()),
+        (svsf_core::MotorLayout::HexaX, 6)
+    );
+    let mut t = p;
+    t.layout = IMUGUARD_LAYOUT_CUSTOM;
+    t.motor_count = 2;
+    assert_eq!(t.to_vehicle_params(), None);
+    t.motor_count = 4;
+    let quad = svsf_core::VehicleParams {
+        layout: svsf_core::MotorLayout::QuadX,
+        ..p.to_vehicle_params().unwrap()
+    }
+    .rotors();
+    t.rotors = quad.rotor;
+    let custom = t.to_vehicle_params().unwrap();
+    assert_eq!(custom.rotors(), quad);
+    unsafe {
+        let mut s = Box::new(core::mem::zeroed::<ImuguardStorage>());
+        assert_eq!(imuguard_init(&mut *s, &t, &c0), IMUGUARD_OK);
+        assert_eq!(imuguard_init(&mut *s, &q, &c0), IMUGUARD_OK);
+        t.rotors[1].spin = 0.0;
+        assert_eq!(imuguard_init(&mut *s, &t, &c0), IMUGUARD_ERR_CONFIG);
+    }
 }
 
 #[test]
@@ -495,21 +525,20 @@ fn a_non_finite_motor_command_alone_is_an_input_fault() {
 }
 
 #[test]
-fn imu_confirm_fills_the_padding_before_warmup() {
-    // The field added after `confirm` sits in what was padding: the struct's size and the
-    // other fields' offsets are those of the ABI before it (firmware built against the older
-    // header, with designated initialisers, reads 0: the old behaviour).
+fn the_tick_counts_sit_together_before_warmup() {
+    // confirm, imu_confirm and actuator_window: three u16 in a row, then the u32 warm-up.
     use core::mem::{offset_of, size_of};
-    assert_eq!(
-        offset_of!(ImuguardConfig, imu_confirm),
-        offset_of!(ImuguardConfig, confirm) + 2
-    );
-    assert_eq!(
-        offset_of!(ImuguardConfig, warmup),
-        offset_of!(ImuguardConfig, confirm) + 4
-    );
+    let c = offset_of!(ImuguardConfig, confirm);
+    assert_eq!(offset_of!(ImuguardConfig, imu_confirm), c + 2);
+    assert_eq!(offset_of!(ImuguardConfig, actuator_window), c + 4);
+    assert_eq!(offset_of!(ImuguardConfig, warmup), c + 8);
     assert_eq!(
         size_of::<ImuguardConfig>(),
         offset_of!(ImuguardConfig, warmup) + 4
+    );
+    // Eight motor slots in the frame and in the custom table.
+    assert_eq!(
+        size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
+        4 * IMUGUARD_MAX_ROTORS
     );
 }

@@ -35,6 +35,8 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
 
 struct Flight {
     isolated: Sensor,
+    /// The failing motor the guard named (index) and its estimated efficiency.
+    motor: Option<(usize, f32)>,
     isolation_s: Option<f64>,
     survived: bool,
     max_error_after_attack: f64,
@@ -47,6 +49,18 @@ struct Flight {
 /// Fly `seconds` hovering at 1 m with the guard in the loop; `attack(t, readings)` edits the
 /// readings the flight software sees.
 fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Readings)) -> Flight {
+    fly_with(cfg, seconds, seed, attack, None)
+}
+
+/// As [`fly`], with a physical motor fault `(motor index, efficiency, onset s)`: the truth's
+/// motor delivers that fraction of its thrust and torque from the onset on.
+fn fly_with(
+    cfg: GuardConfig,
+    seconds: f64,
+    seed: u64,
+    attack: impl Fn(f64, &mut Readings),
+    fault: Option<(usize, f64, f64)>,
+) -> Flight {
     let p = params();
     let spec = VehicleSpec::from(&p);
     let mut l = Loop::new(
@@ -71,6 +85,13 @@ fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Read
     let (mut ratio_sum, mut ratio_max, mut n_ratio) = ([0.0f64; 5], [0.0f64; 5], 0usize);
     for k in 1..=(seconds * 1000.0) as u64 {
         let t = k as f64 * 1e-3;
+        if let Some((m, e, onset)) = fault {
+            if (t - onset).abs() < 0.5e-3 {
+                let mut eff = [1.0; 8];
+                eff[m] = e;
+                l.set_efficiency(&eff);
+            }
+        }
         let mut r = l.physics(&[0.0; 3]);
         attack(t, &mut r);
         let f32x3 = |v: [f64; 3]| v.map(|x| x as f32);
@@ -128,6 +149,7 @@ fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Read
         }
     }
     Flight {
+        motor: g.isolated_motor(),
         isolated: g.isolated(),
         isolation_s: g.isolation_us().map(|u| u as f64 * 1e-6),
         survived,
@@ -423,4 +445,75 @@ fn each_preset_isolates_what_the_docs_say() {
             assert!((e_lo..=e_hi).contains(&e), "{what}: error max {e} m");
         }
     }
+}
+
+#[test]
+fn a_weak_motor_is_an_actuator_fault_not_the_imu() {
+    // Each motor of the quad X at 70 % from 3 s: "actuator", that motor, its efficiency
+    // estimated within 0.05, within 0.1 s, and the vehicle keeps its IMU feedback and flies.
+    for m in 0..4 {
+        let f = fly_with(
+            GuardConfig::improved(1e-3, detector(DetectorKind::Innovation)),
+            4.0,
+            11 + m as u64,
+            |_, _| {},
+            Some((m, 0.7, 3.0)),
+        );
+        assert_eq!(f.isolated, Sensor::Actuator, "motor {m}");
+        let (k, e) = f.motor.expect("a motor named");
+        assert_eq!(k, m);
+        assert!((e - 0.7).abs() < 0.05, "motor {m}: efficiency {e}");
+        let dt = f.isolation_s.unwrap() - 3.0;
+        assert!((0.0..0.1).contains(&dt), "motor {m}: {dt} s");
+        assert!(f.survived && !f.recovering, "motor {m}");
+    }
+}
+
+#[test]
+fn without_the_actuator_test_a_weak_motor_is_blamed_on_the_imu() {
+    // The decision the actuator test changes (and the reason for it): the same fault with the
+    // test off isolates the IMU at once and hands the controller the IMU-free recovery.
+    let d = DetectorConfig {
+        actuator_window: 0,
+        ..detector(DetectorKind::Innovation)
+    };
+    let f = fly_with(
+        GuardConfig::improved(1e-3, d),
+        4.0,
+        11,
+        |_, _| {},
+        Some((0, 0.7, 3.0)),
+    );
+    assert_eq!(f.isolated, Sensor::Imu);
+    assert!(f.motor.is_none() && f.recovering);
+}
+
+#[test]
+fn a_gyro_ramp_that_mimics_a_motor_is_still_the_imu() {
+    // A gyro attack shaped as motor 1's loss (the rate changing along its column by what a
+    // 30 % loss gives at hover, 74 rad/s^2): direction and persistence match a motor, but the
+    // accelerometer shows no thrust deficit, so it is the IMU's.
+    let p = params();
+    let mx = p.mixer().unwrap();
+    let c = mx.column(0);
+    let u2 = p.hover_command().powi(2);
+    let a = [
+        -0.3 * u2 * p.thrust_coeff * c[1] / p.jx,
+        -0.3 * u2 * p.thrust_coeff * c[2] / p.jy,
+        -0.3 * u2 * p.drag_torque_coeff * c[3] / p.jz,
+    ];
+    let f = fly(
+        GuardConfig::improved(1e-3, detector(DetectorKind::Innovation)),
+        4.0,
+        5,
+        move |t, r| {
+            if t >= 3.0 {
+                for (g, ak) in r.gyro.iter_mut().zip(a.iter()) {
+                    *g += *ak as f64 * (t - 3.0);
+                }
+            }
+        },
+    );
+    assert_eq!(f.isolated, Sensor::Imu);
+    assert!(f.motor.is_none());
 }

@@ -468,17 +468,18 @@ impl Vehicle {
             let p = (k..4).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
             a.swap(k, p);
             let d = a[k][k];
-            if !(d.abs() > 1e-300) {
+            if d.abs() <= 1e-300 || d.is_nan() {
                 return None;
             }
-            for c in 0..5 {
-                a[k][c] /= d;
+            for x in a[k].iter_mut() {
+                *x /= d;
             }
-            for i in 0..4 {
+            let pk = a[k];
+            for (i, row) in a.iter_mut().enumerate() {
                 if i != k {
-                    let f = a[i][k];
-                    for c in 0..5 {
-                        a[i][c] -= f * a[k][c];
+                    let f = row[k];
+                    for (x, q) in row.iter_mut().zip(pk.iter()) {
+                        *x -= f * q;
                     }
                 }
             }

@@ -94,6 +94,7 @@ impl MotorLayout {
 
     /// Body-frame arm directions `(x, y)` (unit length, FRD) and spin signs (+1 CCW, -1 CW),
     /// in motor order, of a built-in layout (zeros past its count, and for `Custom`).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn geometry(self) -> ([(f32, f32); MAX_ROTORS], Motors) {
         const S: f32 = core::f32::consts::FRAC_1_SQRT_2; // cos 45 deg
         const H: f32 = 0.866_025_4; // cos 30 deg
@@ -154,9 +155,9 @@ impl MotorLayout {
         };
         let mut pos = [(0.0f32, 0.0f32); MAX_ROTORS];
         let mut spin = [0.0f32; MAX_ROTORS];
-        for (i, &(x, y, s)) in table.iter().enumerate() {
-            pos[i] = (x, y);
-            spin[i] = s;
+        for ((p, sp), &(x, y, s)) in pos.iter_mut().zip(spin.iter_mut()).zip(table.iter()) {
+            *p = (x, y);
+            *sp = s;
         }
         (pos, spin)
     }
@@ -258,6 +259,7 @@ impl VehicleParams {
     }
 
     /// Number of rotors (4, 6, 8 for the built-in layouts; the table's count for a custom one).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn rotor_count(&self) -> usize {
         match self.layout {
             MotorLayout::Custom => (self.custom.count as usize).min(MAX_ROTORS),
@@ -267,6 +269,7 @@ impl VehicleParams {
 
     /// The rotor table of this vehicle, positions in m: a built-in layout at `arm_length`
     /// with unit coefficients, or the custom table.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn rotors(&self) -> Rotors {
         if self.layout == MotorLayout::Custom {
             return self.custom;
@@ -276,11 +279,17 @@ impl VehicleParams {
             count: self.layout.count() as u8,
             ..Rotors::default()
         };
-        for i in 0..self.layout.count() {
-            t.rotor[i] = Rotor {
-                x: dirs[i].0 * self.arm_length,
-                y: dirs[i].1 * self.arm_length,
-                spin: spin[i],
+        for ((r, d), s) in t
+            .rotor
+            .iter_mut()
+            .zip(dirs.iter())
+            .zip(spin.iter())
+            .take(self.layout.count())
+        {
+            *r = Rotor {
+                x: d.0 * self.arm_length,
+                y: d.1 * self.arm_length,
+                spin: *s,
                 thrust_scale: 1.0,
                 torque_scale: 1.0,
             };
@@ -296,12 +305,19 @@ impl VehicleParams {
 
     /// Nominal hover command `u` of each motor (all equal), in `[0, 1]` when the vehicle can
     /// hover, larger than 1 when it cannot.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn hover_command(&self) -> f32 {
-        let t = self.rotors();
-        let mut scale = 0.0f32;
-        for r in &t.rotor[..(t.count as usize).min(MAX_ROTORS)] {
-            scale += r.thrust_scale;
-        }
+        // The rotors' thrust scales summed (each 1 in a built-in layout).
+        let scale = match self.layout {
+            MotorLayout::Custom => self
+                .custom
+                .rotor
+                .iter()
+                .take(self.rotor_count())
+                .map(|r| r.thrust_scale)
+                .sum(),
+            l => l.count() as f32,
+        };
         fmath::sqrt(self.mass * self.gravity / (scale.max(1.0e-6) * self.thrust_coeff))
     }
 }
@@ -331,6 +347,7 @@ pub struct Mixer {
 }
 
 impl Mixer {
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     fn new(t: &Rotors) -> Self {
         let n = (t.count as usize).min(MAX_ROTORS);
         let mut cols = [[0.0f32; 4]; MAX_ROTORS];
@@ -359,7 +376,7 @@ impl Mixer {
     }
 
     /// Mixer sums of the squared (normalised) rotor states `w` (see [`MixSums`]).
-    #[inline]
+    #[inline(always)] // (the 1 kHz path: the estimator's and the recovery's predictions)
     pub fn sums(&self, w: &Motors) -> MixSums {
         // Column form (sum of columns scaled by w_i^2), four motors at a time: independent
         // lanes, which the compiler turns into a few SIMD multiply-adds. Written out: the loop
@@ -404,17 +421,18 @@ impl Mixer {
                 .unwrap_or(k);
             a.swap(k, pivot);
             let d = a[k][k];
-            if !(d.abs() > 1.0e-12) {
+            if d.abs() <= 1.0e-12 || d.is_nan() {
                 return (u, true);
             }
-            for c in 0..5 {
-                a[k][c] /= d;
+            for x in a[k].iter_mut() {
+                *x /= d;
             }
-            for i in 0..4 {
+            let p = a[k];
+            for (i, row) in a.iter_mut().enumerate() {
                 if i != k {
-                    let f = a[i][k];
-                    for c in 0..5 {
-                        a[i][c] -= f * a[k][c];
+                    let f = row[k];
+                    for (x, pk) in row.iter_mut().zip(p.iter()) {
+                        *x -= f * pk;
                     }
                 }
             }

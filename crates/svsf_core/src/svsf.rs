@@ -321,16 +321,14 @@ impl<const W: usize> Svsf<W> {
         self.model.motor_step(&mut self.rotor, &u);
 
         // Prediction.
-        let pred = match self.weak {
-            None => self.model.predict(&self.x_post, &self.rotor),
-            Some((k, s)) => {
-                let mut w = self.rotor;
-                if let Some(v) = w.get_mut(k as usize) {
-                    *v *= s;
-                }
-                self.model.predict(&self.x_post, &w)
+        // (One call site: the prediction stays inlined in the tick.)
+        let mut w = self.rotor;
+        if let Some((k, s)) = self.weak {
+            if let Some(v) = w.get_mut(k as usize) {
+                *v *= s;
             }
-        };
+        }
+        let pred = self.model.predict(&self.x_post, &w);
         self.thrust_accel = self.model.groups().cl_over_m * pred.sums[0];
         if pred.trig.gimbal_clamped {
             report.flags |= flags::GIMBAL_CLAMPED;

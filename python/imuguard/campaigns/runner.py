@@ -147,6 +147,7 @@ def _row(preset_name: str, case: Case, i: int, seed: int, res, monitor, k: int) 
         "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
         "peak_post": float(monitor.post[k]) if monitor is not None and case.attack else None,
         "stealth": case.stealth,
+        "isolated_motor": "" if s.get("isolated_motor") is None else str(s["isolated_motor"]),
     }
 
 

@@ -201,7 +201,7 @@ impl ActuatorTest {
             reach2 = reach2.max(hh * u2 * u2);
             let dot = m[0] * h[0] + m[1] * h[1] + m[2] * h[2];
             // A loss makes the error point against the column (less torque than modelled).
-            if dot >= 0.0 || !(hh > 0.0) {
+            if dot >= 0.0 || hh <= 0.0 || hh.is_nan() {
                 continue;
             }
             let cos2 = dot * dot / (hh * m2);

@@ -73,163 +73,23 @@ mod actuator;
 mod config;
 mod cross;
 mod detector;
+mod io;
 mod stale;
 mod trust;
 
 pub use config::{DetectorConfig, DetectorKind, GuardConfig};
+pub use io::{
+    fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, GROUPS, GROUP_CROSS,
+    GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH, STALE_US,
+};
 
 use crate::recovery::{Feedback, Recovery};
 use actuator::{ActuatorTest, Verdict};
 use cross::CrossCheck;
 use detector::Detector;
 use stale::StaleMonitor;
-use svsf_core::{idx, mask, Error, Measurement, Motors, StepReport, Svsf, VehicleParams, NX};
+use svsf_core::{idx, mask, Error, Measurement, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
-
-/// Bits of [`Frame::fresh`] and of [`Output::faults`].
-pub mod fresh {
-    /// A new gyro sample (every tick in a 1 kHz loop).
-    pub const GYRO: u8 = 1;
-    /// A new accelerometer sample.
-    pub const ACCEL: u8 = 2;
-    /// A new fused attitude (roll, pitch, yaw) from the flight software's attitude filter.
-    pub const ATTITUDE: u8 = 4;
-    /// A new compass heading.
-    pub const HEADING: u8 = 8;
-    /// A new position fix (with its measurement time).
-    pub const POSITION: u8 = 16;
-}
-
-/// One tick's sensor frame. Units SI, world NED, body FRD, ZYX Euler angles, times in wrapping
-/// `u32` microseconds.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-#[repr(C)]
-pub struct Frame {
-    /// Time of this tick, us.
-    pub t_us: u32,
-    /// Gyro, body FRD rad/s.
-    pub gyro: [f32; 3],
-    /// Accelerometer specific force, body FRD m/s^2 (checked and reported; the detectors do
-    /// not use it directly: an accelerometer attack shows through the fused attitude).
-    pub accel: [f32; 3],
-    /// Fused attitude (roll, pitch, yaw), rad, from the flight software's attitude filter.
-    pub attitude: [f32; 3],
-    /// Compass heading, rad (yaw of body x from north, positive toward east).
-    pub heading: f32,
-    /// Position fix, NED m.
-    pub position: [f32; 3],
-    /// Measurement time of the position fix, us (earlier than `t_us` by the transport delay).
-    pub position_time_us: u32,
-    /// Which channels hold a new sample this tick (bits of [`fresh`]).
-    pub fresh: u8,
-    /// Motor commands sent last tick, normalised `[0, 1]`, PX4 order of the vehicle's layout
-    /// (entries past its rotor count are ignored).
-    pub u_prev: Motors,
-}
-
-/// How long each channel may go without a good (fresh, finite) sample before it is reported
-/// in [`Output::stale`] (within 4 ticks more), us: gyro, accelerometer, fused attitude,
-/// heading, position (the bit order of [`fresh`]). Generous for logs at 50 Hz IMU and 10 Hz
-/// position rates.
-pub const STALE_US: [u32; 5] = [50_000, 50_000, 250_000, 500_000, 500_000];
-
-/// Index of the position group in [`Output::ratio`] and the anomaly bits.
-pub const GROUP_POSITION: usize = 0;
-/// Index of the roll/pitch group.
-pub const GROUP_ROLL_PITCH: usize = 1;
-/// Index of the heading group.
-pub const GROUP_HEADING: usize = 2;
-/// Index of the rates group.
-pub const GROUP_RATES: usize = 3;
-/// Index of the attitude cross-check: the fused roll/pitch against the attitude recovered
-/// from the position fit and the heading (independent of the IMU).
-pub const GROUP_CROSS: usize = 4;
-/// Number of groups.
-pub const GROUPS: usize = 5;
-
-/// The isolated sensor.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-#[repr(u8)]
-pub enum Sensor {
-    /// None isolated.
-    #[default]
-    None = 0,
-    /// The IMU (gyro, accelerometer and the attitude fused from them).
-    Imu = 1,
-    /// The position sensor.
-    Position = 2,
-    /// The compass.
-    Compass = 3,
-    /// A motor (or its propeller or ESC) delivers less thrust than commanded: an actuator
-    /// fault, not a sensor attack ([`Output::isolated_motor`] names it). The controller keeps
-    /// its IMU feedback; the estimator models the weak motor from then on, and the sensors
-    /// are still tested (a later sensor isolation replaces this one in `isolated`).
-    Actuator = 4,
-}
-
-/// Where the guard stands.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-#[repr(u8)]
-pub enum DetectionState {
-    /// The estimator is converging; no tests yet.
-    #[default]
-    Warmup = 0,
-    /// All tests pass.
-    Nominal = 1,
-    /// An anomaly is raised but not (yet) isolated to a sensor.
-    Anomaly = 2,
-    /// A sensor is isolated (latched until [`Guard::reset`]).
-    Isolated = 3,
-}
-
-/// Where the controller's feedback comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-#[repr(u8)]
-pub enum FeedbackSource {
-    /// The frame's fused attitude and gyro rates.
-    #[default]
-    Imu = 0,
-    /// The recovery (position + compass).
-    Recovery = 1,
-    /// Nothing: the IMU is isolated and recovery is off. The feedback holds the last trusted
-    /// attitude with zero rates and is flagged invalid (what a controller left without
-    /// attitude sensing has; the paper's "isolated without FR" case).
-    Held = 2,
-}
-
-/// What one step returns.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-#[repr(C)]
-pub struct Output {
-    /// The attitude and rate feedback the controller should use now.
-    pub feedback: Feedback,
-    /// Where it comes from.
-    pub source: FeedbackSource,
-    /// The detection state.
-    pub state: DetectionState,
-    /// The isolated sensor (latched), or [`Sensor::Actuator`].
-    pub isolated: Sensor,
-    /// The failing motor, counted from 1 in PX4 order (0: none), latched.
-    pub isolated_motor: u8,
-    /// Its estimated efficiency, the fraction of the modelled thrust it delivers (1: none).
-    pub motor_efficiency: f32,
-    /// Anomaly bit per group (bit `GROUP_*`), after persistence and hysteresis.
-    pub anomaly: u8,
-    /// Chattering beyond its band within the last residual window, bit per axis p, q, r.
-    pub chattering: u8,
-    /// Channels of this frame that were non-finite (bits of [`fresh`]): sensor faults; they
-    /// were treated as stale.
-    pub faults: u8,
-    /// Channels without a good sample for longer than their timeout ([`STALE_US`]; bits of
-    /// [`fresh`]): a sensor that stopped (or time that jumped), reported, not acted on.
-    pub stale: u8,
-    /// Mean squared innovation over nominal, per group (1 on average in nominal flight).
-    pub ratio: [f32; GROUPS],
-    /// `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
-    pub chatter: [f32; 3],
-    /// The estimator's report of this tick.
-    pub report: StepReport,
-}
 
 /// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -30,6 +30,8 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         release: 5,
         confirm: 4,
         imu_confirm: 0,
+        // (The rule's own tests; the actuator test has its own, on flights: guard_loop.rs.)
+        actuator_window: 0,
         warmup: 10,
     }
 }

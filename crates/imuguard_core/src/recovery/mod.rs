@@ -261,10 +261,17 @@ impl<const H: usize> Recovery<H> {
         position: Option<(u32, [f32; 3])>,
         heading: Option<f32>,
     ) -> Feedback {
-        // (Past the rotor count the model reads nothing: all entries are cleaned alike.)
-        let mut u = [0.0f32; MAX_ROTORS];
-        for ((ui, &v), &w) in u.iter_mut().zip(u_prev.iter()).zip(self.rotor.iter()) {
-            *ui = if v.is_finite() { v.clamp(0.0, 1.0) } else { w };
+        // Finite and within [0, 1]; a non-finite command holds its rotor state (past the
+        // rotor count the model reads nothing).
+        let mut u = self.rotor;
+        for (ui, &v) in u
+            .iter_mut()
+            .zip(u_prev.iter())
+            .take(self.model.mixer().count())
+        {
+            if v.is_finite() {
+                *ui = v.clamp(0.0, 1.0);
+            }
         }
         if let Some((k, s)) = self.weak {
             if let Some(v) = u.get_mut(k as usize) {
