@@ -28,7 +28,7 @@ DESCRIPTION = (
 
 def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("vehicle", type=vehicle, nargs="?",
-                   help="preset name (paper, f450), a .toml vehicle file, or a RotorPy vehicle (its shipped file)")
+                   help="preset name (paper, f450, hexa), a .toml vehicle file, or a RotorPy vehicle (its shipped file)")
     c.add_argument("--from-logs", nargs="+", metavar="LOG",
                    help="calibrate on these real flight logs of one vehicle (with --out) instead of simulated flight")
     c.add_argument("--out", metavar="FILE.toml", help="with --from-logs: the vehicle file to write")

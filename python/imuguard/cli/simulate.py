@@ -28,7 +28,7 @@ DESCRIPTION = (
 
 def arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--vehicle", type=vehicle, default="paper",
-                   help="vehicle preset (paper, f450) or a .toml vehicle file (default paper)")
+                   help="vehicle preset (paper, f450, hexa) or a .toml vehicle file (default paper)")
     s.add_argument("--engine", choices=ENGINES, default="builtin",
                    help="simulator: builtin (default) or rotorpy (RotorPy's dynamics, sensors and SE3 controller; "
                    "--vehicle is then the vehicle file of a RotorPy vehicle)")
@@ -52,6 +52,9 @@ def arguments(s: argparse.ArgumentParser) -> None:
                    "residual-only: the conventional baseline)")
     s.add_argument("--recovery-mode", choices=RECOVERY_MODES, default="observer",
                    help="observer (default: 1 kHz model observer, delay-compensated) or paper (plain 50 Hz)")
+    s.add_argument("--reallocate", action="store_true",
+                   help="once the guard names a failing motor, the controller re-allocates with its estimated "
+                        "efficiency (built-in engine)")
 
 
 def guard_config(args: argparse.Namespace, preset, parser: argparse.ArgumentParser) -> GuardConfig:
@@ -80,7 +83,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         fly = engine(args.engine, preset) or simulate
         result = fly(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
-                               seed=args.seed, attacks=specs, guard=guard, wind_model=args.wind))
+                               seed=args.seed, attacks=specs, guard=guard, wind_model=args.wind,
+                               reallocate=args.reallocate))
     except ValueError as exc:
         parser.error(str(exc))
     if args.plot:
@@ -103,7 +107,9 @@ def _print_summary(s: dict, attacks) -> None:
     for a in attacks:
         print(f"  attack: {a}")
     if s["isolated"]:
-        print(f"  guard: isolated {s['isolated']} at {s['isolation_time']:.3f} s"
+        motor = (f" (motor {s['isolated_motor']} at {100 * s['motor_efficiency']:.0f} % of its thrust)"
+                 if s.get("isolated_motor") else "")
+        print(f"  guard: isolated {s['isolated']}{motor} at {s['isolation_time']:.3f} s"
               + (" (FALSE ALARM)" if s["false_alarm"] else ""))
     elif s["first_detection_time"] is not None:
         print(f"  guard: anomaly at {s['first_detection_time']:.3f} s, nothing isolated")

@@ -35,8 +35,8 @@ import numpy as np
 from ..attacks import AttackSet
 from ..guard import make_guard
 from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE, first
-from ..sim.runner import (CRASH_TILT, DT, GEOFENCE, SimConfig, SimResult, euler_of, finish, new_log,
-                          per_vehicle_attacks, record_readings)
+from ..sim.runner import (CRASH_TILT, DT, GEOFENCE, SimConfig, SimResult, check_motor_faults, euler_of, finish,
+                          new_log, per_vehicle_attacks, record_readings)
 from ..sim.scenarios import reference
 from ..sim.wind import Wind, parse_wind
 from ..vehicles import Preset, load_preset
@@ -147,6 +147,12 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
     pos_every = max(1, int(round(1.0 / (pos_rate * DT))))
     attacks = per_vehicle_attacks(cfg.attacks, 1)
     aset = AttackSet(attacks, seed=cfg.seed)
+    check_motor_faults(attacks, 4)
+    if cfg.reallocate:
+        raise ValueError("reallocate: the RotorPy engine flies RotorPy's own SE(3) controller, which does not take "
+                         "the guard's motor estimate")
+    healthy = np.ones((1, CONTROL.u.stop - CONTROL.u.start))
+    rotor_of = np.argsort(order)  # RotorPy rotor r is PX4 motor rotor_of[r]
     wind = Wind(parse_wind(cfg.wind_model or "none"), 1, DT, np.random.default_rng(cfg.seed + 104729))
     guard = make_guard([preset.model_params()], cfg.guard, sens["attitude"]["rate_hz"]) if cfg.guard else None
 
@@ -171,9 +177,12 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
         t = (k + 1) * DT
         # 1. The truth, one tick (RotorPy's world, its wind in its frame).
         s[13:16] = frames.to_ned(wind.step()[0])
-        s = _rk4(mr, s, cmd, DT)
+        # A motor fault acts in the world: the rotor's commanded speed scaled by sqrt(E), so its
+        # thrust and torque (RotorPy: k w^2) settle at E of what the controller asked for.
+        cmd_w = cmd * aset.apply("motors", t, healthy)[0, rotor_of] ** 0.5 if aset.groups["motors"] else cmd
+        s = _rk4(mr, s, cmd_w, DT)
         st = Multirotor._unpack_state(s)
-        acc = mr.statedot(st, {"cmd_motor_speeds": cmd}, DT)
+        acc = mr.statedot(st, {"cmd_motor_speeds": cmd_w}, DT)
         # 2. RotorPy's sensors, converted.
         m = imu.measurement(st, acc, with_noise=True)
         bus[0, BUS.gyro] = frames.to_frd(m["gyro"])

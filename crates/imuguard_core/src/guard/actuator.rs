@@ -231,3 +231,194 @@ impl ActuatorTest {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use svsf_core::{VehicleParams, MAX_ROTORS};
+
+    const DT: f32 = 1e-3;
+
+    fn model() -> Model {
+        Model::new(VehicleParams::example_125g(), DT).unwrap()
+    }
+
+    /// Motor `k`'s loss direction (rad/s^2 per unit u^2) and thrust over mass (m/s^2).
+    fn column(m: &Model, k: usize) -> [f32; 4] {
+        let (g, c) = (m.groups(), m.mixer().column(k));
+        [
+            g.cl_over_jx * c[1],
+            g.cl_over_jy * c[2],
+            g.cd_over_jz * c[3],
+            g.cl_over_m * c[0],
+        ]
+    }
+
+    /// `ticks` ticks of a run whose gyro accelerates by `a` (rad/s^2) against a model that
+    /// predicts none, the accelerometer `deficit` m/s^2 short of the model's thrust `thrust`,
+    /// after `quiet` ticks outside any run (the baseline); `spike` adds to the first tick.
+    fn feed(t: &mut ActuatorTest, a: [f32; 3], deficit: f32, ticks: u16, spike: [f32; 3]) {
+        let thrust = 9.8;
+        let still = [0.0; 3];
+        let mut g = [0.0f32; 3];
+        for _ in 0..50 {
+            t.update(Some(&g), &still, &still, Some(-thrust), thrust, false);
+        }
+        for k in 0..ticks {
+            for i in 0..3 {
+                g[i] += a[i] * DT + if k == 0 { spike[i] } else { 0.0 };
+            }
+            t.update(
+                Some(&g),
+                &still,
+                &still,
+                Some(-thrust + deficit),
+                thrust,
+                true,
+            );
+        }
+    }
+
+    fn hover(m: &Model) -> Motors {
+        let _ = m;
+        [0.6; MAX_ROTORS]
+    }
+
+    #[test]
+    fn a_weak_motor_is_named_with_its_efficiency() {
+        let m = model();
+        let u = hover(&m);
+        for k in 0..4 {
+            let h = column(&m, k);
+            let delta = 0.3f32;
+            let a = [
+                -delta * 0.36 * h[0],
+                -delta * 0.36 * h[1],
+                -delta * 0.36 * h[2],
+            ];
+            let mut t = ActuatorTest::new();
+            feed(&mut t, a, delta * 0.36 * h[3], 19, [0.0; 3]);
+            assert_eq!(
+                t.verdict(20, &m, &u),
+                Verdict::Wait,
+                "motor {k}: before the window"
+            );
+            feed(&mut t, a, delta * 0.36 * h[3], 1, [0.0; 3]);
+            match t.verdict(20, &m, &u) {
+                Verdict::Motor(j, e) => {
+                    assert_eq!(j, k);
+                    assert!((e - 0.7).abs() < 1e-3, "motor {k}: {e}");
+                }
+                v => panic!("motor {k}: {v:?}"),
+            }
+            // Forgotten once the run is cleared.
+            t.clear();
+            assert_eq!(t.verdict(20, &m, &u), Verdict::Wait);
+        }
+    }
+
+    #[test]
+    fn without_the_thrust_deficit_or_persistence_it_is_the_imu() {
+        let m = model();
+        let u = hover(&m);
+        let h = column(&m, 0);
+        let a = [-0.3 * 0.36 * h[0], -0.3 * 0.36 * h[1], -0.3 * 0.36 * h[2]];
+        // The rate signature of motor 1, but the accelerometer sees no deficit.
+        let mut t = ActuatorTest::new();
+        feed(&mut t, a, 0.0, 20, [0.0; 3]);
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
+        // A deficit three times too large is no loss of this motor either.
+        let mut t = ActuatorTest::new();
+        feed(&mut t, a, 10.0 * 0.3 * 0.36 * h[3], 20, [0.0; 3]);
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
+        // A gain (the error along the column, not against it) is no loss.
+        let mut t = ActuatorTest::new();
+        feed(&mut t, a.map(|v| -v), 0.0, 20, [0.0; 3]);
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
+    }
+
+    #[test]
+    fn a_step_or_an_odd_direction_is_the_imu_at_once() {
+        let m = model();
+        let u = hover(&m);
+        // One tick beyond any motor's reach (a 0.5 rad/s gyro step on y): the IMU on tick 1.
+        let mut t = ActuatorTest::new();
+        feed(&mut t, [0.0; 3], 0.0, 1, [0.0, 0.5, 0.0]);
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
+        // A persistent error about yaw alone matches no motor of the quad X.
+        let mut t = ActuatorTest::new();
+        feed(&mut t, [0.0, 0.0, 30.0], 0.0, 3, [0.0; 3]);
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
+        // A small step then nothing: not persistent.
+        let mut t = ActuatorTest::new();
+        let h = column(&m, 0);
+        let s = [-0.05 * h[0] * DT, -0.05 * h[1] * DT, -0.05 * h[2] * DT];
+        feed(&mut t, [0.0; 3], 0.0, 20, s);
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
+    }
+
+    #[test]
+    fn the_thrust_baseline_follows_outside_runs_only() {
+        // A constant model misfit of the thrust (a wrong mass) is not a deficit: the baseline
+        // takes it before the run.
+        let m = model();
+        let u = hover(&m);
+        let h = column(&m, 2);
+        let d = 0.3 * 0.36;
+        let a = [-d * h[0], -d * h[1], -d * h[2]];
+        let mut t = ActuatorTest::new();
+        let thrust = 9.8;
+        let still = [0.0; 3];
+        let mut g = [0.0f32; 3];
+        for _ in 0..3000 {
+            t.update(Some(&g), &still, &still, Some(-thrust + 1.0), thrust, false);
+        }
+        for _ in 0..20 {
+            for i in 0..3 {
+                g[i] += a[i] * DT;
+            }
+            t.update(
+                Some(&g),
+                &still,
+                &still,
+                Some(-thrust + 1.0 + d * h[3]),
+                thrust,
+                true,
+            );
+        }
+        assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
+        // The baseline starts at the first sample (a misfit present from the start).
+        let mut t = ActuatorTest::new();
+        let mut g = [0.0f32; 3];
+        t.update(Some(&g), &still, &still, Some(-thrust + 3.0), thrust, false);
+        for _ in 0..20 {
+            for i in 0..3 {
+                g[i] += a[i] * DT;
+            }
+            t.update(Some(&g), &still, &still, Some(-thrust + 3.0 + d * h[3]), thrust, true);
+        }
+        assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
+        // The model's thrust changes during the run (the controller's reaction) and the
+        // accelerometer follows it: only the motor's own deficit counts.
+        let mut t = ActuatorTest::new();
+        let mut g = [0.0f32; 3];
+        for _ in 0..50 {
+            t.update(Some(&g), &still, &still, Some(-thrust), thrust, false);
+        }
+        for k in 0..20 {
+            let model_thrust = thrust + 0.2 * k as f32;
+            for i in 0..3 {
+                g[i] += a[i] * DT;
+            }
+            let az = -model_thrust + d * h[3];
+            t.update(Some(&g), &still, &still, Some(az), model_thrust, true);
+        }
+        assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
+        // Without a fresh gyro sample the run gathers nothing.
+        let mut t = ActuatorTest::new();
+        for _ in 0..30 {
+            t.update(None, &still, &still, None, thrust, true);
+        }
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Wait);
+    }
+}
