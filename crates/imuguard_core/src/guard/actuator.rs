@@ -162,16 +162,44 @@ impl ActuatorTest {
 
     /// The verdict on the run so far, with `window` ticks of evidence required, the
     /// estimator's `model` and its rotor states `rotor` (normalised).
+    // (Optimised for speed: it runs on the tick that isolates the IMU, the worst tick; at
+    // opt-level s that tick costs 3,120 instructions, over the 3,000 target.)
     pub(super) fn verdict(&self, window: u16, model: &Model, rotor: &Motors) -> Verdict {
         if self.n == 0 {
             return Verdict::Wait;
         }
+        // Everything in the run's sums (rate change per tick, rad/s): the loss directions
+        // scaled by dt to match, so the reject path divides nothing.
+        let g = model.groups();
+        let mx = model.mixer();
+        let dt = model.dt();
+        let column = |k: usize| {
+            let c = mx.column(k);
+            [
+                g.cl_over_jx * c[1] * dt,
+                g.cl_over_jy * c[2] * dt,
+                g.cd_over_jz * c[3] * dt,
+                g.cl_over_m * c[0],
+            ]
+        };
+        // A step or a resonance: one tick beyond what any lost motor can cause, the IMU.
+        let mut reach2 = 0.0f32;
+        for (k, u) in rotor.iter().enumerate().take(mx.count()) {
+            let h = column(k);
+            let u2 = u * u;
+            reach2 = reach2.max((h[0] * h[0] + h[1] * h[1] + h[2] * h[2]) * u2 * u2);
+        }
+        if self.peak2 > PEAK_FACTOR * PEAK_FACTOR * reach2 {
+            return Verdict::Imu;
+        }
         let inv_n = 1.0 / self.n as f32;
-        // The mean angular-acceleration error, rad/s^2.
-        let inv = inv_n / model.dt();
-        let m = [self.sum[0] * inv, self.sum[1] * inv, self.sum[2] * inv];
+        let m = [
+            self.sum[0] * inv_n,
+            self.sum[1] * inv_n,
+            self.sum[2] * inv_n,
+        ];
         let m2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
-        let ms = self.sum2 * inv_n / (model.dt() * model.dt());
+        let ms = self.sum2 * inv_n;
         if !(m2 > 0.0 && ms > 0.0) {
             return if self.n >= window {
                 Verdict::Imu
@@ -179,41 +207,26 @@ impl ActuatorTest {
                 Verdict::Wait
             };
         }
-        // The motor whose loss direction the mean error follows best: its column as angular
-        // acceleration per unit u^2 (rad/s^2), and its thrust over mass (m/s^2).
-        let g = model.groups();
-        let mx = model.mixer();
-        let column = |k: usize| {
-            let c = mx.column(k);
-            [
-                g.cl_over_jx * c[1],
-                g.cl_over_jy * c[2],
-                g.cd_over_jz * c[3],
-                g.cl_over_m * c[0],
-            ]
-        };
-        let mut best = (0usize, 0.0f32, 0.0f32, 0.0f32); // (motor, cos^2, delta, u^2)
-        let mut reach2 = 0.0f32; // the largest squared error a lost motor causes, (rad/s^2)^2
-        for (k, u) in rotor.iter().enumerate().take(mx.count()) {
+        // The motor whose loss direction the mean error follows best (largest cos^2, compared
+        // without dividing: dot_a^2 hh_b > dot_b^2 hh_a).
+        let mut best = (0usize, 0.0f32, 1.0f32); // (motor, dot, hh) of the best so far
+        for k in 0..mx.count() {
             let h = column(k);
             let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
-            let u2 = u * u;
-            reach2 = reach2.max(hh * u2 * u2);
             let dot = m[0] * h[0] + m[1] * h[1] + m[2] * h[2];
             // A loss makes the error point against the column (less torque than modelled).
-            if dot >= 0.0 || hh <= 0.0 || hh.is_nan() {
-                continue;
-            }
-            let cos2 = dot * dot / (hh * m2);
-            if cos2 > best.1 {
-                let u2 = u2.max(1.0e-3);
-                best = (k, cos2, -dot / (hh * u2), u2);
+            if dot < 0.0 && hh > 0.0 && dot * dot * best.2 > best.1 * best.1 * hh {
+                best = (k, dot, hh);
             }
         }
-        let (k, cos2, delta, u2) = best;
-        let peak2 = self.peak2 / (model.dt() * model.dt());
-        let beyond = peak2 > PEAK_FACTOR * PEAK_FACTOR * reach2;
-        if beyond || cos2 < COS2_REJECT || delta > DELTA_IMPOSSIBLE {
+        let (k, dot, hh) = best;
+        if dot >= 0.0 {
+            return Verdict::Imu;
+        }
+        let cos2 = dot * dot / (hh * m2);
+        let u2 = rotor.get(k).map_or(1.0, |u| u * u).max(1.0e-3);
+        let delta = -dot / (hh * u2);
+        if cos2 < COS2_REJECT || delta > DELTA_IMPOSSIBLE {
             return Verdict::Imu;
         }
         if self.n < window {
@@ -370,23 +383,24 @@ mod tests {
         let thrust = 9.8;
         let still = [0.0; 3];
         let mut g = [0.0f32; 3];
-        for _ in 0..3000 {
-            t.update(Some(&g), &still, &still, Some(-thrust + 1.0), thrust, false);
+        for _ in 0..2000 {
+            t.update(Some(&g), &still, &still, Some(-thrust + 3.0), thrust, false);
+        }
+        // A brief transient just before the run moves a slow baseline (500 ticks) little.
+        for _ in 0..5 {
+            t.update(Some(&g), &still, &still, Some(-thrust + 6.0), thrust, false);
         }
         for _ in 0..20 {
             for i in 0..3 {
                 g[i] += a[i] * DT;
             }
-            t.update(
-                Some(&g),
-                &still,
-                &still,
-                Some(-thrust + 1.0 + d * h[3]),
-                thrust,
-                true,
-            );
+            let az = -thrust + 3.0 + d * h[3];
+            t.update(Some(&g), &still, &still, Some(az), thrust, true);
         }
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
+        // A new flight forgets the run.
+        t.reset();
+        assert_eq!(t.verdict(20, &m, &u), Verdict::Wait);
         // The baseline starts at the first sample (a misfit present from the start).
         let mut t = ActuatorTest::new();
         let mut g = [0.0f32; 3];
@@ -395,7 +409,14 @@ mod tests {
             for i in 0..3 {
                 g[i] += a[i] * DT;
             }
-            t.update(Some(&g), &still, &still, Some(-thrust + 3.0 + d * h[3]), thrust, true);
+            t.update(
+                Some(&g),
+                &still,
+                &still,
+                Some(-thrust + 3.0 + d * h[3]),
+                thrust,
+                true,
+            );
         }
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
         // The model's thrust changes during the run (the controller's reaction) and the
