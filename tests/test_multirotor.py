@@ -168,3 +168,24 @@ def test_the_diagnostics_carry_the_motor():
     assert r.log["u"].shape[-1] == MAX_ROTORS and not r.log["u"][:, 0, 4:].any()
     assert first(CONTROL.u, 4) == slice(CONTROL.u.start, CONTROL.u.start + 4)
     assert math.isfinite(float(d[DIAG.motor_efficiency]))
+
+
+def test_the_embedded_hexa_sequence_flies_the_hexa_preset():
+    # xtask's HEXA constants (the QEMU run's vehicle, IMUGUARD_VEHICLE=hexa) are the preset's.
+    import re
+    from pathlib import Path
+    src = (Path(__file__).resolve().parents[1] / "xtask" / "src" / "vectors.rs").read_text()
+    block = src[src.index("pub const HEXA_PARAMS"):src.index("pub const HEXA_NOMINAL")]
+    got = {k: float(v) for k, v in re.findall(r"^\s+(\w+): ([0-9.e+-]+),$", block, re.M)}
+    p = load_preset("hexa")
+    for k in ("mass", "jx", "jy", "jz", "arm_length", "thrust_coeff", "drag_torque_coeff", "motor_time_constant",
+              "linear_drag", "rotational_drag"):
+        assert got[k] == pytest.approx(p.vehicle[k], rel=1e-9), k
+    assert "IMUGUARD_LAYOUT_HEXA_X" in block and "motor_count: 6" in block
+    arr = lambda name: [float(x) for x in re.search(name + r": \[f32; \d\] = \[([^\]]*)\]", src, re.S)  # noqa: E731
+                        .group(1).replace("\n", " ").split(",") if x.strip()]
+    assert arr("HEXA_NOMINAL") == pytest.approx(p.detector["nominal"], rel=1e-6)
+    assert arr("HEXA_THRESHOLD") == pytest.approx(p.detector["threshold"], rel=1e-6)
+    assert arr("HEXA_CHATTER_BAND") == pytest.approx(p.detector["chatter_band"], rel=1e-6)
+    assert "6.9813e-5" in src and "9.8067e-4" in src  # the [sensors] noise densities
+    assert p.sensors["gyro"]["noise_density"] == 6.9813e-5 and p.sensors["accel"]["noise_density"] == 9.8067e-4

@@ -64,21 +64,33 @@ fn main() -> ! {
     let calib_counts = elapsed(t0, t1).max(1);
     let instructions_per_count_x100 = 200_000 * 100 / calib_counts;
 
-    let ok_header = word(0) == u32::from_le_bytes(*b"IMGV") && word(4) == 1;
+    let ok_header = word(0) == u32::from_le_bytes(*b"IMGV") && word(4) == 2;
     let ticks = word(8) as usize;
     let frame_bytes = word(12) as usize;
     let out_words = word(16) as usize;
+    let (pb, cb) = (word(20) as usize, word(24) as usize);
     let rec = frame_bytes + 4 * out_words;
+    let first = 28 + pb + cb;
     let ok_layout = ok_header
         && frame_bytes == size_of::<ImuguardFrame>()
+        && pb == size_of::<ImuguardParams>()
+        && cb == size_of::<ImuguardConfig>()
         && out_words == 9
-        && VECTORS.len() == 20 + ticks * rec;
+        && VECTORS.len() == first + ticks * rec;
 
-    let mut cfg = unsafe { core::mem::zeroed::<ImuguardConfig>() };
+    // The vehicle and settings the host sequence was flown with (the paper quad, or the hexa).
     let storage = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
-    let init = unsafe {
-        imuguard_config_default(&mut cfg);
-        imuguard_init(storage, &PAPER_PARAMS, &cfg)
+    let init = if ok_layout {
+        // SAFETY: the header holds a raw ImuguardParams and ImuguardConfig (checked sizes):
+        // plain data of f32, u8, u16 and u32 fields, read unaligned.
+        unsafe {
+            let p: ImuguardParams = core::ptr::read_unaligned(VECTORS.as_ptr().add(28) as *const _);
+            let c: ImuguardConfig =
+                core::ptr::read_unaligned(VECTORS.as_ptr().add(28 + pb) as *const _);
+            imuguard_init(storage, &p, &c)
+        }
+    } else {
+        IMUGUARD_ERR_CONFIG
     };
 
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
@@ -88,7 +100,7 @@ fn main() -> ! {
     let (mut sum_mon, mut n_mon, mut max_mon) = (0u64, 0u32, 0u32);
     let (mut max_err, mut mismatches, mut faults) = (0.0f32, 0u32, 0u32);
     for k in 0..if ok_layout { ticks } else { 0 } {
-        let at = 20 + k * rec;
+        let at = first + k * rec;
         // SAFETY: the record holds a raw ImuguardFrame (checked size), read unaligned.
         let frame: ImuguardFrame =
             unsafe { core::ptr::read_unaligned(VECTORS.as_ptr().add(at) as *const ImuguardFrame) };

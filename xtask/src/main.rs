@@ -60,11 +60,23 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Some("vectors") => {
-            let path = args
-                .get(1)
+            let mut rest: Vec<&String> = args.iter().skip(1).collect();
+            let mut vehicle = "paper".to_string();
+            if let Some(i) = rest.iter().position(|a| *a == "--vehicle") {
+                match rest.get(i + 1) {
+                    Some(v) => vehicle = v.to_string(),
+                    None => {
+                        eprintln!("xtask vectors: --vehicle needs a name (paper, hexa)");
+                        return ExitCode::from(2);
+                    }
+                }
+                rest.drain(i..i + 2);
+            }
+            let path = rest
+                .first()
                 .map(PathBuf::from)
                 .unwrap_or_else(|| root().join("target/embedded/vectors.bin"));
-            match vectors::generate() {
+            match vectors::generate(&vehicle) {
                 Ok((bytes, summary)) => {
                     std::fs::create_dir_all(path.parent().unwrap()).ok();
                     if let Err(e) = std::fs::write(&path, bytes) {
@@ -81,7 +93,7 @@ fn main() -> ExitCode {
             }
         }
         _ => {
-            eprintln!("usage: cargo run -p xtask -- header [--check] | vectors [PATH]");
+            eprintln!("usage: cargo run -p xtask -- header [--check] | vectors [PATH] [--vehicle paper|hexa]");
             ExitCode::from(2)
         }
     }

@@ -7,10 +7,15 @@
 //! (3 rad/s at 25 Hz on the gyro, 5 m/s^2 on the accelerometer): the IMU is isolated and the
 //! recovery flies the vehicle to the end (4 s in all).
 //!
-//! File layout (little endian): `b"IMGV"`, u32 version 1, u32 ticks, u32 frame bytes, u32
-//! output words; then per tick the raw `ImuguardFrame` (repr(C), the same layout on the host
-//! and on thumbv7em) and the host output as f32 words `[roll, pitch, yaw, p, q, r, isolated,
-//! source, state]`.
+//! `vectors [PATH] --vehicle hexa` flies the `hexa` preset instead (the F550-class hexa X of
+//! `python/imuguard/vehicles/presets/hexa.toml`, its calibrated detector and its
+//! ICM-20602-class sensors; a Python test checks the constants against the file).
+//!
+//! File layout (little endian): `b"IMGV"`, u32 version 2, u32 ticks, u32 frame bytes, u32
+//! output words, u32 params bytes, u32 config bytes; the raw `ImuguardParams` and
+//! `ImuguardConfig` the firmware initialises with; then per tick the raw `ImuguardFrame`
+//! (repr(C), the same layout on the host and on thumbv7em: no pointer or usize field) and the
+//! host output as f32 words `[roll, pitch, yaw, p, q, r, isolated, source, state]`.
 
 use imuguard::*;
 use imuguard_core::guard::fresh;
@@ -21,16 +26,75 @@ pub const TICKS: u32 = 4000;
 pub const ATTACK_TICK: u32 = 1500;
 pub const OUTPUT_WORDS: u32 = 9;
 
-pub fn generate() -> Result<(Vec<u8>, String), String> {
-    let params = PAPER_PARAMS
-        .to_vehicle_params()
-        .ok_or("the paper parameters' layout")?;
+/// The `hexa` preset (python/imuguard/vehicles/presets/hexa.toml): `[vehicle]`.
+pub const HEXA_PARAMS: ImuguardParams = ImuguardParams {
+    mass: 2.0,
+    jx: 0.0263,
+    jy: 0.027,
+    jz: 0.0493,
+    arm_length: 0.275,
+    thrust_coeff: 7.0664,
+    drag_torque_coeff: 0.42398,
+    motor_time_constant: 0.03,
+    linear_drag: 0.786,
+    rotational_drag: 0.0723,
+    gravity: 9.80665,
+    layout: IMUGUARD_LAYOUT_HEXA_X,
+    motor_count: 6,
+    rotors: [IMUGUARD_NO_ROTOR; IMUGUARD_MAX_ROTORS],
+};
+
+/// The `hexa` preset's `[detector]` table.
+pub const HEXA_NOMINAL: [f32; 5] = [
+    1.52826e-06,
+    1.69973e-08,
+    0.000199903,
+    9.72579e-06,
+    0.00331544,
+];
+/// The `hexa` preset's thresholds.
+pub const HEXA_THRESHOLD: [f32; 5] = [12.9346, 22.5013, 26.6133, 3.12472, 13.9575];
+/// The `hexa` preset's chattering band.
+pub const HEXA_CHATTER_BAND: [f32; 3] = [0.000610089, 0.000664636, 0.00111658];
+
+/// The `hexa` preset's sensors (`[sensors]`: ICM-20602 class, as the f450's).
+fn hexa_sensors() -> SensorSpec {
+    let mut s = SensorSpec::paper();
+    s.gyro.noise_density = 6.9813e-5;
+    s.gyro.bias_sigma = 0.0087266;
+    s.gyro.bias_random_walk = 3.8785e-5;
+    s.accel.noise_density = 9.8067e-4;
+    s.accel.bias_sigma = 0.0196;
+    s.accel.bias_random_walk = 6.0e-3;
+    s
+}
+
+/// The vehicle a sequence flies: its parameters, its guard settings and its sensors.
+fn vehicle(name: &str) -> Result<(ImuguardParams, ImuguardConfig, SensorSpec), String> {
+    let mut cfg = unsafe { core::mem::zeroed::<ImuguardConfig>() };
+    // SAFETY: a valid pointer to a live value.
+    unsafe { imuguard_config_default(&mut cfg) };
+    match name {
+        "paper" => Ok((PAPER_PARAMS, cfg, SensorSpec::paper())),
+        "hexa" => {
+            cfg.nominal = HEXA_NOMINAL;
+            cfg.threshold = HEXA_THRESHOLD;
+            cfg.chatter_band = HEXA_CHATTER_BAND;
+            Ok((HEXA_PARAMS, cfg, hexa_sensors()))
+        }
+        _ => Err(format!("unknown vehicle {name:?} (paper, hexa)")),
+    }
+}
+
+pub fn generate(vehicle_name: &str) -> Result<(Vec<u8>, String), String> {
+    let (c_params, cfg, sensors) = vehicle(vehicle_name)?;
+    let params = c_params.to_vehicle_params().ok_or("the vehicle's layout")?;
     let spec = VehicleSpec::from(&params);
     let v = |s: &VehicleSpec| Vehicle::new(s).map_err(|e| format!("{e:?}"));
     let mut l = Loop::new(
         v(&spec)?,
         v(&spec)?,
-        SensorSpec::paper(),
+        sensors,
         Gains::default(),
         1e-3,
         [0.0, 0.0, -1.0],
@@ -41,12 +105,8 @@ pub fn generate() -> Result<(Vec<u8>, String), String> {
     let mut storage = Box::new(ImuguardStorage {
         opaque: [0; IMUGUARD_STORAGE_WORDS],
     });
-    let mut cfg = unsafe { core::mem::zeroed::<ImuguardConfig>() };
     // SAFETY: valid pointers to live values.
-    let st = unsafe {
-        imuguard_config_default(&mut cfg);
-        imuguard_init(&mut *storage, &PAPER_PARAMS, &cfg)
-    };
+    let st = unsafe { imuguard_init(&mut *storage, &c_params, &cfg) };
     if st != IMUGUARD_OK {
         return Err(format!("imuguard_init: {st}"));
     }
@@ -56,14 +116,31 @@ pub fn generate() -> Result<(Vec<u8>, String), String> {
     };
     let frame_bytes = core::mem::size_of::<ImuguardFrame>() as u32;
     let mut out_file = Vec::new();
+    let (pb, cb) = (
+        core::mem::size_of::<ImuguardParams>(),
+        core::mem::size_of::<ImuguardConfig>(),
+    );
     for w in [
         u32::from_le_bytes(*b"IMGV"),
-        1,
+        2,
         TICKS,
         frame_bytes,
         OUTPUT_WORDS,
+        pb as u32,
+        cb as u32,
     ] {
         out_file.extend_from_slice(&w.to_le_bytes());
+    }
+    // SAFETY: both are repr(C) plain data (f32, u8, u16, u32), read as their bytes.
+    unsafe {
+        out_file.extend_from_slice(core::slice::from_raw_parts(
+            &c_params as *const ImuguardParams as *const u8,
+            pb,
+        ));
+        out_file.extend_from_slice(core::slice::from_raw_parts(
+            &cfg as *const ImuguardConfig as *const u8,
+            cb,
+        ));
     }
     let mut last = quadsim::sim::ControlOut::default();
     let mut o = unsafe { core::mem::zeroed::<ImuguardOutput>() };
