@@ -417,6 +417,28 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
         edit(&mut c);
         assert_eq!(to_core(&p, &c), None);
     }
+    // Every layout code names its layout and needs its motor count.
+    use svsf_core::MotorLayout as L;
+    for (code, layout, n) in [
+        (IMUGUARD_LAYOUT_QUAD_X, L::QuadX, 4u8),
+        (IMUGUARD_LAYOUT_QUAD_PLUS, L::QuadPlus, 4),
+        (IMUGUARD_LAYOUT_HEXA_X, L::HexaX, 6),
+        (IMUGUARD_LAYOUT_HEXA_PLUS, L::HexaPlus, 6),
+        (IMUGUARD_LAYOUT_OCTO_X, L::OctoX, 8),
+        (IMUGUARD_LAYOUT_OCTO_PLUS, L::OctoPlus, 8),
+    ] {
+        let mut r = p;
+        r.layout = code;
+        r.motor_count = n;
+        assert_eq!(r.to_vehicle_params().map(|v| v.layout), Some(layout));
+        r.motor_count = n - 1;
+        assert_eq!(
+            r.to_vehicle_params(),
+            None,
+            "{layout:?} with {} motors",
+            n - 1
+        );
+    }
     // Hexa X needs its six motors; a custom table its count and valid rotors.
     q.layout = IMUGUARD_LAYOUT_HEXA_X;
     assert_eq!(to_core(&q, &c0), None);

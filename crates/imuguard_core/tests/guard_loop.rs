@@ -49,17 +49,19 @@ struct Flight {
 /// Fly `seconds` hovering at 1 m with the guard in the loop; `attack(t, readings)` edits the
 /// readings the flight software sees.
 fn fly(cfg: GuardConfig, seconds: f64, seed: u64, attack: impl Fn(f64, &mut Readings)) -> Flight {
-    fly_with(cfg, seconds, seed, attack, None)
+    fly_with(cfg, seconds, seed, attack, &[], |_| {})
 }
 
-/// As [`fly`], with a physical motor fault `(motor index, efficiency, onset s)`: the truth's
-/// motor delivers that fraction of its thrust and torque from the onset on.
+/// As [`fly`], with physical motor faults `(motor index, efficiency, onset s)`: from its
+/// onset, the truth's motor delivers that fraction of its thrust and torque (faults of one
+/// motor multiply); `edit` changes each frame before the guard sees it.
 fn fly_with(
     cfg: GuardConfig,
     seconds: f64,
     seed: u64,
     attack: impl Fn(f64, &mut Readings),
-    fault: Option<(usize, f64, f64)>,
+    faults: &[(usize, f64, f64)],
+    edit: impl Fn(&mut Frame),
 ) -> Flight {
     let p = params();
     let spec = VehicleSpec::from(&p);
@@ -85,12 +87,14 @@ fn fly_with(
     let (mut ratio_sum, mut ratio_max, mut n_ratio) = ([0.0f64; 5], [0.0f64; 5], 0usize);
     for k in 1..=(seconds * 1000.0) as u64 {
         let t = k as f64 * 1e-3;
-        if let Some((m, e, onset)) = fault {
-            if (t - onset).abs() < 0.5e-3 {
-                let mut eff = [1.0; 8];
-                eff[m] = e;
-                l.set_efficiency(&eff);
+        if faults.iter().any(|f| (t - f.2).abs() < 0.5e-3) {
+            let mut eff = [1.0; 8];
+            for &(m, e, onset) in faults {
+                if onset <= t + 0.5e-3 {
+                    eff[m] *= e;
+                }
             }
+            l.set_efficiency(&eff);
         }
         let mut r = l.physics(&[0.0; 3]);
         attack(t, &mut r);
@@ -117,6 +121,8 @@ fn fly_with(
             fresh: fr,
             u_prev: last.u.map(|x| x as f32),
         };
+        let mut frame = frame;
+        edit(&mut frame);
         let out = g.step(&frame);
         if t > 2.0 {
             for (i, r) in out.ratio.iter().enumerate() {
@@ -457,7 +463,8 @@ fn a_weak_motor_is_an_actuator_fault_not_the_imu() {
             4.0,
             11 + m as u64,
             |_, _| {},
-            Some((m, 0.7, 3.0)),
+            &[(m, 0.7, 3.0)],
+            |_| {},
         );
         assert_eq!(f.isolated, Sensor::Actuator, "motor {m}");
         let (k, e) = f.motor.expect("a motor named");
@@ -482,7 +489,8 @@ fn without_the_actuator_test_a_weak_motor_is_blamed_on_the_imu() {
         4.0,
         11,
         |_, _| {},
-        Some((0, 0.7, 3.0)),
+        &[(0, 0.7, 3.0)],
+        |_| {},
     );
     assert_eq!(f.isolated, Sensor::Imu);
     assert!(f.motor.is_none() && f.recovering);
@@ -516,4 +524,100 @@ fn a_gyro_ramp_that_mimics_a_motor_is_still_the_imu() {
     );
     assert_eq!(f.isolated, Sensor::Imu);
     assert!(f.motor.is_none());
+}
+
+#[test]
+fn without_the_accelerometer_a_weak_motor_cannot_be_confirmed() {
+    // The same fault with the accelerometer's samples not fresh (their values still in the
+    // frame): the thrust deficit is not evidence, so the rates anomaly is the IMU's. With
+    // the gyro not fresh while the fault starts, there is no rate evidence either.
+    let cfg = || GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
+    let stale_accel = |f: &mut Frame| {
+        if f.t_us >= 2_900_000 {
+            f.fresh &= !fresh::ACCEL;
+        }
+    };
+    let f = fly_with(cfg(), 4.0, 11, |_, _| {}, &[(0, 0.7, 3.0)], stale_accel);
+    assert_eq!(f.isolated, Sensor::Imu);
+    assert!(f.motor.is_none());
+    // With both fresh (the same seed): the actuator.
+    let f = fly_with(cfg(), 4.0, 11, |_, _| {}, &[(0, 0.7, 3.0)], |_| {});
+    assert_eq!(
+        (f.isolated, f.motor.map(|m| m.0)),
+        (Sensor::Actuator, Some(0))
+    );
+}
+
+#[test]
+fn the_same_motor_weakening_again_is_refined_and_another_motor_is_not_modelled() {
+    let cfg = || GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
+    // Motor 1 at 70 % from 3 s, then at 70 % of that (49 %) from 4 s: still "actuator",
+    // motor 1, its efficiency refined to about 0.49.
+    let f = fly_with(
+        cfg(),
+        5.0,
+        11,
+        |_, _| {},
+        &[(0, 0.7, 3.0), (0, 0.7, 4.0)],
+        |_| {},
+    );
+    assert_eq!(f.isolated, Sensor::Actuator);
+    let (k, e) = f.motor.unwrap();
+    assert_eq!(k, 0);
+    assert!((e - 0.49).abs() < 0.05, "refined efficiency {e}");
+    // A second motor failing (motor 3 from 4 s): one weak motor is modelled at a time, so
+    // its rates anomaly is the IMU's rule, and motor 1 stays the one named.
+    let f = fly_with(
+        cfg(),
+        5.0,
+        11,
+        |_, _| {},
+        &[(0, 0.7, 3.0), (2, 0.5, 4.0)],
+        |_| {},
+    );
+    assert_eq!(f.isolated, Sensor::Imu);
+    assert_eq!(f.motor.map(|m| m.0), Some(0));
+}
+
+#[test]
+fn after_a_motor_is_named_the_sensors_are_tested_again() {
+    let cfg = || GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
+    // A position bias once the rates anomaly of a motor fault (at 3 s) has cleared: the
+    // position sensor, at once (the wait after the actuator isolation has ended).
+    let f = fly_with(
+        cfg(),
+        4.0,
+        11,
+        |t, r| {
+            if t >= 3.38 && r.position_fresh {
+                r.position[0] += 0.5;
+            }
+        },
+        &[(0, 0.7, 3.0)],
+        |_| {},
+    );
+    assert_eq!(f.isolated, Sensor::Position);
+    let dt = f.isolation_s.unwrap() - 3.38;
+    assert!((0.0..0.03).contains(&dt), "{dt} s");
+    assert_eq!(f.motor.map(|m| m.0), Some(0));
+    // A gyro resonance right after the fault, while its rates anomaly is still held: the
+    // IMU, once the wait (twice the release count) is over.
+    let f = fly_with(
+        cfg(),
+        4.5,
+        11,
+        |t, r| {
+            if t >= 3.1 {
+                let a = 3.0 * (2.0 * std::f64::consts::PI * 25.0 * (t - 3.1)).sin();
+                for g in r.gyro.iter_mut() {
+                    *g += a;
+                }
+            }
+        },
+        &[(0, 0.7, 3.0)],
+        |_| {},
+    );
+    assert_eq!(f.isolated, Sensor::Imu);
+    let t = f.isolation_s.unwrap();
+    assert!(t > 3.1 && t < 3.6, "{t} s");
 }

@@ -342,3 +342,35 @@ fn the_papers_recovery_feeds_back_each_recovered_attitude_and_its_difference_rat
     // One per fix from the first on: 600 ms of fixes every 20 ms.
     assert!((29..=31).contains(&shown), "{shown}");
 }
+
+#[test]
+fn a_weak_motor_is_flown_as_its_commands_scaled() {
+    // The recovery told that motor 2 delivers 49 % of its thrust flies exactly as one given
+    // that motor's commands times sqrt(0.49) (thrust and torque scale with the rotor state
+    // squared, and the motor lag is linear).
+    let p = params();
+    let h = p.hover_command();
+    let s = fmath::sqrt(0.49f32);
+    let mk = || Recovery::<56>::new(p, RecoveryConfig::default(), RecoveryMode::Observer).unwrap();
+    let (mut weak, mut scaled) = (mk(), mk());
+    weak.set_motor_efficiency(Some((1, 0.49)));
+    let rotor = [h; 8];
+    weak.start(0, [0.01, -0.02, 0.3], [0.1, 0.0, -0.1], rotor);
+    scaled.start(0, [0.01, -0.02, 0.3], [0.1, 0.0, -0.1], rotor);
+    let mut differs_from_plain = false;
+    let mut plain = mk();
+    plain.start(0, [0.01, -0.02, 0.3], [0.1, 0.0, -0.1], rotor);
+    for k in 1..300u32 {
+        let t = k as f32 * 1e-3;
+        let mut u = [h; 8];
+        u[0] = h + 0.05 * (9.0 * t).sin();
+        u[1] = h + 0.04 * (5.0 * t).cos();
+        let mut us = u;
+        us[1] *= s;
+        let a = weak.step(&u, k * 1000, None, None);
+        let b = scaled.step(&us, k * 1000, None, None);
+        assert_eq!(a, b, "tick {k}");
+        differs_from_plain |= a != plain.step(&u, k * 1000, None, None);
+    }
+    assert!(differs_from_plain);
+}

@@ -102,6 +102,12 @@ impl ActuatorTest {
         self.clear();
     }
 
+    /// Ticks of evidence in the current run.
+    #[inline]
+    pub(super) fn ticks(&self) -> u16 {
+        self.n
+    }
+
     /// End the run.
     pub(super) fn clear(&mut self) {
         self.n = 0;

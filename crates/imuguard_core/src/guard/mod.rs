@@ -128,9 +128,15 @@ pub struct Guard<const W: usize, const H: usize> {
     actuator: ActuatorTest,
     /// The failing motor (from 1; 0 none); its efficiency is the estimator's.
     motor: u8,
-    /// After an actuator isolation, no isolation until every anomaly has cleared (the
-    /// statistics settle on the corrected model).
-    settling: bool,
+    /// After an actuator isolation, the ticks left in which nothing is isolated unless the
+    /// rates anomaly has cleared (its statistic settles on the corrected model); bounded, so
+    /// that a lasting anomaly of another group cannot hold the sensors' tests off.
+    settling: u16,
+    /// After an actuator isolation, until every anomaly has cleared once: the roll/pitch and
+    /// cross-check rule (the accelerometer's evidence) is not taken, since the vehicle's own
+    /// reaction to the fault (a yaw it cannot hold) bends the fused attitude as an
+    /// accelerometer attack would.
+    disturbed: bool,
 }
 
 /// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
@@ -180,7 +186,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             held: [0.0; 3],
             actuator,
             motor: 0,
-            settling: false,
+            settling: 0,
+            disturbed: false,
         })
     }
 
@@ -203,7 +210,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.held = [0.0; 3];
         self.actuator.reset();
         self.motor = 0;
-        self.settling = false;
+        self.settling = 0;
+        self.disturbed = false;
         self.recovery.set_motor_efficiency(None);
     }
 
@@ -297,11 +305,15 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if !self.cfg.fdi || !open {
             return;
         }
-        if self.settling {
-            if self.detector.anomaly != 0 {
+        if self.settling > 0 {
+            self.settling -= 1;
+            if self.detector.anomaly & (1 << GROUP_RATES) != 0 {
                 return;
             }
-            self.settling = false;
+            self.settling = 0;
+        }
+        if self.detector.anomaly == 0 {
+            self.disturbed = false;
         }
         let s = self
             .detector
@@ -312,7 +324,17 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // A rates anomaly under the innovation rule: a failing motor, or the IMU? (Decided
         // within a few windows: a run the test cannot gather evidence on is the IMU's.)
         let rates = self.detector.anomaly & (1 << GROUP_RATES) != 0;
-        let deciding = (self.detector.run as u32) < 4 * self.cfg.detector.actuator_window as u32;
+        if s == Sensor::Imu && !rates && self.disturbed {
+            return;
+        }
+        // After a motor was named, its held rates bit is not new evidence: only the statistic
+        // over its threshold again is (a gyro attack, or the motor weaker still).
+        let over = self.ratio[GROUP_RATES] > self.cfg.detector.threshold[GROUP_RATES];
+        if rates && self.disturbed && !over {
+            return;
+        }
+        let deciding =
+            (self.actuator.ticks() as u32) < 4 * self.cfg.detector.actuator_window as u32;
         if s == Sensor::Imu && rates && deciding && self.actuator_testing() {
             match self.actuator.verdict(
                 self.cfg.detector.actuator_window,
@@ -321,13 +343,15 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             ) {
                 Verdict::Wait => return,
                 Verdict::Imu => {}
-                // The motor already named, weaker than modelled: its efficiency refined (the
-                // verdict is relative to the model, which has it at its estimate already).
+                // The motor already named, weaker than modelled: its efficiency refined.
                 Verdict::Motor(k, e) if self.motor == k as u8 + 1 => {
+                    // (The verdict's loss `1 - e` is in units of the full motor, as its
+                    // direction is: the motor now delivers `old - (1 - e)`.)
                     let old = self.isolated_motor().map_or(1.0, |(_, o)| o);
-                    self.svsf.set_motor_efficiency(k, old * e);
-                    self.recovery.set_motor_efficiency(Some((k, old * e)));
-                    self.settling = true;
+                    let now = (old - (1.0 - e)).clamp(0.0, 1.0);
+                    self.svsf.set_motor_efficiency(k, now);
+                    self.recovery.set_motor_efficiency(Some((k, now)));
+                    self.settling = self.settle_ticks();
                     self.actuator.clear();
                     return;
                 }
@@ -339,7 +363,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                     self.recovery.set_motor_efficiency(Some((k, e)));
                     self.isolated = Sensor::Actuator;
                     self.isolation_us = Some(f.t_us);
-                    self.settling = true;
+                    self.settling = self.settle_ticks();
+                    self.disturbed = true;
                     self.actuator.clear();
                     return;
                 }
@@ -457,8 +482,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // The actuator test's evidence, while it can still decide.
         if self.actuator_testing() {
             let d = &self.cfg.detector;
+            // (After a motor was named, a run starts with the statistic over its threshold
+            // again, not with the bit its fault left held.)
             let run = self.ratio[GROUP_RATES] > d.threshold[GROUP_RATES]
-                || self.detector.anomaly & (1 << GROUP_RATES) != 0;
+                || (self.detector.anomaly & (1 << GROUP_RATES) != 0 && !self.disturbed);
             if !run {
                 self.actuator.clear();
             }
@@ -473,6 +500,13 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 run,
             );
         }
+    }
+
+    /// How long an actuator isolation waits for the rates anomaly to clear: twice its
+    /// release count.
+    #[inline]
+    fn settle_ticks(&self) -> u16 {
+        self.cfg.detector.release.saturating_mul(2)
     }
 
     /// The actuator test runs: the innovation rule with a window (also after a motor is
