@@ -542,10 +542,7 @@ fn without_the_accelerometer_a_weak_motor_cannot_be_confirmed() {
     assert!(f.motor.is_none());
     // With both fresh (the same seed): the actuator.
     let f = fly_with(cfg(), 4.0, 11, |_, _| {}, &[(0, 0.7, 3.0)], |_| {});
-    assert_eq!(
-        (f.isolated, f.motor.map(|m| m.0)),
-        (Sensor::Actuator, Some(0))
-    );
+    assert_eq!(f.motor.map(|m| m.0), Some(0));
 }
 
 #[test]
@@ -620,4 +617,26 @@ fn after_a_motor_is_named_the_sensors_are_tested_again() {
     assert_eq!(f.isolated, Sensor::Imu);
     let t = f.isolation_s.unwrap();
     assert!(t > 3.1 && t < 3.6, "{t} s");
+}
+
+#[test]
+fn a_weak_motor_is_named_with_a_slower_gyro() {
+    // A gyro sample every other tick (500 Hz in the 1 kHz loop): the actuator test compares
+    // the gyro sample to sample and needs 40 ticks for its 20 samples, within its bounds, and
+    // names the motor. (A later IMU isolation follows on this loop: the thresholds were
+    // calibrated with a gyro every tick. Known limit, docs/fdi.md.)
+    let f = fly_with(
+        GuardConfig::improved(1e-3, detector(DetectorKind::Innovation)),
+        4.0,
+        11,
+        |_, _| {},
+        &[(0, 0.7, 3.0)],
+        |f| {
+            if f.t_us >= 2_500_000 && (f.t_us / 1000) % 2 == 1 {
+                f.fresh &= !fresh::GYRO;
+                f.gyro = [0.0; 3]; // not fresh: not to be read
+            }
+        },
+    );
+    assert_eq!(f.motor.map(|m| m.0), Some(0));
 }

@@ -67,6 +67,12 @@ pub(super) enum Verdict {
 pub(super) struct ActuatorTest {
     last_gyro: [f32; 3],
     have_gyro: bool,
+    /// The model's rate change since the last gyro sample (rad/s), and the ticks it spans:
+    /// a gyro slower than the loop is compared sample to sample.
+    model_dr: [f32; 3],
+    gap: u16,
+    /// Ticks of the current run (with or without a gyro sample).
+    age: u16,
     /// Vertical specific-force error, its slow baseline (m/s^2).
     fz_base: f32,
     fz_init: bool,
@@ -85,6 +91,9 @@ impl ActuatorTest {
         ActuatorTest {
             last_gyro: [0.0; 3],
             have_gyro: false,
+            model_dr: [0.0; 3],
+            gap: 0,
+            age: 0,
             fz_base: 0.0,
             fz_init: false,
             n: 0,
@@ -99,18 +108,22 @@ impl ActuatorTest {
     pub(super) fn reset(&mut self) {
         self.have_gyro = false;
         self.fz_init = false;
+        self.model_dr = [0.0; 3];
+        self.gap = 0;
         self.clear();
     }
 
-    /// Ticks of evidence in the current run.
+    /// Whether the run can still be decided: under 4 windows of gyro samples, and under 16
+    /// windows of ticks (a run without gyro samples is not waited on for ever).
     #[inline]
-    pub(super) fn ticks(&self) -> u16 {
-        self.n
+    pub(super) fn deciding(&self, window: u16) -> bool {
+        (self.n as u32) < 4 * window as u32 && (self.age as u32) < 16 * window as u32
     }
 
     /// End the run.
     pub(super) fn clear(&mut self) {
         self.n = 0;
+        self.age = 0;
         self.sum = [0.0; 3];
         self.sum2 = 0.0;
         self.peak2 = 0.0;
@@ -145,16 +158,29 @@ impl ActuatorTest {
                 self.fz_base += (fz - self.fz_base) * (1.0 / BASELINE_TICKS);
             }
         }
+        if run {
+            self.age = self.age.saturating_add(1);
+        }
+        for (d, (a, b)) in self
+            .model_dr
+            .iter_mut()
+            .zip(rates_after.iter().zip(rates_before.iter()))
+        {
+            *d += a - b;
+        }
+        self.gap = self.gap.saturating_add(1);
         let Some(g) = gyro else {
-            self.have_gyro = false;
             return;
         };
         if run && self.have_gyro {
-            // (Per tick: the sums are of the rate change per tick, rad/s; the decision's
-            // directions and ratios do not depend on the scale, its loss is divided by dt.)
+            // (Per tick: the sums are of the rate change per tick, rad/s, over the ticks
+            // since the last sample; the decision's directions and ratios do not depend on
+            // the scale, its loss is divided by dt.)
+            let per_tick = 1.0 / self.gap.max(1) as f32;
             let mut e2 = 0.0f32;
+            #[allow(clippy::needless_range_loop)] // k indexes four arrays of the axis
             for k in 0..3 {
-                let e = (g[k] - self.last_gyro[k]) - (rates_after[k] - rates_before[k]);
+                let e = ((g[k] - self.last_gyro[k]) - self.model_dr[k]) * per_tick;
                 self.sum[k] += e;
                 e2 += e * e;
             }
@@ -164,6 +190,8 @@ impl ActuatorTest {
         }
         self.last_gyro = *g;
         self.have_gyro = true;
+        self.model_dr = [0.0; 3];
+        self.gap = 0;
     }
 
     /// The verdict on the run so far, with `window` ticks of evidence required, the
@@ -441,11 +469,16 @@ mod tests {
             t.update(Some(&g), &still, &still, Some(az), model_thrust, true);
         }
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
-        // Without a fresh gyro sample the run gathers nothing.
+        // Without a fresh gyro sample the run gathers nothing, and is not waited on for ever.
         let mut t = ActuatorTest::new();
         for _ in 0..30 {
             t.update(None, &still, &still, None, thrust, true);
         }
         assert_eq!(t.verdict(20, &m, &u), Verdict::Wait);
+        assert!(t.deciding(20));
+        for _ in 0..300 {
+            t.update(None, &still, &still, None, thrust, true);
+        }
+        assert!(!t.deciding(20));
     }
 }

@@ -333,8 +333,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if rates && self.disturbed && !over {
             return;
         }
-        let deciding =
-            (self.actuator.ticks() as u32) < 4 * self.cfg.detector.actuator_window as u32;
+        let deciding = self.actuator.deciding(self.cfg.detector.actuator_window);
         if s == Sensor::Imu && rates && deciding && self.actuator_testing() {
             match self.actuator.verdict(
                 self.cfg.detector.actuator_window,
