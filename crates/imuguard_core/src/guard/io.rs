@@ -98,7 +98,7 @@ pub enum DetectionState {
     Nominal = 1,
     /// An anomaly is raised but not (yet) isolated to a sensor.
     Anomaly = 2,
-    /// A sensor is isolated (latched until [`Guard::reset`]).
+    /// A sensor is isolated (latched until [`Guard::reset`](super::Guard::reset)).
     Isolated = 3,
 }
 
