@@ -157,7 +157,7 @@ enum ImuguardDetectionState
   IMUGUARD_DETECTION_STATE_NOMINAL = 1,
   // An anomaly is raised but not (yet) isolated to a sensor.
   IMUGUARD_DETECTION_STATE_ANOMALY = 2,
-  // A sensor is isolated (latched until [`Guard::reset`]).
+  // A sensor is isolated (latched until [`Guard::reset`](super::Guard::reset)).
   IMUGUARD_DETECTION_STATE_ISOLATED = 3,
 };
 #ifndef __cplusplus
