@@ -295,13 +295,27 @@ fn wrap_reduce(a: f32, k: f32) -> f32 {
 /// Non-finite input returns `0.0`. The output is always finite and in [-PI, PI).
 #[inline]
 pub fn wrap_pi(a: f32) -> f32 {
-    if !a.is_finite() {
-        return 0.0;
-    }
+    // In range (the common case) inline, the reduction out of line: inlined at a dozen sites
+    // of the 1 kHz path it was 1.7 KB of the Cortex-M4F flash.
     if (-PI..PI).contains(&a) {
         return a;
     }
-    let mut k = libm::floorf((a + PI) / TAU);
+    wrap_pi_reduce(a)
+}
+
+/// [`wrap_pi`] of an angle out of range, or not finite.
+#[cold]
+#[inline(never)]
+fn wrap_pi_reduce(a: f32) -> f32 {
+    if !a.is_finite() {
+        return 0.0;
+    }
+    // floor((a + PI) / TAU) by truncation to an integer (one `vcvt` each way on the Cortex-M4F;
+    // `libm::floorf` inlined at each of the dozen call sites cost 1.4 KB of flash). Exact for
+    // |q| < 2^31; beyond, the cast saturates and the result falls to the 0.0 below.
+    let q = (a + PI) / TAU;
+    let t = q as i32 as f32;
+    let mut k = if t > q { t - 1.0 } else { t };
     let mut r = wrap_reduce(a, k);
     // The quotient may be off by one next to the boundaries; recompute rather than adding
     // the rounded TAU, which would cost another 1.7e-7 rad.
@@ -317,6 +331,28 @@ pub fn wrap_pi(a: f32) -> f32 {
     } else {
         // Only reachable for astronomically large |a|, where the reduction is meaningless.
         0.0
+    }
+}
+
+/// `a.max(b)` for a `b` that is not NaN (a NaN `a` gives `b`, as `f32::max` does), as one
+/// compare and select: `f32::max` handles a NaN on either side, which costs twice the
+/// instructions on the Cortex-M4F (no `vmaxnm`).
+#[inline(always)]
+pub fn max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `a.min(b)` for a `b` that is not NaN (a NaN `a` gives `b`); see [`max`].
+#[inline(always)]
+pub fn min(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
     }
 }
 
@@ -616,6 +652,25 @@ mod tests {
         assert_eq!(wrap_pi(f32::NAN), 0.0);
         assert_eq!(wrap_pi(f32::INFINITY), 0.0);
         assert_eq!(wrap_pi(f32::NEG_INFINITY), 0.0);
+    }
+
+    #[test]
+    fn max_min_are_f32_max_min_for_a_non_nan_second_operand() {
+        let v = [
+            -2.5f32,
+            -1.0e-30,
+            0.0,
+            1.0,
+            3.0e38,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for &b in &v {
+            for &a in v.iter().chain([f32::NAN].iter()) {
+                assert_eq!(max(a, b).to_bits(), a.max(b).to_bits(), "max({a}, {b})");
+                assert_eq!(min(a, b).to_bits(), a.min(b).to_bits(), "min({a}, {b})");
+            }
+        }
     }
 
     #[test]

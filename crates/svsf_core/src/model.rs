@@ -55,7 +55,7 @@ impl Trig {
         let (s_theta, c_theta) = fmath::sin_cos(theta);
         let (s_psi, c_psi) = fmath::sin_cos(psi);
         let clamped = c_theta.abs() < MIN_COS_PITCH;
-        let c = c_theta.abs().max(MIN_COS_PITCH).copysign(c_theta);
+        let c = fmath::max(c_theta.abs(), MIN_COS_PITCH).copysign(c_theta);
         Trig {
             s_phi,
             c_phi,
@@ -198,7 +198,7 @@ impl Model {
     pub fn predict_attitude(&self, att: &[f32; 6], w: &Motors) -> [f32; 6] {
         let (s_phi, c_phi) = fmath::sin_cos(att[0]);
         let (s_theta, c_theta) = fmath::sin_cos(att[1]);
-        let c = c_theta.abs().max(MIN_COS_PITCH).copysign(c_theta);
+        let c = fmath::max(c_theta.abs(), MIN_COS_PITCH).copysign(c_theta);
         let sec_theta = 1.0 / c;
         let sums = self.mixer.sums(w);
         let g = &self.groups;

@@ -96,68 +96,85 @@ impl MotorLayout {
     /// in motor order, of a built-in layout (zeros past its count, and for `Custom`).
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn geometry(self) -> ([(f32, f32); MAX_ROTORS], Motors) {
+        // Compact (the set-up's flash): a coordinate is a signed index into `VALUES` (the
+        // sign its own; 0 is 0), a rotor `(x, y, spin)`; decoded to the same f32 constants.
         const S: f32 = core::f32::consts::FRAC_1_SQRT_2; // cos 45 deg
         const H: f32 = 0.866_025_4; // cos 30 deg
         const C: f32 = 0.923_879_5; // cos 22.5 deg
         const N: f32 = 0.382_683_43; // sin 22.5 deg
-        const QUAD_X: [(f32, f32, f32); 4] =
-            [(S, S, 1.0), (-S, -S, 1.0), (S, -S, -1.0), (-S, S, -1.0)];
-        const QUAD_PLUS: [(f32, f32, f32); 4] = [
-            (0.0, 1.0, 1.0),
-            (0.0, -1.0, 1.0),
-            (1.0, 0.0, -1.0),
-            (-1.0, 0.0, -1.0),
+        static VALUES: [f32; 7] = [0.0, 1.0, 0.5, S, H, C, N];
+        const QUAD_X: [[i8; 3]; 4] = [[3, 3, 1], [-3, -3, 1], [3, -3, -1], [-3, 3, -1]];
+        const QUAD_PLUS: [[i8; 3]; 4] = [[0, 1, 1], [0, -1, 1], [1, 0, -1], [-1, 0, -1]];
+        const HEXA_X: [[i8; 3]; 6] = [
+            [0, 1, -1],
+            [0, -1, 1],
+            [4, -2, -1],
+            [-4, 2, 1],
+            [4, 2, 1],
+            [-4, -2, -1],
         ];
-        const HEXA_X: [(f32, f32, f32); 6] = [
-            (0.0, 1.0, -1.0),
-            (0.0, -1.0, 1.0),
-            (H, -0.5, -1.0),
-            (-H, 0.5, 1.0),
-            (H, 0.5, 1.0),
-            (-H, -0.5, -1.0),
+        const HEXA_PLUS: [[i8; 3]; 6] = [
+            [1, 0, -1],
+            [-1, 0, 1],
+            [-2, -4, -1],
+            [2, 4, 1],
+            [2, -4, 1],
+            [-2, 4, -1],
         ];
-        const HEXA_PLUS: [(f32, f32, f32); 6] = [
-            (1.0, 0.0, -1.0),
-            (-1.0, 0.0, 1.0),
-            (-0.5, -H, -1.0),
-            (0.5, H, 1.0),
-            (0.5, -H, 1.0),
-            (-0.5, H, -1.0),
+        const OCTO_X: [[i8; 3]; 8] = [
+            [5, 6, -1],
+            [-5, -6, -1],
+            [6, 5, 1],
+            [-5, 6, 1],
+            [5, -6, 1],
+            [-6, -5, 1],
+            [6, -5, -1],
+            [-6, 5, -1],
         ];
-        const OCTO_X: [(f32, f32, f32); 8] = [
-            (C, N, -1.0),
-            (-C, -N, -1.0),
-            (N, C, 1.0),
-            (-C, N, 1.0),
-            (C, -N, 1.0),
-            (-N, -C, 1.0),
-            (N, -C, -1.0),
-            (-N, C, -1.0),
+        const OCTO_PLUS: [[i8; 3]; 8] = [
+            [1, 0, -1],
+            [-1, 0, -1],
+            [3, 3, 1],
+            [-3, 3, 1],
+            [3, -3, 1],
+            [-3, -3, 1],
+            [0, -1, -1],
+            [0, 1, -1],
         ];
-        const OCTO_PLUS: [(f32, f32, f32); 8] = [
-            (1.0, 0.0, -1.0),
-            (-1.0, 0.0, -1.0),
-            (S, S, 1.0),
-            (-S, S, 1.0),
-            (S, -S, 1.0),
-            (-S, -S, 1.0),
-            (0.0, -1.0, -1.0),
-            (0.0, 1.0, -1.0),
+        static TABLES: [&[[i8; 3]]; 7] = [
+            &QUAD_X,
+            &QUAD_PLUS,
+            &HEXA_X,
+            &HEXA_PLUS,
+            &OCTO_X,
+            &OCTO_PLUS,
+            &[],
         ];
-        let table: &[(f32, f32, f32)] = match self {
-            MotorLayout::QuadX => &QUAD_X,
-            MotorLayout::QuadPlus => &QUAD_PLUS,
-            MotorLayout::HexaX => &HEXA_X,
-            MotorLayout::HexaPlus => &HEXA_PLUS,
-            MotorLayout::OctoX => &OCTO_X,
-            MotorLayout::OctoPlus => &OCTO_PLUS,
-            MotorLayout::Custom => &[],
+        let table = match self {
+            MotorLayout::QuadX => TABLES[0],
+            MotorLayout::QuadPlus => TABLES[1],
+            MotorLayout::HexaX => TABLES[2],
+            MotorLayout::HexaPlus => TABLES[3],
+            MotorLayout::OctoX => TABLES[4],
+            MotorLayout::OctoPlus => TABLES[5],
+            MotorLayout::Custom => TABLES[6],
+        };
+        let value = |c: i8| {
+            let v = VALUES
+                .get(c.unsigned_abs() as usize)
+                .copied()
+                .unwrap_or(0.0);
+            if c < 0 {
+                -v
+            } else {
+                v
+            }
         };
         let mut pos = [(0.0f32, 0.0f32); MAX_ROTORS];
         let mut spin = [0.0f32; MAX_ROTORS];
-        for ((p, sp), &(x, y, s)) in pos.iter_mut().zip(spin.iter_mut()).zip(table.iter()) {
-            *p = (x, y);
-            *sp = s;
+        for ((p, sp), r) in pos.iter_mut().zip(spin.iter_mut()).zip(table.iter()) {
+            *p = (value(r[0]), value(r[1]));
+            *sp = r[2] as f32;
         }
         (pos, spin)
     }
@@ -196,6 +213,26 @@ pub struct VehicleParams {
     pub custom: Rotors,
 }
 
+/// `v` finite and above 0, or the error naming the field.
+#[inline(never)]
+fn positive(v: f32, name: &'static str) -> Result<(), Error> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter(name))
+    }
+}
+
+/// `v` finite and at least 0, or the error naming the field.
+#[inline(never)]
+fn non_negative(v: f32, name: &'static str) -> Result<(), Error> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter(name))
+    }
+}
+
 impl VehicleParams {
     /// Check every field: finite, and physically meaningful.
     ///
@@ -204,30 +241,19 @@ impl VehicleParams {
     /// inequalities of a rigid body (`Jx + Jy >= Jz`, etc., with 1 % slack for rounding).
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self) -> Result<(), Error> {
-        let positive: [(&'static str, f32); 8] = [
-            ("mass", self.mass),
-            ("jx", self.jx),
-            ("jy", self.jy),
-            ("jz", self.jz),
-            ("arm_length", self.arm_length),
-            ("thrust_coeff", self.thrust_coeff),
-            ("drag_torque_coeff", self.drag_torque_coeff),
-            ("gravity", self.gravity),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::InvalidParameter(name));
-            }
-        }
-        for (name, v) in [
-            ("motor_time_constant", self.motor_time_constant),
-            ("linear_drag", self.linear_drag),
-            ("rotational_drag", self.rotational_drag),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidParameter(name));
-            }
-        }
+        // (One out-of-line check per field: the loops over (name, value) pairs were unrolled
+        // into 0.6 KB of the Cortex-M4F set-up code.)
+        positive(self.mass, "mass")?;
+        positive(self.jx, "jx")?;
+        positive(self.jy, "jy")?;
+        positive(self.jz, "jz")?;
+        positive(self.arm_length, "arm_length")?;
+        positive(self.thrust_coeff, "thrust_coeff")?;
+        positive(self.drag_torque_coeff, "drag_torque_coeff")?;
+        positive(self.gravity, "gravity")?;
+        non_negative(self.motor_time_constant, "motor_time_constant")?;
+        non_negative(self.linear_drag, "linear_drag")?;
+        non_negative(self.rotational_drag, "rotational_drag")?;
         let slack = 1.01;
         if (self.jx + self.jy) * slack < self.jz
             || (self.jy + self.jz) * slack < self.jx
@@ -240,19 +266,15 @@ impl VehicleParams {
             if !(3..=MAX_ROTORS).contains(&n) {
                 return Err(Error::InvalidParameter("custom.count"));
             }
-            for r in &self.custom.rotor[..n] {
+            for r in self.custom.rotor.iter().take(n) {
                 if !(r.x.is_finite() && r.y.is_finite()) {
                     return Err(Error::InvalidParameter("custom rotor position"));
                 }
                 if r.spin != 1.0 && r.spin != -1.0 {
                     return Err(Error::InvalidParameter("custom rotor spin"));
                 }
-                if !(r.thrust_scale.is_finite() && r.thrust_scale > 0.0) {
-                    return Err(Error::InvalidParameter("custom rotor thrust_scale"));
-                }
-                if !(r.torque_scale.is_finite() && r.torque_scale >= 0.0) {
-                    return Err(Error::InvalidParameter("custom rotor torque_scale"));
-                }
+                positive(r.thrust_scale, "custom rotor thrust_scale")?;
+                non_negative(r.torque_scale, "custom rotor torque_scale")?;
             }
         }
         Ok(())

@@ -84,13 +84,19 @@ impl<const W: usize> Residual<W> {
             let bit = 1u16 << j;
             let now = mask & bit != 0;
             // Saturated so that a wild (finite) sample cannot overflow the sums.
-            let v = if now {
-                (e[j] * e[j]).min(MAX_SQUARE)
-            } else {
+            // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
+            // the instructions on the Cortex-M4F, which has no vmaxnm.)
+            let sq = e[j] * e[j];
+            let v = if !now {
                 0.0
+            } else if sq < MAX_SQUARE {
+                sq
+            } else {
+                MAX_SQUARE // (also a NaN)
             };
-            // max(0) also clears a NaN (max returns the other operand).
-            self.sum[j] = (self.sum[j] - slot[j] + v).max(0.0);
+            // Clamped at 0, which also clears a NaN.
+            let t = self.sum[j] - slot[j] + v;
+            self.sum[j] = if t > 0.0 { t } else { 0.0 };
             self.fresh_sum[j] += v;
             slot[j] = v;
             let c = self.count[j] as i32 + now as i32 - (old_bits & bit != 0) as i32;

@@ -28,7 +28,7 @@
 //! the decision (at most [`MAX_ROTORS`] of them); outside runs, one multiply-add (the
 //! vertical baseline).
 
-use svsf_core::{Model, Motors};
+use svsf_core::{Model, Motors, MAX_ROTORS};
 
 /// Smallest cos^2 between the mean error and the chosen motor's loss direction.
 pub const COS2_MIN: f32 = 0.8;
@@ -61,10 +61,29 @@ pub(super) enum Verdict {
     Motor(usize, f32),
 }
 
+/// Motor `k`'s loss direction in the run's units (rate change per tick, rad/s, per unit
+/// `u^2`: the torque column over the inertias, times dt, so the reject path divides nothing)
+/// and its thrust over mass (m/s^2 per unit `u^2`).
+#[inline(always)]
+fn column(model: &Model, k: usize) -> [f32; 4] {
+    let g = model.groups();
+    let dt = model.dt();
+    let c = model.mixer().column(k);
+    [
+        g.cl_over_jx * c[1] * dt,
+        g.cl_over_jy * c[2] * dt,
+        g.cd_over_jz * c[3] * dt,
+        g.cl_over_m * c[0],
+    ]
+}
+
 /// The test's state: the run's sums (the motors' directions come from the estimator's
 /// model at the decision).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct ActuatorTest {
+    /// Per motor, the squared length of its loss direction `|h_K|^2` (the torque part of
+    /// [`column`]; zeros past the rotor count), from the model at construction.
+    hh: [f32; MAX_ROTORS],
     last_gyro: [f32; 3],
     have_gyro: bool,
     /// The model's rate change since the last gyro sample (rad/s), and the ticks it spans:
@@ -89,6 +108,7 @@ pub(super) struct ActuatorTest {
 impl ActuatorTest {
     pub(super) fn new() -> Self {
         ActuatorTest {
+            hh: [0.0; MAX_ROTORS],
             last_gyro: [0.0; 3],
             have_gyro: false,
             model_dr: [0.0; 3],
@@ -101,6 +121,16 @@ impl ActuatorTest {
             sum2: 0.0,
             peak2: 0.0,
             sum_fz: 0.0,
+        }
+    }
+
+    /// Take the motors' loss directions from the estimator's `model` (once, at set-up).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub(super) fn prepare(&mut self, model: &Model) {
+        self.hh = [0.0; MAX_ROTORS];
+        for (k, v) in self.hh.iter_mut().enumerate().take(model.mixer().count()) {
+            let h = column(model, k);
+            *v = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
         }
     }
 
@@ -185,7 +215,7 @@ impl ActuatorTest {
                 e2 += e * e;
             }
             self.sum2 += e2;
-            self.peak2 = self.peak2.max(e2);
+            self.peak2 = fmath::max(e2, self.peak2); // (e2 NaN: the old peak)
             self.n = self.n.saturating_add(1);
         }
         self.last_gyro = *g;
@@ -196,36 +226,30 @@ impl ActuatorTest {
 
     /// The verdict on the run so far, with `window` ticks of evidence required, the
     /// estimator's `model` and its rotor states `rotor` (normalised).
-    // (Optimised for speed: it runs on the tick that isolates the IMU, the worst tick; at
-    // opt-level s that tick costs 3,120 instructions, over the 3,000 target.)
+    #[inline]
     pub(super) fn verdict(&self, window: u16, model: &Model, rotor: &Motors) -> Verdict {
         if self.n == 0 {
             return Verdict::Wait;
         }
-        // Everything in the run's sums (rate change per tick, rad/s): the loss directions
-        // scaled by dt to match, so the reject path divides nothing.
-        let g = model.groups();
-        let mx = model.mixer();
-        let dt = model.dt();
-        let column = |k: usize| {
-            let c = mx.column(k);
-            [
-                g.cl_over_jx * c[1] * dt,
-                g.cl_over_jy * c[2] * dt,
-                g.cd_over_jz * c[3] * dt,
-                g.cl_over_m * c[0],
-            ]
-        };
         // A step or a resonance: one tick beyond what any lost motor can cause, the IMU.
+        // (Inline and at full speed: the tick that isolates the IMU is the worst tick.)
         let mut reach2 = 0.0f32;
-        for (k, u) in rotor.iter().enumerate().take(mx.count()) {
-            let h = column(k);
+        for (hh, u) in self.hh.iter().zip(rotor.iter()) {
             let u2 = u * u;
-            reach2 = reach2.max((h[0] * h[0] + h[1] * h[1] + h[2] * h[2]) * u2 * u2);
+            reach2 = fmath::max(hh * u2 * u2, reach2);
         }
         if self.peak2 > PEAK_FACTOR * PEAK_FACTOR * reach2 {
             return Verdict::Imu;
         }
+        self.decide(window, model, rotor)
+    }
+
+    /// The rest of [`ActuatorTest::verdict`], past the peak test (out of line: rare ticks).
+    #[inline(never)]
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))]
+    fn decide(&self, window: u16, model: &Model, rotor: &Motors) -> Verdict {
+        let mx = model.mixer();
+        let column = |k: usize| column(model, k);
         let inv_n = 1.0 / self.n as f32;
         let m = [
             self.sum[0] * inv_n,
@@ -244,9 +268,8 @@ impl ActuatorTest {
         // The motor whose loss direction the mean error follows best (largest cos^2, compared
         // without dividing: dot_a^2 hh_b > dot_b^2 hh_a).
         let mut best = (0usize, 0.0f32, 1.0f32); // (motor, dot, hh) of the best so far
-        for k in 0..mx.count() {
+        for (k, &hh) in self.hh.iter().enumerate().take(mx.count()) {
             let h = column(k);
-            let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
             let dot = m[0] * h[0] + m[1] * h[1] + m[2] * h[2];
             // A loss makes the error point against the column (less torque than modelled).
             if dot < 0.0 && hh > 0.0 && dot * dot * best.2 > best.1 * best.1 * hh {
@@ -258,7 +281,7 @@ impl ActuatorTest {
             return Verdict::Imu;
         }
         let cos2 = dot * dot / (hh * m2);
-        let u2 = rotor.get(k).map_or(1.0, |u| u * u).max(1.0e-3);
+        let u2 = fmath::max(rotor.get(k).map_or(1.0, |u| u * u), 1.0e-3);
         let delta = -dot / (hh * u2);
         if cos2 < COS2_REJECT || delta > DELTA_IMPOSSIBLE {
             return Verdict::Imu;
@@ -282,7 +305,7 @@ impl ActuatorTest {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use svsf_core::{VehicleParams, MAX_ROTORS};
+    use svsf_core::VehicleParams;
 
     const DT: f32 = 1e-3;
 
@@ -344,6 +367,7 @@ mod tests {
                 -delta * 0.36 * h[2],
             ];
             let mut t = ActuatorTest::new();
+            t.prepare(&m);
             feed(&mut t, a, delta * 0.36 * h[3], 19, [0.0; 3]);
             assert_eq!(
                 t.verdict(20, &m, &u),
@@ -372,14 +396,17 @@ mod tests {
         let a = [-0.3 * 0.36 * h[0], -0.3 * 0.36 * h[1], -0.3 * 0.36 * h[2]];
         // The rate signature of motor 1, but the accelerometer sees no deficit.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         feed(&mut t, a, 0.0, 20, [0.0; 3]);
         assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
         // A deficit three times too large is no loss of this motor either.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         feed(&mut t, a, 10.0 * 0.3 * 0.36 * h[3], 20, [0.0; 3]);
         assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
         // A gain (the error along the column, not against it) is no loss.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         feed(&mut t, a.map(|v| -v), 0.0, 20, [0.0; 3]);
         assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
     }
@@ -390,14 +417,17 @@ mod tests {
         let u = hover(&m);
         // One tick beyond any motor's reach (a 0.5 rad/s gyro step on y): the IMU on tick 1.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         feed(&mut t, [0.0; 3], 0.0, 1, [0.0, 0.5, 0.0]);
         assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
         // A persistent error about yaw alone matches no motor of the quad X.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         feed(&mut t, [0.0, 0.0, 30.0], 0.0, 3, [0.0; 3]);
         assert_eq!(t.verdict(20, &m, &u), Verdict::Imu);
         // A small step then nothing: not persistent.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         let h = column(&m, 0);
         let s = [-0.05 * h[0] * DT, -0.05 * h[1] * DT, -0.05 * h[2] * DT];
         feed(&mut t, [0.0; 3], 0.0, 20, s);
@@ -414,6 +444,7 @@ mod tests {
         let d = 0.3 * 0.36;
         let a = [-d * h[0], -d * h[1], -d * h[2]];
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         let thrust = 9.8;
         let still = [0.0; 3];
         let mut g = [0.0f32; 3];
@@ -437,6 +468,7 @@ mod tests {
         assert_eq!(t.verdict(20, &m, &u), Verdict::Wait);
         // The baseline starts at the first sample (a misfit present from the start).
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         let mut g = [0.0f32; 3];
         t.update(Some(&g), &still, &still, Some(-thrust + 3.0), thrust, false);
         for _ in 0..20 {
@@ -456,6 +488,7 @@ mod tests {
         // The model's thrust changes during the run (the controller's reaction) and the
         // accelerometer follows it: only the motor's own deficit counts.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         let mut g = [0.0f32; 3];
         for _ in 0..50 {
             t.update(Some(&g), &still, &still, Some(-thrust), thrust, false);
@@ -471,6 +504,7 @@ mod tests {
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
         // Without a fresh gyro sample the run gathers nothing, and is not waited on for ever.
         let mut t = ActuatorTest::new();
+        t.prepare(&m);
         for _ in 0..30 {
             t.update(None, &still, &still, None, thrust, true);
         }

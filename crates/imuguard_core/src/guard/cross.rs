@@ -99,7 +99,7 @@ impl CrossCheck {
         // The fused attitude at t_ref (the recovery's history holds it while it is idle).
         let a = recovery.attitude_at(t_ref)?;
         let (dr, dp) = (roll - a[0], pitch - a[1]);
-        let e2 = (dr * dr + dp * dp).min(1.0e6);
+        let e2 = fmath::min(dr * dr + dp * dp, 1.0e6);
         if !e2.is_finite() {
             return None;
         }

@@ -88,7 +88,7 @@ use actuator::{ActuatorTest, Verdict};
 use cross::CrossCheck;
 use detector::Detector;
 use stale::StaleMonitor;
-use svsf_core::{idx, mask, Error, Measurement, StepReport, Svsf, VehicleParams, NX};
+use svsf_core::{idx, mask, Error, Measurement, Model, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
 
 /// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
@@ -137,6 +137,10 @@ pub struct Guard<const W: usize, const H: usize> {
     /// reaction to the fault (a yaw it cannot hold) bends the fused attitude as an
     /// accelerometer attack would.
     disturbed: bool,
+    /// The chattering signals of p, q, r and their bits, of the last tick the estimator ran
+    /// (held while recovering).
+    chatter: [f32; 3],
+    chattering: u8,
 }
 
 /// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
@@ -161,8 +165,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             ));
         }
         let svsf = Svsf::new(params, cfg.svsf)?;
-        let actuator = ActuatorTest::new();
         let recovery = Recovery::new(params, cfg.recovery, cfg.recovery_mode)?;
+        // (The actuator test's directions from the estimator's model, built again: taking
+        // them from `svsf` before it moves into the guard costs 0.9 KB of copies at set-up.)
+        let mut actuator = ActuatorTest::new();
+        actuator.prepare(&Model::new(params, cfg.svsf.dt)?);
         Ok(Guard {
             svsf,
             recovery,
@@ -188,6 +195,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             motor: 0,
             settling: 0,
             disturbed: false,
+            chatter: [0.0; 3],
+            chattering: 0,
         })
     }
 
@@ -212,6 +221,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.motor = 0;
         self.settling = 0;
         self.disturbed = false;
+        self.chatter = [0.0; 3];
+        self.chattering = 0;
         self.recovery.set_motor_efficiency(None);
     }
 
@@ -247,14 +258,20 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             }
         }
 
-        let ch4 = self.svsf.ch();
-        let chatter = [ch4[1], ch4[2], ch4[3]];
-        let chattering =
-            self.detector
-                .chattering(&chatter, &self.cfg.detector.chatter_band, self.cfg.window);
+        // The detector. Not while recovering either: its inputs hold their values, and the
+        // isolation is latched; the anomaly and chattering bits hold theirs.
         let testing = self.ticks > self.cfg.detector.warmup;
-        if testing {
-            self.detect(f, chattering);
+        if !self.recovering {
+            let ch4 = self.svsf.ch();
+            self.chatter = [ch4[1], ch4[2], ch4[3]];
+            self.chattering = self.detector.chattering(
+                &self.chatter,
+                &self.cfg.detector.chatter_band,
+                self.cfg.window,
+            );
+            if testing {
+                self.detect(f, self.chattering);
+            }
         }
         self.feedback(f, ok, out);
 
@@ -271,9 +288,9 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.isolated_motor = self.motor;
         out.motor_efficiency = self.isolated_motor().map_or(1.0, |(_, e)| e);
         out.anomaly = self.detector.anomaly;
-        out.chattering = chattering;
+        out.chattering = self.chattering;
         out.ratio = self.ratio;
-        out.chatter = chatter;
+        out.chatter = self.chatter;
     }
 
     /// The frame's good channels (fresh and finite; bits of [`fresh`]); the fresh but

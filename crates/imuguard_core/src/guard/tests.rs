@@ -627,6 +627,17 @@ fn an_imu_isolation_hands_the_feedback_to_the_recovery_at_that_tick() {
     assert!(r.outs[(ti - 1) as usize + valid_from..]
         .iter()
         .all(|o| o.feedback.valid));
+    // While recovering, the estimator's statistics and the detector hold their values at the
+    // isolation (neither runs: the isolation is latched): the attack's anomaly bit stays up
+    // and the ratios and chattering outputs do not change, for the rest of the flight.
+    let at = &r.outs[(ti - 1) as usize];
+    assert_ne!(at.anomaly & (1 << RT), 0);
+    for o in &r.outs[ti as usize..] {
+        assert_eq!(
+            (o.anomaly, o.chattering, o.ratio, o.chatter),
+            (at.anomaly, at.chattering, at.ratio, at.chatter)
+        );
+    }
 }
 
 #[test]
