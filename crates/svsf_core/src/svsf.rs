@@ -232,7 +232,11 @@ impl<const W: usize> Svsf<W> {
     /// let report = f.step(&[hover; svsf_core::MAX_ROTORS], &m);
     /// assert_eq!(report.corrected, mask::ALL);
     /// ```
-    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size), inline(never))] // set-up, not the 1 kHz path
+    #[cfg_attr(
+        all(target_os = "none", imuguard_size_setup),
+        optimize(size),
+        inline(never)
+    )] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, cfg: SvsfConfig) -> Result<Self, Error> {
         cfg.validate(W)?;
         let model = Model::new(params, cfg.dt)?;
