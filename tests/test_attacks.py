@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from imuguard.attacks import KINDS, AttackSet, make, parse
+from imuguard.attacks.spec import AXISLESS
 
 RATE = 1000.0
 T = np.arange(0, 3.0, 1 / RATE)
@@ -67,7 +68,7 @@ def test_bias(kind, value, start, duration, axis, seed):
 
 
 @settings(max_examples=40, deadline=None)
-@given(kind=st.sampled_from(["gyro-ramp", "position-drift"]), rate=st.floats(-5, 5), start=starts,
+@given(kind=st.sampled_from(["gyro-ramp", "position-drift", "accel-ramp"]), rate=st.floats(-5, 5), start=starts,
        duration=durations, axis=axes, seed=st.integers(0, 1000))
 def test_ramps(kind, rate, start, duration, axis, seed):
     spec = make(kind, rate=rate, **kw(start, duration, axis))
@@ -77,6 +78,37 @@ def test_ramps(kind, rate, start, duration, axis, seed):
     ax = AXIS[axis]
     want = clean[w][..., ax] + rate * (T[w] - start)[:, None, None]
     np.testing.assert_allclose(out[w][..., ax], want, atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(kind=st.sampled_from(["gyro-ramp", "position-drift", "accel-ramp"]), rate=st.floats(-5, 5),
+       rise=st.floats(0.01, 3), start=starts, seed=st.integers(0, 1000))
+def test_ramped_form_starts_at_zero_rate_and_reaches_rate(kind, rate, rise, start, seed):
+    # The ramped form: the rate grows linearly from zero over `rise` s, then stays at `rate`;
+    # the offset is continuous with a continuous slope.
+    spec = make(kind, rate=rate, rise=rise, start=start)
+    clean = stream(seed)
+    out = run(spec, clean, spec.channels[0])
+    tau = np.clip(T - start, 0, None)
+    off = np.where(tau < rise, 0.5 * tau**2 / rise, tau - 0.5 * rise)
+    want = clean + np.where(T >= start, rate * off, 0.0)[:, None, None]
+    np.testing.assert_allclose(out, want, atol=1e-9)
+    late = T > start + rise + 0.1
+    if late.sum() > 2:  # past the rise the offset grows at `rate` exactly
+        d = np.diff((out - clean)[late][:, 0, 0]) / np.diff(T[late])
+        np.testing.assert_allclose(d, rate, atol=1e-6 * max(1.0, abs(rate)))
+
+
+def test_heading_drift_has_no_axis_and_grows_at_its_rate():
+    with pytest.raises(ValueError, match="no axes"):
+        parse("heading-drift:rate=0.01,axis=x")
+    with pytest.raises(ValueError, match="rise must be >= 0"):
+        parse("heading-drift:rate=0.01,rise=-1")
+    spec = parse("heading-drift:rate=0.02,start=1")
+    t = np.linspace(0, 5, 51)
+    s = AttackSet.single([spec])
+    got = np.array([s.apply("heading", ti, np.zeros(1))[0] for ti in t])
+    np.testing.assert_allclose(got, np.where(t >= 1, 0.02 * (t - 1), 0.0), atol=1e-12)
 
 
 @settings(max_examples=40, deadline=None)
@@ -190,7 +222,7 @@ def test_only_attacked_vehicles_change():
 def test_spec_round_trip(kind, start, axis):
     # (motor faults: a motor number and an efficiency in [0, 1])
     required = {k: {"motor": 2, "value": 0.5}.get(k, 1.5) for k, (_u, d) in KINDS[kind].keys.items() if d is None}
-    if kind in ("heading-bias", "motor-efficiency", "motor-loss"):
+    if kind in AXISLESS:
         axis = "all"
     s = make(kind, start=start, axis=axis, **required)
     assert parse(str(s)) == s

@@ -20,6 +20,17 @@ import numpy as np
 from .spec import CHANNELS, AttackSpec, parse
 
 SpecLike = Union[str, AttackSpec]
+#: The kinds whose offset grows with time: ``rate`` times :func:`ramp_time`.
+RAMPS = ("gyro-ramp", "position-drift", "heading-drift", "accel-ramp")
+
+
+def ramp_time(tau: float, rise: float) -> float:
+    """The offset of a ramp of unit rate ``tau`` s after its onset (s): ``tau``, or with
+    ``rise`` > 0 the rate growing linearly from zero over the first ``rise`` s,
+    ``tau^2 / (2 rise)`` then ``tau - rise / 2`` (continuous, with a continuous slope)."""
+    if rise <= 0.0 or tau >= rise:
+        return tau - 0.5 * max(rise, 0.0)
+    return 0.5 * tau * tau / rise
 
 
 class _Group:
@@ -66,8 +77,8 @@ class _Group:
                 self.wander = a * self.wander + p["wander"] * np.sqrt(1.0 - a * a) * rng.standard_normal(shape)
             self.last_t = t
             x[idx] += p["value"] + self.wander + p["noise"] * rng.standard_normal(shape)
-        elif kind in ("gyro-ramp", "position-drift"):
-            x[idx] += p["rate"] * tau
+        elif kind in RAMPS:
+            x[idx] += p["rate"] * ramp_time(tau, p.get("rise", 0.0))
         elif kind == "gyro-resonance":
             a = self.amplitude()
             if a:

@@ -32,8 +32,23 @@ KINDS: Dict[str, KindInfo] = {
     "accel-bias": KindInfo(("accel",), {"value": ("m/s^2", None)}, "constant offset on the accelerometer"),
     "position-bias": KindInfo(("position",), {"value": ("m", None)}, "constant offset on the position fix"),
     "heading-bias": KindInfo(("heading",), {"value": ("rad", None)}, "constant offset on the heading"),
-    "gyro-ramp": KindInfo(("gyro",), {"rate": ("rad/s^2", None)}, "offset growing at `rate` from the onset"),
-    "position-drift": KindInfo(("position",), {"rate": ("m/s", None)}, "position offset growing at `rate`"),
+    "gyro-ramp": KindInfo(
+        ("gyro",), {"rate": ("rad/s^2", None), "rise": ("s", 0.0)},
+        "offset growing at `rate` from the onset (with `rise` > 0 the rate itself grows from zero to "
+        "`rate` over the first `rise` s: the ramped form: no step in the rate at the onset)",
+    ),
+    "position-drift": KindInfo(
+        ("position",), {"rate": ("m/s", None), "rise": ("s", 0.0)},
+        "position offset growing at `rate` (`rise`: as for gyro-ramp)",
+    ),
+    "heading-drift": KindInfo(
+        ("heading",), {"rate": ("rad/s", None), "rise": ("s", 0.0)},
+        "heading offset growing at `rate` (`rise`: as for gyro-ramp)",
+    ),
+    "accel-ramp": KindInfo(
+        ("accel",), {"rate": ("m/s^3", None), "rise": ("s", 0.0)},
+        "accelerometer offset growing at `rate` (`rise`: as for gyro-ramp)",
+    ),
     "gyro-resonance": KindInfo(
         ("gyro", "accel"),
         {"amplitude": ("rad/s", None), "freq": ("Hz", None), "accel": ("m/s^2", 0.0), "phase": ("rad", 0.0)},
@@ -90,6 +105,8 @@ KINDS: Dict[str, KindInfo] = {
 }
 
 AXES = {"x": (0,), "y": (1,), "z": (2,), "all": (0, 1, 2)}
+#: The kinds without axes (a heading is one number; a motor fault names its motor).
+AXISLESS = ("heading-bias", "heading-drift", "motor-efficiency", "motor-loss")
 COMMON = {"start": ("s", 0.0), "duration": ("s", math.inf), "axis": ("-", "all")}
 
 
@@ -210,7 +227,7 @@ def make(kind: str, **values) -> AttackSpec:
     axis = str(values.get("axis", "all"))
     if axis not in AXES:
         raise ValueError(f"attack {kind}: axis must be x, y, z or all, got {axis!r}")
-    if kind in ("heading-bias", "motor-efficiency", "motor-loss") and axis != "all":
+    if kind in AXISLESS and axis != "all":
         raise ValueError(f"attack {kind}: it has no axes (omit axis)")
     start = _number(kind, "start", str(values.get("start", 0.0)))
     if start < 0:
@@ -231,7 +248,7 @@ def make(kind: str, **values) -> AttackSpec:
     for key in ("sigma", "delay", "freq", "low", "high", "tau"):
         if key in params and params[key] <= 0:
             raise ValueError(f"attack {kind}: {key} must be > 0, got {params[key]}")
-    for key in ("amplitude", "accel", "wander", "noise"):
+    for key in ("amplitude", "accel", "wander", "noise", "rise"):
         if key in params and params[key] < 0:
             raise ValueError(f"attack {kind}: {key} must be >= 0, got {params[key]}")
     if "motor" in params:

@@ -143,6 +143,7 @@ def _row(preset_name: str, case: Case, i: int, seed: int, res, monitor, k: int) 
         "recovery_position_error_rms": rec["position_error_rms"],
         "recovery_attitude_error_max_deg": rec["attitude_error_max_deg"],
         "position_error_max": s["position_error_max"],
+        "displacement": s["displacement"],
         "family": case.family or "", "magnitude": case.magnitude,
         "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
         "peak_post": float(monitor.post[k]) if monitor is not None and case.attack else None,

@@ -19,8 +19,8 @@ DESCRIPTION = (
     "Simulate one vehicle at 1 kHz (truth RK4, MPU-6050-class IMU, onboard fusion, "
     "compass, delayed motion capture, cascade PD) with attacks given as KIND:key=value,... "
     "(kinds: gyro-bias, accel-bias, position-bias, heading-bias, gyro-ramp, position-drift, "
-    "gyro-resonance, imu-rocking, gyro-stuck, gyro-zero, gyro-noise, gyro-replay, position-jump, "
-    "gps-glitch; common keys "
+    "heading-drift, accel-ramp, gyro-resonance, imu-rocking, gyro-stuck, gyro-zero, gyro-noise, "
+    "gyro-replay, position-jump, gps-glitch; common keys "
     "start, duration, axis). The guard (SVSF residuals and chattering -> detector -> "
     "recovery from position + compass) runs in the loop unless --no-fdi."
 )

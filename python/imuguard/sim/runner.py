@@ -128,6 +128,23 @@ class SimResult:
                    attitude_error_max_deg=float(np.degrees(att.max())))
         return out
 
+    def displacement(self, i: int = 0) -> Optional[float]:
+        """The largest distance (m) of vehicle ``i`` from its reference after its first
+        attack's onset and before its guard's isolation (or the end of the flight, or its
+        crash): how far the attack pushed it while it went unnamed. None without attack."""
+        t0 = self.attack_start(i)
+        if t0 is None:
+            return None
+        end = self.crash_time[i] if self.crashed[i] else np.inf
+        ti = self.isolation_time[i] if self.isolation_time else None
+        if ti is not None and ti >= t0:
+            end = min(end, ti)
+        sel = (self.t >= t0) & (self.t <= end)
+        if not sel.any():
+            return 0.0
+        perr = np.linalg.norm(self.log["p"][sel, i] - self.log["ref"][sel, i, REFERENCE.p], axis=-1)
+        return float(perr.max())
+
     def summary(self, i: int = 0) -> dict:
         """The JSON summary of vehicle ``i``."""
         ct = self.crash_time[i]
@@ -141,6 +158,7 @@ class SimResult:
             "seed": int(self.config.seeds[i]) if self.config.seeds is not None else int(self.config.seed + i),
             "position_error_rms": float(self.position_error_rms[i]),
             "position_error_max": float(self.position_error_max[i]),
+            "displacement": self.displacement(i),
             "attitude_error_rms_deg": float(self.attitude_error_rms_deg[i]),
             "attacks": [a.to_dict() for a in self.attacks[i]],
             "guard": self.config.guard is not None,

@@ -1,0 +1,76 @@
+"""The slow-attack grid (docs/fdi.md, "Slow attacks"): per attack family, the worst
+displacement of the vehicle before the right sensor is isolated (over the whole 40 s after
+the onset when it never is), and every wrong isolation.
+
+    python scripts/slow_attacks.py [--runs 3] [--preset default] [--vehicle paper] [--json]
+
+Flies the `slow` suite (python/imuguard/sim/suites/slow.toml: eight families, five or six
+magnitudes each, hover and figure-8, 45 s flights, onset at 5 s) as a campaign: truth mass and
+inertia within +-10 % of the model, `--runs` seeds per case. The displacement is the largest
+distance from the reference between the onset and the isolation. The acceptance is at most
+0.5 m per family, and no wrong isolation anywhere on the grid.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+
+from imuguard.campaigns import CampaignConfig, run_campaign
+
+LIMIT = 0.5  # m, the issue's bound on the displacement before the right isolation
+
+
+def table(rows):
+    """Per family: worst displacement (m) and where, right / wrong / none counts."""
+    fam = defaultdict(lambda: {"worst": 0.0, "at": "", "right": 0, "wrong": [], "none": 0, "runs": 0})
+    for r in rows:
+        f = fam[r["family"]]
+        f["runs"] += 1
+        iso = r["isolated"] or "none"
+        if iso == r["expect"]:
+            f["right"] += 1
+        elif iso == "none":
+            f["none"] += 1
+        else:
+            f["wrong"].append(f"{r['case']}#{r['run']}:{iso}@{r['isolation_time'] - r['attack_start']:.2f}s")
+        # A wrong isolation hands the vehicle to the wrong fallback: the displacement counts
+        # over the rest of the flight then (the isolation did not stop the attack).
+        d = r["position_error_max"] if iso not in ("none", r["expect"]) else r["displacement"]
+        if r["crashed"]:
+            d = float("inf")
+        if d is not None and d > f["worst"]:
+            f["worst"], f["at"] = d, f"{r['case']}#{r['run']}"
+    return dict(fam)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--preset", default="default")
+    ap.add_argument("--vehicle", default="paper")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    res = run_campaign(CampaignConfig(suite="slow", runs=a.runs, presets=(a.preset,), vehicle=a.vehicle,
+                                      seed=a.seed), progress=sys.stderr.isatty())
+    fam = table(res.rows)
+    if a.json:
+        print(json.dumps(fam, indent=1, default=str))
+    else:
+        print(f"| family | runs | right | none | wrong | worst displacement | at |")
+        print("|---|---|---|---|---|---|---|")
+        for k, f in fam.items():
+            print(f"| {k} | {f['runs']} | {f['right']} | {f['none']} | {len(f['wrong'])} | "
+                  f"{f['worst']:.2f} m | {f['at']} |")
+        for k, f in fam.items():
+            for w in f["wrong"]:
+                print(f"wrong: {w}")
+    ok = all(f["worst"] <= LIMIT and not f["wrong"] for f in fam.values())
+    print(f"acceptance: {'holds' if ok else 'fails'} (worst <= {LIMIT} m, no wrong isolation)")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
