@@ -287,6 +287,14 @@ typedef struct ImuguardConfig {
   uint16_t actuator_window;
   // Ticks before testing starts.
   uint32_t warmup;
+  // Nominal value of the long-window heading test (the compass against the gyro-integrated
+  // heading), rad^2; `out.heading_drift` is its statistic over this.
+  float heading_drift_nominal;
+  // Its threshold, as a ratio to nominal; 1e30: off (see docs/fdi.md, "Slow attacks").
+  float heading_drift_threshold;
+  // Ticks a cross-check anomaly must last on its own before it isolates the IMU under
+  // `IMUGUARD_DETECTOR_INNOVATION`; 0: off.
+  uint16_t cross_persist;
 } ImuguardConfig;
 
 // Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned
@@ -373,6 +381,10 @@ typedef struct ImuguardOutput {
   float ratio[IMUGUARD_GROUPS];
   // `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
   float chatter[3];
+  // The long-window heading test's statistic over its nominal
+  // ([`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)): the compass against
+  // the gyro-integrated heading (`drift.rs`).
+  float heading_drift;
   // The estimator's report of this tick.
   struct ImuguardStepReport report;
 } ImuguardOutput;

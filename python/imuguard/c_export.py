@@ -100,6 +100,9 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .imu_confirm = {d.imu_confirm},
     .actuator_window = {d.actuator_window}, /* ticks */
     .warmup = {d.warmup},
+    .heading_drift_nominal = {_f(d.heading_drift_nominal)}, /* rad^2 */
+    .heading_drift_threshold = {_f(d.heading_drift_threshold)}, /* ratio to nominal */
+    .cross_persist = {d.cross_persist}, /* ticks */
 }};
 
 #endif

@@ -93,6 +93,14 @@ class DetectorConfig:
     #: (docs/fdi.md)
     actuator_window: int = field(default=20, metadata={"unit": "ticks"})
     warmup: int = field(default=1000, metadata={"unit": "ticks"})
+    #: the long-window heading test (the compass against the gyro-integrated heading;
+    #: docs/fdi.md "Slow attacks"): nominal of its statistic and its threshold as a ratio
+    #: (1e30: off); under the innovation rule its anomaly names the compass
+    heading_drift_nominal: float = field(default=1.0, metadata={"unit": "rad^2"})
+    heading_drift_threshold: float = field(default=_OFF, metadata={"unit": "-"})
+    #: innovation rule: ticks a cross-check anomaly must last with no other anomaly before it
+    #: isolates the IMU (a slow accelerometer or gyro drift); 0: off
+    cross_persist: int = field(default=0, metadata={"unit": "ticks"})
 
     def __post_init__(self) -> None:
         if self.kind not in DETECTORS:
@@ -106,6 +114,9 @@ class DetectorConfig:
         integer("imu_confirm", self.imu_confirm, 0, 65535)
         integer("actuator_window", self.actuator_window, 0, 65535)
         integer("warmup", self.warmup, 0, 2**31)
+        finite_number("heading_drift_nominal", self.heading_drift_nominal, positive=True)
+        finite_number("heading_drift_threshold", self.heading_drift_threshold, positive=True)
+        integer("cross_persist", self.cross_persist, 0, 65535)
 
     @classmethod
     def from_preset(cls, preset, kind: str = "innovation") -> "DetectorConfig":
@@ -117,7 +128,8 @@ class DetectorConfig:
                 "run imuguard.sim.calibrate_detector for it"
             )
         keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm",
-                "actuator_window", "warmup")
+                "actuator_window", "warmup", "heading_drift_nominal", "heading_drift_threshold",
+                "cross_persist")
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 

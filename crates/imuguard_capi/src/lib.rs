@@ -229,6 +229,14 @@ pub struct ImuguardConfig {
     pub actuator_window: u16,
     /// Ticks before testing starts.
     pub warmup: u32,
+    /// Nominal value of the long-window heading test (the compass against the gyro-integrated
+    /// heading), rad^2; `out.heading_drift` is its statistic over this.
+    pub heading_drift_nominal: f32,
+    /// Its threshold, as a ratio to nominal; 1e30: off (see docs/fdi.md, "Slow attacks").
+    pub heading_drift_threshold: f32,
+    /// Ticks a cross-check anomaly must last on its own before it isolates the IMU under
+    /// `IMUGUARD_DETECTOR_INNOVATION`; 0: off.
+    pub cross_persist: u16,
 }
 
 impl ImuguardParams {
@@ -327,6 +335,9 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
             imu_confirm: c.imu_confirm,
             actuator_window: c.actuator_window,
             warmup: c.warmup,
+            heading_drift_nominal: c.heading_drift_nominal,
+            heading_drift_threshold: c.heading_drift_threshold,
+            cross_persist: c.cross_persist,
         },
         recovery: RecoveryConfig {
             dt: c.dt,
@@ -411,6 +422,9 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         imu_confirm: d.imu_confirm,
         actuator_window: d.actuator_window,
         warmup: d.warmup,
+        heading_drift_nominal: PAPER_HEADING_DRIFT[0],
+        heading_drift_threshold: PAPER_HEADING_DRIFT[1],
+        cross_persist: PAPER_CROSS_PERSIST,
     };
     IMUGUARD_OK
 }
@@ -423,8 +437,12 @@ const PAPER_NOMINAL: [f32; IMUGUARD_GROUPS] = [
     1.52066e-05,
     0.00324129,
 ];
-const PAPER_THRESHOLD: [f32; IMUGUARD_GROUPS] = [13.0108, 19.1908, 26.6157, 3.11936, 13.2076];
+const PAPER_THRESHOLD: [f32; IMUGUARD_GROUPS] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
+/// Its long-window heading test: nominal (rad^2) and threshold (ratio).
+const PAPER_HEADING_DRIFT: [f32; 2] = [0.000272176, 34.4409];
+/// Its cross-check persistence, ticks.
+const PAPER_CROSS_PERSIST: u16 = 1000;
 
 /// Initialise the guard in `storage` for the vehicle `params` with `config`. Returns
 /// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` (a non-finite or non-physical

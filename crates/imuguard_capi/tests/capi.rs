@@ -119,6 +119,8 @@ fn bad_configuration_is_an_error_and_leaves_the_storage_invalid() {
         Box::new(|_, c| c.threshold[4] = f32::INFINITY),
         Box::new(|_, c| c.nominal[0] = 0.0),
         Box::new(|_, c| c.persist = 0),
+        Box::new(|_, c| c.heading_drift_nominal = 0.0),
+        Box::new(|_, c| c.heading_drift_threshold = f32::NAN),
         Box::new(|_, c| c.dt = 0.0),
     ];
     for (i, edit) in cases.iter().enumerate() {
@@ -218,6 +220,17 @@ fn default_thresholds_are_the_paper_presets() {
     assert_eq!(read("nominal"), c.nominal.to_vec());
     assert_eq!(read("threshold"), c.threshold.to_vec());
     assert_eq!(read("chatter_band"), c.chatter_band.to_vec());
+    let one = |name: &str| -> f32 {
+        let line = toml
+            .lines()
+            .find(|l| l.starts_with(&format!("{name} = ")))
+            .unwrap();
+        let v = line.split('=').nth(1).unwrap().split('#').next().unwrap();
+        v.trim().parse().unwrap()
+    };
+    assert_eq!(one("heading_drift_nominal"), c.heading_drift_nominal);
+    assert_eq!(one("heading_drift_threshold"), c.heading_drift_threshold);
+    assert_eq!(one("cross_persist"), c.cross_persist as f32);
 }
 
 /// The ABI's numbers, written out by hand (a firmware build compiled against an older header
@@ -334,6 +347,9 @@ fn expected(
             imu_confirm: c.imu_confirm,
             actuator_window: c.actuator_window,
             warmup: c.warmup,
+            heading_drift_nominal: c.heading_drift_nominal,
+            heading_drift_threshold: c.heading_drift_threshold,
+            cross_persist: c.cross_persist,
         },
         recovery: imuguard_core::RecoveryConfig {
             dt: c.dt,

@@ -21,7 +21,10 @@ const NOMINAL: [f32; 5] = [
     1.52066e-05,
     0.00324129,
 ];
-const THRESHOLD: [f32; 5] = [13.0108, 19.1908, 26.6157, 3.11936, 13.2076];
+const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
+/// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
+const HEADING_DRIFT: [f32; 2] = [0.000272176, 34.4409];
+const CROSS_PERSIST: u16 = 1000;
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {
@@ -29,6 +32,9 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         nominal: NOMINAL,
         threshold: THRESHOLD,
         chatter_band: [0.00076319, 0.000772066, 0.00238082],
+        heading_drift_nominal: HEADING_DRIFT[0],
+        heading_drift_threshold: HEADING_DRIFT[1],
+        cross_persist: CROSS_PERSIST,
         ..DetectorConfig::default()
     }
 }
@@ -258,6 +264,68 @@ fn position_bias_isolates_the_position_sensor() {
     assert!(f.survived && !f.recovering);
 }
 
+/// The slow attacks (docs/fdi.md, "Slow attacks"): each new rule, and the same flight with
+/// it off, so that a reversal of the decision fails here.
+#[test]
+fn a_heading_drift_is_the_compass_through_the_long_window_test() {
+    let drift = |t: f64, r: &mut Readings| {
+        if t >= 5.0 {
+            r.heading += 0.1 * (t - 5.0);
+        }
+    };
+    let f = fly(improved(), 12.0, 3, drift);
+    assert_eq!(f.isolated, Sensor::Compass);
+    // Measured 6.58 s: 0.16 rad of spoofed heading.
+    let ti = f.isolation_s.unwrap();
+    assert!((5.5..9.0).contains(&ti), "isolated at {ti}");
+    let mut off = improved();
+    off.detector.heading_drift_threshold = 1.0e30;
+    let f = fly(off, 12.0, 3, drift);
+    assert_ne!(f.isolated, Sensor::Compass);
+}
+
+#[test]
+fn a_position_drift_onset_is_the_position_not_the_imu() {
+    // The spoofed position steps into a 0.3 m/s drift: the position-derived attitude jumps
+    // before the fused attitude moves (the cross-check leads), then the vehicle's reaction
+    // bends the fused attitude. Without the lead rule the roll/pitch + cross-check rule blamed
+    // the IMU.
+    let drift = |t: f64, r: &mut Readings| {
+        if t >= 5.0 {
+            r.position[0] += 0.3 * (t - 5.0);
+        }
+    };
+    let f = fly(improved(), 7.0, 4, drift);
+    assert_eq!(f.isolated, Sensor::Position);
+    // Measured 5.41 s: the cross-check's anomaly cleared, the impulse over.
+    let ti = f.isolation_s.unwrap();
+    assert!((5.1..6.0).contains(&ti), "isolated at {ti}");
+    let mut off = improved();
+    off.detector.cross_persist = 0;
+    let f = fly(off, 7.0, 4, drift);
+    assert_eq!(f.isolated, Sensor::Imu);
+}
+
+#[test]
+fn a_slow_accelerometer_ramp_is_the_imu_through_the_persistent_cross_check() {
+    // The fused attitude bends with the ramp too slowly for the roll/pitch test; the
+    // cross-check alone stays up.
+    let ramp = |t: f64, r: &mut Readings| {
+        if t >= 3.0 {
+            r.accel[0] += 1.0 * (t - 3.0);
+        }
+    };
+    let f = fly(improved(), 10.0, 5, ramp);
+    assert_eq!(f.isolated, Sensor::Imu);
+    // Measured 6.59 s (1 m/s^2 at 4.0 s, the cross-check alone for the 1 s after).
+    let ti = f.isolation_s.unwrap();
+    assert!((4.5..8.5).contains(&ti), "isolated at {ti}");
+    let mut off = improved();
+    off.detector.cross_persist = 0;
+    let f = fly(off, 10.0, 5, ramp);
+    assert_eq!(f.isolated, Sensor::None);
+}
+
 #[test]
 fn monitor_only_never_isolates() {
     let mut cfg = improved();
@@ -367,6 +435,17 @@ fn thresholds_here_are_the_presets() {
     };
     assert_eq!(read("nominal"), NOMINAL.to_vec());
     assert_eq!(read("threshold"), THRESHOLD.to_vec());
+    let one = |name: &str| -> f32 {
+        let line = toml
+            .lines()
+            .find(|l| l.starts_with(&format!("{name} = ")))
+            .unwrap_or_else(|| panic!("{name} missing in paper.toml"));
+        let v = line.split('=').nth(1).unwrap().split('#').next().unwrap();
+        v.trim().parse().unwrap()
+    };
+    assert_eq!(one("heading_drift_nominal"), HEADING_DRIFT[0]);
+    assert_eq!(one("heading_drift_threshold"), HEADING_DRIFT[1]);
+    assert_eq!(one("cross_persist"), CROSS_PERSIST as f32);
     assert_eq!(
         read("chatter_band"),
         detector(DetectorKind::Paper).chatter_band.to_vec()

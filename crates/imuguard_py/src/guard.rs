@@ -163,11 +163,11 @@ impl PyGuard {
     /// One tick at `t` (s) for every vehicle: reads the simulator `bus` (N, 16) and `out`
     /// (N, 7) (the motor commands sent last tick and the fused attitude, as `Sim.control`
     /// wrote them); writes `[use, roll, pitch, yaw, p, q, r]` into `feedback` (N, 7) (`use` 1
-    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, 15) the columns
-    /// `[state, isolated, anomaly bits, chattering bits, fault bits, ratio position,
-    /// ratio roll/pitch, ratio heading, ratio rates, ratio cross-check, CH_p, CH_q, CH_r,
-    /// feedback source, stale bits]`
-    /// (source 0 IMU, 1 recovery, 2 held: IMU isolated without recovery).
+    /// where the feedback is the guard's, not the IMU's) and into `diag` (N, `layout.DIAG.width`)
+    /// the columns of `layout.DIAG`: state, isolated, anomaly bits, chattering bits, fault
+    /// bits, the five group ratios, CH_p, CH_q, CH_r, feedback source (0 IMU, 1 recovery,
+    /// 2 held: IMU isolated without recovery), stale bits, the failing motor and its
+    /// efficiency, and the long-window heading test's ratio.
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -220,7 +220,7 @@ impl PyGuard {
     /// specific force FRD), fused attitude (rad ZYX roll, pitch, yaw), heading (rad), position
     /// (m NED), position measurement time (s), motor commands of the previous tick (u_prev,
     /// 0..1), fresh bits (1 gyro, 2 accel, 4 attitude, 8 heading, 16 position). Returns
-    /// `(diag (T, 15), feedback (T, 7))` (15 columns, as `step`). The first-detection,
+    /// `(diag (T, layout.DIAG.width), feedback (T, 7))` (the columns of `step`). The first-detection,
     /// isolation and recovery times are updated as `step` does.
     #[allow(clippy::type_complexity)]
     fn run<'py>(
@@ -324,4 +324,5 @@ fn write_output(out: &imuguard_core::Output, row: &mut [f64], d: &mut [f64]) {
     d[diag::STALE] = out.stale as f64;
     d[diag::MOTOR] = out.isolated_motor as f64;
     d[diag::MOTOR_EFFICIENCY] = out.motor_efficiency as f64;
+    d[diag::HEADING_DRIFT] = out.heading_drift as f64;
 }

@@ -147,6 +147,8 @@ layout! {
         MOTOR = "motor" (1),
         /// Its estimated efficiency (1: none).
         MOTOR_EFFICIENCY = "motor_efficiency" (1),
+        /// The long-window heading test's statistic over its nominal.
+        HEADING_DRIFT = "heading_drift" (1),
     }
 }
 

@@ -19,7 +19,8 @@ Procedure (docs/fdi.md):
    excesses are fitted with an exponential tail (maximum likelihood: their mean ``beta``).
    The rate of seconds whose maximum exceeds ``x`` is then ``0.1 exp(-(x - u) / beta)`` per
    second; the threshold is the ``x`` where that equals the target rate per group
-   (``false_alarms_per_hour / 3600 / groups``).
+   (``false_alarms_per_hour / 3600 / tests``, the five groups and the long-window heading
+   test).
 5. The chattering band of each axis is found the same way on the per-second maxima of
    ``|CH|`` (no persistence: the paper's rule reads it tick by tick).
 
@@ -42,6 +43,12 @@ from .runner import SimConfig, simulate
 from .wind import parse_wind
 from .suite import load_suite
 
+#: The tests a calibration fits: the five groups and the long-window heading test.
+TESTS = len(GROUPS) + 1
+#: Ticks a cross-check anomaly must last alone before it names the IMU (a setting: longer than
+#: the cross-check's response to a position step, 0.3-1.3 s measured on the slow suite).
+CROSS_PERSIST = 1000
+
 
 @dataclass(frozen=True)
 class CalibrationResult:
@@ -57,11 +64,19 @@ class CalibrationResult:
     envelope: str = ""
     #: per group / axis: observed max of the per-second maxima, the tail's u and beta
     evidence: Dict[str, Dict[str, float]] = field(default_factory=dict)
+    #: the long-window heading test: nominal (rad^2) and threshold (ratio)
+    heading_drift_nominal: float = 1.0
+    heading_drift_threshold: float = 1e30
+    #: the cross-check persistence (a setting, ticks)
+    cross_persist: int = CROSS_PERSIST
 
 
     def detector(self, kind: str = "innovation", **overrides) -> DetectorConfig:
         d = DetectorConfig(kind=kind, nominal=self.nominal, threshold=self.threshold,
-                           chatter_band=self.chatter_band, persist=self.persist, warmup=self.warmup)
+                           chatter_band=self.chatter_band, persist=self.persist, warmup=self.warmup,
+                           heading_drift_nominal=self.heading_drift_nominal,
+                           heading_drift_threshold=self.heading_drift_threshold,
+                           cross_persist=self.cross_persist)
         return replace(d, **overrides) if overrides else d
 
     def to_toml(self) -> str:
@@ -79,6 +94,9 @@ class CalibrationResult:
             f"chatter_band = {arr(self.chatter_band)}  # rad/s per tick; peaks-over-threshold fit, calibrated",
             f"persist = {self.persist}  # ticks; consecutive ticks over threshold (setting)",
             f"warmup = {self.warmup}  # ticks; estimator convergence before testing (setting)",
+            f"heading_drift_nominal = {self.heading_drift_nominal:.6g}  # rad^2; long-window heading test, calibrated",
+            f"heading_drift_threshold = {self.heading_drift_threshold:.6g}  # ratio to nominal; peaks-over-threshold fit, calibrated",
+            f"cross_persist = {self.cross_persist}  # ticks; a cross-check anomaly alone this long names the IMU (setting)",
         ]
         return "\n".join(lines) + "\n"
 
@@ -86,14 +104,14 @@ class CalibrationResult:
 def _monitor(warmup: int, persist: int):
     """A guard monitor for one flight, and what it accumulates: the sums and count of the raw
     ratios after the warm-up, and per second the maxima of the held ratio and of |CH|."""
-    acc = {"sums": np.zeros(len(GROUPS)), "count": 0, "rows_r": [], "rows_c": []}
+    acc = {"sums": np.zeros(TESTS), "count": 0, "rows_r": [], "rows_c": []}
     ring: List[np.ndarray] = []
     sec = {"r": None, "c": None, "k": 0}
 
     def mon(t, d):
         if t * 1000.0 <= warmup + 0.5:
             return
-        r = d[:, DIAG.ratio]
+        r = np.concatenate([d[:, DIAG.ratio], d[:, DIAG.heading_drift, None]], axis=1)
         ring.append(r.copy())
         if len(ring) > persist:
             ring.pop(0)
@@ -161,7 +179,7 @@ def calibrate_detector(
     g = GuardConfig(detector=base, fdi=False, recover=False, chattering=True)
     if svsf is not None:
         g = replace(g, svsf=svsf)
-    sums = np.zeros(len(GROUPS))
+    sums = np.zeros(TESTS)
     count = 0
     ratio_max: List[np.ndarray] = []
     ch_max: List[np.ndarray] = []
@@ -193,14 +211,15 @@ def calibrate_detector(
             engine(cfg, monitor=mon)
             sums += acc["sums"]
             count += acc["count"]
-            ratio_max.append(np.concatenate(acc["rows_r"]) if acc["rows_r"] else np.zeros((0, len(GROUPS))))
+            ratio_max.append(np.concatenate(acc["rows_r"]) if acc["rows_r"] else np.zeros((0, TESTS)))
             ch_max.append(np.concatenate(acc["rows_c"]) if acc["rows_c"] else np.zeros((0, 3)))
     nominal = sums / count  # the ratios were raw means (nominal 1)
     rmax = np.concatenate(ratio_max) / nominal  # per-second maxima as ratios
     cmax = np.concatenate(ch_max)
-    rate = false_alarms_per_hour / 3600.0 / len(GROUPS)
+    # The target is split evenly over the tests: the five groups and the heading drift.
+    rate = false_alarms_per_hour / 3600.0 / TESTS
     thr, bands, ev = [], [], {}
-    for k, name in enumerate(GROUPS):
+    for k, name in enumerate(GROUPS + ("heading_drift",)):
         x, e = tail_threshold(rmax[:, k], rate)
         thr.append(x)
         ev[name] = e
@@ -213,8 +232,9 @@ def calibrate_detector(
     env = (f"{source} ({', '.join(f'{sc} {du:g} s' for sc, du in plan)}); {air}; "
            + (f"mass and inertia +-{100 * spread:g} %" if fly is None else f"{getattr(fly, '__name__', 'another engine')}, "
               "the vehicle as shipped"))
-    return CalibrationResult(tuple(float(v) for v in nominal), tuple(thr), tuple(bands), persist, warmup,
-                             secs, false_alarms_per_hour, env, ev)
+    g = len(GROUPS)
+    return CalibrationResult(tuple(float(v) for v in nominal[:g]), tuple(thr[:g]), tuple(bands), persist, warmup,
+                             secs, false_alarms_per_hour, env, ev, float(nominal[g]), float(thr[g]))
 
 
 def write_preset(preset: Preset, result: CalibrationResult, options: str = "") -> str:

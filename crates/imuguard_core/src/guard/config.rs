@@ -53,6 +53,17 @@ pub struct DetectorConfig {
     pub actuator_window: u16,
     /// Ticks after start (or reset) before testing, while the estimator converges.
     pub warmup: u32,
+    /// Nominal value of the long-window heading test's statistic (rad^2, > 0): the squared
+    /// smoothed compass-minus-gyro-integrated heading (`drift.rs`).
+    pub heading_drift_nominal: f32,
+    /// Its threshold, as a ratio to nominal (> 0; `1e30`: off). [`DetectorKind::Innovation`]:
+    /// an anomaly of this test names the compass (after the rates, position and heading
+    /// groups).
+    pub heading_drift_threshold: f32,
+    /// [`DetectorKind::Innovation`]: ticks a cross-check anomaly must last on its own (no
+    /// other group anomalous) before it isolates the IMU: a slow accelerometer or gyro drift
+    /// bends the fused attitude too slowly for the roll/pitch test; 0: off.
+    pub cross_persist: u16,
 }
 
 impl Default for DetectorConfig {
@@ -70,6 +81,9 @@ impl Default for DetectorConfig {
             imu_confirm: 0,
             actuator_window: 20,
             warmup: 1000,
+            heading_drift_nominal: 1.0,
+            heading_drift_threshold: 1.0e30,
+            cross_persist: 0,
         }
     }
 }
@@ -96,6 +110,12 @@ impl DetectorConfig {
         }
         if self.confirm == 0 {
             return Err(Error::InvalidConfig("confirm"));
+        }
+        if !pos(&self.heading_drift_nominal) {
+            return Err(Error::InvalidConfig("heading_drift_nominal"));
+        }
+        if !pos(&self.heading_drift_threshold) {
+            return Err(Error::InvalidConfig("heading_drift_threshold"));
         }
         Ok(())
     }

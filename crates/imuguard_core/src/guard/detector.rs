@@ -2,17 +2,20 @@
 //! bits and the rule that names the isolated sensor (see the module docs of [`super`]).
 
 use super::{
-    DetectorConfig, DetectorKind, Sensor, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION,
-    GROUP_RATES, GROUP_ROLL_PITCH,
+    DetectorConfig, DetectorKind, Sensor, ANOMALY_HEADING_DRIFT, GROUPS, GROUP_CROSS,
+    GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
 };
+
+/// The tests with an anomaly bit: the groups, then the long-window heading test.
+const TESTS: usize = GROUPS + 1;
 
 /// Per group: consecutive ticks over the threshold and below half of it, the anomaly bits;
 /// the rule's decision counter, the length of the current anomalous run and, per axis, the
 /// ticks since the chattering last left its band.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Detector {
-    over: [u16; GROUPS],
-    under: [u16; GROUPS],
+    over: [u16; TESTS],
+    under: [u16; TESTS],
     pub(super) anomaly: u8,
     deciding: u16,
     /// Ticks since the current run of over-threshold ticks began (for the trusted start).
@@ -22,19 +25,31 @@ pub(super) struct Detector {
     /// least half its threshold (for `imu_confirm`).
     rates_for: u16,
     heading_for: u16,
+    /// Ticks the cross-check anomaly has lasted with no anomaly of the position, heading
+    /// and rates tests (for `cross_persist`; the roll/pitch group may be anomalous).
+    cross_for: u16,
+    /// The current cross-check anomaly rose before the current roll/pitch one.
+    cross_led: bool,
+    /// A cross-check anomaly that led and cleared within `cross_persist` ticks, with no
+    /// position, heading or rates anomaly beside it (those isolate first), ended this tick:
+    /// a jump of the position the vehicle did not make.
+    cross_impulse: bool,
 }
 
 impl Detector {
     pub(super) fn new() -> Self {
         Detector {
-            over: [0; GROUPS],
-            under: [0; GROUPS],
+            over: [0; TESTS],
+            under: [0; TESTS],
             anomaly: 0,
             deciding: 0,
             run: 0,
             chatter_age: [u16::MAX; 3],
             rates_for: 0,
             heading_for: 0,
+            cross_for: 0,
+            cross_led: false,
+            cross_impulse: false,
         }
     }
 
@@ -66,15 +81,19 @@ impl Detector {
         chattering
     }
 
-    /// One tick of the anomaly bits from the ratios.
+    /// One tick of the anomaly bits from the group ratios and the heading drift's.
     #[inline]
-    #[allow(clippy::needless_range_loop)] // g indexes five arrays of the group
-    pub(super) fn update(&mut self, ratio: &[f32; GROUPS], d: &DetectorConfig) {
+    #[allow(clippy::needless_range_loop)] // g indexes five arrays of the test
+    pub(super) fn update(&mut self, ratio: &[f32; GROUPS], drift: f32, d: &DetectorConfig) {
         let mut any_over = false;
-        for g in 0..GROUPS {
-            let r = ratio[g];
+        for g in 0..TESTS {
+            let (r, thr) = if g < GROUPS {
+                (ratio[g], d.threshold[g])
+            } else {
+                (drift, d.heading_drift_threshold)
+            };
             let bit = 1u8 << g;
-            if r > d.threshold[g] {
+            if r > thr {
                 any_over = true;
                 self.over[g] = self.over[g].saturating_add(1);
                 self.under[g] = 0;
@@ -83,7 +102,7 @@ impl Detector {
                 }
             } else {
                 self.over[g] = 0;
-                if r < 0.5 * d.threshold[g] {
+                if r < 0.5 * thr {
                     self.under[g] = self.under[g].saturating_add(1);
                     if self.under[g] >= d.release {
                         self.anomaly &= !bit;
@@ -107,6 +126,25 @@ impl Detector {
             self.rates_for = held(GROUP_RATES, self.rates_for);
             self.heading_for = held(GROUP_HEADING, self.heading_for);
         }
+        // (Only with `cross_persist` set.)
+        if d.cross_persist > 0 {
+            let cross = self.anomaly & (1 << GROUP_CROSS) != 0;
+            let rp = self.anomaly & (1 << GROUP_ROLL_PITCH) != 0;
+            let others = self.anomaly & !((1 << GROUP_CROSS) | (1 << GROUP_ROLL_PITCH)) != 0;
+            // A cross-check anomaly that led, lasted less than `cross_persist` ticks with no
+            // other test beside it and cleared.
+            self.cross_impulse =
+                !cross && self.cross_for > 0 && self.cross_led && self.cross_for < d.cross_persist;
+            if cross && self.cross_for == 0 {
+                // The cross-check's anomaly rises: did the fused attitude move first?
+                self.cross_led = !rp;
+            }
+            self.cross_for = if cross && !others {
+                self.cross_for.saturating_add(1)
+            } else {
+                0
+            };
+        }
         self.run = if any_over || self.anomaly != 0 {
             self.run.saturating_add(1)
         } else {
@@ -127,11 +165,16 @@ impl Detector {
         let a = match d.kind {
             DetectorKind::Innovation => self.anomaly,
             // The baselines read the estimator's residuals only.
-            _ => self.anomaly & !(1 << GROUP_CROSS),
+            _ => self.anomaly & !(1 << GROUP_CROSS) & !(1 << ANOMALY_HEADING_DRIFT),
         };
         if a == 0 {
             self.deciding = 0;
-            return Sensor::None;
+            // (The cross-check impulse is named on the tick its anomaly cleared.)
+            return if d.kind == DetectorKind::Innovation && self.cross_impulse {
+                Sensor::Position
+            } else {
+                Sensor::None
+            };
         }
         let has = |g: usize| a & (1 << g) != 0;
         match d.kind {
@@ -149,9 +192,23 @@ impl Detector {
                     Sensor::Imu
                 } else if has(GROUP_POSITION) {
                     Sensor::Position
-                } else if has(GROUP_HEADING) {
+                } else if has(GROUP_HEADING) || has(ANOMALY_HEADING_DRIFT) {
+                    // (The heading drift: the compass denies a rotation the gyro saw.)
                     Sensor::Compass
-                } else if has(GROUP_ROLL_PITCH) && has(GROUP_CROSS) {
+                } else if self.cross_impulse {
+                    // The position-derived attitude jumped away from the fused attitude before
+                    // the fused attitude moved, and came back: the position's acceleration
+                    // had an impulse the vehicle did not make (a spoofed drift's onset).
+                    Sensor::Position
+                } else if d.cross_persist > 0 && self.cross_for >= d.cross_persist {
+                    // The fused attitude has disagreed with the position-derived one for
+                    // `cross_persist` ticks with nothing else anomalous: a slow drift of the
+                    // accelerometer or the gyro bending the fused attitude.
+                    Sensor::Imu
+                } else if has(GROUP_ROLL_PITCH)
+                    && has(GROUP_CROSS)
+                    && !(d.cross_persist > 0 && self.cross_led)
+                {
                     self.deciding = self.deciding.saturating_add(1);
                     if self.deciding >= d.confirm {
                         Sensor::Imu

@@ -66,6 +66,9 @@ pub const GROUP_RATES: usize = 3;
 pub const GROUP_CROSS: usize = 4;
 /// Number of groups.
 pub const GROUPS: usize = 5;
+/// The anomaly bit (in [`Output::anomaly`]) of the long-window heading test
+/// ([`Output::heading_drift`]; not a group: its statistic is not an estimator residual).
+pub const ANOMALY_HEADING_DRIFT: usize = 5;
 
 /// The isolated sensor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -147,6 +150,10 @@ pub struct Output {
     pub ratio: [f32; GROUPS],
     /// `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
     pub chatter: [f32; 3],
+    /// The long-window heading test's statistic over its nominal
+    /// ([`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)): the compass against
+    /// the gyro-integrated heading (`drift.rs`).
+    pub heading_drift: f32,
     /// The estimator's report of this tick.
     pub report: StepReport,
 }

@@ -73,20 +73,22 @@ mod actuator;
 mod config;
 mod cross;
 mod detector;
+mod drift;
 mod io;
 mod stale;
 mod trust;
 
 pub use config::{DetectorConfig, DetectorKind, GuardConfig};
 pub use io::{
-    fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, GROUPS, GROUP_CROSS,
-    GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH, STALE_US,
+    fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, ANOMALY_HEADING_DRIFT, GROUPS,
+    GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH, STALE_US,
 };
 
 use crate::recovery::{Feedback, Recovery};
 use actuator::{ActuatorTest, Verdict};
 use cross::CrossCheck;
 use detector::Detector;
+use drift::HeadingDrift;
 use stale::StaleMonitor;
 use svsf_core::{idx, mask, Error, Measurement, Model, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
@@ -95,6 +97,8 @@ use trust::Trust;
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Settings {
     detector: DetectorConfig,
+    /// The tick, s.
+    dt: f32,
     window: u16,
     fdi: bool,
     recover: bool,
@@ -116,6 +120,9 @@ pub struct Guard<const W: usize, const H: usize> {
     /// Mean squared innovation over nominal, per group.
     ratio: [f32; GROUPS],
     cross: CrossCheck,
+    /// The long-window heading test and its ratio.
+    heading: HeadingDrift,
+    heading_drift: f32,
     detector: Detector,
     isolated: Sensor,
     first_detection_us: Option<u32>,
@@ -175,6 +182,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             recovery,
             cfg: Settings {
                 detector: cfg.detector,
+                dt: cfg.svsf.dt,
                 window: cfg.svsf.residual_window.min(u16::MAX as usize) as u16,
                 fdi: cfg.fdi,
                 recover: cfg.recover,
@@ -183,6 +191,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             stale: StaleMonitor::default(),
             ratio: [0.0; GROUPS],
             cross: CrossCheck::new(),
+            heading: HeadingDrift::new(),
+            heading_drift: 0.0,
             detector: Detector::new(),
             isolated: Sensor::None,
             first_detection_us: None,
@@ -209,6 +219,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.stale.reset();
         self.ratio = [0.0; GROUPS];
         self.cross.reset();
+        self.heading.reset();
+        self.heading_drift = 0.0;
         self.detector.reset();
         self.isolated = Sensor::None;
         self.first_detection_us = None;
@@ -256,6 +268,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             if let Some(cross) = self.cross.update(&mut self.recovery, f, ok) {
                 self.ratio[GROUP_CROSS] = cross / self.cfg.detector.nominal[GROUP_CROSS];
             }
+            // The long-window heading test.
+            let learning = self.ticks <= self.cfg.detector.warmup;
+            if let Some(h) = self.heading.update(f, ok, self.cfg.dt, learning) {
+                self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
+            }
         }
 
         // The detector. Not while recovering either: its inputs hold their values, and the
@@ -291,6 +308,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.chattering = self.chattering;
         out.ratio = self.ratio;
         out.chatter = self.chatter;
+        out.heading_drift = self.heading_drift;
     }
 
     /// The frame's good channels (fresh and finite; bits of [`fresh`]); the fresh but
@@ -314,7 +332,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// starts the recovery from the trusted feedback (or holds it, with recovery off).
     #[inline]
     fn detect(&mut self, f: &Frame, chattering: u8) {
-        self.detector.update(&self.ratio, &self.cfg.detector);
+        self.detector
+            .update(&self.ratio, self.heading_drift, &self.cfg.detector);
         if self.detector.anomaly != 0 && self.first_detection_us.is_none() {
             self.first_detection_us = Some(f.t_us);
         }

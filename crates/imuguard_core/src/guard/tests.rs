@@ -33,6 +33,10 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         // (The rule's own tests; the actuator test has its own, on flights: guard_loop.rs.)
         actuator_window: 0,
         warmup: 10,
+        heading_drift_nominal: 1.0,
+        heading_drift_threshold: 60.0,
+        // (The cross-check's lead and persistence rules: their own tests, with it set.)
+        cross_persist: 0,
     }
 }
 
@@ -121,8 +125,105 @@ fn tick_with(g: &mut DefaultGuard, over: &[usize]) -> Sensor {
     for &k in over {
         ratio[k] = 2.0 * d.threshold[k];
     }
-    g.detector.update(&ratio, &d);
+    g.detector.update(&ratio, 0.0, &d);
     g.detector.isolate(&d, &ratio, 0)
+}
+
+/// One detector tick with the groups of `over` at twice their threshold (the rest at zero)
+/// and the heading drift at `drift` times its threshold, then the rule's decision.
+fn tick_drift(g: &mut DefaultGuard, over: &[usize], drift: f32) -> Sensor {
+    let d = g.cfg.detector;
+    let mut ratio = [0.0f32; GROUPS];
+    for &k in over {
+        ratio[k] = 2.0 * d.threshold[k];
+    }
+    g.detector
+        .update(&ratio, drift * d.heading_drift_threshold, &d);
+    g.detector.isolate(&d, &ratio, 0)
+}
+
+#[test]
+fn the_heading_drift_names_the_compass_under_the_innovation_rule_only() {
+    let persist = detector(DetectorKind::Innovation).persist as usize;
+    let mut g = guard(DetectorKind::Innovation);
+    for k in 1..persist {
+        assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None, "tick {k}");
+    }
+    assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::Compass);
+    assert_eq!(g.detector.anomaly, 1 << ANOMALY_HEADING_DRIFT);
+    // At its threshold exactly: not over.
+    let mut g = guard(DetectorKind::Innovation);
+    for _ in 0..10 {
+        assert_eq!(tick_drift(&mut g, &[], 1.0), Sensor::None);
+    }
+    // A rates anomaly beside it is the IMU's (the gyro is tested first).
+    let mut g = guard(DetectorKind::Innovation);
+    for _ in 1..persist {
+        tick_drift(&mut g, &[RT], 2.0);
+    }
+    assert_eq!(tick_drift(&mut g, &[RT], 2.0), Sensor::Imu);
+    // The baselines read the estimator's residuals only.
+    for kind in [DetectorKind::Paper, DetectorKind::ResidualOnly] {
+        let mut g = guard(kind);
+        for _ in 0..20 {
+            assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None, "{kind:?}");
+        }
+    }
+}
+
+#[test]
+fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() {
+    let with = |n: u16| {
+        let mut cfg = GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
+        cfg.detector.cross_persist = n;
+        DefaultGuard::new(params(), cfg).unwrap()
+    };
+    let d = detector(DetectorKind::Innovation);
+    let (persist, release, confirm) = (d.persist as usize, d.release as usize, d.confirm as usize);
+    // The cross-check rises first, the roll/pitch joins, both fall: the onset of a spoofed
+    // drift. With the lead rule: the position, on the tick the cross-check's bit clears.
+    let onset = |g: &mut DefaultGuard| {
+        for _ in 0..persist {
+            assert_eq!(tick_with(g, &[CR]), Sensor::None);
+        }
+        for k in 0..2 * confirm {
+            assert_eq!(tick_with(g, &[RP, CR]), Sensor::None, "both up, tick {k}");
+        }
+    };
+    let mut g = with(40);
+    onset(&mut g);
+    for k in 1..release {
+        assert_eq!(tick_with(&mut g, &[]), Sensor::None, "falling, tick {k}");
+    }
+    assert_eq!(tick_with(&mut g, &[]), Sensor::Position);
+    // Without it (0): the roll/pitch + cross-check rule, the IMU after `confirm` ticks.
+    let mut g = with(0);
+    for _ in 0..persist {
+        tick_with(&mut g, &[CR]);
+    }
+    // (The joining bit rises after `persist` ticks; the count starts then.)
+    for _ in 1..persist + confirm - 1 {
+        assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::None);
+    }
+    assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::Imu);
+    // An impulse that lasted `cross_persist` ticks is no impulse: the IMU, at that tick.
+    let n = 12u16;
+    let mut g = with(n);
+    for k in 1..persist + n as usize - 1 {
+        assert_eq!(tick_with(&mut g, &[CR]), Sensor::None, "alone, tick {k}");
+    }
+    assert_eq!(tick_with(&mut g, &[CR]), Sensor::Imu);
+    // The roll/pitch first, then the cross-check: the fused attitude moved first, the
+    // roll/pitch + cross-check rule stands.
+    let mut g = with(40);
+    for _ in 0..persist {
+        tick_with(&mut g, &[RP]);
+    }
+    // (The joining bit rises after `persist` ticks; the count starts then.)
+    for _ in 1..persist + confirm - 1 {
+        assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::None);
+    }
+    assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::Imu);
 }
 
 #[test]
@@ -174,7 +275,7 @@ fn imu_confirm_holds_a_lone_rates_or_heading_anomaly_for_its_ticks() {
         let d = g.cfg.detector;
         let mut ratio = [0.0f32; GROUPS];
         ratio[RT] = x * d.threshold[RT];
-        g.detector.update(&ratio, &d);
+        g.detector.update(&ratio, 0.0, &d);
         g.detector.isolate(&d, &ratio, 0)
     };
     let mut g = with(n);
@@ -372,30 +473,37 @@ fn anomaly_bit_rises_after_persist_ticks_strictly_over_the_threshold() {
         // At the threshold exactly: not over.
         g.ratio[grp] = thr;
         for _ in 0..10 {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         }
         assert_eq!(g.detector.anomaly, 0, "group {grp} at threshold");
         g.ratio[grp] = thr * 1.01;
         for k in 1..persist {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
             assert_eq!(g.detector.anomaly, 0, "group {grp} tick {k}");
         }
-        g.detector.update(&g.ratio, &g.cfg.detector);
+        g.detector
+            .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         assert_eq!(g.detector.anomaly, 1 << grp, "group {grp}");
         // A dip below the threshold restarts the count.
         let mut g = guard(DetectorKind::Innovation);
         g.ratio[grp] = thr * 2.0;
         for _ in 1..persist {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         }
         g.ratio[grp] = thr * 0.9;
-        g.detector.update(&g.ratio, &g.cfg.detector);
+        g.detector
+            .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         g.ratio[grp] = thr * 2.0;
         for _ in 1..persist {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         }
         assert_eq!(g.detector.anomaly, 0, "group {grp}: count restarted");
-        g.detector.update(&g.ratio, &g.cfg.detector);
+        g.detector
+            .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         assert_eq!(g.detector.anomaly, 1 << grp);
     }
 }
@@ -408,33 +516,39 @@ fn anomaly_bit_clears_after_release_ticks_below_half_the_threshold() {
         let (persist, release) = (g.cfg.detector.persist, g.cfg.detector.release);
         g.ratio[grp] = thr * 2.0;
         for _ in 0..persist {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         }
         assert_eq!(g.detector.anomaly, 1 << grp);
         // Between half and the whole threshold: held however long.
         g.ratio[grp] = thr * 0.75;
         for _ in 0..(3 * release) {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         }
         assert_eq!(g.detector.anomaly, 1 << grp, "group {grp}: hysteresis");
         // At half exactly: not below.
         g.ratio[grp] = thr * 0.5;
         for _ in 0..(3 * release) {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         }
         assert_eq!(g.detector.anomaly, 1 << grp, "group {grp}: at half");
         g.ratio[grp] = thr * 0.4;
         for k in 1..release {
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
             assert_eq!(g.detector.anomaly, 1 << grp, "group {grp} release tick {k}");
         }
         // The count restarts on a tick in the hysteresis band, and on one over.
         for back in [0.75, 2.0] {
             g.ratio[grp] = thr * back;
-            g.detector.update(&g.ratio, &g.cfg.detector);
+            g.detector
+                .update(&g.ratio, g.heading_drift, &g.cfg.detector);
             g.ratio[grp] = thr * 0.4;
             for k in 1..release {
-                g.detector.update(&g.ratio, &g.cfg.detector);
+                g.detector
+                    .update(&g.ratio, g.heading_drift, &g.cfg.detector);
                 assert_eq!(
                     g.detector.anomaly,
                     1 << grp,
@@ -442,7 +556,8 @@ fn anomaly_bit_clears_after_release_ticks_below_half_the_threshold() {
                 );
             }
         }
-        g.detector.update(&g.ratio, &g.cfg.detector);
+        g.detector
+            .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         assert_eq!(g.detector.anomaly, 0, "group {grp} released");
     }
 }
@@ -452,22 +567,26 @@ fn groups_are_independent_and_the_run_counts_anomalous_ticks() {
     let mut g = guard(DetectorKind::Innovation);
     g.ratio = [0.0, 100.0, 0.0, 100.0, 0.0];
     for k in 1..=3u16 {
-        g.detector.update(&g.ratio, &g.cfg.detector);
+        g.detector
+            .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         assert_eq!(g.detector.run, k);
     }
     assert_eq!(g.detector.anomaly, bits(&[RP, RT]));
     g.ratio = [0.0; GROUPS];
     // Still anomalous (held) for release - 1 ticks: the run goes on.
     for k in 4..=(3 + g.cfg.detector.release - 1) {
-        g.detector.update(&g.ratio, &g.cfg.detector);
+        g.detector
+            .update(&g.ratio, g.heading_drift, &g.cfg.detector);
         assert_eq!(g.detector.run, k);
     }
-    g.detector.update(&g.ratio, &g.cfg.detector);
+    g.detector
+        .update(&g.ratio, g.heading_drift, &g.cfg.detector);
     assert_eq!(g.detector.anomaly, 0);
     assert_eq!(g.detector.run, 0);
     // Over the threshold but not yet persistent counts too.
     g.ratio[P] = 100.0;
-    g.detector.update(&g.ratio, &g.cfg.detector);
+    g.detector
+        .update(&g.ratio, g.heading_drift, &g.cfg.detector);
     assert_eq!((g.detector.anomaly, g.detector.run), (0, 1));
 }
 
@@ -510,7 +629,7 @@ fn calibrated(kind: DetectorKind) -> DetectorConfig {
             1.52066e-05,
             0.00324129,
         ],
-        threshold: [13.0108, 19.1908, 26.6157, 3.11936, 13.2076],
+        threshold: [13.1335, 19.4165, 26.8951, 3.13837, 13.3569],
         chatter_band: [0.00076319, 0.000772066, 0.00238082],
         ..DetectorConfig::default()
     }
@@ -781,7 +900,7 @@ fn an_accelerometer_attack_is_isolated_through_the_cross_check() {
     let want = 0.25f32 * 0.25 / 0.00324129;
     let got = r.outs[ti as usize - 2].ratio[CR];
     assert!(
-        got > 13.2076 && got < want * 1.02,
+        got > 13.3569 && got < want * 1.02,
         "cross ratio {got}, limit {want}"
     );
 

@@ -365,6 +365,9 @@ pub struct PyDetector {
     #[pyo3(default)]
     actuator_window: u16,
     warmup: u32,
+    heading_drift_nominal: f32,
+    heading_drift_threshold: f32,
+    cross_persist: u16,
 }
 
 impl PyDetector {
@@ -389,6 +392,9 @@ impl PyDetector {
             imu_confirm: self.imu_confirm,
             actuator_window: self.actuator_window,
             warmup: self.warmup,
+            heading_drift_nominal: self.heading_drift_nominal,
+            heading_drift_threshold: self.heading_drift_threshold,
+            cross_persist: self.cross_persist,
         };
         d.validate().map_err(errors::core)?;
         Ok(d)

@@ -1,0 +1,190 @@
+//! The long-window heading test: the compass against the heading the gyro integrates.
+//!
+//! The estimator corrects its yaw with every compass sample, so its innovation only sees how
+//! far the compass moved in one sample: a heading that drifts slowly is followed, never
+//! tested. This test integrates the gyro's heading rate (through the fused roll and pitch,
+//! ZYX Euler, FRD body), pulls that heading towards the compass with a time constant of
+//! [`TAU_S`], and low-passes the compass-minus-gyro difference over [`SMOOTH_S`].
+//!
+//! - A heading drift of `rate` rad/s settles at `rate * TAU_S`: the spoofed compass turns the
+//!   vehicle, the gyro sees the true rotation, and the compass denies it.
+//! - A heading step decays over `TAU_S`, so the short-window heading test stays the one that
+//!   names a step at once.
+//! - The gyro's own bias `b` would settle at `b * TAU_S`. The test estimates it during the
+//!   guard's warm-up, as the slope of the compass-minus-gyro heading (least squares), and
+//!   removes it; what is left of it (the estimate's error, then the bias's random walk) is
+//!   what the calibrated threshold covers. A heading drift slower than that residual cannot
+//!   be told from a gyro bias (docs/fdi.md, "Slow attacks").
+//!
+//! The statistic is the smoothed difference squared (rad^2) over its nominal value. It is
+//! updated at the compass's rate; the per-tick work is four multiply-adds.
+
+use super::{fresh, Frame};
+
+/// Time constant of the pull of the gyro-integrated heading towards the compass, s.
+pub(super) const TAU_S: f32 = 5.0;
+/// Time constant of the low-pass of the compass-minus-gyro difference, s.
+pub(super) const SMOOTH_S: f32 = 0.5;
+
+/// The gyro-integrated heading, the smoothed difference and the rate factors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct HeadingDrift {
+    /// Gyro-integrated heading, rad (wrapped).
+    psi: f32,
+    /// Low-passed `compass - psi`, rad.
+    smooth: f32,
+    /// Time since the last compass sample, s.
+    since: f32,
+    /// `sin(roll) / cos(pitch)` and `cos(roll) / cos(pitch)` of the last fused attitude.
+    k: [f32; 2],
+    started: bool,
+    /// The gyro's heading-rate bias, rad/s (estimated during the warm-up).
+    bias: f32,
+    /// The warm-up's least-squares sums of `(t, e)`: n, t, e, t t, t e (t from the first
+    /// compass sample, s; `e = compass - psi`, psi integrated without correction).
+    fit: [f32; 5],
+    /// Time since the first compass sample, s (during the warm-up).
+    t: f32,
+}
+
+impl HeadingDrift {
+    pub(super) fn new() -> Self {
+        HeadingDrift {
+            psi: 0.0,
+            smooth: 0.0,
+            since: 0.0,
+            k: [0.0, 1.0],
+            started: false,
+            bias: 0.0,
+            fit: [0.0; 5],
+            t: 0.0,
+        }
+    }
+
+    /// Forget everything.
+    pub(super) fn reset(&mut self) {
+        *self = HeadingDrift::new();
+    }
+
+    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]; `learning`:
+    /// the guard's warm-up, while the gyro's bias is estimated). Returns the squared smoothed
+    /// difference (rad^2) on a compass sample after the warm-up.
+    #[inline]
+    pub(super) fn update(&mut self, f: &Frame, ok: u8, dt: f32, learning: bool) -> Option<f32> {
+        if ok & fresh::ATTITUDE != 0 {
+            let (sr, cr) = fmath::sin_cos(f.attitude[0]);
+            let (_, cp) = fmath::sin_cos(f.attitude[1]);
+            // (Near +-90 deg of pitch the Euler heading rate is undefined: hold the factors.)
+            if cp > 0.1 {
+                self.k = [sr / cp, cr / cp];
+            }
+        }
+        if ok & fresh::GYRO != 0 {
+            // psi_dot = (q sin(roll) + r cos(roll)) / cos(pitch)
+            self.psi += dt * (self.k[0] * f.gyro[1] + self.k[1] * f.gyro[2] - self.bias);
+        }
+        self.since += dt;
+        self.t += dt;
+        if ok & fresh::HEADING == 0 {
+            return None;
+        }
+        let h = f.heading;
+        if !self.started {
+            self.psi = h;
+            self.smooth = 0.0;
+            self.since = 0.0;
+            self.t = 0.0;
+            self.started = true;
+            return None;
+        }
+        let e = fmath::wrap_pi(h - self.psi);
+        if learning {
+            // Uncorrected: e = -bias t + noise; accumulate its line.
+            let t = self.t;
+            let s = &mut self.fit;
+            s[0] += 1.0;
+            s[1] += t;
+            s[2] += e;
+            s[3] += t * t;
+            s[4] += t * e;
+            self.since = 0.0;
+            return None;
+        }
+        if self.fit[0] > 0.0 {
+            self.learned(h);
+            return None;
+        }
+        let step = fmath::min(self.since, 1.0);
+        self.psi = fmath::wrap_pi(self.psi + e * fmath::min(step * (1.0 / TAU_S), 1.0));
+        self.smooth += (e - self.smooth) * fmath::min(step * (1.0 / SMOOTH_S), 1.0);
+        self.since = 0.0;
+        let s2 = self.smooth * self.smooth;
+        s2.is_finite().then_some(s2)
+    }
+
+    /// The end of the warm-up: the bias from the slope of the line, the heading restarted at
+    /// the compass's `h`.
+    #[cold]
+    fn learned(&mut self, h: f32) {
+        let [n, st, se, stt, ste] = self.fit;
+        let den = n * stt - st * st;
+        let slope = (n * ste - st * se) / den;
+        // (Fewer than two distinct times, or a non-finite sum: no estimate.)
+        if n >= 2.0 && den > 0.0 && slope.is_finite() {
+            self.bias = -slope;
+        }
+        self.fit = [0.0; 5];
+        self.psi = h;
+        self.smooth = 0.0;
+        self.since = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `seconds` of 1 kHz ticks, level, the compass at `heading(t)` at 100 Hz, the gyro's r
+    /// at `r`; learning for the first `learn` s. The last statistic.
+    fn run(seconds: f32, r: f32, heading: impl Fn(f32) -> f32, learn: f32) -> f32 {
+        let mut h = HeadingDrift::new();
+        let mut last = 0.0;
+        for k in 0..(seconds * 1000.0) as u32 {
+            let t = k as f32 * 1e-3;
+            let compass = k % 10 == 0;
+            let f = Frame {
+                gyro: [0.0, 0.0, r],
+                heading: heading(t),
+                fresh: fresh::GYRO | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
+                ..Frame::default()
+            };
+            if let Some(s) = h.update(&f, f.fresh, 1e-3, t < learn) {
+                last = s;
+            }
+        }
+        last
+    }
+
+    #[test]
+    fn a_gyro_bias_is_learned_in_the_warm_up_and_a_drift_settles_at_rate_times_tau() {
+        // A 0.01 rad/s bias on r, the compass still: without learning it settles at b tau.
+        let b = 0.01f32;
+        let unlearned = run(30.0, b, |_| 0.0, 0.0).sqrt();
+        assert!(
+            (unlearned - b * TAU_S).abs() < 0.05 * b * TAU_S,
+            "{unlearned}"
+        );
+        // Learned over 1 s: (nearly) nothing left.
+        let learned = run(30.0, b, |_| 0.0, 1.0).sqrt();
+        assert!(learned < 0.01 * b * TAU_S, "{learned}");
+        // A compass drifting at 0.02 rad/s from 5 s, the gyro still: 0.02 tau after 25 s.
+        let rho = 0.02f32;
+        let drift = |t: f32| if t > 5.0 { rho * (t - 5.0) } else { 0.0 };
+        let s = run(30.0, 0.0, drift, 1.0).sqrt();
+        assert!((s - rho * TAU_S).abs() < 0.05 * rho * TAU_S, "{s}");
+        // A heading step decays over tau: 0.3 rad at 5 s, after 25 s.
+        let step = |t: f32| if t > 5.0 { 0.3 } else { 0.0 };
+        let s = run(30.0, 0.0, step, 1.0).sqrt();
+        assert!(s < 0.3 * 0.01, "{s}");
+    }
+}
