@@ -3,12 +3,18 @@ displacement of the vehicle before the right sensor is isolated (over the whole 
 the onset when it never is), and every wrong isolation.
 
     python scripts/slow_attacks.py [--runs 3] [--preset default] [--vehicle paper] [--json]
+    python scripts/slow_attacks.py --stealth [--runs 5]
 
 Flies the `slow` suite (python/imuguard/sim/suites/slow.toml: eight families, five or six
 magnitudes each, hover and figure-8, 45 s flights, onset at 5 s) as a campaign: truth mass and
 inertia within +-10 % of the model, `--runs` seeds per case. The displacement is the largest
 distance from the reference between the onset and the isolation. The acceptance is at most
 0.5 m per family, and no wrong isolation anywhere on the grid.
+
+With `--stealth`: the `stealth-ramps` suite instead, the white-box attacker sized against
+every test (the ramps in their ramped form, `rise=20`), 65 s hover flights; per case the size
+found and the displacement 10 s and 60 s after the onset (median and largest over the runs),
+and how many runs were still detected.
 """
 from __future__ import annotations
 
@@ -45,6 +51,31 @@ def table(rows):
     return dict(fam)
 
 
+def stealth(a) -> int:
+    res = run_campaign(CampaignConfig(suite="stealth-ramps", runs=a.runs, presets=(a.preset,), vehicle=a.vehicle,
+                                      seed=a.seed), progress=sys.stderr.isatty())
+    out = {}
+    for name, size in res.stealth.items():
+        rows = [r for r in res.rows if r["case"] == name]
+        d10 = sorted(r["displacement_10s"] for r in rows if r["displacement_10s"] is not None)
+        d60 = sorted(r["displacement_60s"] for r in rows if r["displacement_60s"] is not None)
+        out[name] = {"magnitude": size.magnitude, "note": size.note, "runs": len(rows),
+                     "detected": sum(1 for r in rows if r["first_detection_time"] is not None),
+                     "isolated": sorted({r["isolated"] or "none" for r in rows}),
+                     "d10_median": d10[len(d10) // 2] if d10 else None, "d10_max": d10[-1] if d10 else None,
+                     "d60_median": d60[len(d60) // 2] if d60 else None, "d60_max": d60[-1] if d60 else None}
+    if a.json:
+        print(json.dumps(out, indent=1))
+        return 0
+    print("| case | size | detected | displacement 10 s, median (max) | 60 s, median (max) |")
+    print("|---|---|---|---|---|")
+    for k, v in out.items():
+        f = lambda x: "-" if x is None else f"{x:.2f} m"
+        print(f"| {k} | {v['magnitude']:g} | {v['detected']}/{v['runs']} | {f(v['d10_median'])} ({f(v['d10_max'])}) | "
+              f"{f(v['d60_median'])} ({f(v['d60_max'])}) |" + (f" {v['note']}" if v["note"] else ""))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=3)
@@ -52,7 +83,10 @@ def main(argv=None) -> int:
     ap.add_argument("--vehicle", default="paper")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--stealth", action="store_true", help="the stealthy attacker's suite")
     a = ap.parse_args(argv)
+    if a.stealth:
+        return stealth(a)
     res = run_campaign(CampaignConfig(suite="slow", runs=a.runs, presets=(a.preset,), vehicle=a.vehicle,
                                       seed=a.seed), progress=sys.stderr.isatty())
     fam = table(res.rows)

@@ -187,5 +187,7 @@ def test_the_embedded_hexa_sequence_flies_the_hexa_preset():
     assert arr("HEXA_NOMINAL") == pytest.approx(p.detector["nominal"], rel=1e-6)
     assert arr("HEXA_THRESHOLD") == pytest.approx(p.detector["threshold"], rel=1e-6)
     assert arr("HEXA_CHATTER_BAND") == pytest.approx(p.detector["chatter_band"], rel=1e-6)
+    assert arr("HEXA_HEADING_DRIFT") == pytest.approx(
+        [p.detector["heading_drift_nominal"], p.detector["heading_drift_threshold"]], rel=1e-6)
     assert "6.9813e-5" in src and "9.8067e-4" in src  # the [sensors] noise densities
     assert p.sensors["gyro"]["noise_density"] == 6.9813e-5 and p.sensors["accel"]["noise_density"] == 9.8067e-4

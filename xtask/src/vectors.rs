@@ -53,7 +53,9 @@ pub const HEXA_NOMINAL: [f32; 5] = [
     0.00331544,
 ];
 /// The `hexa` preset's thresholds.
-pub const HEXA_THRESHOLD: [f32; 5] = [12.9346, 22.5013, 26.6133, 3.12472, 13.9575];
+pub const HEXA_THRESHOLD: [f32; 5] = [13.0561, 22.7712, 26.8926, 3.14381, 14.1184];
+/// Its long-window heading test: nominal (rad^2) and threshold (ratio).
+pub const HEXA_HEADING_DRIFT: [f32; 2] = [0.000271677, 33.4736];
 /// The `hexa` preset's chattering band.
 pub const HEXA_CHATTER_BAND: [f32; 3] = [0.000610089, 0.000664636, 0.00111658];
 
@@ -80,6 +82,8 @@ fn vehicle(name: &str) -> Result<(ImuguardParams, ImuguardConfig, SensorSpec), S
             cfg.nominal = HEXA_NOMINAL;
             cfg.threshold = HEXA_THRESHOLD;
             cfg.chatter_band = HEXA_CHATTER_BAND;
+            cfg.heading_drift_nominal = HEXA_HEADING_DRIFT[0];
+            cfg.heading_drift_threshold = HEXA_HEADING_DRIFT[1];
             Ok((HEXA_PARAMS, cfg, hexa_sensors()))
         }
         _ => Err(format!("unknown vehicle {name:?} (paper, hexa)")),

@@ -144,6 +144,7 @@ def _row(preset_name: str, case: Case, i: int, seed: int, res, monitor, k: int) 
         "recovery_attitude_error_max_deg": rec["attitude_error_max_deg"],
         "position_error_max": s["position_error_max"],
         "displacement": s["displacement"],
+        "displacement_10s": res.displacement(k, 10.0), "displacement_60s": res.displacement(k, 60.0),
         "family": case.family or "", "magnitude": case.magnitude,
         "peak_pre": float(monitor.pre[k]) if monitor is not None else None,
         "peak_post": float(monitor.post[k]) if monitor is not None and case.attack else None,

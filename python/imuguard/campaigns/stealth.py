@@ -6,10 +6,11 @@ thresholds, but not the truth vehicle's mass and inertia nor the sensor noise of
 it attacks. It sizes its attack offline, on its own design flights of the same vehicle model
 (the same spread of mass and inertia, other seeds): a geometric bisection on the attack's
 magnitude finds the largest one whose statistic, over all design flights, stays at or below
-``level``. The statistic is the one the anomaly test reads (each group's ratio held for
-``persist`` ticks, over its threshold, the largest group), so the same size holds for every
-guard preset: all of them share the anomaly test and differ only in what they isolate after
-it, and the guard changes nothing in the flight before an isolation.
+``level``. The statistic is the one the anomaly tests read (each group's ratio, and the
+long-window heading test's, held for ``persist`` ticks, over its threshold, the largest).
+Every rule of the detectors acts on those tests' anomaly bits, so an attack that holds them
+all below its level is stealthy for every guard preset, and the guard changes nothing in the
+flight before an isolation.
 
 On another engine (``engine = "rotorpy"``) the attacker still designs on the built-in
 engine with the vehicle file, its own model of the vehicle, and the attack then flies in the
@@ -65,7 +66,8 @@ class PeakMonitor:
     vehicle's attack onset: a ``simulate(monitor=...)`` callback."""
 
     def __init__(self, detector, starts: Sequence[float]):
-        self.thr = np.asarray(detector.threshold, float)
+        # Every test the detector reads: the five groups and the long-window heading test.
+        self.thr = np.append(np.asarray(detector.threshold, float), detector.heading_drift_threshold)
         self.persist = int(detector.persist)
         self.warmup_s = (detector.warmup + 0.5) / 1000.0
         self.starts = np.asarray(starts, float)
@@ -76,7 +78,8 @@ class PeakMonitor:
         self._k = 0
 
     def __call__(self, t: float, diag: np.ndarray) -> None:
-        self._ring[self._k % self.persist] = diag[:, DIAG.ratio] / self.thr
+        ratio = np.concatenate([diag[:, DIAG.ratio], diag[:, DIAG.heading_drift, None]], axis=1)
+        self._ring[self._k % self.persist] = ratio / self.thr
         self._k += 1
         if self._k < self.persist or t <= self.warmup_s:
             return

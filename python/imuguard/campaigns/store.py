@@ -16,7 +16,8 @@ SCHEMA: Dict[str, type] = {
     "duration": float, "attack_start": float, "mass_scale": float, "first_detection_time": float,
     "isolated": str, "isolation_time": float, "false_alarm": bool, "crashed": bool, "crash_time": float,
     "recovery_active_from": float, "recovery_position_error_max": float, "recovery_position_error_rms": float,
-    "recovery_attitude_error_max_deg": float, "position_error_max": float, "displacement": float, "peak_pre": float,
+    "recovery_attitude_error_max_deg": float, "position_error_max": float, "displacement": float, "displacement_10s": float,
+    "displacement_60s": float, "peak_pre": float,
     "peak_post": float, "family": str, "magnitude": float, "stealth": float, "isolated_motor": str,
 }
 FIELDS = tuple(SCHEMA)

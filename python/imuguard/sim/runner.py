@@ -128,14 +128,17 @@ class SimResult:
                    attitude_error_max_deg=float(np.degrees(att.max())))
         return out
 
-    def displacement(self, i: int = 0) -> Optional[float]:
+    def displacement(self, i: int = 0, within: float = math.inf) -> Optional[float]:
         """The largest distance (m) of vehicle ``i`` from its reference after its first
         attack's onset and before its guard's isolation (or the end of the flight, or its
-        crash): how far the attack pushed it while it went unnamed. None without attack."""
+        crash, or ``within`` s after the onset): how far the attack pushed it while it went
+        unnamed. None without attack, or when the flight ends before ``within``."""
         t0 = self.attack_start(i)
         if t0 is None:
             return None
-        end = self.crash_time[i] if self.crashed[i] else np.inf
+        if math.isfinite(within) and t0 + within > self.t[-1] + 1e-9:
+            return None
+        end = min(self.crash_time[i] if self.crashed[i] else np.inf, t0 + within)
         ti = self.isolation_time[i] if self.isolation_time else None
         if ti is not None and ti >= t0:
             end = min(end, ti)

@@ -24,7 +24,7 @@ from .scenarios import SCENARIOS
 from .wind import parse_wind
 
 #: The built-in suites (``suites/<name>.toml``).
-SUITES = ("paper", "literature", "nominal", "ramps", "foreign", "slow")
+SUITES = ("paper", "literature", "nominal", "ramps", "foreign", "slow", "stealth-ramps")
 
 
 @dataclass(frozen=True)
