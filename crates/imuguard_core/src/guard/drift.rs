@@ -2,8 +2,9 @@
 //!
 //! The estimator corrects its yaw with every compass sample, so its innovation only sees how
 //! far the compass moved in one sample: a heading that drifts slowly is followed, never
-//! tested. This test integrates the gyro's heading rate (through the fused roll and pitch,
-//! ZYX Euler, FRD body), pulls that heading towards the compass with a time constant of
+//! tested. This test integrates the gyro's heading rate (through the estimator's roll and
+//! pitch, which follow the fused attitude: ZYX Euler, FRD body; their sines and cosines are
+//! the ones the estimator's model computed this tick), pulls that heading towards the compass with a time constant of
 //! [`TAU_S`], and low-passes the compass-minus-gyro difference over [`SMOOTH_S`].
 //!
 //! - A heading drift of `rate` rad/s settles at `rate * TAU_S`: the spoofed compass turns the
@@ -17,9 +18,10 @@
 //!   be told from a gyro bias (docs/fdi.md, "Slow attacks").
 //!
 //! The statistic is the smoothed difference squared (rad^2) over its nominal value. It is
-//! updated at the compass's rate; the per-tick work is four multiply-adds.
+//! updated at the compass's rate; the per-tick work is a few multiply-adds.
 
 use super::{fresh, Frame};
+use svsf_core::Trig;
 
 /// Time constant of the pull of the gyro-integrated heading towards the compass, s.
 pub(super) const TAU_S: f32 = 5.0;
@@ -35,8 +37,6 @@ pub(super) struct HeadingDrift {
     smooth: f32,
     /// Time since the last compass sample, s.
     since: f32,
-    /// `sin(roll) / cos(pitch)` and `cos(roll) / cos(pitch)` of the last fused attitude.
-    k: [f32; 2],
     started: bool,
     /// The gyro's heading-rate bias, rad/s (estimated during the warm-up).
     bias: f32,
@@ -53,7 +53,6 @@ impl HeadingDrift {
             psi: 0.0,
             smooth: 0.0,
             since: 0.0,
-            k: [0.0, 1.0],
             started: false,
             bias: 0.0,
             fit: [0.0; 5],
@@ -66,22 +65,24 @@ impl HeadingDrift {
         *self = HeadingDrift::new();
     }
 
-    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]; `learning`:
-    /// the guard's warm-up, while the gyro's bias is estimated). Returns the squared smoothed
-    /// difference (rad^2) on a compass sample after the warm-up.
+    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]; `trig`: the
+    /// estimator's roll and pitch of this tick; `learning`: the guard's warm-up, while the
+    /// gyro's bias is estimated). Returns the squared smoothed difference (rad^2) on a
+    /// compass sample after the warm-up.
     #[inline]
-    pub(super) fn update(&mut self, f: &Frame, ok: u8, dt: f32, learning: bool) -> Option<f32> {
-        if ok & fresh::ATTITUDE != 0 {
-            let (sr, cr) = fmath::sin_cos(f.attitude[0]);
-            let (_, cp) = fmath::sin_cos(f.attitude[1]);
-            // (Near +-90 deg of pitch the Euler heading rate is undefined: hold the factors.)
-            if cp > 0.1 {
-                self.k = [sr / cp, cr / cp];
-            }
-        }
+    pub(super) fn update(
+        &mut self,
+        f: &Frame,
+        ok: u8,
+        trig: &Trig,
+        dt: f32,
+        learning: bool,
+    ) -> Option<f32> {
         if ok & fresh::GYRO != 0 {
-            // psi_dot = (q sin(roll) + r cos(roll)) / cos(pitch)
-            self.psi += dt * (self.k[0] * f.gyro[1] + self.k[1] * f.gyro[2] - self.bias);
+            // psi_dot = (q sin(roll) + r cos(roll)) / cos(pitch) (the secant clamped near
+            // +-90 deg of pitch, where the Euler heading rate is undefined)
+            let rate = (trig.s_phi * f.gyro[1] + trig.c_phi * f.gyro[2]) * trig.sec_theta;
+            self.psi += dt * (rate - self.bias);
         }
         self.since += dt;
         self.t += dt;
@@ -149,6 +150,13 @@ mod tests {
     fn run(seconds: f32, r: f32, heading: impl Fn(f32) -> f32, learn: f32) -> f32 {
         let mut h = HeadingDrift::new();
         let mut last = 0.0;
+        let level = Trig {
+            c_phi: 1.0,
+            c_theta: 1.0,
+            c_psi: 1.0,
+            sec_theta: 1.0,
+            ..Trig::default()
+        };
         for k in 0..(seconds * 1000.0) as u32 {
             let t = k as f32 * 1e-3;
             let compass = k % 10 == 0;
@@ -158,7 +166,7 @@ mod tests {
                 fresh: fresh::GYRO | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
                 ..Frame::default()
             };
-            if let Some(s) = h.update(&f, f.fresh, 1e-3, t < learn) {
+            if let Some(s) = h.update(&f, f.fresh, &level, 1e-3, t < learn) {
                 last = s;
             }
         }

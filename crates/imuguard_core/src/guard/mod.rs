@@ -277,7 +277,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             }
             // The long-window heading test.
             let learning = self.ticks <= self.cfg.detector.warmup;
-            if let Some(h) = self.heading.update(f, ok, self.cfg.dt, learning) {
+            let trig = self.svsf.last_trig();
+            if let Some(h) = self.heading.update(f, ok, trig, self.cfg.dt, learning) {
                 self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
             }
         }
