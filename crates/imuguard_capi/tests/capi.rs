@@ -570,10 +570,12 @@ fn the_tick_counts_sit_together_before_warmup() {
     assert_eq!(offset_of!(ImuguardConfig, imu_confirm), c + 2);
     assert_eq!(offset_of!(ImuguardConfig, actuator_window), c + 4);
     assert_eq!(offset_of!(ImuguardConfig, warmup), c + 8);
-    assert_eq!(
-        size_of::<ImuguardConfig>(),
-        offset_of!(ImuguardConfig, warmup) + 4
-    );
+    // Then the slow-attack settings (appended: the struct grew by 12 bytes with them).
+    let w = offset_of!(ImuguardConfig, warmup);
+    assert_eq!(offset_of!(ImuguardConfig, heading_drift_nominal), w + 4);
+    assert_eq!(offset_of!(ImuguardConfig, heading_drift_threshold), w + 8);
+    assert_eq!(offset_of!(ImuguardConfig, cross_persist), w + 12);
+    assert_eq!(size_of::<ImuguardConfig>(), w + 16);
     // Eight motor slots in the frame and in the custom table.
     assert_eq!(
         size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
