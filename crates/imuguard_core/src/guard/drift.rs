@@ -128,10 +128,9 @@ impl HeadingDrift {
     #[cold]
     fn learned(&mut self, h: f32) {
         let [n, st, se, stt, ste] = self.fit;
-        let den = n * stt - st * st;
-        let slope = (n * ste - st * se) / den;
-        // (Fewer than two distinct times, or a non-finite sum: no estimate.)
-        if n >= 2.0 && den > 0.0 && slope.is_finite() {
+        let slope = (n * ste - st * se) / (n * stt - st * st);
+        // (One sample gives 0 / 0, a non-finite sum no number either: no estimate.)
+        if slope.is_finite() {
             self.bias = -slope;
         }
         self.fit = [0.0; 5];
@@ -145,32 +144,67 @@ impl HeadingDrift {
 mod tests {
     use super::*;
 
-    /// `seconds` of 1 kHz ticks, level, the compass at `heading(t)` at 100 Hz, the gyro's r
-    /// at `r`; learning for the first `learn` s. The last statistic.
-    fn run(seconds: f32, r: f32, heading: impl Fn(f32) -> f32, learn: f32) -> f32 {
+    /// Roll 0 and pitch `theta`, as the estimator's model gives them.
+    fn pitched(theta: f32) -> Trig {
+        let (s, c) = (theta.sin(), theta.cos());
+        Trig {
+            c_phi: 1.0,
+            s_theta: s,
+            c_theta: c,
+            c_psi: 1.0,
+            sec_theta: 1.0 / c,
+            ..Trig::default()
+        }
+    }
+
+    /// `seconds` of 1 kHz ticks at `trig`, the compass at `heading(t)` at 100 Hz, the gyro's
+    /// r at `r` (fresh unless `stale_gyro`); learning for the first `learn` s. The last
+    /// statistic.
+    fn run_with(
+        seconds: f32,
+        r: f32,
+        heading: impl Fn(f32) -> f32,
+        learn: f32,
+        trig: &Trig,
+        stale_gyro: bool,
+    ) -> f32 {
         let mut h = HeadingDrift::new();
         let mut last = 0.0;
-        let level = Trig {
-            c_phi: 1.0,
-            c_theta: 1.0,
-            c_psi: 1.0,
-            sec_theta: 1.0,
-            ..Trig::default()
-        };
         for k in 0..(seconds * 1000.0) as u32 {
             let t = k as f32 * 1e-3;
             let compass = k % 10 == 0;
+            let gyro = if stale_gyro { 0 } else { fresh::GYRO };
             let f = Frame {
                 gyro: [0.0, 0.0, r],
                 heading: heading(t),
-                fresh: fresh::GYRO | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
+                fresh: gyro | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
                 ..Frame::default()
             };
-            if let Some(s) = h.update(&f, f.fresh, &level, 1e-3, t < learn) {
+            if let Some(s) = h.update(&f, f.fresh, trig, 1e-3, t < learn) {
                 last = s;
             }
         }
         last
+    }
+
+    fn run(seconds: f32, r: f32, heading: impl Fn(f32) -> f32, learn: f32) -> f32 {
+        run_with(seconds, r, heading, learn, &pitched(0.0), false)
+    }
+
+    #[test]
+    fn the_heading_rate_goes_through_the_pitch_and_a_stale_gyro_is_not_integrated() {
+        // Turning at 0.1 rad/s pitched 0.5 rad: the body r is 0.1 cos(0.5); the compass
+        // agrees, and so does the gyro's heading through the secant.
+        let (rho, theta) = (0.1f32, 0.5f32);
+        let turn = |t: f32| rho * t;
+        let s = run_with(20.0, rho * theta.cos(), turn, 0.0, &pitched(theta), false).sqrt();
+        assert!(s < 0.01 * rho * TAU_S, "{s}");
+        // The first compass sample starts the heading: a constant 2 rad is no difference.
+        let s = run(1.0, 0.0, |_| 2.0, 0.0).sqrt();
+        assert!(s < 1e-6, "{s}");
+        // A gyro sample that is not fresh (its value garbage) is not integrated.
+        let s = run_with(20.0, 5.0, |_| 0.0, 0.0, &pitched(0.0), true).sqrt();
+        assert!(s < 1e-6, "{s}");
     }
 
     #[test]
@@ -185,11 +219,18 @@ mod tests {
         // Learned over 1 s: (nearly) nothing left.
         let learned = run(30.0, b, |_| 0.0, 1.0).sqrt();
         assert!(learned < 0.01 * b * TAU_S, "{learned}");
+        // A warm-up with one compass sample to learn from: no estimate, as unlearned.
+        let one = run(30.0, b, |_| 0.0, 0.015).sqrt();
+        assert!((one - b * TAU_S).abs() < 0.05 * b * TAU_S, "{one}");
         // A compass drifting at 0.02 rad/s from 5 s, the gyro still: 0.02 tau after 25 s.
         let rho = 0.02f32;
         let drift = |t: f32| if t > 5.0 { rho * (t - 5.0) } else { 0.0 };
         let s = run(30.0, 0.0, drift, 1.0).sqrt();
         assert!((s - rho * TAU_S).abs() < 0.05 * rho * TAU_S, "{s}");
+        // The smoothing: 50 ms after a 0.3 rad step, a tenth of it shows (0.3 (1 - e^-0.1)).
+        let step = |t: f32| if t > 5.0 { 0.3 } else { 0.0 };
+        let s = run(5.05, 0.0, step, 1.0).sqrt();
+        assert!((0.02..0.04).contains(&s), "{s}");
         // A heading step decays over tau: 0.3 rad at 5 s, after 25 s.
         let step = |t: f32| if t > 5.0 { 0.3 } else { 0.0 };
         let s = run(30.0, 0.0, step, 1.0).sqrt();

@@ -196,6 +196,29 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
         assert_eq!(tick_with(&mut g, &[]), Sensor::None, "falling, tick {k}");
     }
     assert_eq!(tick_with(&mut g, &[]), Sensor::Position);
+    // Once: the next quiet tick names nothing (the detector itself does not latch).
+    assert_eq!(tick_with(&mut g, &[]), Sensor::None);
+    // A run of exactly `cross_persist` ticks is not an impulse: the persistence rule named
+    // the IMU on its last tick, and its clearing names nothing.
+    let run = 1 + 2 + (release - 1); // the bit's first tick, two over, the hold
+    let mut g = with(run as u16);
+    for _ in 0..persist + 2 {
+        tick_with(&mut g, &[CR]);
+    }
+    for k in 1..release {
+        let s = tick_with(&mut g, &[]);
+        assert_eq!(
+            s,
+            if k == release - 1 {
+                Sensor::Imu
+            } else {
+                Sensor::None
+            },
+            "hold, tick {k}"
+        );
+    }
+    assert_eq!(tick_with(&mut g, &[]), Sensor::None);
+    assert_eq!(g.detector.anomaly, 0);
     // Without it (0): the roll/pitch + cross-check rule, the IMU after `confirm` ticks.
     let mut g = with(0);
     for _ in 0..persist {
