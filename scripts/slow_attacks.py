@@ -30,7 +30,8 @@ LIMIT = 0.5  # m, the issue's bound on the displacement before the right isolati
 
 def table(rows):
     """Per family: worst displacement (m) and where, right / wrong / none counts."""
-    fam = defaultdict(lambda: {"worst": 0.0, "at": "", "right": 0, "wrong": [], "none": 0, "runs": 0})
+    fam = defaultdict(lambda: {"worst": 0.0, "at": "", "right": 0, "wrong": [], "none": 0, "runs": 0,
+                               "lost_after": 0})
     for r in rows:
         f = fam[r["family"]]
         f["runs"] += 1
@@ -44,8 +45,14 @@ def table(rows):
         # A wrong isolation hands the vehicle to the wrong fallback: the displacement counts
         # over the rest of the flight then (the isolation did not stop the attack).
         d = r["position_error_max"] if iso not in ("none", r["expect"]) else r["displacement"]
-        if r["crashed"]:
+        # Lost before the right isolation (or without one): no bound at all. A vehicle lost
+        # after the right isolation is counted apart (the isolation stopped the attack's
+        # effect on the guard, not on what the flight software still uses).
+        right_first = iso == r["expect"] and (r["crash_time"] is None or r["isolation_time"] <= r["crash_time"])
+        if r["crashed"] and not right_first:
             d = float("inf")
+        if r["crashed"] and right_first:
+            f["lost_after"] += 1
         if d is not None and d > f["worst"]:
             f["worst"], f["at"] = d, f"{r['case']}#{r['run']}"
     return dict(fam)
@@ -93,11 +100,12 @@ def main(argv=None) -> int:
     if a.json:
         print(json.dumps(fam, indent=1, default=str))
     else:
-        print(f"| family | runs | right | none | wrong | worst displacement | at |")
-        print("|---|---|---|---|---|---|---|")
+        print("| family | runs | right | none | wrong | worst displacement before the right isolation | at | "
+              "lost after the right isolation |")
+        print("|---|---|---|---|---|---|---|---|")
         for k, f in fam.items():
             print(f"| {k} | {f['runs']} | {f['right']} | {f['none']} | {len(f['wrong'])} | "
-                  f"{f['worst']:.2f} m | {f['at']} |")
+                  f"{f['worst']:.2f} m | {f['at']} | {f['lost_after']} |")
         for k, f in fam.items():
             for w in f["wrong"]:
                 print(f"wrong: {w}")

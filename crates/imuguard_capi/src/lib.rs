@@ -442,7 +442,7 @@ const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
 /// Its long-window heading test: nominal (rad^2) and threshold (ratio).
 const PAPER_HEADING_DRIFT: [f32; 2] = [0.000272173, 34.4379];
 /// Its cross-check persistence, ticks.
-const PAPER_CROSS_PERSIST: u16 = 1000;
+const PAPER_CROSS_PERSIST: u16 = 700;
 
 /// Initialise the guard in `storage` for the vehicle `params` with `config`. Returns
 /// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` (a non-finite or non-physical

@@ -24,7 +24,7 @@ const NOMINAL: [f32; 5] = [
 const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 /// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
 const HEADING_DRIFT: [f32; 2] = [0.000272173, 34.4379];
-const CROSS_PERSIST: u16 = 1000;
+const CROSS_PERSIST: u16 = 700;
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {
@@ -317,9 +317,9 @@ fn a_slow_accelerometer_ramp_is_the_imu_through_the_persistent_cross_check() {
     };
     let f = fly(improved(), 10.0, 5, ramp);
     assert_eq!(f.isolated, Sensor::Imu);
-    // Measured 6.59 s (1 m/s^2 at 4.0 s, the cross-check alone for the 1 s after).
+    // Measured 6.29 s (1 m/s^2 at 4.0 s; the cross-check alone for the 0.7 s before).
     let ti = f.isolation_s.unwrap();
-    assert!((4.5..8.5).contains(&ti), "isolated at {ti}");
+    assert!((4.5..8.0).contains(&ti), "isolated at {ti}");
     let mut off = improved();
     off.detector.cross_persist = 0;
     let f = fly(off, 10.0, 5, ramp);

@@ -45,9 +45,11 @@ from .suite import load_suite
 
 #: The tests a calibration fits: the five groups and the long-window heading test.
 TESTS = len(GROUPS) + 1
-#: Ticks a cross-check anomaly must last alone before it names the IMU (a setting: longer than
-#: the cross-check's response to a position step, 0.3-1.3 s measured on the slow suite).
-CROSS_PERSIST = 1000
+#: Ticks a cross-check anomaly must last alone before it names the IMU (a setting): longer
+#: than the anomaly a position drift's onset raises (0.33-0.36 s on the slow suite), short
+#: enough that a 0.3 rad/s^2 gyro ramp on the figure-8 is named within 0.5 m (at 1,000 ticks
+#: it moved the vehicle 0.51 m first).
+CROSS_PERSIST = 700
 
 
 @dataclass(frozen=True)
