@@ -30,6 +30,10 @@ pub(super) struct Detector {
     cross_for: u16,
     /// The current cross-check anomaly rose before the current roll/pitch one.
     cross_led: bool,
+    /// Set by the guard while a motor fault's aftermath bends the fused attitude (its
+    /// `disturbed`): the slow-attack rules, which read the fused attitude over seconds, are
+    /// not taken.
+    pub(super) slow_off: bool,
     /// A cross-check anomaly that led and cleared within `cross_persist` ticks, with no
     /// position, heading or rates anomaly beside it (those isolate first), ended this tick:
     /// a jump of the position the vehicle did not make.
@@ -49,6 +53,7 @@ impl Detector {
             heading_for: 0,
             cross_for: 0,
             cross_led: false,
+            slow_off: false,
             cross_impulse: false,
         }
     }
@@ -170,7 +175,7 @@ impl Detector {
         if a == 0 {
             self.deciding = 0;
             // (The cross-check impulse is named on the tick its anomaly cleared.)
-            return if d.kind == DetectorKind::Innovation && self.cross_impulse {
+            return if d.kind == DetectorKind::Innovation && self.cross_impulse && !self.slow_off {
                 Sensor::Position
             } else {
                 Sensor::None
@@ -192,10 +197,10 @@ impl Detector {
                     Sensor::Imu
                 } else if has(GROUP_POSITION) {
                     Sensor::Position
-                } else if has(GROUP_HEADING) || has(ANOMALY_HEADING_DRIFT) {
+                } else if has(GROUP_HEADING) || (has(ANOMALY_HEADING_DRIFT) && !self.slow_off) {
                     // (The heading drift: the compass denies a rotation the gyro saw.)
                     Sensor::Compass
-                } else if self.cross_impulse {
+                } else if self.cross_impulse && !self.slow_off {
                     // The position-derived attitude jumped away from the fused attitude before
                     // the fused attitude moved, and came back: the position's acceleration
                     // had an impulse the vehicle did not make (a spoofed drift's onset).

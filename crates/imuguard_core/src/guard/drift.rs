@@ -67,8 +67,9 @@ impl HeadingDrift {
 
     /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]; `trig`: the
     /// estimator's roll and pitch of this tick; `learning`: the guard's warm-up, while the
-    /// gyro's bias is estimated). Returns the squared smoothed difference (rad^2) on a
-    /// compass sample after the warm-up.
+    /// gyro's bias is estimated; `anchor`: restart the heading at each compass sample, the
+    /// statistic 0). Returns the squared smoothed difference (rad^2) on a compass sample
+    /// after the warm-up.
     #[inline]
     pub(super) fn update(
         &mut self,
@@ -77,6 +78,7 @@ impl HeadingDrift {
         trig: &Trig,
         dt: f32,
         learning: bool,
+        anchor: bool,
     ) -> Option<f32> {
         if ok & fresh::GYRO != 0 {
             // psi_dot = (q sin(roll) + r cos(roll)) / cos(pitch) (the secant clamped near
@@ -114,6 +116,12 @@ impl HeadingDrift {
         if self.fit[0] > 0.0 {
             self.learned(h);
             return None;
+        }
+        if anchor {
+            self.psi = h;
+            self.smooth = 0.0;
+            self.since = 0.0;
+            return Some(0.0);
         }
         let step = fmath::min(self.since, 1.0);
         self.psi = fmath::wrap_pi(self.psi + e * fmath::min(step * (1.0 / TAU_S), 1.0));
@@ -180,7 +188,7 @@ mod tests {
                 fresh: gyro | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
                 ..Frame::default()
             };
-            if let Some(s) = h.update(&f, f.fresh, trig, 1e-3, t < learn) {
+            if let Some(s) = h.update(&f, f.fresh, trig, 1e-3, t < learn, false) {
                 last = s;
             }
         }

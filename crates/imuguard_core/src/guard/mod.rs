@@ -278,7 +278,13 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             // The long-window heading test.
             let learning = self.ticks <= self.cfg.detector.warmup;
             let trig = self.svsf.last_trig();
-            if let Some(h) = self.heading.update(f, ok, trig, self.cfg.dt, learning) {
+            // (In a motor fault's aftermath the fused attitude is bent: the heading restarts
+            // at each compass sample until it ends.)
+            let anchor = self.disturbed;
+            if let Some(h) = self
+                .heading
+                .update(f, ok, trig, self.cfg.dt, learning, anchor)
+            {
                 self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
             }
         }
@@ -359,6 +365,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if self.detector.anomaly == 0 {
             self.disturbed = false;
         }
+        self.detector.slow_off = self.disturbed;
         let s = self
             .detector
             .isolate(&self.cfg.detector, &self.ratio, chattering);
