@@ -536,10 +536,13 @@ fn each_preset_isolates_what_the_docs_say() {
 fn a_weak_motor_is_an_actuator_fault_not_the_imu() {
     // Each motor of the quad X at 70 % from 3 s: "actuator", that motor, its efficiency
     // estimated within 0.05, within 0.1 s, and the vehicle keeps its IMU feedback and flies.
+    // Still "actuator" 5 s later: the fault's aftermath bends the fused attitude, and the
+    // slow-attack rules that read it over seconds (the heading drift, the cross-check's
+    // timing) are held until it ends; without that the compass was named after ~1 s.
     for m in 0..4 {
         let f = fly_with(
             GuardConfig::improved(1e-3, detector(DetectorKind::Innovation)),
-            4.0,
+            8.0,
             11 + m as u64,
             |_, _| {},
             &[(m, 0.7, 3.0)],
