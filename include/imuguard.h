@@ -292,9 +292,13 @@ typedef struct ImuguardConfig {
   float heading_drift_nominal;
   // Its threshold, as a ratio to nominal; 1e30: off (see docs/fdi.md, "Slow attacks").
   float heading_drift_threshold;
-  // Ticks a cross-check anomaly must last on its own before it isolates the IMU under
-  // `IMUGUARD_DETECTOR_INNOVATION`; 0: off.
+  // Ticks a cross-check anomaly must stay over its threshold, with no position, heading or
+  // rates anomaly, before it isolates the IMU under `IMUGUARD_DETECTOR_INNOVATION`; 0: off
+  // (and with it the lead and impulse rules).
   uint16_t cross_persist;
+  // A cross-check anomaly that rose before the roll/pitch one and cleared within this many
+  // ticks isolates the position sensor; 0: off. It fills what was padding.
+  uint16_t cross_impulse;
 } ImuguardConfig;
 
 // Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned

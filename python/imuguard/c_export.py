@@ -103,6 +103,7 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .heading_drift_nominal = {_f(d.heading_drift_nominal)}, /* rad^2 */
     .heading_drift_threshold = {_f(d.heading_drift_threshold)}, /* ratio to nominal */
     .cross_persist = {d.cross_persist}, /* ticks */
+    .cross_impulse = {d.cross_impulse}, /* ticks */
 }};
 
 #endif

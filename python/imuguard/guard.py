@@ -101,6 +101,10 @@ class DetectorConfig:
     #: innovation rule: ticks a cross-check anomaly must last with no other anomaly before it
     #: isolates the IMU (a slow accelerometer or gyro drift); 0: off
     cross_persist: int = field(default=0, metadata={"unit": "ticks"})
+    #: innovation rule, with ``cross_persist``: a cross-check anomaly that rose before the
+    #: roll/pitch one and cleared within this many ticks isolates the position sensor (a
+    #: spoofed jump's acceleration impulse); 0: off
+    cross_impulse: int = field(default=0, metadata={"unit": "ticks"})
 
     def __post_init__(self) -> None:
         if self.kind not in DETECTORS:
@@ -117,6 +121,7 @@ class DetectorConfig:
         finite_number("heading_drift_nominal", self.heading_drift_nominal, positive=True)
         finite_number("heading_drift_threshold", self.heading_drift_threshold, positive=True)
         integer("cross_persist", self.cross_persist, 0, 65535)
+        integer("cross_impulse", self.cross_impulse, 0, 65535)
 
     @classmethod
     def from_preset(cls, preset, kind: str = "innovation") -> "DetectorConfig":
@@ -129,7 +134,7 @@ class DetectorConfig:
             )
         keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm",
                 "actuator_window", "warmup", "heading_drift_nominal", "heading_drift_threshold",
-                "cross_persist")
+                "cross_persist", "cross_impulse")
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 

@@ -234,9 +234,13 @@ pub struct ImuguardConfig {
     pub heading_drift_nominal: f32,
     /// Its threshold, as a ratio to nominal; 1e30: off (see docs/fdi.md, "Slow attacks").
     pub heading_drift_threshold: f32,
-    /// Ticks a cross-check anomaly must last on its own before it isolates the IMU under
-    /// `IMUGUARD_DETECTOR_INNOVATION`; 0: off.
+    /// Ticks a cross-check anomaly must stay over its threshold, with no position, heading or
+    /// rates anomaly, before it isolates the IMU under `IMUGUARD_DETECTOR_INNOVATION`; 0: off
+    /// (and with it the lead and impulse rules).
     pub cross_persist: u16,
+    /// A cross-check anomaly that rose before the roll/pitch one and cleared within this many
+    /// ticks isolates the position sensor; 0: off. It fills what was padding.
+    pub cross_impulse: u16,
 }
 
 impl ImuguardParams {
@@ -338,6 +342,7 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
             heading_drift_nominal: c.heading_drift_nominal,
             heading_drift_threshold: c.heading_drift_threshold,
             cross_persist: c.cross_persist,
+            cross_impulse: c.cross_impulse,
         },
         recovery: RecoveryConfig {
             dt: c.dt,
@@ -425,6 +430,7 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         heading_drift_nominal: PAPER_HEADING_DRIFT[0],
         heading_drift_threshold: PAPER_HEADING_DRIFT[1],
         cross_persist: PAPER_CROSS_PERSIST,
+        cross_impulse: PAPER_CROSS_IMPULSE,
     };
     IMUGUARD_OK
 }
@@ -443,6 +449,8 @@ const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
 const PAPER_HEADING_DRIFT: [f32; 2] = [0.000272173, 34.4379];
 /// Its cross-check persistence, ticks.
 const PAPER_CROSS_PERSIST: u16 = 700;
+/// Its cross-check impulse, ticks.
+const PAPER_CROSS_IMPULSE: u16 = 480;
 
 /// Initialise the guard in `storage` for the vehicle `params` with `config`. Returns
 /// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` (a non-finite or non-physical

@@ -231,6 +231,7 @@ fn default_thresholds_are_the_paper_presets() {
     assert_eq!(one("heading_drift_nominal"), c.heading_drift_nominal);
     assert_eq!(one("heading_drift_threshold"), c.heading_drift_threshold);
     assert_eq!(one("cross_persist"), c.cross_persist as f32);
+    assert_eq!(one("cross_impulse"), c.cross_impulse as f32);
 }
 
 /// The ABI's numbers, written out by hand (a firmware build compiled against an older header
@@ -350,6 +351,7 @@ fn expected(
             heading_drift_nominal: c.heading_drift_nominal,
             heading_drift_threshold: c.heading_drift_threshold,
             cross_persist: c.cross_persist,
+            cross_impulse: c.cross_impulse,
         },
         recovery: imuguard_core::RecoveryConfig {
             dt: c.dt,
@@ -575,6 +577,7 @@ fn the_tick_counts_sit_together_before_warmup() {
     assert_eq!(offset_of!(ImuguardConfig, heading_drift_nominal), w + 4);
     assert_eq!(offset_of!(ImuguardConfig, heading_drift_threshold), w + 8);
     assert_eq!(offset_of!(ImuguardConfig, cross_persist), w + 12);
+    assert_eq!(offset_of!(ImuguardConfig, cross_impulse), w + 14);
     assert_eq!(size_of::<ImuguardConfig>(), w + 16);
     // Eight motor slots in the frame and in the custom table.
     assert_eq!(

@@ -25,6 +25,7 @@ const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 /// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
 const HEADING_DRIFT: [f32; 2] = [0.000272173, 34.4379];
 const CROSS_PERSIST: u16 = 700;
+const CROSS_IMPULSE: u16 = 480;
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {
@@ -35,6 +36,7 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         heading_drift_nominal: HEADING_DRIFT[0],
         heading_drift_threshold: HEADING_DRIFT[1],
         cross_persist: CROSS_PERSIST,
+        cross_impulse: CROSS_IMPULSE,
         ..DetectorConfig::default()
     }
 }
@@ -446,6 +448,7 @@ fn thresholds_here_are_the_presets() {
     assert_eq!(one("heading_drift_nominal"), HEADING_DRIFT[0]);
     assert_eq!(one("heading_drift_threshold"), HEADING_DRIFT[1]);
     assert_eq!(one("cross_persist"), CROSS_PERSIST as f32);
+    assert_eq!(one("cross_impulse"), CROSS_IMPULSE as f32);
     assert_eq!(
         read("chatter_band"),
         detector(DetectorKind::Paper).chatter_band.to_vec()

@@ -50,6 +50,11 @@ TESTS = len(GROUPS) + 1
 #: enough that a 0.3 rad/s^2 gyro ramp on the figure-8 is named within 0.5 m (at 1,000 ticks
 #: it moved the vehicle 0.51 m first).
 CROSS_PERSIST = 700
+#: Ticks within which a cross-check anomaly that led and cleared is a position jump (a
+#: setting): a drift's onset raises one of 317-457 ticks (0.3-0.5 m/s, slow suite), the
+#: cross-check's response to 1 m/s gusts on the figure-8 (beyond the calibration's
+#: envelope) lasts 517 ticks and more.
+CROSS_IMPULSE = 480
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,7 @@ class CalibrationResult:
     heading_drift_threshold: float = 1e30
     #: the cross-check persistence (a setting, ticks)
     cross_persist: int = CROSS_PERSIST
+    cross_impulse: int = CROSS_IMPULSE
 
 
     def detector(self, kind: str = "innovation", **overrides) -> DetectorConfig:
@@ -78,7 +84,7 @@ class CalibrationResult:
                            chatter_band=self.chatter_band, persist=self.persist, warmup=self.warmup,
                            heading_drift_nominal=self.heading_drift_nominal,
                            heading_drift_threshold=self.heading_drift_threshold,
-                           cross_persist=self.cross_persist)
+                           cross_persist=self.cross_persist, cross_impulse=self.cross_impulse)
         return replace(d, **overrides) if overrides else d
 
     def to_toml(self) -> str:
@@ -98,7 +104,8 @@ class CalibrationResult:
             f"warmup = {self.warmup}  # ticks; estimator convergence before testing (setting)",
             f"heading_drift_nominal = {self.heading_drift_nominal:.6g}  # rad^2; long-window heading test, calibrated",
             f"heading_drift_threshold = {self.heading_drift_threshold:.6g}  # ratio to nominal; peaks-over-threshold fit, calibrated",
-            f"cross_persist = {self.cross_persist}  # ticks; a cross-check anomaly alone this long names the IMU (setting)",
+            f"cross_persist = {self.cross_persist}  # ticks; a cross-check anomaly alone over its threshold this long names the IMU (setting)",
+            f"cross_impulse = {self.cross_impulse}  # ticks; one that led and cleared within this names the position (setting)",
         ]
         return "\n".join(lines) + "\n"
 

@@ -60,10 +60,15 @@ pub struct DetectorConfig {
     /// an anomaly of this test names the compass (after the rates, position and heading
     /// groups).
     pub heading_drift_threshold: f32,
-    /// [`DetectorKind::Innovation`]: ticks a cross-check anomaly must last on its own (no
-    /// other group anomalous) before it isolates the IMU: a slow accelerometer or gyro drift
-    /// bends the fused attitude too slowly for the roll/pitch test; 0: off.
+    /// [`DetectorKind::Innovation`]: ticks a cross-check anomaly must stay over its
+    /// threshold, with no position, heading or rates anomaly, before it isolates the IMU: a
+    /// slow accelerometer or gyro drift bends the fused attitude too slowly for the
+    /// roll/pitch test; 0: off (and with it the lead and impulse rules).
     pub cross_persist: u16,
+    /// [`DetectorKind::Innovation`], with `cross_persist` set: a cross-check anomaly that
+    /// rose before the roll/pitch one and cleared within this many ticks isolates the
+    /// position sensor (the acceleration impulse of a spoofed jump or drift onset); 0: off.
+    pub cross_impulse: u16,
 }
 
 impl Default for DetectorConfig {
@@ -84,6 +89,7 @@ impl Default for DetectorConfig {
             heading_drift_nominal: 1.0,
             heading_drift_threshold: 1.0e30,
             cross_persist: 0,
+            cross_impulse: 0,
         }
     }
 }

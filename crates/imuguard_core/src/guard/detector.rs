@@ -26,7 +26,9 @@ pub(super) struct Detector {
     rates_for: u16,
     heading_for: u16,
     /// Ticks the cross-check anomaly has lasted with no anomaly of the position, heading
-    /// and rates tests (for `cross_persist`; the roll/pitch group may be anomalous).
+    /// and rates tests (the roll/pitch group may be anomalous), and of those, the ticks its
+    /// statistic was over the threshold (for `cross_impulse` and `cross_persist`).
+    cross_len: u16,
     cross_for: u16,
     /// The current cross-check anomaly rose before the current roll/pitch one.
     cross_led: bool,
@@ -34,7 +36,7 @@ pub(super) struct Detector {
     /// `disturbed`): the slow-attack rules, which read the fused attitude over seconds, are
     /// not taken.
     pub(super) slow_off: bool,
-    /// A cross-check anomaly that led and cleared within `cross_persist` ticks, with no
+    /// A cross-check anomaly that led and cleared within `cross_impulse` ticks, with no
     /// position, heading or rates anomaly beside it (those isolate first), ended this tick:
     /// a jump of the position the vehicle did not make.
     cross_impulse: bool,
@@ -51,6 +53,7 @@ impl Detector {
             chatter_age: [u16::MAX; 3],
             rates_for: 0,
             heading_for: 0,
+            cross_len: 0,
             cross_for: 0,
             cross_led: false,
             slow_off: false,
@@ -136,19 +139,23 @@ impl Detector {
             let cross = self.anomaly & (1 << GROUP_CROSS) != 0;
             let rp = self.anomaly & (1 << GROUP_ROLL_PITCH) != 0;
             let others = self.anomaly & !((1 << GROUP_CROSS) | (1 << GROUP_ROLL_PITCH)) != 0;
-            // A cross-check anomaly that led, lasted less than `cross_persist` ticks with no
+            // A cross-check anomaly that led, lasted less than `cross_impulse` ticks with no
             // other test beside it and cleared.
             self.cross_impulse =
-                !cross && self.cross_for > 0 && self.cross_led && self.cross_for < d.cross_persist;
-            if cross && self.cross_for == 0 {
+                !cross && self.cross_len > 0 && self.cross_led && self.cross_len < d.cross_impulse;
+            if cross && self.cross_len == 0 {
                 // The cross-check's anomaly rises: did the fused attitude move first?
                 self.cross_led = !rp;
             }
-            self.cross_for = if cross && !others {
-                self.cross_for.saturating_add(1)
+            if cross && !others {
+                self.cross_len = self.cross_len.saturating_add(1);
+                if ratio[GROUP_CROSS] > d.threshold[GROUP_CROSS] {
+                    self.cross_for = self.cross_for.saturating_add(1);
+                }
             } else {
-                0
-            };
+                self.cross_len = 0;
+                self.cross_for = 0;
+            }
         }
         self.run = if any_over || self.anomaly != 0 {
             self.run.saturating_add(1)
@@ -206,9 +213,9 @@ impl Detector {
                     // had an impulse the vehicle did not make (a spoofed drift's onset).
                     Sensor::Position
                 } else if d.cross_persist > 0 && self.cross_for >= d.cross_persist {
-                    // The fused attitude has disagreed with the position-derived one for
-                    // `cross_persist` ticks with nothing else anomalous: a slow drift of the
-                    // accelerometer or the gyro bending the fused attitude.
+                    // The fused attitude has disagreed with the position-derived one, over the
+                    // threshold, for `cross_persist` ticks with nothing else anomalous: a slow
+                    // drift of the accelerometer or the gyro bending the fused attitude.
                     Sensor::Imu
                 } else if has(GROUP_ROLL_PITCH)
                     && has(GROUP_CROSS)

@@ -37,6 +37,7 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         heading_drift_threshold: 60.0,
         // (The cross-check's lead and persistence rules: their own tests, with it set.)
         cross_persist: 0,
+        cross_impulse: 0,
     }
 }
 
@@ -173,11 +174,14 @@ fn the_heading_drift_names_the_compass_under_the_innovation_rule_only() {
 
 #[test]
 fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() {
-    let with = |n: u16| {
+    // `cross_persist` n over-threshold ticks, `cross_impulse` m ticks of the anomaly.
+    let with_both = |n: u16, m: u16| {
         let mut cfg = GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
         cfg.detector.cross_persist = n;
+        cfg.detector.cross_impulse = m;
         DefaultGuard::new(params(), cfg).unwrap()
     };
+    let with = |n: u16| with_both(n, 40);
     let d = detector(DetectorKind::Innovation);
     let (persist, release, confirm) = (d.persist as usize, d.release as usize, d.confirm as usize);
     // The cross-check rises first, the roll/pitch joins, both fall: the onset of a spoofed
@@ -198,27 +202,34 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
     assert_eq!(tick_with(&mut g, &[]), Sensor::Position);
     // Once: the next quiet tick names nothing (the detector itself does not latch).
     assert_eq!(tick_with(&mut g, &[]), Sensor::None);
-    // A run of exactly `cross_persist` ticks is not an impulse: the persistence rule named
-    // the IMU on its last tick, and its clearing names nothing.
-    let run = 1 + 2 + (release - 1); // the bit's first tick, two over, the hold
-    let mut g = with(run as u16);
-    for _ in 0..persist + 2 {
-        tick_with(&mut g, &[CR]);
+    // The onset's anomaly lasted 1 + 2 confirm + release - 1 ticks: with `cross_impulse`
+    // exactly that, no impulse (and nothing else: 2 confirm over-threshold ticks are under
+    // `cross_persist`); one more and it is one.
+    let len = (2 * confirm + release) as u16;
+    for (m, want) in [(len, Sensor::None), (len + 1, Sensor::Position)] {
+        let mut g = with_both(40, m);
+        onset(&mut g);
+        for _ in 1..release {
+            tick_with(&mut g, &[]);
+        }
+        assert_eq!(tick_with(&mut g, &[]), want, "cross_impulse {m}");
+        assert_eq!(g.detector.anomaly, 0);
+    }
+    // The persistence counts the ticks over the threshold, not the hold: n of them name the
+    // IMU, however long the hold that follows fewer.
+    let n = 12u16;
+    let mut g = with_both(n, 1);
+    for _ in 0..persist + n as usize - 2 {
+        assert_eq!(tick_with(&mut g, &[CR]), Sensor::None);
     }
     for k in 1..release {
-        let s = tick_with(&mut g, &[]);
-        assert_eq!(
-            s,
-            if k == release - 1 {
-                Sensor::Imu
-            } else {
-                Sensor::None
-            },
-            "hold, tick {k}"
-        );
+        assert_eq!(tick_with(&mut g, &[]), Sensor::None, "hold, tick {k}");
     }
-    assert_eq!(tick_with(&mut g, &[]), Sensor::None);
-    assert_eq!(g.detector.anomaly, 0);
+    let mut g = with_both(n, 1);
+    for _ in 0..persist + n as usize - 2 {
+        tick_with(&mut g, &[CR]);
+    }
+    assert_eq!(tick_with(&mut g, &[CR]), Sensor::Imu);
     // Without it (0): the roll/pitch + cross-check rule, the IMU after `confirm` ticks.
     let mut g = with(0);
     for _ in 0..persist {
@@ -229,13 +240,6 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
         assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::None);
     }
     assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::Imu);
-    // An impulse that lasted `cross_persist` ticks is no impulse: the IMU, at that tick.
-    let n = 12u16;
-    let mut g = with(n);
-    for k in 1..persist + n as usize - 1 {
-        assert_eq!(tick_with(&mut g, &[CR]), Sensor::None, "alone, tick {k}");
-    }
-    assert_eq!(tick_with(&mut g, &[CR]), Sensor::Imu);
     // The roll/pitch first, then the cross-check: the fused attitude moved first, the
     // roll/pitch + cross-check rule stands.
     let mut g = with(40);

@@ -368,6 +368,7 @@ pub struct PyDetector {
     heading_drift_nominal: f32,
     heading_drift_threshold: f32,
     cross_persist: u16,
+    cross_impulse: u16,
 }
 
 impl PyDetector {
@@ -395,6 +396,7 @@ impl PyDetector {
             heading_drift_nominal: self.heading_drift_nominal,
             heading_drift_threshold: self.heading_drift_threshold,
             cross_persist: self.cross_persist,
+            cross_impulse: self.cross_impulse,
         };
         d.validate().map_err(errors::core)?;
         Ok(d)
