@@ -152,11 +152,12 @@ impl HeadingDrift {
 mod tests {
     use super::*;
 
-    /// Roll 0 and pitch `theta`, as the estimator's model gives them.
-    fn pitched(theta: f32) -> Trig {
+    /// Roll `phi` and pitch `theta`, as the estimator's model gives them.
+    fn tilted(phi: f32, theta: f32) -> Trig {
         let (s, c) = (theta.sin(), theta.cos());
         Trig {
-            c_phi: 1.0,
+            s_phi: phi.sin(),
+            c_phi: phi.cos(),
             s_theta: s,
             c_theta: c,
             c_psi: 1.0,
@@ -165,12 +166,16 @@ mod tests {
         }
     }
 
+    fn pitched(theta: f32) -> Trig {
+        tilted(0.0, theta)
+    }
+
     /// `seconds` of 1 kHz ticks at `trig`, the compass at `heading(t)` at 100 Hz, the gyro's
     /// r at `r` (fresh unless `stale_gyro`); learning for the first `learn` s. The last
     /// statistic.
     fn run_with(
         seconds: f32,
-        r: f32,
+        r: impl Into<Rates>,
         heading: impl Fn(f32) -> f32,
         learn: f32,
         trig: &Trig,
@@ -178,14 +183,15 @@ mod tests {
     ) -> f32 {
         let mut h = HeadingDrift::new();
         let mut last = 0.0;
+        let gyro = r.into().0;
         for k in 0..(seconds * 1000.0) as u32 {
             let t = k as f32 * 1e-3;
             let compass = k % 10 == 0;
-            let gyro = if stale_gyro { 0 } else { fresh::GYRO };
+            let bit = if stale_gyro { 0 } else { fresh::GYRO };
             let f = Frame {
-                gyro: [0.0, 0.0, r],
+                gyro,
                 heading: heading(t),
-                fresh: gyro | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
+                fresh: bit | fresh::ATTITUDE | if compass { fresh::HEADING } else { 0 },
                 ..Frame::default()
             };
             if let Some(s) = h.update(&f, f.fresh, trig, 1e-3, t < learn, false) {
@@ -193,6 +199,19 @@ mod tests {
             }
         }
         last
+    }
+
+    /// Body rates p, q, r (rad/s); a number is r alone.
+    struct Rates([f32; 3]);
+    impl From<f32> for Rates {
+        fn from(r: f32) -> Self {
+            Rates([0.0, 0.0, r])
+        }
+    }
+    impl From<[f32; 3]> for Rates {
+        fn from(w: [f32; 3]) -> Self {
+            Rates(w)
+        }
     }
 
     fn run(seconds: f32, r: f32, heading: impl Fn(f32) -> f32, learn: f32) -> f32 {
@@ -206,6 +225,11 @@ mod tests {
         let (rho, theta) = (0.1f32, 0.5f32);
         let turn = |t: f32| rho * t;
         let s = run_with(20.0, rho * theta.cos(), turn, 0.0, &pitched(theta), false).sqrt();
+        assert!(s < 0.01 * rho * TAU_S, "{s}");
+        // Turning at 0.1 rad/s rolled 0.5 rad: q = 0.1 sin(0.5), r = 0.1 cos(0.5).
+        let phi = 0.5f32;
+        let w = [0.0, rho * phi.sin(), rho * phi.cos()];
+        let s = run_with(20.0, w, turn, 0.0, &tilted(phi, 0.0), false).sqrt();
         assert!(s < 0.01 * rho * TAU_S, "{s}");
         // The first compass sample starts the heading: a constant 2 rad is no difference.
         let s = run(1.0, 0.0, |_| 2.0, 0.0).sqrt();

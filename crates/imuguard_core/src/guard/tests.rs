@@ -230,6 +230,23 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
         tick_with(&mut g, &[CR]);
     }
     assert_eq!(tick_with(&mut g, &[CR]), Sensor::Imu);
+    // At the threshold exactly the bit is held (not below half) but the tick is not over.
+    let mut g = with_both(n, 1);
+    for _ in 0..persist {
+        tick_with(&mut g, &[CR]);
+    }
+    let gd = g.cfg.detector;
+    let mut at = [0.0f32; GROUPS];
+    at[CR] = gd.threshold[CR];
+    for k in 0..2 * n {
+        g.detector.update(&at, 0.0, &gd);
+        assert_eq!(
+            g.detector.isolate(&gd, &at, 0),
+            Sensor::None,
+            "at the threshold, tick {k}"
+        );
+    }
+    assert_eq!(g.detector.anomaly, 1 << CR);
     // Without it (0): the roll/pitch + cross-check rule, the IMU after `confirm` ticks.
     let mut g = with(0);
     for _ in 0..persist {
