@@ -134,9 +134,11 @@ impl Detector {
             self.rates_for = held(GROUP_RATES, self.rates_for);
             self.heading_for = held(GROUP_HEADING, self.heading_for);
         }
-        // (Only with `cross_persist` set.)
-        if d.cross_persist > 0 {
-            let cross = self.anomaly & (1 << GROUP_CROSS) != 0;
+        // (Only with `cross_persist` set, and only while a cross-check anomaly runs or has
+        // just ended: the nominal tick pays one test.)
+        let cross = self.anomaly & (1 << GROUP_CROSS) != 0;
+        self.cross_impulse = false;
+        if d.cross_persist > 0 && (cross || self.cross_len > 0) {
             let rp = self.anomaly & (1 << GROUP_ROLL_PITCH) != 0;
             let others = self.anomaly & !((1 << GROUP_CROSS) | (1 << GROUP_ROLL_PITCH)) != 0;
             // A cross-check anomaly that led, lasted less than `cross_impulse` ticks with no

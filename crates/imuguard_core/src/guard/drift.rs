@@ -91,7 +91,12 @@ impl HeadingDrift {
         if ok & fresh::HEADING == 0 {
             return None;
         }
-        let h = f.heading;
+        self.compass(f.heading, learning, anchor)
+    }
+
+    /// A compass sample `h` (rad): at 100 Hz, out of the 1 kHz path.
+    #[inline(never)]
+    fn compass(&mut self, h: f32, learning: bool, anchor: bool) -> Option<f32> {
         if !self.started {
             self.psi = h;
             self.smooth = 0.0;
