@@ -57,9 +57,10 @@
 //!   Slow attacks (docs/fdi.md): an anomaly of the long-window heading test (`drift.rs`,
 //!   bit [`ANOMALY_HEADING_DRIFT`]) isolates the compass. With [`DetectorConfig::cross_persist`]
 //!   set, a cross-check anomaly that rose before the roll/pitch one (the position moved
-//!   first) does not confirm it; if it clears within `cross_persist` ticks it isolates the
-//!   position sensor (a jump the vehicle did not make), and if it lasts that long with no
-//!   position, heading or rates anomaly it isolates the IMU (a slow accelerometer or gyro drift).
+//!   first) does not confirm it; if it clears within [`DetectorConfig::cross_impulse`]
+//!   ticks it isolates the position sensor (a jump the vehicle did not make), and one over
+//!   its threshold for `cross_persist` ticks with no position, heading or rates anomaly
+//!   isolates the IMU (a slow accelerometer or gyro drift).
 //!   With [`DetectorConfig::imu_confirm`] > 0 (for data with a crude torque model, such as
 //!   real logs), a rates anomaly that neither roll/pitch nor the cross-check agrees with,
 //!   and a heading anomaly, must last that many ticks (with the statistic at least half its
