@@ -57,6 +57,10 @@ fuzz_target!(|data: &[u8]| {
             threshold: c.threshold,
             chatter_band: c.chatter_band,
             warmup: c.warmup,
+            heading_drift_nominal: c.heading_drift_nominal,
+            heading_drift_threshold: c.heading_drift_threshold,
+            cross_persist: c.cross_persist,
+            cross_impulse: c.cross_impulse,
             ..DetectorConfig::default()
         },
     );
