@@ -267,23 +267,44 @@ fn position_bias_isolates_the_position_sensor() {
 }
 
 /// The slow attacks (docs/fdi.md, "Slow attacks"): each new rule, and the same flight with
-/// it off, so that a reversal of the decision fails here.
+/// it off, so that a reversal of the decision fails here. Flies `attack` for `seconds` (seed
+/// `seed`): with the rule, `with` isolated at a time within `at`; with `off` applied to the
+/// guard, `without`.
+fn flips(
+    attack: impl Fn(f64, &mut Readings) + Copy,
+    seconds: f64,
+    seed: u64,
+    (with, at): (Sensor, core::ops::Range<f64>),
+    off: impl Fn(&mut GuardConfig),
+    without: Sensor,
+) {
+    let f = fly(improved(), seconds, seed, attack);
+    assert_eq!(f.isolated, with);
+    let ti = f.isolation_s.unwrap();
+    assert!(at.contains(&ti), "isolated at {ti}");
+    let mut cfg = improved();
+    off(&mut cfg);
+    assert_eq!(fly(cfg, seconds, seed, attack).isolated, without);
+}
+
 #[test]
 fn a_heading_drift_is_the_compass_through_the_long_window_test() {
+    // Measured 6.58 s: 0.16 rad of spoofed heading. Without the test: not the compass
+    // (nothing within 12 s).
     let drift = |t: f64, r: &mut Readings| {
         if t >= 5.0 {
             r.heading += 0.1 * (t - 5.0);
         }
     };
-    let f = fly(improved(), 12.0, 3, drift);
-    assert_eq!(f.isolated, Sensor::Compass);
-    // Measured 6.58 s: 0.16 rad of spoofed heading.
-    let ti = f.isolation_s.unwrap();
-    assert!((5.5..9.0).contains(&ti), "isolated at {ti}");
-    let mut off = improved();
-    off.detector.heading_drift_threshold = 1.0e30;
-    let f = fly(off, 12.0, 3, drift);
-    assert_ne!(f.isolated, Sensor::Compass);
+    let off = |c: &mut GuardConfig| c.detector.heading_drift_threshold = 1.0e30;
+    flips(
+        drift,
+        12.0,
+        3,
+        (Sensor::Compass, 5.5..9.0),
+        off,
+        Sensor::None,
+    );
 }
 
 #[test]
@@ -291,41 +312,35 @@ fn a_position_drift_onset_is_the_position_not_the_imu() {
     // The spoofed position steps into a 0.3 m/s drift: the position-derived attitude jumps
     // before the fused attitude moves (the cross-check leads), then the vehicle's reaction
     // bends the fused attitude. Without the lead rule the roll/pitch + cross-check rule blamed
-    // the IMU.
+    // the IMU. Measured 5.41 s: the cross-check's anomaly cleared, the impulse over.
     let drift = |t: f64, r: &mut Readings| {
         if t >= 5.0 {
             r.position[0] += 0.3 * (t - 5.0);
         }
     };
-    let f = fly(improved(), 7.0, 4, drift);
-    assert_eq!(f.isolated, Sensor::Position);
-    // Measured 5.41 s: the cross-check's anomaly cleared, the impulse over.
-    let ti = f.isolation_s.unwrap();
-    assert!((5.1..6.0).contains(&ti), "isolated at {ti}");
-    let mut off = improved();
-    off.detector.cross_persist = 0;
-    let f = fly(off, 7.0, 4, drift);
-    assert_eq!(f.isolated, Sensor::Imu);
+    let off = |c: &mut GuardConfig| c.detector.cross_persist = 0;
+    flips(
+        drift,
+        7.0,
+        4,
+        (Sensor::Position, 5.1..6.0),
+        off,
+        Sensor::Imu,
+    );
 }
 
 #[test]
 fn a_slow_accelerometer_ramp_is_the_imu_through_the_persistent_cross_check() {
     // The fused attitude bends with the ramp too slowly for the roll/pitch test; the
-    // cross-check alone stays up.
+    // cross-check alone stays up. Measured 6.29 s (1 m/s^2 at 4.0 s; the cross-check alone
+    // over its threshold for the 0.7 s before).
     let ramp = |t: f64, r: &mut Readings| {
         if t >= 3.0 {
             r.accel[0] += 1.0 * (t - 3.0);
         }
     };
-    let f = fly(improved(), 10.0, 5, ramp);
-    assert_eq!(f.isolated, Sensor::Imu);
-    // Measured 6.29 s (1 m/s^2 at 4.0 s; the cross-check alone for the 0.7 s before).
-    let ti = f.isolation_s.unwrap();
-    assert!((4.5..8.0).contains(&ti), "isolated at {ti}");
-    let mut off = improved();
-    off.detector.cross_persist = 0;
-    let f = fly(off, 10.0, 5, ramp);
-    assert_eq!(f.isolated, Sensor::None);
+    let off = |c: &mut GuardConfig| c.detector.cross_persist = 0;
+    flips(ramp, 10.0, 5, (Sensor::Imu, 4.5..8.0), off, Sensor::None);
 }
 
 #[test]

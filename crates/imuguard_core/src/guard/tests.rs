@@ -247,27 +247,21 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
         );
     }
     assert_eq!(g.detector.anomaly, 1 << CR);
-    // Without it (0): the roll/pitch + cross-check rule, the IMU after `confirm` ticks.
-    let mut g = with(0);
-    for _ in 0..persist {
-        tick_with(&mut g, &[CR]);
-    }
-    // (The joining bit rises after `persist` ticks; the count starts then.)
-    for _ in 1..persist + confirm - 1 {
-        assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::None);
-    }
-    assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::Imu);
-    // The roll/pitch first, then the cross-check: the fused attitude moved first, the
-    // roll/pitch + cross-check rule stands.
-    let mut g = with(40);
-    for _ in 0..persist {
-        tick_with(&mut g, &[RP]);
-    }
-    // (The joining bit rises after `persist` ticks; the count starts then.)
-    for _ in 1..persist + confirm - 1 {
-        assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::None);
-    }
-    assert_eq!(tick_with(&mut g, &[RP, CR]), Sensor::Imu);
+    // `first` rises, then the other joins: the roll/pitch + cross-check rule names the IMU
+    // `confirm` ticks after the joining bit rose (`persist` ticks after it joined).
+    let joins = |g: &mut DefaultGuard, first: usize| {
+        for _ in 0..persist {
+            tick_with(g, &[first]);
+        }
+        for _ in 1..persist + confirm - 1 {
+            assert_eq!(tick_with(g, &[RP, CR]), Sensor::None);
+        }
+        assert_eq!(tick_with(g, &[RP, CR]), Sensor::Imu);
+    };
+    // Without the lead rule (0): the cross-check first, and still the IMU.
+    joins(&mut with(0), CR);
+    // With it, the roll/pitch first: the fused attitude moved first, the rule stands.
+    joins(&mut with(40), RP);
 }
 
 #[test]
