@@ -17,6 +17,8 @@ FRESH: Dict[str, int]
 #: The names of the sensor codes 1, 2, 3 (0: none).
 SENSORS: List[str]
 FIT_CAPACITY: int
+#: The long-window heading test learns the gyro's heading bias this long from the first compass sample, s.
+HEADING_DRIFT_LEARN_S: float
 
 _F = npt.NDArray[np.float64]
 

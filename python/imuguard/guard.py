@@ -44,6 +44,9 @@ GUARD_PRESETS = ("none", "paper", "residual-only", "default")
 RECOVERY_MODES = ("observer", "paper")
 GROUPS = ("position", "roll_pitch", "heading", "rates", "cross_check")
 STATES = ("warmup", "nominal", "anomaly", "isolated")
+#: The long-window heading test learns the gyro's heading bias this long (s) from the first
+#: compass sample, and is silent until then (docs/fdi.md, "Slow attacks").
+HEADING_DRIFT_LEARN_S: float = _core.HEADING_DRIFT_LEARN_S
 #: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``; the layout
 #: :data:`imuguard.layout.DIAG`), one name per column.
 DIAG_COLUMNS = tuple(
@@ -202,6 +205,6 @@ Sensor = Union[str, None]
 
 __all__ = [
     "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
-    "STATES", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
+    "STATES", "HEADING_DRIFT_LEARN_S", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
     "GUARD_PRESETS", "guard_for",
 ]

@@ -23,7 +23,7 @@ const NOMINAL: [f32; 5] = [
 ];
 const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 /// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
-const HEADING_DRIFT: [f32; 2] = [0.000272173, 34.4379];
+const HEADING_DRIFT: [f32; 2] = [3.15137e-05, 33.1653];
 const CROSS_PERSIST: u16 = 700;
 const CROSS_IMPULSE: u16 = 480;
 
@@ -305,6 +305,23 @@ fn a_heading_drift_is_the_compass_through_the_long_window_test() {
         off,
         Sensor::None,
     );
+}
+
+#[test]
+fn a_slow_heading_drift_is_the_compass_once_the_bias_is_learned_over_seconds() {
+    // 0.01 rad/s from 5 s: within 1 s of bias learning it hid in the learning's error (the
+    // roll/pitch + cross-check rule blamed the IMU after 36-40 s in the slow-attack grid);
+    // learned over HEADING_DRIFT_LEARN_S, and the threshold calibrated for that, it is
+    // named. Measured 10.3-11.9 s (seeds 1-4); with the 1 s learning's calibration: nothing.
+    let drift = |t: f64, r: &mut Readings| {
+        if t >= 5.0 {
+            r.heading += 0.01 * (t - 5.0);
+        }
+    };
+    let f = fly(improved(), 25.0, 3, drift);
+    assert_eq!(f.isolated, Sensor::Compass);
+    let ti = f.isolation_s.unwrap();
+    assert!((6.0..20.0).contains(&ti), "isolated at {ti}");
 }
 
 #[test]

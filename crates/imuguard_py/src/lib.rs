@@ -58,6 +58,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add("WINDOW_CAPACITY", svsf_core::DEFAULT_WINDOW_CAPACITY)?;
     m.add("FIT_CAPACITY", attitude::FIT_CAP)?;
+    m.add(
+        "HEADING_DRIFT_LEARN_S",
+        imuguard_core::guard::HEADING_DRIFT_LEARN_S,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

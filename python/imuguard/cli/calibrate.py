@@ -78,6 +78,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         sys.stderr.write(f"wrote the [detector] table into {path}\n")
     if args.json:
         print(json.dumps({"nominal": res.nominal, "threshold": res.threshold, "chatter_band": res.chatter_band,
+                          "heading_drift_nominal": res.heading_drift_nominal,
+                          "heading_drift_threshold": res.heading_drift_threshold,
                           "flight_seconds": res.flight_seconds, "evidence": res.evidence}, indent=2))
     else:
         print(res.to_toml(), end="")

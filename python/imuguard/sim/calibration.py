@@ -35,7 +35,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..guard import GROUPS, DetectorConfig, GuardConfig
+from ..guard import GROUPS, HEADING_DRIFT_LEARN_S, DetectorConfig, GuardConfig
 from ..layout import DIAG
 from ..thresholds import tail_threshold
 from ..vehicles import Preset, load_preset
@@ -111,27 +111,34 @@ class CalibrationResult:
 
 
 def _monitor(warmup: int, persist: int):
-    """A guard monitor for one flight, and what it accumulates: the sums and count of the raw
-    ratios after the warm-up, and per second the maxima of the held ratio and of |CH|."""
-    acc = {"sums": np.zeros(TESTS), "count": 0, "rows_r": [], "rows_c": []}
+    """A guard monitor for one flight, and what it accumulates: the sums and counts of the raw
+    ratios after the warm-up, and per second the maxima of the held ratio and of |CH|. The
+    long-window heading test counts only once it has learned the gyro's bias
+    (``HEADING_DRIFT_LEARN_S`` after the first compass sample; until then it reads 0): NaN
+    before, and a second without it has NaN in its column."""
+    acc = {"sums": np.zeros(TESTS), "count": np.zeros(TESTS), "rows_r": [], "rows_c": []}
     ring: List[np.ndarray] = []
     sec = {"r": None, "c": None, "k": 0}
+    # (The compass's first sample is within its first period; a little margin past it.)
+    learnt = HEADING_DRIFT_LEARN_S + 0.05
 
     def mon(t, d):
         if t * 1000.0 <= warmup + 0.5:
             return
         r = np.concatenate([d[:, DIAG.ratio], d[:, DIAG.heading_drift, None]], axis=1)
+        if t < learnt:
+            r[:, -1] = np.nan
         ring.append(r.copy())
         if len(ring) > persist:
             ring.pop(0)
         held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
         c = np.abs(d[:, DIAG.ch])
-        acc["sums"] += r.sum(axis=0)
-        acc["count"] += r.shape[0]
+        acc["sums"] += np.nansum(r, axis=0)
+        acc["count"] += np.isfinite(r).sum(axis=0)
         if sec["r"] is None:
             sec["r"], sec["c"] = held.copy(), c.copy()
         else:
-            np.maximum(sec["r"], held, out=sec["r"])
+            np.fmax(sec["r"], held, out=sec["r"])
             np.maximum(sec["c"], c, out=sec["c"])
         sec["k"] += 1
         if sec["k"] == 1000:
@@ -189,7 +196,7 @@ def calibrate_detector(
     if svsf is not None:
         g = replace(g, svsf=svsf)
     sums = np.zeros(TESTS)
-    count = 0
+    count = np.zeros(TESTS)
     ratio_max: List[np.ndarray] = []
     ch_max: List[np.ndarray] = []
     rng = np.random.default_rng(seed)
@@ -229,7 +236,8 @@ def calibrate_detector(
     rate = false_alarms_per_hour / 3600.0 / TESTS
     thr, bands, ev = [], [], {}
     for k, name in enumerate(GROUPS + ("heading_drift",)):
-        x, e = tail_threshold(rmax[:, k], rate)
+        col = rmax[:, k]
+        x, e = tail_threshold(col[np.isfinite(col)], rate)
         thr.append(x)
         ev[name] = e
     for k, name in enumerate(("ch_p", "ch_q", "ch_r")):

@@ -206,8 +206,12 @@ impl Detector {
                     Sensor::Imu
                 } else if has(GROUP_POSITION) {
                     Sensor::Position
-                } else if has(GROUP_HEADING) || (has(ANOMALY_HEADING_DRIFT) && !self.slow_off) {
-                    // (The heading drift: the compass denies a rotation the gyro saw.)
+                } else if has(GROUP_HEADING)
+                    || (has(ANOMALY_HEADING_DRIFT) && !self.slow_off && !has(GROUP_ROLL_PITCH))
+                {
+                    // (The heading drift: the compass denies a rotation the gyro saw. Beside a
+                    // roll/pitch anomaly the gyro may be the one that is wrong: the rules
+                    // below decide.)
                     Sensor::Compass
                 } else if self.cross_impulse && !self.slow_off {
                     // The position-derived attitude jumped away from the fused attitude before

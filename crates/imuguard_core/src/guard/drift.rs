@@ -12,8 +12,8 @@
 //! - A heading step decays over `TAU_S`, so the short-window heading test stays the one that
 //!   names a step at once.
 //! - The gyro's own bias `b` would settle at `b * TAU_S`. The test estimates it during the
-//!   guard's warm-up, as the slope of the compass-minus-gyro heading (least squares), and
-//!   removes it; what is left of it (the estimate's error, then the bias's random walk) is
+//!   guard's warm-up and at least [`LEARN_S`] from the first compass sample, as the slope of
+//!   the compass-minus-gyro heading (least squares), and removes it; what is left of it (the estimate's error, then the bias's random walk) is
 //!   what the calibrated threshold covers. A heading drift slower than that residual cannot
 //!   be told from a gyro bias (docs/fdi.md, "Slow attacks").
 //!
@@ -27,6 +27,12 @@ use svsf_core::Trig;
 pub(super) const TAU_S: f32 = 5.0;
 /// Time constant of the low-pass of the compass-minus-gyro difference, s.
 pub(super) const SMOOTH_S: f32 = 0.5;
+/// The shortest time over which the gyro's heading bias is learned, from the first compass
+/// sample, s. The slope's error falls as `T^-1.5`: with the paper vehicle's compass (0.01 rad
+/// at 100 Hz) it is 0.0035 rad/s (1 sigma) after 1 s and 0.0004 rad/s after 4 s. The guard
+/// should be started before take-off; a heading drift that begins within this time is
+/// learned as bias.
+pub const LEARN_S: f32 = 4.0;
 
 /// The gyro-integrated heading, the smoothed difference and the rate factors.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,7 +49,7 @@ pub(super) struct HeadingDrift {
     /// The warm-up's least-squares sums of `(t, e)`: n, t, e, t t, t e (t from the first
     /// compass sample, s; `e = compass - psi`, psi integrated without correction).
     fit: [f32; 5],
-    /// Time since the first compass sample, s (during the warm-up).
+    /// Time since the first compass sample, s (read while learning).
     t: f32,
 }
 
@@ -66,8 +72,8 @@ impl HeadingDrift {
     }
 
     /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]; `trig`: the
-    /// estimator's roll and pitch of this tick; `learning`: the guard's warm-up, while the
-    /// gyro's bias is estimated; `anchor`: restart the heading at each compass sample, the
+    /// estimator's roll and pitch of this tick; `learning`: the guard's warm-up (the gyro's
+    /// bias is estimated during it and for at least [`LEARN_S`]); `anchor`: restart the heading at each compass sample, the
     /// statistic 0). Returns the squared smoothed difference (rad^2) on a compass sample
     /// after the warm-up.
     #[inline]
@@ -91,6 +97,7 @@ impl HeadingDrift {
         if ok & fresh::HEADING == 0 {
             return None;
         }
+        let learning = learning || self.t < LEARN_S;
         self.compass(f.heading, learning, anchor)
     }
 
@@ -175,9 +182,9 @@ mod tests {
         tilted(0.0, theta)
     }
 
-    /// `seconds` of 1 kHz ticks at `trig`, the compass at `heading(t)` at 100 Hz, the gyro's
-    /// r at `r` (fresh unless `stale_gyro`); learning for the first `learn` s. The last
-    /// statistic.
+    /// `seconds` of 1 kHz ticks at `trig`, the compass at `heading(t)` at 100 Hz (NaN: no
+    /// sample), the gyro's r at `r` (fresh unless `stale_gyro`); the guard's warm-up for the
+    /// first `learn` s. The last statistic.
     fn run_with(
         seconds: f32,
         r: impl Into<Rates>,
@@ -191,7 +198,7 @@ mod tests {
         let gyro = r.into().0;
         for k in 0..(seconds * 1000.0) as u32 {
             let t = k as f32 * 1e-3;
-            let compass = k % 10 == 0;
+            let compass = k % 10 == 0 && heading(t).is_finite();
             let bit = if stale_gyro { 0 } else { fresh::GYRO };
             let f = Frame {
                 gyro,
@@ -237,7 +244,7 @@ mod tests {
         let s = run_with(20.0, w, turn, 0.0, &tilted(phi, 0.0), false).sqrt();
         assert!(s < 0.01 * rho * TAU_S, "{s}");
         // The first compass sample starts the heading: a constant 2 rad is no difference.
-        let s = run(1.0, 0.0, |_| 2.0, 0.0).sqrt();
+        let s = run(LEARN_S + 1.0, 0.0, |_| 2.0, 0.0).sqrt();
         assert!(s < 1e-6, "{s}");
         // A gyro sample that is not fresh (its value garbage) is not integrated.
         let s = run_with(20.0, 5.0, |_| 0.0, 0.0, &pitched(0.0), true).sqrt();
@@ -246,20 +253,43 @@ mod tests {
 
     #[test]
     fn a_gyro_bias_is_learned_in_the_warm_up_and_a_drift_settles_at_rate_times_tau() {
-        // A 0.01 rad/s bias on r, the compass still: without learning it settles at b tau.
+        // A 0.01 rad/s bias on r, the compass still: learned over LEARN_S even with no
+        // warm-up, and over a longer warm-up: (nearly) nothing left.
         let b = 0.01f32;
-        let unlearned = run(30.0, b, |_| 0.0, 0.0).sqrt();
-        assert!(
-            (unlearned - b * TAU_S).abs() < 0.05 * b * TAU_S,
-            "{unlearned}"
-        );
-        // Learned over 1 s: (nearly) nothing left.
-        let learned = run(30.0, b, |_| 0.0, 1.0).sqrt();
-        assert!(learned < 0.01 * b * TAU_S, "{learned}");
-        // A warm-up with one compass sample to learn from: no estimate, as unlearned.
-        let one = run(30.0, b, |_| 0.0, 0.015).sqrt();
+        for warm_up in [0.0, 1.0, 2.0 * LEARN_S] {
+            let learned = run(30.0, b, |_| 0.0, warm_up).sqrt();
+            assert!(learned < 0.01 * b * TAU_S, "{warm_up}: {learned}");
+        }
+        // No statistic while learning (LEARN_S after the first compass sample, at 0).
+        let mut seen = None;
+        let mut h = HeadingDrift::new();
+        for k in 0..(2.0 * LEARN_S * 1000.0) as u32 {
+            let f = Frame {
+                fresh: fresh::GYRO | if k % 10 == 0 { fresh::HEADING } else { 0 },
+                ..Frame::default()
+            };
+            if h.update(&f, f.fresh, &pitched(0.0), 1e-3, false, false)
+                .is_some()
+                && seen.is_none()
+            {
+                seen = Some(k as f32 * 1e-3);
+            }
+        }
+        let first = seen.unwrap();
+        assert!((LEARN_S..LEARN_S + 0.03).contains(&first), "{first}");
+        // A learning with one compass sample to learn from (the first only starts the
+        // heading): no estimate, so the bias settles at b tau.
+        let sparse = |t: f32| {
+            if t < 0.015 || t > LEARN_S {
+                0.0
+            } else {
+                f32::NAN
+            }
+        };
+        let one = run(30.0, b, sparse, 0.0).sqrt();
         assert!((one - b * TAU_S).abs() < 0.05 * b * TAU_S, "{one}");
-        // A compass drifting at 0.02 rad/s from 5 s, the gyro still: 0.02 tau after 25 s.
+        // A bias that appears after the learning settles at b tau: a compass drifting at
+        // 0.02 rad/s from 5 s, the gyro still, reads 0.02 tau after 25 s.
         let rho = 0.02f32;
         let drift = |t: f32| if t > 5.0 { rho * (t - 5.0) } else { 0.0 };
         let s = run(30.0, 0.0, drift, 1.0).sqrt();
@@ -269,7 +299,6 @@ mod tests {
         let s = run(5.05, 0.0, step, 1.0).sqrt();
         assert!((0.02..0.04).contains(&s), "{s}");
         // A heading step decays over tau: 0.3 rad at 5 s, after 25 s.
-        let step = |t: f32| if t > 5.0 { 0.3 } else { 0.0 };
         let s = run(30.0, 0.0, step, 1.0).sqrt();
         assert!(s < 0.3 * 0.01, "{s}");
     }

@@ -87,6 +87,7 @@ mod stats;
 mod trust;
 
 pub use config::{DetectorConfig, DetectorKind, GuardConfig};
+pub use drift::LEARN_S as HEADING_DRIFT_LEARN_S;
 pub use io::{
     fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, ANOMALY_HEADING_DRIFT, GROUPS,
     GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH, STALE_US,

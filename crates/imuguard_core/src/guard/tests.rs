@@ -163,6 +163,21 @@ fn the_heading_drift_names_the_compass_under_the_innovation_rule_only() {
         tick_drift(&mut g, &[RT], 2.0);
     }
     assert_eq!(tick_drift(&mut g, &[RT], 2.0), Sensor::Imu);
+    // A roll/pitch anomaly beside it: the fused attitude is bent too, and a gyro that drifts
+    // (its q through the roll into the heading rate) would look the same. Not the compass;
+    // and with the cross-check also up, the roll/pitch + cross-check rule's IMU.
+    let confirm = detector(DetectorKind::Innovation).confirm as usize;
+    let mut g = guard(DetectorKind::Innovation);
+    for k in 0..persist + confirm + 10 {
+        assert_eq!(tick_drift(&mut g, &[RP], 2.0), Sensor::None, "tick {k}");
+    }
+    assert_eq!(g.detector.anomaly, (1 << ANOMALY_HEADING_DRIFT) | (1 << RP));
+    let mut g = guard(DetectorKind::Innovation);
+    let named: Vec<Sensor> = (0..persist + confirm + 10)
+        .map(|_| tick_drift(&mut g, &[RP, CR], 2.0))
+        .collect();
+    assert!(!named.contains(&Sensor::Compass), "{named:?}");
+    assert_eq!(named.last(), Some(&Sensor::Imu));
     // The baselines read the estimator's residuals only.
     for kind in [DetectorKind::Paper, DetectorKind::ResidualOnly] {
         let mut g = guard(kind);
