@@ -9,6 +9,13 @@ use super::{
 /// The tests with an anomaly bit: the groups, then the long-window heading test.
 const TESTS: usize = GROUPS + 1;
 
+/// Ticks the long-window heading test's anomaly must stand before it names the compass. The
+/// test compares the compass with the gyro, so a failing gyro crosses it too: a zeroed gyro
+/// lets the vehicle turn, and the heading test rose 25 ms before the rates test did. A slow
+/// heading drift loses nothing by waiting (0.005 rad at 0.01 rad/s); the fast tests decide
+/// first. At 1 kHz, 0.5 s: the test's own smoothing time ([`super::drift`]).
+pub(super) const DRIFT_HOLD: u16 = 500;
+
 /// Per group: consecutive ticks over the threshold and below half of it, the anomaly bits;
 /// the rule's decision counter, the length of the current anomalous run and, per axis, the
 /// ticks since the chattering last left its band.
@@ -25,6 +32,8 @@ pub(super) struct Detector {
     /// least half its threshold (for `imu_confirm`).
     rates_for: u16,
     heading_for: u16,
+    /// Ticks the long-window heading test's anomaly bit has been set (for [`DRIFT_HOLD`]).
+    drift_for: u16,
     /// Ticks the cross-check anomaly has lasted with no anomaly of the position, heading
     /// and rates tests (the roll/pitch group may be anomalous), and of those, the ticks its
     /// statistic was over the threshold (for `cross_impulse` and `cross_persist`).
@@ -53,6 +62,7 @@ impl Detector {
             chatter_age: [u16::MAX; 3],
             rates_for: 0,
             heading_for: 0,
+            drift_for: 0,
             cross_len: 0,
             cross_for: 0,
             cross_led: false,
@@ -120,6 +130,11 @@ impl Detector {
                 }
             }
         }
+        self.drift_for = if self.anomaly & (1 << ANOMALY_HEADING_DRIFT) != 0 {
+            self.drift_for.saturating_add(1)
+        } else {
+            0
+        };
         // How long the anomaly has been up with its statistic still at least half its
         // threshold (the hysteresis hold after the statistic fell does not count).
         // (Only with `imu_confirm` set: the presets' 1 kHz tick does not pay for it.)
@@ -207,11 +222,14 @@ impl Detector {
                 } else if has(GROUP_POSITION) {
                     Sensor::Position
                 } else if has(GROUP_HEADING)
-                    || (has(ANOMALY_HEADING_DRIFT) && !self.slow_off && !has(GROUP_ROLL_PITCH))
+                    || (has(ANOMALY_HEADING_DRIFT)
+                        && self.drift_for >= DRIFT_HOLD
+                        && !self.slow_off
+                        && !has(GROUP_ROLL_PITCH))
                 {
-                    // (The heading drift: the compass denies a rotation the gyro saw. Beside a
-                    // roll/pitch anomaly the gyro may be the one that is wrong: the rules
-                    // below decide.)
+                    // (The heading drift, once it has stood DRIFT_HOLD ticks: the compass
+                    // denies a rotation the gyro saw. Beside a roll/pitch anomaly the gyro may
+                    // be the one that is wrong: the rules below decide.)
                     Sensor::Compass
                 } else if self.cross_impulse && !self.slow_off {
                     // The position-derived attitude jumped away from the fused attitude before

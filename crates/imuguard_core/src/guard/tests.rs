@@ -7,6 +7,7 @@ extern crate std;
 
 use super::*;
 use crate::recovery::RecoveryMode;
+use detector::DRIFT_HOLD;
 use std::vec::Vec;
 // The paper preset's parameters, shared with the integration tests.
 #[path = "../../tests/common/mod.rs"]
@@ -146,12 +147,41 @@ fn tick_drift(g: &mut DefaultGuard, over: &[usize], drift: f32) -> Sensor {
 #[test]
 fn the_heading_drift_names_the_compass_under_the_innovation_rule_only() {
     let persist = detector(DetectorKind::Innovation).persist as usize;
+    let hold = DRIFT_HOLD as usize;
     let mut g = guard(DetectorKind::Innovation);
     for k in 1..persist {
         assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None, "tick {k}");
     }
+    // The anomaly rises, then stands DRIFT_HOLD ticks (counting the rise) before it names
+    // the compass.
+    for k in 1..hold {
+        assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None, "tick {k}");
+        assert_eq!(g.detector.anomaly, 1 << ANOMALY_HEADING_DRIFT);
+    }
     assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::Compass);
-    assert_eq!(g.detector.anomaly, 1 << ANOMALY_HEADING_DRIFT);
+    // A rates anomaly within the hold is the IMU's (a zeroed gyro lets the vehicle turn:
+    // the heading test rose first).
+    let mut g = guard(DetectorKind::Innovation);
+    for _ in 0..persist + hold / 2 {
+        assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None);
+    }
+    for _ in 1..persist {
+        tick_drift(&mut g, &[RT], 2.0);
+    }
+    assert_eq!(tick_drift(&mut g, &[RT], 2.0), Sensor::Imu);
+    // The hold restarts when the anomaly clears.
+    let mut g = guard(DetectorKind::Innovation);
+    let release = detector(DetectorKind::Innovation).release as usize;
+    for _ in 0..persist + hold - 2 {
+        tick_drift(&mut g, &[], 2.0);
+    }
+    for _ in 0..release {
+        tick_drift(&mut g, &[], 0.0);
+    }
+    assert_eq!(g.detector.anomaly, 0);
+    for k in 0..persist + hold - 2 {
+        assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None, "tick {k}");
+    }
     // At its threshold exactly: not over.
     let mut g = guard(DetectorKind::Innovation);
     for _ in 0..10 {
