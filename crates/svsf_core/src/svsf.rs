@@ -191,11 +191,6 @@ fn sat(v: f32) -> f32 {
     v.clamp(-1.0, 1.0)
 }
 
-#[inline]
-fn is_angle(j: usize) -> bool {
-    (6..9).contains(&j)
-}
-
 /// The SVSF with a residual window of capacity `W` ticks.
 #[derive(Clone, Debug)]
 pub struct Svsf<const W: usize> {
@@ -380,41 +375,16 @@ impl<const W: usize> Svsf<W> {
             self.since_position = 0.0;
         }
 
-        for j in Bits(corr) {
-            let bit = 1u16 << j;
-            let mut e = z[j] - x[j];
-            if is_angle(j) {
-                e = fmath::wrap_pi(e);
-            }
-            self.e_prior[j] = e;
-            if self.initialized & bit == 0 {
-                // First sample of this state: adopt it.
-                x[j] = z[j];
-                self.e_post[j] = 0.0;
-                self.e_prior[j] = 0.0;
-                continue;
-            }
-            let inv_psi = self.inv_boundary[j];
-            let s = if inv_psi > 0.0 {
-                sat(e * inv_psi)
-            } else if e == 0.0 {
-                0.0
-            } else {
-                1.0f32.copysign(e)
-            };
-            let k = (e.abs() + self.cfg.gamma[j] * self.e_post[j].abs()) * s;
-            x[j] += k;
-            // e_{k|k} = z - (x + K) = e - K (for angles e is already the wrapped difference,
-            // so this is the wrapped a-posteriori error without a second wrap).
-            let ep = e - k;
-            if is_angle(j) {
-                x[j] = fmath::wrap_pi(x[j]);
-            }
-            // Chattering regressions use the previous a-posteriori error.
-            if chatter && (9..12).contains(&j) {
-                self.chatter.rate_measured(j - 9, e, self.e_post[j], true);
-            }
-            self.e_post[j] = ep;
+        // One loop per kind of state, in the order of the states (positions and velocities,
+        // the angles, the rates): no per-state test of the kind.
+        for j in Bits(corr & 0x003F) {
+            self.correct(j, z[j], &mut x, false, false);
+        }
+        for j in Bits(corr & 0x01C0) {
+            self.correct(j, z[j], &mut x, true, false);
+        }
+        for j in Bits(corr & 0x0E00) {
+            self.correct(j, z[j], &mut x, false, chatter);
         }
         // States seen for the first time: restart their chattering accumulations.
         let newly = corr & !self.initialized & mask::RATES;
@@ -448,6 +418,46 @@ impl<const W: usize> Svsf<W> {
         }
         self.residual.push(&self.e_prior, corr);
         report
+    }
+
+    /// The correction of state `j` with its measurement `zj` (`angle`: a wrapped angle;
+    /// `rate`: a body rate whose chattering regression is updated).
+    #[inline(always)]
+    fn correct(&mut self, j: usize, zj: f32, x: &mut State, angle: bool, rate: bool) {
+        let bit = 1u16 << j;
+        let mut e = zj - x[j];
+        if angle {
+            e = fmath::wrap_pi(e);
+        }
+        self.e_prior[j] = e;
+        if self.initialized & bit == 0 {
+            // First sample of this state: adopt it.
+            x[j] = zj;
+            self.e_post[j] = 0.0;
+            self.e_prior[j] = 0.0;
+            return;
+        }
+        let inv_psi = self.inv_boundary[j];
+        let s = if inv_psi > 0.0 {
+            sat(e * inv_psi)
+        } else if e == 0.0 {
+            0.0
+        } else {
+            1.0f32.copysign(e)
+        };
+        let k = (e.abs() + self.cfg.gamma[j] * self.e_post[j].abs()) * s;
+        x[j] += k;
+        // e_{k|k} = z - (x + K) = e - K (for angles e is already the wrapped difference,
+        // so this is the wrapped a-posteriori error without a second wrap).
+        let ep = e - k;
+        if angle {
+            x[j] = fmath::wrap_pi(x[j]);
+        }
+        // Chattering regressions use the previous a-posteriori error.
+        if rate {
+            self.chatter.rate_measured(j - 9, e, self.e_post[j], true);
+        }
+        self.e_post[j] = ep;
     }
 
     /// A-posteriori state `x_{k|k}`.

@@ -294,13 +294,17 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // isolation is latched; the anomaly and chattering bits hold theirs.
         let testing = self.ticks > self.cfg.detector.warmup;
         if !self.recovering {
-            let ch4 = self.svsf.ch();
-            self.chatter = [ch4[1], ch4[2], ch4[3]];
-            self.chattering = self.detector.chattering(
-                &self.chatter,
-                &self.cfg.detector.chatter_band,
-                self.cfg.window,
-            );
+            // (With the chattering estimator off, its state stays the zeroed one: the signals
+            // are constant, and so are the bits from the first tick on. Computed once.)
+            if self.svsf.config().chattering.enabled || self.ticks == 1 {
+                let ch4 = self.svsf.ch();
+                self.chatter = [ch4[1], ch4[2], ch4[3]];
+                self.chattering = self.detector.chattering(
+                    &self.chatter,
+                    &self.cfg.detector.chatter_band,
+                    self.cfg.window,
+                );
+            }
             if testing {
                 self.detect(f, self.chattering);
             }
