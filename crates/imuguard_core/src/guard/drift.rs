@@ -277,6 +277,18 @@ mod tests {
         }
         let first = seen.unwrap();
         assert!((LEARN_S..LEARN_S + 0.03).contains(&first), "{first}");
+        // Exactly: with a 0.5 s tick (sums exact in f32) the sample at LEARN_S ends the
+        // learning, and the next one gives the first statistic.
+        let mut h = HeadingDrift::new();
+        let f = Frame {
+            fresh: fresh::GYRO | fresh::HEADING,
+            ..Frame::default()
+        };
+        let first = (0..40u32).find(|_| {
+            h.update(&f, f.fresh, &pitched(0.0), 0.5, false, false)
+                .is_some()
+        });
+        assert_eq!(first, Some((LEARN_S / 0.5) as u32 + 1));
         // A learning with one compass sample to learn from (the first only starts the
         // heading): no estimate, so the bias settles at b tau.
         let sparse = |t: f32| {
