@@ -289,7 +289,7 @@ fn flips(
 
 #[test]
 fn a_heading_drift_is_the_compass_through_the_long_window_test() {
-    // Measured 6.58 s: 0.16 rad of spoofed heading. Without the test: not the compass
+    // Measured 6.21 s: 0.12 rad of spoofed heading. Without the test: not the compass
     // (nothing within 12 s).
     let drift = |t: f64, r: &mut Readings| {
         if t >= 5.0 {
@@ -312,7 +312,8 @@ fn a_slow_heading_drift_is_the_compass_once_the_bias_is_learned_over_seconds() {
     // 0.01 rad/s from 5 s: within 1 s of bias learning it hid in the learning's error (the
     // roll/pitch + cross-check rule blamed the IMU after 36-40 s in the slow-attack grid);
     // learned over HEADING_DRIFT_LEARN_S, and the threshold calibrated for that, it is
-    // named. Measured 10.3-11.9 s (seeds 1-4); with the 1 s learning's calibration: nothing.
+    // named. Measured 10.8 s (seed 3; 10.3-11.9 s over seeds 1-4 before the 0.5 s hold of
+    // DRIFT_HOLD); with the 1 s learning's calibration: nothing.
     let drift = |t: f64, r: &mut Readings| {
         if t >= 5.0 {
             r.heading += 0.01 * (t - 5.0);
