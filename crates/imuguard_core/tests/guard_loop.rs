@@ -570,25 +570,26 @@ fn each_preset_isolates_what_the_docs_say() {
 
 #[test]
 fn a_weak_motor_is_an_actuator_fault_not_the_imu() {
-    // Each motor of the quad X at 70 % from 3 s: "actuator", that motor, its efficiency
-    // estimated within 0.05, within 0.1 s, and the vehicle keeps its IMU feedback and flies.
-    // Still "actuator" 5 s later: the fault's aftermath bends the fused attitude, and the
-    // slow-attack rules that read it over seconds (the heading drift, the cross-check's
-    // timing) are held until it ends; without that the compass was named after ~1 s.
+    // Each motor of the quad X at 70 % from 5 s (after the heading test's learning):
+    // "actuator", that motor, its efficiency estimated within 0.05, within 0.1 s, and the
+    // vehicle keeps its IMU feedback and flies. Still "actuator" 5 s later: the fault's
+    // aftermath bends the fused attitude, and the slow-attack rules that read it over seconds
+    // (the heading drift, the cross-check's timing) are held until it ends, the heading test
+    // for good once a motor is named; without that the compass was named after ~1 s.
     for m in 0..4 {
         let f = fly_with(
             GuardConfig::improved(1e-3, detector(DetectorKind::Innovation)),
-            8.0,
+            10.0,
             11 + m as u64,
             |_, _| {},
-            &[(m, 0.7, 3.0)],
+            &[(m, 0.7, 5.0)],
             |_| {},
         );
         assert_eq!(f.isolated, Sensor::Actuator, "motor {m}");
         let (k, e) = f.motor.expect("a motor named");
         assert_eq!(k, m);
         assert!((e - 0.7).abs() < 0.05, "motor {m}: efficiency {e}");
-        let dt = f.isolation_s.unwrap() - 3.0;
+        let dt = f.isolation_s.unwrap() - 5.0;
         assert!((0.0..0.1).contains(&dt), "motor {m}: {dt} s");
         assert!(f.survived && !f.recovering, "motor {m}");
     }

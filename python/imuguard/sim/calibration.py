@@ -229,7 +229,9 @@ def calibrate_detector(
             count += acc["count"]
             ratio_max.append(np.concatenate(acc["rows_r"]) if acc["rows_r"] else np.zeros((0, TESTS)))
             ch_max.append(np.concatenate(acc["rows_c"]) if acc["rows_c"] else np.zeros((0, 3)))
-    nominal = sums / count  # the ratios were raw means (nominal 1)
+    # (Flights too short for the heading test to learn leave it no sample: it stays off.)
+    learnt = count > 0
+    nominal = np.where(learnt, sums / np.maximum(count, 1), 1.0)  # the ratios were raw means (nominal 1)
     rmax = np.concatenate(ratio_max) / nominal  # per-second maxima as ratios
     cmax = np.concatenate(ch_max)
     # The target is split evenly over the tests: the five groups and the heading drift.
@@ -237,7 +239,12 @@ def calibrate_detector(
     thr, bands, ev = [], [], {}
     for k, name in enumerate(GROUPS + ("heading_drift",)):
         col = rmax[:, k]
-        x, e = tail_threshold(col[np.isfinite(col)], rate)
+        col = col[np.isfinite(col)]
+        if not col.size:
+            thr.append(1e30)  # off, as in DetectorConfig
+            ev[name] = {"samples": 0, "note": f"no flight outlasted the {HEADING_DRIFT_LEARN_S:g} s learning: off"}
+            continue
+        x, e = tail_threshold(col, rate)
         thr.append(x)
         ev[name] = e
     for k, name in enumerate(("ch_p", "ch_q", "ch_r")):

@@ -280,9 +280,12 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             // The long-window heading test.
             let learning = self.ticks <= self.cfg.detector.warmup;
             let trig = self.svsf.last_trig();
-            // (In a motor fault's aftermath the fused attitude is bent: the heading restarts
-            // at each compass sample until it ends.)
-            let anchor = self.disturbed;
+            // (Once a motor is named the heading restarts at each compass sample: the vehicle
+            // flies on a weak motor, its fused attitude bent by 0.01-0.04 rad for seconds
+            // after the fault's anomalies have cleared (the hexa at 50 %), and that error,
+            // through the body rates, reads as a heading drift. The short-window heading test
+            // still sees a step. Before a motor is named: while disturbed.)
+            let anchor = self.disturbed || self.motor != 0;
             if let Some(h) = self
                 .heading
                 .update(f, ok, trig, self.cfg.dt, learning, anchor)

@@ -742,6 +742,33 @@ fn improved(kind: DetectorKind) -> GuardConfig {
 }
 
 #[test]
+fn once_a_motor_is_named_the_heading_test_reads_nothing() {
+    // A compass drifting at 0.1 rad/s from 5 s against a still gyro: the long-window heading
+    // test's statistic grows. With a motor named at 4.5 s (white-box: as the actuator test's
+    // verdict sets it), the test restarts at each compass sample and reads 0 for good.
+    for named in [false, true] {
+        let mut g = DefaultGuard::new(params(), improved(DetectorKind::Innovation)).unwrap();
+        let mut last = 0.0;
+        for k in 1..=8000u32 {
+            if named && k == 4500 {
+                g.motor = 1;
+            }
+            let mut f = hover_frame(k);
+            let t = k as f32 * 1e-3;
+            if t > 5.0 {
+                f.heading = 0.1 * (t - 5.0);
+            }
+            last = g.step(&f).heading_drift;
+        }
+        if named {
+            assert_eq!(last, 0.0);
+        } else {
+            assert!(last > 1e-2, "{last}");
+        }
+    }
+}
+
+#[test]
 fn warmup_lasts_exactly_the_configured_ticks() {
     let mut cfg = improved(DetectorKind::Innovation);
     cfg.detector.warmup = 300;
