@@ -194,6 +194,9 @@ def test_stored_thresholds_are_the_nominal_suite_calibration():
     for a, b in zip(res.nominal + res.threshold + res.chatter_band,
                     stored.nominal + stored.threshold + stored.chatter_band):
         assert a == pytest.approx(b, rel=1e-5)
+    # The long-window heading test's, calibrated on the seconds after its learning.
+    assert res.heading_drift_nominal == pytest.approx(stored.heading_drift_nominal, rel=1e-5)
+    assert res.heading_drift_threshold == pytest.approx(stored.heading_drift_threshold, rel=1e-5)
 
 
 #: The guard's statistics on one fixed nominal flight (paper vehicle, figure-8, seeds 0 and 1,

@@ -92,6 +92,8 @@ def test_calibration_flies_the_winds_it_is_given():
     calm = calibrate_detector("paper", gusts=(0.0,), **kw)
     spec = calibrate_detector("paper", winds=("none",), **kw)
     assert spec.nominal == calm.nominal and spec.threshold == calm.threshold
+    # 2.5 s flights end before the heading test has learned: it is left off, and says why.
+    assert calm.heading_drift_threshold == 1e30 and calm.evidence["heading_drift"]["samples"] == 0
     windy = calibrate_detector("paper", winds=("dryden:sigma=1",), **kw)
     # The wind's drag tilts the vehicle off what the model predicts: the roll/pitch and the
     # cross-check innovations grow (measured 3.5x and 2.9x; the position's barely, 1.02x).

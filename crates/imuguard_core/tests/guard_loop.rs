@@ -23,7 +23,7 @@ const NOMINAL: [f32; 5] = [
 ];
 const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 /// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
-const HEADING_DRIFT: [f32; 2] = [3.15137e-05, 33.1653];
+const HEADING_DRIFT: [f32; 2] = [3.15137e-05, 33.5125];
 const CROSS_PERSIST: u16 = 700;
 const CROSS_IMPULSE: u16 = 480;
 

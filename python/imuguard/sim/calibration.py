@@ -131,7 +131,7 @@ def _monitor(warmup: int, persist: int):
         ring.append(r.copy())
         if len(ring) > persist:
             ring.pop(0)
-        held = np.min(ring, axis=0) if len(ring) == persist else np.zeros_like(r)
+        held = np.min(ring, axis=0) if len(ring) == persist else np.full_like(r, np.nan)
         c = np.abs(d[:, DIAG.ch])
         acc["sums"] += np.nansum(r, axis=0)
         acc["count"] += np.isfinite(r).sum(axis=0)
