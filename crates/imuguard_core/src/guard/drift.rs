@@ -292,7 +292,7 @@ mod tests {
         // A learning with one compass sample to learn from (the first only starts the
         // heading): no estimate, so the bias settles at b tau.
         let sparse = |t: f32| {
-            if t < 0.015 || t > LEARN_S {
+            if !(0.015..=LEARN_S).contains(&t) {
                 0.0
             } else {
                 f32::NAN
