@@ -24,4 +24,4 @@ pub use guard::{
     DefaultGuard, DetectionState, DetectorConfig, DetectorKind, FeedbackSource, Frame, Guard,
     GuardConfig, Output, Sensor,
 };
-pub use recovery::{Feedback, Recovery, RecoveryConfig, RecoveryMode};
+pub use recovery::{Feedback, Recovery, RecoveryConfig, RecoveryCore, RecoveryMode};

@@ -5,7 +5,7 @@
 //! attitude, and the position-derived attitude disagrees with it.
 
 use super::{fresh, Frame};
-use crate::recovery::Recovery;
+use crate::recovery::RecoveryCore;
 
 /// Smoothing of the cross-check's squared attitude difference, per position fix (an
 /// exponential average over about 5 fixes, 100 ms at 50 Hz).
@@ -57,7 +57,7 @@ impl CrossCheck {
     #[inline]
     pub(super) fn update<const H: usize>(
         &mut self,
-        recovery: &mut Recovery<H>,
+        recovery: &mut RecoveryCore<H>,
         f: &Frame,
         ok: u8,
     ) -> Option<f32> {
@@ -89,7 +89,7 @@ impl CrossCheck {
 
     fn compare<const H: usize>(
         &mut self,
-        recovery: &Recovery<H>,
+        recovery: &RecoveryCore<H>,
         t_ref: u32,
         thrust: [f32; 3],
         fused_yaw: f32,

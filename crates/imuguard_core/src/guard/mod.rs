@@ -12,7 +12,7 @@
 //!
 //! While no IMU fault is isolated, the feedback is the frame's own fused attitude and gyro
 //! rates (the guard is transparent). Once the IMU is isolated (and recovery is enabled), the
-//! feedback comes from [`Recovery`]: the controller does not change, only its feedback source.
+//! feedback comes from [`RecoveryCore`]: the controller is unchanged, only its feedback source.
 //! With recovery off, an IMU isolation leaves the controller without attitude sensing: the
 //! feedback holds the last trusted attitude ([`FeedbackSource::Held`], flagged invalid).
 //! Isolations latch until [`Guard::reset`]: a sensor shown to be compromised is not trusted
@@ -93,7 +93,7 @@ pub use io::{
     GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH, STALE_US,
 };
 
-use crate::recovery::{Feedback, Recovery};
+use crate::recovery::{Feedback, RecoveryCore};
 use actuator::{ActuatorTest, Verdict};
 use cross::CrossCheck;
 use detector::Detector;
@@ -117,12 +117,13 @@ struct Settings {
 ///
 /// Its parts, in the order of a tick: the staleness monitor (`stale.rs`), the estimator
 /// ([`Svsf`]) and its statistics, the cross-check (`cross.rs`), the detector (`detector.rs`),
-/// the isolation and the feedback (the IMU's, the [`Recovery`]'s or the held attitude, with
+/// the isolation and the feedback (the IMU's, the [`RecoveryCore`]'s or the held attitude, with
 /// the ring of trusted feedback it starts from, `trust.rs`).
 #[derive(Clone, Debug)]
 pub struct Guard<const W: usize, const H: usize> {
     svsf: Svsf<W>,
-    recovery: Recovery<H>,
+    /// The recovery, flying on the estimator's model (the same vehicle and tick).
+    recovery: RecoveryCore<H>,
     cfg: Settings,
     ticks: u32,
     stale: StaleMonitor,
@@ -181,7 +182,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             ));
         }
         let svsf = Svsf::new(params, cfg.svsf)?;
-        let recovery = Recovery::new(params, cfg.recovery, cfg.recovery_mode)?;
+        // (Its model would be the estimator's, built from the same parameters and tick.)
+        let recovery = RecoveryCore::new(params, cfg.recovery, cfg.recovery_mode)?;
         // (The actuator test's directions from the estimator's model, built again: taking
         // them from `svsf` before it moves into the guard costs 0.9 KB of copies at set-up.)
         let mut actuator = ActuatorTest::new();
@@ -450,7 +452,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         let pos = (ok & fresh::POSITION != 0).then_some((f.position_time_us, f.position));
         if self.recovering {
             let hd = (ok & fresh::HEADING != 0).then_some(f.heading);
-            out.feedback = self.recovery.step(&f.u_prev, f.t_us, pos, hd);
+            let model = self.svsf.model();
+            out.feedback = self.recovery.step(model, &f.u_prev, f.t_us, pos, hd);
             out.source = FeedbackSource::Recovery;
         } else if self.isolated == Sensor::Imu {
             out.feedback = Feedback {
@@ -537,8 +540,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         &self.svsf
     }
 
-    /// The recovery.
-    pub fn recovery(&self) -> &Recovery<H> {
+    /// The recovery (without its model: it flies on the estimator's, [`Svsf::model`]).
+    pub fn recovery(&self) -> &RecoveryCore<H> {
         &self.recovery
     }
 
