@@ -147,8 +147,10 @@ _MEASURED = {
                               ("position", 0.007, False, None)],
     "imu-rocking (experiment)": [(None, None, True, None), ("imu", 0.003, True, None), ("imu", 0.003, False, 0.030),
                                  ("imu", 0.003, False, 0.030)],
+    # the default: the long-window heading test rises first (0.72 s) and waits; the rates test
+    # names the IMU (without the wait: the compass)
     "gyro zeroed": [(None, None, True, None), ("imu", 0.74, True, None), ("imu", 0.74, False, 0.317),
-                    ("imu", 0.74, False, 0.317)],
+                    ("imu", 0.757, False, 0.334)],
     # the default isolates the accelerometer bias through the cross-check: 0.46 s, not 7 ms
     "accel bias x 5 m/s^2": [(None, None, False, None), ("position", 0.056, False, None), ("imu", 0.007, False, 0.008),
                              ("imu", 0.46, False, 0.238)],
