@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from imuguard.guard import GuardConfig
+from imuguard.layout import DIAG
 from imuguard.sim import SimConfig, simulate
 from imuguard.vehicles import load_preset
 
@@ -46,12 +47,15 @@ def main(argv=None) -> int:
         ap.error("--hours must be > 0 and --vehicles >= 1")
     preset = load_preset("paper")
     guard = GuardConfig.preset("default", preset)
-    thr = np.asarray(guard.detector.threshold)
+    # The five groups' thresholds and the long-window heading test's (its bias learned once
+    # and held, the gyro's random walk took it over the threshold within 15-30 min).
+    thr = np.append(np.asarray(guard.detector.threshold), guard.detector.heading_drift_threshold)
+    cols = np.r_[DIAG.ratio, DIAG.heading_drift]
     minute = {"next": 60.0, "peak": np.zeros(a.vehicles)}
     samples = []
 
     def monitor(t, d):
-        np.maximum(minute["peak"], (d[:, 5:10] / thr).max(axis=1), out=minute["peak"])
+        np.maximum(minute["peak"], (d[:, cols] / thr).max(axis=1), out=minute["peak"])
         if t >= minute["next"]:
             samples.append({"t": round(t, 3), "rss_kib": rss_kib(), "peak_over_threshold": minute["peak"].max()})
             minute["next"] += 60.0

@@ -55,7 +55,7 @@ pub const HEXA_NOMINAL: [f32; 5] = [
 /// The `hexa` preset's thresholds.
 pub const HEXA_THRESHOLD: [f32; 5] = [13.0561, 22.7712, 26.8926, 3.14381, 14.1184];
 /// Its long-window heading test: nominal (rad^2) and threshold (ratio).
-pub const HEXA_HEADING_DRIFT: [f32; 2] = [1.25646e-05, 41.5103];
+pub const HEXA_HEADING_DRIFT: [f32; 2] = [9.83503e-06, 53.2056];
 /// The `hexa` preset's chattering band.
 pub const HEXA_CHATTER_BAND: [f32; 3] = [0.000610089, 0.000664636, 0.00111658];
 

@@ -446,7 +446,7 @@ const PAPER_NOMINAL: [f32; IMUGUARD_GROUPS] = [
 const PAPER_THRESHOLD: [f32; IMUGUARD_GROUPS] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
 /// Its long-window heading test: nominal (rad^2) and threshold (ratio).
-const PAPER_HEADING_DRIFT: [f32; 2] = [3.15137e-05, 33.5125];
+const PAPER_HEADING_DRIFT: [f32; 2] = [2.17002e-05, 33.965];
 /// Its cross-check persistence, ticks.
 const PAPER_CROSS_PERSIST: u16 = 700;
 /// Its cross-check impulse, ticks.

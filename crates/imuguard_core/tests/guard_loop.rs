@@ -23,7 +23,7 @@ const NOMINAL: [f32; 5] = [
 ];
 const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 /// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
-const HEADING_DRIFT: [f32; 2] = [3.15137e-05, 33.5125];
+const HEADING_DRIFT: [f32; 2] = [2.17002e-05, 33.965];
 const CROSS_PERSIST: u16 = 700;
 const CROSS_IMPULSE: u16 = 480;
 
@@ -289,7 +289,7 @@ fn flips(
 
 #[test]
 fn a_heading_drift_is_the_compass_through_the_long_window_test() {
-    // Measured 6.21 s: 0.12 rad of spoofed heading. Without the test: not the compass
+    // Measured 6.13 s: 0.11 rad of spoofed heading. Without the test: not the compass
     // (nothing within 12 s).
     let drift = |t: f64, r: &mut Readings| {
         if t >= 5.0 {
@@ -312,8 +312,7 @@ fn a_slow_heading_drift_is_the_compass_once_the_bias_is_learned_over_seconds() {
     // 0.01 rad/s from 5 s: within 1 s of bias learning it hid in the learning's error (the
     // roll/pitch + cross-check rule blamed the IMU after 36-40 s in the slow-attack grid);
     // learned over HEADING_DRIFT_LEARN_S, and the threshold calibrated for that, it is
-    // named. Measured 10.8 s (seed 3; 10.3-11.9 s over seeds 1-4 before the 0.5 s hold of
-    // DRIFT_HOLD); with the 1 s learning's calibration: nothing.
+    // named. Measured 9.5 s (seed 3); with the 1 s learning's calibration: nothing.
     let drift = |t: f64, r: &mut Readings| {
         if t >= 5.0 {
             r.heading += 0.01 * (t - 5.0);

@@ -7,13 +7,15 @@
 //! the ones the estimator's model computed this tick), pulls that heading towards the compass with a time constant of
 //! [`TAU_S`], and low-passes the compass-minus-gyro difference over [`SMOOTH_S`].
 //!
-//! - A heading drift of `rate` rad/s settles at `rate * TAU_S`: the spoofed compass turns the
+//! - A heading drift of `rate` rad/s rises towards `rate * TAU_S` (0.85 of it at its peak,
+//!   14 s after the onset; then the bias tracking absorbs it): the spoofed compass turns the
 //!   vehicle, the gyro sees the true rotation, and the compass denies it.
 //! - A heading step decays over `TAU_S`, so the short-window heading test stays the one that
 //!   names a step at once.
 //! - The gyro's own bias `b` would settle at `b * TAU_S`. The test estimates it during the
 //!   guard's warm-up and at least [`LEARN_S`] from the first compass sample, as the slope of
-//!   the compass-minus-gyro heading (least squares), and removes it; what is left of it (the estimate's error, then the bias's random walk) is
+//!   the compass-minus-gyro heading (least squares), removes it, and then follows its random
+//!   walk over [`BIAS_TRACK_S`]; what is left of it (the estimate's error, then the bias's random walk) is
 //!   what the calibrated threshold covers. A heading drift slower than that residual cannot
 //!   be told from a gyro bias (docs/fdi.md, "Slow attacks").
 //!
@@ -33,6 +35,14 @@ pub(super) const SMOOTH_S: f32 = 0.5;
 /// should be started before take-off; a heading drift that begins within this time is
 /// learned as bias.
 pub const LEARN_S: f32 = 4.0;
+/// After the learning the bias follows its random walk with this time constant, s. The
+/// paper vehicle's gyro wanders 1.75e-4 rad/s per sqrt(s): a bias learned once and held
+/// is 0.0074 rad/s off after 30 min, which settles at 0.037 rad, over the threshold (two
+/// false compass isolations in an hour of figure-8). Tracked over 60 s, the walk leaves about
+/// `TAU_S * 1.75e-4 * sqrt(30 s)` = 0.005 rad, the learning's share of the statistic. A
+/// heading drift is absorbed over it too, after it has been seen: the test peaks at 0.85 of
+/// `rate * TAU_S`, 14 s after the drift's onset.
+pub const BIAS_TRACK_S: f32 = 60.0;
 
 /// The gyro-integrated heading, the smoothed difference and the rate factors.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,6 +147,8 @@ impl HeadingDrift {
         }
         let step = fmath::min(self.since, 1.0);
         self.psi = fmath::wrap_pi(self.psi + e * fmath::min(step * (1.0 / TAU_S), 1.0));
+        // (A bias error `d` settles at e = -d TAU_S: the bias follows over BIAS_TRACK_S.)
+        self.bias -= e * step * (1.0 / (TAU_S * BIAS_TRACK_S));
         self.smooth += (e - self.smooth) * fmath::min(step * (1.0 / SMOOTH_S), 1.0);
         self.since = 0.0;
         let s2 = self.smooth * self.smooth;
@@ -230,6 +242,17 @@ mod tests {
         run_with(seconds, r, heading, learn, &pitched(0.0), false)
     }
 
+    /// The difference `t` s into an unmodelled heading rate `rate` (a compass drift, or a bias
+    /// the learning missed): the pull and the bias tracking make it
+    /// `rate (e^(r1 t) - e^(r2 t)) / (r1 - r2)`, r1 and r2 the roots of
+    /// `s^2 + s / TAU_S + 1 / (TAU_S BIAS_TRACK_S)` (the smoothing left out).
+    fn ramp_error(rate: f32, t: f32) -> f32 {
+        let (b, c) = (1.0 / TAU_S, 1.0 / (TAU_S * BIAS_TRACK_S));
+        let d = (b * b - 4.0 * c).sqrt();
+        let (r1, r2) = ((-b + d) / 2.0, (-b - d) / 2.0);
+        rate * ((r1 * t).exp() - (r2 * t).exp()) / (r1 - r2)
+    }
+
     #[test]
     fn the_heading_rate_goes_through_the_pitch_and_a_stale_gyro_is_not_integrated() {
         // Turning at 0.1 rad/s pitched 0.5 rad: the body r is 0.1 cos(0.5); the compass
@@ -298,20 +321,30 @@ mod tests {
                 f32::NAN
             }
         };
+        // (26 s of tracking: 0.75 of b tau.)
         let one = run(30.0, b, sparse, 0.0).sqrt();
-        assert!((one - b * TAU_S).abs() < 0.05 * b * TAU_S, "{one}");
-        // A bias that appears after the learning settles at b tau: a compass drifting at
-        // 0.02 rad/s from 5 s, the gyro still, reads 0.02 tau after 25 s.
+        let want = ramp_error(b, 30.0 - LEARN_S);
+        assert!((one - want).abs() < 0.05 * want, "{one} {want}");
+        // A compass drifting at 0.02 rad/s from 5 s, the gyro still: after 25 s, 0.76 of
+        // 0.02 tau (past its peak, 0.85 at 14 s); absorbed after 5 minutes.
         let rho = 0.02f32;
         let drift = |t: f32| if t > 5.0 { rho * (t - 5.0) } else { 0.0 };
         let s = run(30.0, 0.0, drift, 1.0).sqrt();
-        assert!((s - rho * TAU_S).abs() < 0.05 * rho * TAU_S, "{s}");
+        let want = ramp_error(rho, 25.0);
+        assert!((s - want).abs() < 0.05 * want, "{s} {want}");
+        let peak = ramp_error(rho, 14.0);
+        assert!((0.84..0.86).contains(&(peak / (rho * TAU_S))), "{peak}");
+        let s = run(305.0, 0.0, drift, 1.0).sqrt();
+        assert!(s < 0.05 * rho * TAU_S, "{s}");
         // The smoothing: 50 ms after a 0.3 rad step, a tenth of it shows (0.3 (1 - e^-0.1)).
         let step = |t: f32| if t > 5.0 { 0.3 } else { 0.0 };
         let s = run(5.05, 0.0, step, 1.0).sqrt();
         assert!((0.02..0.04).contains(&s), "{s}");
-        // A heading step decays over tau: 0.3 rad at 5 s, after 25 s.
-        let s = run(30.0, 0.0, step, 1.0).sqrt();
+        // A heading step decays over tau, then what it did to the bias over BIAS_TRACK_S:
+        // 0.3 rad at 5 s, 20 s later under 6 % of it, 200 s later under 1 %.
+        let s = run(25.0, 0.0, step, 1.0).sqrt();
+        assert!(s < 0.3 * 0.06, "{s}");
+        let s = run(205.0, 0.0, step, 1.0).sqrt();
         assert!(s < 0.3 * 0.01, "{s}");
     }
 }
