@@ -260,6 +260,19 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
         assert_eq!(tick_with(&mut g, &[]), want, "cross_impulse {m}");
         assert_eq!(g.detector.anomaly, 0);
     }
+    // `cross_persist` 0 turns the impulse rule off with it, whatever `cross_impulse` says.
+    // (The cross-check alone, leading, shorter than that: an impulse were the rule on.)
+    let mut g = with_both(0, len + 1);
+    for k in 0..persist + confirm {
+        assert_eq!(
+            tick_with(&mut g, &[CR]),
+            Sensor::None,
+            "rules off, up, tick {k}"
+        );
+    }
+    for k in 0..release + 2 {
+        assert_eq!(tick_with(&mut g, &[]), Sensor::None, "rules off, tick {k}");
+    }
     // The persistence counts the ticks over the threshold, not the hold: n of them name the
     // IMU, however long the hold that follows fewer.
     let n = 12u16;
