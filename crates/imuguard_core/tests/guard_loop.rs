@@ -443,7 +443,7 @@ fn bad_configuration_is_an_error_naming_the_field() {
     cfg.detector.threshold[2] = f32::NAN;
     assert!(matches!(
         DefaultGuard::new(params(), cfg),
-        Err(svsf_core::Error::InvalidConfig("threshold"))
+        Err(svsf_core::Error::InvalidConfig(svsf_core::Field::Threshold))
     ));
     let mut cfg = improved();
     cfg.detector.persist = 0;

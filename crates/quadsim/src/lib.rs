@@ -159,8 +159,8 @@ impl Vehicle {
         }
         let p = s.to_params();
         match p.validate() {
-            Err(svsf_core::Error::InvalidParameter(name)) if name.contains("custom") => {
-                return Err(InvalidVehicle(name))
+            Err(svsf_core::Error::InvalidParameter(name)) if name.name().contains("custom") => {
+                return Err(InvalidVehicle(name.name()))
             }
             _ => {}
         }

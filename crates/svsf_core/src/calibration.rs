@@ -20,7 +20,7 @@
 
 use crate::params::VehicleParams;
 use crate::svsf::Svsf;
-use crate::Error;
+use crate::{Error, Field};
 
 /// Bits of [`Calibrated::refined`].
 pub mod refined {
@@ -101,7 +101,7 @@ impl Calibration {
     ) -> Result<Calibrated, Error> {
         nominal.validate()?;
         if !(min_excitation.is_finite() && min_excitation > 0.0) {
-            return Err(Error::InvalidConfig("min_excitation"));
+            return Err(Error::InvalidConfig(Field::MinExcitation));
         }
         let mut rel = [0.0f32; 7];
         let mut bits = 0u8;

@@ -33,7 +33,7 @@
 
 use crate::model::{Groups, Trig};
 use crate::params::MixSums;
-use crate::Error;
+use crate::{Error, Field};
 
 /// Recursive-least-squares settings of the chattering estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,13 +66,13 @@ impl ChatterConfig {
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self) -> Result<(), Error> {
         if !(self.forgetting.is_finite() && self.forgetting > 0.0 && self.forgetting <= 1.0) {
-            return Err(Error::InvalidConfig("chattering.forgetting"));
+            return Err(Error::InvalidConfig(Field::ChatteringForgetting));
         }
         if !(self.initial_cov.is_finite() && self.initial_cov > 0.0) {
-            return Err(Error::InvalidConfig("chattering.initial_cov"));
+            return Err(Error::InvalidConfig(Field::ChatteringInitialCov));
         }
         if !(self.max_cov_trace.is_finite() && self.max_cov_trace >= self.initial_cov) {
-            return Err(Error::InvalidConfig("chattering.max_cov_trace"));
+            return Err(Error::InvalidConfig(Field::ChatteringMaxCovTrace));
         }
         Ok(())
     }
@@ -333,12 +333,12 @@ impl Chattering {
     pub fn new(cfg: ChatterConfig, dt: f32) -> Result<Self, Error> {
         cfg.validate()?;
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::InvalidConfig("dt"));
+            return Err(Error::InvalidConfig(Field::Dt));
         }
         Ok(Self::zeroed(cfg, dt))
     }
 
-    fn zeroed(cfg: ChatterConfig, dt: f32) -> Self {
+    pub(crate) fn zeroed(cfg: ChatterConfig, dt: f32) -> Self {
         Chattering {
             cfg,
             z: Rls1::new(cfg.initial_cov),

@@ -32,6 +32,7 @@
 
 pub mod calibration;
 pub mod chattering;
+mod error;
 pub mod model;
 pub mod params;
 pub mod residual;
@@ -39,6 +40,7 @@ pub mod svsf;
 
 pub use calibration::{Calibrated, Calibration};
 pub use chattering::{ChatterConfig, Chattering, ParamDeviation};
+pub use error::{all_non_negative, all_positive, Error, Field};
 pub use model::{Model, Trig};
 pub use params::{MotorLayout, Motors, Rotor, Rotors, VehicleParams, Wrench, MAX_ROTORS};
 pub use svsf::{flags, mask, Measurement, StepReport, Svsf, SvsfConfig};
@@ -90,25 +92,6 @@ impl Iterator for Bits {
         }
         self.0 = b & (b - 1);
         Some(b.trailing_zeros() as usize)
-    }
-}
-
-/// Errors of construction and configuration. Each names the offending field.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum Error {
-    /// A vehicle parameter is non-finite or non-physical.
-    InvalidParameter(&'static str),
-    /// A filter setting is out of range.
-    InvalidConfig(&'static str),
-}
-
-impl core::fmt::Display for Error {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Error::InvalidParameter(name) => write!(f, "invalid vehicle parameter `{name}`"),
-            Error::InvalidConfig(name) => write!(f, "invalid filter setting `{name}`"),
-        }
     }
 }
 

@@ -19,7 +19,7 @@
 //! discretised by backward Euler: `w += a (u - w)`, `a = dt / (tau_m + dt)`.
 
 use crate::params::{MixSums, Mixer, Motors, VehicleParams};
-use crate::{Error, State};
+use crate::{Error, Field, State};
 
 /// Smallest |cos(theta)| used in the Euler kinematics; closer to +-90 deg pitch the kinematics
 /// are evaluated at this bound and [`Trig::gimbal_clamped`] is set.
@@ -144,14 +144,21 @@ impl Model {
     /// Build the model of `params` with time step `dt` (s, finite, in (0, 1]).
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, dt: f32) -> Result<Self, Error> {
-        let mixer = params.mixer()?;
+        params.validate()?;
         if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
-            return Err(Error::InvalidConfig("dt"));
+            return Err(Error::InvalidConfig(Field::Dt));
         }
-        Ok(Model {
+        Ok(Self::build(&params, dt))
+    }
+
+    /// [`Model::new`] of parameters and a step already validated (as [`crate::Svsf::new`]
+    /// does, once): no check, no `Result` to copy the model through.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub(crate) fn build(params: &VehicleParams, dt: f32) -> Self {
+        Model {
             gravity: params.gravity,
-            mixer,
-            groups: Groups::of(&params),
+            mixer: Mixer::new(&params.rotors()),
+            groups: Groups::of(params),
             drag_over_m: params.linear_drag / params.mass,
             rot_drag_over_j: [
                 params.rotational_drag / params.jx,
@@ -160,7 +167,7 @@ impl Model {
             ],
             motor_alpha: dt / (params.motor_time_constant + dt),
             dt,
-        })
+        }
     }
 
     /// Gravitational acceleration, m/s^2.
@@ -302,11 +309,11 @@ mod tests {
     fn rejects_bad_dt() {
         assert_eq!(
             Model::new(quad(), 0.0).unwrap_err(),
-            Error::InvalidConfig("dt")
+            Error::InvalidConfig(Field::Dt)
         );
         assert_eq!(
             Model::new(quad(), f32::NAN).unwrap_err(),
-            Error::InvalidConfig("dt")
+            Error::InvalidConfig(Field::Dt)
         );
     }
 

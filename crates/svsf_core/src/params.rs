@@ -5,7 +5,7 @@
 //! motor thrust `C_L c_i u_i^2` (N), motor drag torque `C_D k_i u_i^2` (N m), with `c_i`, `k_i`
 //! the rotor's coefficients relative to the vehicle's (1 for the built-in layouts).
 
-use crate::Error;
+use crate::{Error, Field};
 
 /// Most rotors a vehicle may have (the size of every motor array in the core, the C ABI and
 /// the Python rows; entries past [`VehicleParams::rotor_count`] are ignored).
@@ -215,7 +215,7 @@ pub struct VehicleParams {
 
 /// `v` finite and above 0, or the error naming the field.
 #[inline(never)]
-fn positive(v: f32, name: &'static str) -> Result<(), Error> {
+fn positive(v: f32, name: Field) -> Result<(), Error> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -225,7 +225,7 @@ fn positive(v: f32, name: &'static str) -> Result<(), Error> {
 
 /// `v` finite and at least 0, or the error naming the field.
 #[inline(never)]
-fn non_negative(v: f32, name: &'static str) -> Result<(), Error> {
+fn non_negative(v: f32, name: Field) -> Result<(), Error> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
@@ -243,38 +243,38 @@ impl VehicleParams {
     pub fn validate(&self) -> Result<(), Error> {
         // (One out-of-line check per field: the loops over (name, value) pairs were unrolled
         // into 0.6 KB of the Cortex-M4F set-up code.)
-        positive(self.mass, "mass")?;
-        positive(self.jx, "jx")?;
-        positive(self.jy, "jy")?;
-        positive(self.jz, "jz")?;
-        positive(self.arm_length, "arm_length")?;
-        positive(self.thrust_coeff, "thrust_coeff")?;
-        positive(self.drag_torque_coeff, "drag_torque_coeff")?;
-        positive(self.gravity, "gravity")?;
-        non_negative(self.motor_time_constant, "motor_time_constant")?;
-        non_negative(self.linear_drag, "linear_drag")?;
-        non_negative(self.rotational_drag, "rotational_drag")?;
+        positive(self.mass, Field::Mass)?;
+        positive(self.jx, Field::Jx)?;
+        positive(self.jy, Field::Jy)?;
+        positive(self.jz, Field::Jz)?;
+        positive(self.arm_length, Field::ArmLength)?;
+        positive(self.thrust_coeff, Field::ThrustCoeff)?;
+        positive(self.drag_torque_coeff, Field::DragTorqueCoeff)?;
+        positive(self.gravity, Field::Gravity)?;
+        non_negative(self.motor_time_constant, Field::MotorTimeConstant)?;
+        non_negative(self.linear_drag, Field::LinearDrag)?;
+        non_negative(self.rotational_drag, Field::RotationalDrag)?;
         let slack = 1.01;
         if (self.jx + self.jy) * slack < self.jz
             || (self.jy + self.jz) * slack < self.jx
             || (self.jx + self.jz) * slack < self.jy
         {
-            return Err(Error::InvalidParameter("inertia (triangle inequality)"));
+            return Err(Error::InvalidParameter(Field::Inertia));
         }
         if self.layout == MotorLayout::Custom {
             let n = self.custom.count as usize;
             if !(3..=MAX_ROTORS).contains(&n) {
-                return Err(Error::InvalidParameter("custom.count"));
+                return Err(Error::InvalidParameter(Field::CustomCount));
             }
             for r in self.custom.rotor.iter().take(n) {
                 if !(r.x.is_finite() && r.y.is_finite()) {
-                    return Err(Error::InvalidParameter("custom rotor position"));
+                    return Err(Error::InvalidParameter(Field::CustomRotorPosition));
                 }
                 if r.spin != 1.0 && r.spin != -1.0 {
-                    return Err(Error::InvalidParameter("custom rotor spin"));
+                    return Err(Error::InvalidParameter(Field::CustomRotorSpin));
                 }
-                positive(r.thrust_scale, "custom rotor thrust_scale")?;
-                non_negative(r.torque_scale, "custom rotor torque_scale")?;
+                positive(r.thrust_scale, Field::CustomRotorThrustScale)?;
+                non_negative(r.torque_scale, Field::CustomRotorTorqueScale)?;
             }
         }
         Ok(())
@@ -370,7 +370,7 @@ pub struct Mixer {
 
 impl Mixer {
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
-    fn new(t: &Rotors) -> Self {
+    pub(crate) fn new(t: &Rotors) -> Self {
         let n = (t.count as usize).min(MAX_ROTORS);
         let mut cols = [[0.0f32; 4]; MAX_ROTORS];
         for (col, r) in cols.iter_mut().zip(t.rotor.iter()).take(n) {
@@ -504,10 +504,10 @@ mod tests {
         assert!(good.validate().is_ok());
         let mut p = good;
         p.mass = f32::NAN;
-        assert_eq!(p.validate(), Err(Error::InvalidParameter("mass")));
+        assert_eq!(p.validate(), Err(Error::InvalidParameter(Field::Mass)));
         let mut p = good;
         p.jz = -1.0;
-        assert_eq!(p.validate(), Err(Error::InvalidParameter("jz")));
+        assert_eq!(p.validate(), Err(Error::InvalidParameter(Field::Jz)));
         let mut p = good;
         p.jz = 1.0; // violates Jx + Jy >= Jz
         assert!(p.validate().is_err());
@@ -515,7 +515,7 @@ mod tests {
         p.motor_time_constant = f32::INFINITY;
         assert_eq!(
             p.validate(),
-            Err(Error::InvalidParameter("motor_time_constant"))
+            Err(Error::InvalidParameter(Field::MotorTimeConstant))
         );
     }
 
@@ -635,7 +635,10 @@ mod tests {
     fn custom_table_is_checked_and_used() {
         let mut p = small_quad();
         p.layout = MotorLayout::Custom;
-        assert_eq!(p.validate(), Err(Error::InvalidParameter("custom.count")));
+        assert_eq!(
+            p.validate(),
+            Err(Error::InvalidParameter(Field::CustomCount))
+        );
         // The quad X as a table, in m, with motor 1 given half the thrust.
         let mut q = small_quad();
         q.layout = MotorLayout::QuadX;
@@ -651,7 +654,7 @@ mod tests {
         bad.custom.rotor[1].spin = 0.5;
         assert_eq!(
             bad.validate(),
-            Err(Error::InvalidParameter("custom rotor spin"))
+            Err(Error::InvalidParameter(Field::CustomRotorSpin))
         );
         let mut bad = p;
         bad.custom.rotor[2].x = f32::NAN;

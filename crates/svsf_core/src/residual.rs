@@ -12,7 +12,7 @@
 //! running sum every `N` ticks. (Not `fmath::Ring`: the window is a run-time length inside
 //! the capacity, and each push edits the slot it evicts in place.)
 
-use crate::{Bits, Error, NX};
+use crate::{Bits, Error, Field, NX};
 
 /// Largest squared error one tick contributes (a finite but absurd sample saturates here, so
 /// the sums stay finite: at most 65535 x 1e30).
@@ -35,9 +35,14 @@ impl<const W: usize> Residual<W> {
     /// A residual over `n` ticks; `1 <= n <= W` and `W <= 65535`.
     pub fn new(n: usize) -> Result<Self, Error> {
         if n == 0 || n > W || W > u16::MAX as usize {
-            return Err(Error::InvalidConfig("residual_window"));
+            return Err(Error::InvalidConfig(Field::ResidualWindow));
         }
-        Ok(Residual {
+        Ok(Self::empty(n))
+    }
+
+    /// [`Residual::new`] of a window already checked (by [`crate::Svsf::new`]).
+    pub(crate) fn empty(n: usize) -> Self {
+        Residual {
             buf: [[0.0; NX]; W],
             fresh: [0; W],
             sum: [0.0; NX],
@@ -46,7 +51,7 @@ impl<const W: usize> Residual<W> {
             n,
             head: 0,
             filled: 0,
-        })
+        }
     }
 
     /// Window length `N`, ticks.

@@ -28,7 +28,7 @@ use crate::chattering::{ChatterConfig, Chattering, ParamDeviation};
 use crate::model::{Model, Trig};
 use crate::params::{Motors, VehicleParams, MAX_ROTORS};
 use crate::residual::Residual;
-use crate::{Bits, Error, State, NX};
+use crate::{all_non_negative, Bits, Error, Field, State, NX};
 
 /// Bit masks of the 12 states, for [`Measurement::fresh`].
 pub mod mask {
@@ -112,20 +112,18 @@ impl SvsfConfig {
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self, cap: usize) -> Result<(), Error> {
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 1.0) {
-            return Err(Error::InvalidConfig("dt"));
+            return Err(Error::InvalidConfig(Field::Dt));
         }
         if !self
             .gamma
             .iter()
             .all(|g| g.is_finite() && *g >= 0.0 && *g < 1.0)
         {
-            return Err(Error::InvalidConfig("gamma"));
+            return Err(Error::InvalidConfig(Field::Gamma));
         }
-        if !self.boundary.iter().all(|b| b.is_finite() && *b >= 0.0) {
-            return Err(Error::InvalidConfig("boundary"));
-        }
+        all_non_negative(&self.boundary, Error::InvalidConfig(Field::Boundary))?;
         if self.residual_window == 0 || self.residual_window > cap {
-            return Err(Error::InvalidConfig("residual_window"));
+            return Err(Error::InvalidConfig(Field::ResidualWindow));
         }
         self.chattering.validate()
     }
@@ -233,8 +231,14 @@ impl<const W: usize> Svsf<W> {
         inline(never)
     )] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, cfg: SvsfConfig) -> Result<Self, Error> {
+        // Every check once, in the order the parts' own constructors make them: the settings
+        // (with the chattering estimator's), the vehicle, the window's capacity.
         cfg.validate(W)?;
-        let model = Model::new(params, cfg.dt)?;
+        params.validate()?;
+        if W > u16::MAX as usize {
+            return Err(Error::InvalidConfig(Field::ResidualWindow));
+        }
+        let model = Model::build(&params, cfg.dt);
         let hover = params.hover_command().clamp(0.0, 1.0);
         Ok(Svsf {
             model,
@@ -249,8 +253,8 @@ impl<const W: usize> Svsf<W> {
             initialized: 0,
             since_position: 0.0,
             inv_boundary: cfg.boundary.map(|b| if b > 0.0 { 1.0 / b } else { 0.0 }),
-            residual: Residual::new(cfg.residual_window)?,
-            chatter: Chattering::new(cfg.chattering, cfg.dt)?,
+            residual: Residual::empty(cfg.residual_window),
+            chatter: Chattering::zeroed(cfg.chattering, cfg.dt),
             last_trig: Trig::default(),
         })
     }

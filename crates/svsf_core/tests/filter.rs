@@ -390,11 +390,11 @@ fn construction_errors_name_the_field() {
     let mut p = VehicleParams::example_125g();
     p.jy = 0.0;
     let e = DefaultSvsf::new(p, SvsfConfig::default()).unwrap_err();
-    assert_eq!(e, svsf_core::Error::InvalidParameter("jy"));
+    assert_eq!(e, svsf_core::Error::InvalidParameter(svsf_core::Field::Jy));
     let mut c = SvsfConfig::default();
     c.gamma[4] = 1.0;
     let e = DefaultSvsf::new(VehicleParams::example_125g(), c).unwrap_err();
-    assert_eq!(e, svsf_core::Error::InvalidConfig("gamma"));
+    assert_eq!(e, svsf_core::Error::InvalidConfig(svsf_core::Field::Gamma));
     let mut c = SvsfConfig::default();
     c.residual_window = 1000;
     assert!(DefaultSvsf::new(VehicleParams::example_125g(), c).is_err());

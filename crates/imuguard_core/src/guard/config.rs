@@ -2,7 +2,7 @@
 //! configuration with its two presets.
 
 use crate::recovery::{RecoveryConfig, RecoveryMode};
-use svsf_core::{Error, SvsfConfig};
+use svsf_core::{all_positive, Error, Field, SvsfConfig};
 
 use super::GROUPS;
 
@@ -98,31 +98,22 @@ impl DetectorConfig {
     /// Check every field.
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn validate(&self) -> Result<(), Error> {
-        let pos = |v: &f32| v.is_finite() && *v > 0.0;
-        if !self.nominal.iter().all(pos) {
-            return Err(Error::InvalidConfig("nominal"));
-        }
-        if !self.threshold.iter().all(pos) {
-            return Err(Error::InvalidConfig("threshold"));
-        }
-        if !self.chatter_band.iter().all(pos) {
-            return Err(Error::InvalidConfig("chatter_band"));
-        }
+        all_positive(&self.nominal, Error::InvalidConfig(Field::Nominal))?;
+        all_positive(&self.threshold, Error::InvalidConfig(Field::Threshold))?;
+        all_positive(&self.chatter_band, Error::InvalidConfig(Field::ChatterBand))?;
         if self.persist == 0 {
-            return Err(Error::InvalidConfig("persist"));
+            return Err(Error::InvalidConfig(Field::Persist));
         }
         if self.release == 0 {
-            return Err(Error::InvalidConfig("release"));
+            return Err(Error::InvalidConfig(Field::Release));
         }
         if self.confirm == 0 {
-            return Err(Error::InvalidConfig("confirm"));
+            return Err(Error::InvalidConfig(Field::Confirm));
         }
-        if !pos(&self.heading_drift_nominal) {
-            return Err(Error::InvalidConfig("heading_drift_nominal"));
-        }
-        if !pos(&self.heading_drift_threshold) {
-            return Err(Error::InvalidConfig("heading_drift_threshold"));
-        }
+        let (nominal, threshold) = (Field::HeadingDriftNominal, Field::HeadingDriftThreshold);
+        let (one, config) = (core::slice::from_ref, Error::InvalidConfig);
+        all_positive(one(&self.heading_drift_nominal), config(nominal))?;
+        all_positive(one(&self.heading_drift_threshold), config(threshold))?;
         Ok(())
     }
 }

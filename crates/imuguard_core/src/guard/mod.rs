@@ -99,7 +99,7 @@ use cross::CrossCheck;
 use detector::Detector;
 use drift::HeadingDrift;
 use stale::StaleMonitor;
-use svsf_core::{idx, Error, Model, StepReport, Svsf, VehicleParams, NX};
+use svsf_core::{idx, Error, Field, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
 
 /// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
@@ -177,17 +177,15 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             cfg.svsf.chattering.enabled = true;
         }
         if cfg.svsf.dt != cfg.recovery.dt {
-            return Err(Error::InvalidConfig(
-                "recovery dt differs from the estimator's",
-            ));
+            return Err(Error::InvalidConfig(Field::RecoveryDt));
         }
         let svsf = Svsf::new(params, cfg.svsf)?;
         // (Its model would be the estimator's, built from the same parameters and tick.)
         let recovery = RecoveryCore::new(params, cfg.recovery, cfg.recovery_mode)?;
-        // (The actuator test's directions from the estimator's model, built again: taking
-        // them from `svsf` before it moves into the guard costs 0.9 KB of copies at set-up.)
+        // (The actuator test's directions from the estimator's model. Built again, as before
+        // the checks were made once in `Svsf::new`, it cost 0.3 KB more of set-up code.)
         let mut actuator = ActuatorTest::new();
-        actuator.prepare(&Model::new(params, cfg.svsf.dt)?);
+        actuator.prepare(svsf.model());
         Ok(Guard {
             svsf,
             recovery,

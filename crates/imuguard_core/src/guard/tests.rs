@@ -1336,19 +1336,19 @@ fn the_presets_are_what_the_docs_say() {
 #[test]
 fn every_bad_detector_field_is_named() {
     type Edit = fn(&mut DetectorConfig);
-    let cases: [(Edit, &str); 12] = [
-        (|d| d.nominal[4] = 0.0, "nominal"),
-        (|d| d.nominal[0] = f32::NAN, "nominal"),
-        (|d| d.nominal[2] = -1.0, "nominal"),
-        (|d| d.threshold[3] = 0.0, "threshold"),
-        (|d| d.threshold[0] = f32::INFINITY, "threshold"),
-        (|d| d.threshold[1] = -2.0, "threshold"),
-        (|d| d.chatter_band[2] = 0.0, "chatter_band"),
-        (|d| d.chatter_band[0] = f32::NAN, "chatter_band"),
-        (|d| d.persist = 0, "persist"),
-        (|d| d.release = 0, "release"),
-        (|d| d.confirm = 0, "confirm"),
-        (|d| d.chatter_band[1] = -1.0, "chatter_band"),
+    let cases: [(Edit, Field); 12] = [
+        (|d| d.nominal[4] = 0.0, Field::Nominal),
+        (|d| d.nominal[0] = f32::NAN, Field::Nominal),
+        (|d| d.nominal[2] = -1.0, Field::Nominal),
+        (|d| d.threshold[3] = 0.0, Field::Threshold),
+        (|d| d.threshold[0] = f32::INFINITY, Field::Threshold),
+        (|d| d.threshold[1] = -2.0, Field::Threshold),
+        (|d| d.chatter_band[2] = 0.0, Field::ChatterBand),
+        (|d| d.chatter_band[0] = f32::NAN, Field::ChatterBand),
+        (|d| d.persist = 0, Field::Persist),
+        (|d| d.release = 0, Field::Release),
+        (|d| d.confirm = 0, Field::Confirm),
+        (|d| d.chatter_band[1] = -1.0, Field::ChatterBand),
     ];
     let good = detector(DetectorKind::Innovation);
     assert_eq!(good.validate(), Ok(()));

@@ -36,7 +36,9 @@ use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig}
 use history::History;
 use observer::Observer;
 use paper::Paper;
-use svsf_core::{idx, Error, Model, Motors, State, VehicleParams, MAX_ROTORS};
+use svsf_core::{
+    all_non_negative, idx, Error, Field, Model, Motors, State, VehicleParams, MAX_ROTORS,
+};
 
 /// How the feedback is formed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -133,18 +135,14 @@ impl<const H: usize> RecoveryCore<H> {
         mode: RecoveryMode,
     ) -> Result<Self, Error> {
         if H < 2 {
-            return Err(Error::InvalidConfig("history capacity"));
+            return Err(Error::InvalidConfig(Field::HistoryCapacity));
         }
-        let finite = cfg
-            .gains
-            .iter()
-            .chain(cfg.yaw_gains.iter())
-            .all(|g| g.is_finite() && *g >= 0.0);
-        if !finite {
-            return Err(Error::InvalidConfig("gains"));
-        }
+        all_non_negative(&cfg.gains, Error::InvalidConfig(Field::Gains))?;
+        all_non_negative(&cfg.yaw_gains, Error::InvalidConfig(Field::Gains))?;
+        // (Written out: the pipeline below checks it again, and this form lets the compiler
+        // drop that second check.)
         if !(cfg.min_specific_force.is_finite() && cfg.min_specific_force >= 0.0) {
-            return Err(Error::InvalidConfig("min_specific_force"));
+            return Err(Error::InvalidConfig(Field::MinSpecificForce));
         }
         // (The gravity is the validated vehicle's: what is left to fail is the fit.)
         let pipeline = AttitudeRecovery::new(AttitudeRecoveryConfig {
@@ -152,7 +150,7 @@ impl<const H: usize> RecoveryCore<H> {
             gravity: params.gravity,
             min_specific_force: cfg.min_specific_force,
         })
-        .map_err(|_| Error::InvalidConfig("fit"))?
+        .map_err(|_| Error::InvalidConfig(Field::Fit))?
         .with_drag(params.linear_drag / params.mass);
         Ok(RecoveryCore {
             cfg,
