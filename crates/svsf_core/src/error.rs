@@ -233,4 +233,22 @@ mod tests {
             Field::RecoveryDt.name()
         );
     }
+
+    #[test]
+    fn the_range_checks_take_finite_values_above_or_at_zero() {
+        let err = Error::InvalidConfig(Field::Gains);
+        for v in [[1.0f32, 2.0], [f32::MIN_POSITIVE, 1e30]] {
+            assert_eq!(all_positive(&v, err), Ok(()));
+            assert_eq!(all_non_negative(&v, err), Ok(()));
+        }
+        for v in [[0.0f32, 1.0], [1.0, -0.0]] {
+            assert_eq!(all_positive(&v, err), Err(err), "{v:?}");
+            assert_eq!(all_non_negative(&v, err), Ok(()), "{v:?}");
+        }
+        for bad in [-1e-30f32, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            assert_eq!(all_positive(&[1.0, bad], err), Err(err), "{bad}");
+            assert_eq!(all_non_negative(&[1.0, bad], err), Err(err), "{bad}");
+        }
+        assert_eq!(all_non_negative(&[], err), Ok(()));
+    }
 }
