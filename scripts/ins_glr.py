@@ -45,10 +45,13 @@ ATTACKS = ("position-drift:axis=x,rate=0.01", "position-drift:axis=x,rate=0.03",
            "accel-ramp:axis=x,rate=0.1", "gyro-ramp:axis=x,rate=0.01", "gyro-bias:axis=y,value=0.03")
 
 
-def pi_attitude(fused, gyro, tau, ki_tau, dt=1e-3):
+def pi_attitude(fused, gyro, tau, ki_tau, dt=1e-3, fast=(0.0, 0.0, 0.0)):
     """R body to world: the gyro integrated, corrected towards `fused` (ZYX Euler) with the time
-    constant `tau` s, its bias learned with the integral time `tau * ki_tau` s."""
+    constant `tau` s, its bias learned with the integral time `tau * ki_tau` s (during the first
+    `fast[0]` s: the time constant `fast[1]` s and the integral time `fast[1] * fast[2]` s)."""
     kp, ki = 1.0 / tau, 1.0 / (tau * ki_tau)
+    n_fast = int(fast[0] / dt)
+    kpf, kif = (1.0 / fast[1], 1.0 / (fast[1] * fast[2])) if n_fast else (kp, ki)
     w0, x0, y0, z0 = euler_q(*fused[0])
     bx = by = bz = 0.0
     out = np.empty((len(gyro), 4))
@@ -62,8 +65,9 @@ def pi_attitude(fused, gyro, tau, ki_tau, dt=1e-3):
         ez = w0 * fz - x0 * fy + y0 * fx - z0 * fw
         s = 2.0 if ew >= 0 else -2.0
         ex, ey, ez = s * ex, s * ey, s * ez
-        bx, by, bz = bx - ki * ex * dt, by - ki * ey * dt, bz - ki * ez * dt
-        ox, oy, oz = gx - bx + kp * ex, gy - by + kp * ey, gz - bz + kp * ez
+        p_, i_ = (kpf, kif) if k < n_fast else (kp, ki)
+        bx, by, bz = bx - i_ * ex * dt, by - i_ * ey * dt, bz - i_ * ez * dt
+        ox, oy, oz = gx - bx + p_ * ex, gy - by + p_ * ey, gz - bz + p_ * ez
         hx, hy, hz = 0.5 * ox * dt, 0.5 * oy * dt, 0.5 * oz * dt
         w0, x0, y0, z0 = (w0 - x0 * hx - y0 * hy - z0 * hz, x0 + w0 * hx + y0 * hz - z0 * hy,
                           y0 + w0 * hy - x0 * hz + z0 * hx, z0 + w0 * hz + x0 * hy - y0 * hx)
@@ -142,7 +146,7 @@ def flight(attack, scenario, filt, args, seed=0, gust=0.0, mass=1.0):
     if args.attitude == "true":
         R = qrot(log["q"][:, 0])
     else:
-        R = pi_attitude(log["fused"][:, 0], log["gyro"][:, 0], args.tau, args.ki_tau)
+        R = pi_attitude(log["fused"][:, 0], log["gyro"][:, 0], args.tau, args.ki_tau, fast=args.fast)
     a = np.einsum("tij,tj->ti", R, log["accel"][:, 0]) + np.array([0, 0, G])
     v = np.cumsum(a, axis=0) * 1e-3
     p_ins = np.cumsum(v, axis=0) * 1e-3
@@ -190,6 +194,9 @@ def main() -> None:
     ap.add_argument("--attitude", choices=("pi", "true"), default="pi", help="the INS attitude (default pi)")
     ap.add_argument("--tau", type=float, default=10.0, help="s, the attitude's pull towards the fused one")
     ap.add_argument("--ki-tau", type=float, default=5.0, help="the bias loop's integral time, in units of tau")
+    ap.add_argument("--fast", type=lambda v: tuple(float(x) for x in v.split(",")), default=(0.0, 0.0, 0.0),
+                    help="T,TAU,KI_TAU: for the first T s, the attitude loop's tau and ki-tau instead")
+    ap.add_argument("--only-nominal", action="store_true", help="the nominal flights only")
     ap.add_argument("--sa", type=float, default=0.005, help="m/s^2/sqrt(Hz), acceleration white noise")
     ap.add_argument("--qb", type=float, default=0.005, help="m/s^3/sqrt(Hz), acceleration-error random walk")
     ap.add_argument("--qj", type=float, default=0.01, help="m/s^4/sqrt(Hz), its rate's random walk")
@@ -227,6 +234,8 @@ def main() -> None:
         print(f"  {name} test, thresholds (x{args.margin} the nominal GLR) per onset lag: "
               + ", ".join(f"{lag} s {thr[h, j]:.1f} (a step of {math.sqrt(thr[h, j] * filt.S / (filt.sig[h, :int(round(lag / filt.dt)) + 1] ** 2).sum()) * 1e3:.1f} {unit})"
                           for j, lag in enumerate(LAGS)))
+    if args.only_nominal:
+        return
     print("attack (onset 12 s): first over a threshold, after (s); which; the vehicle's largest distance "
           "from its reference until then (m)")
     for sc in ("hover", "figure8"):
