@@ -253,25 +253,88 @@ mod tests {
         rate * ((r1 * t).exp() - (r2 * t).exp()) / (r1 - r2)
     }
 
+    /// The largest statistic of 20 s at `trig`: still until the learning is over (so that
+    /// it cannot learn an error of the heading rate as a bias), then turning at `rho` rad/s
+    /// with the body rates `w` and the compass agreeing.
+    fn turn_after_learning(rho: f32, w: [f32; 3], trig: &Trig) -> f32 {
+        let t0 = LEARN_S + 1.0;
+        let mut h = HeadingDrift::new();
+        let mut worst = 0.0f32;
+        for k in 0..20_000u32 {
+            let t = k as f32 * 1e-3;
+            let turning = t >= t0;
+            let f = Frame {
+                gyro: if turning { w } else { [0.0; 3] },
+                heading: if turning { rho * (t - t0) } else { 0.0 },
+                fresh: fresh::GYRO | if k % 10 == 0 { fresh::HEADING } else { 0 },
+                ..Frame::default()
+            };
+            if let Some(s) = h.update(&f, f.fresh, trig, 1e-3, false, false) {
+                worst = worst.max(s);
+            }
+        }
+        worst.sqrt()
+    }
+
     #[test]
     fn the_heading_rate_goes_through_the_pitch_and_a_stale_gyro_is_not_integrated() {
         // Turning at 0.1 rad/s pitched 0.5 rad: the body r is 0.1 cos(0.5); the compass
-        // agrees, and so does the gyro's heading through the secant.
+        // agrees, and so does the gyro's heading through the secant (a cosine instead would
+        // leave 0.023 rad/s: 0.2 rad).
         let (rho, theta) = (0.1f32, 0.5f32);
-        let turn = |t: f32| rho * t;
-        let s = run_with(20.0, rho * theta.cos(), turn, 0.0, &pitched(theta), false).sqrt();
+        let s = turn_after_learning(rho, [0.0, 0.0, rho * theta.cos()], &pitched(theta));
         assert!(s < 0.01 * rho * TAU_S, "{s}");
         // Turning at 0.1 rad/s rolled 0.5 rad: q = 0.1 sin(0.5), r = 0.1 cos(0.5).
         let phi = 0.5f32;
         let w = [0.0, rho * phi.sin(), rho * phi.cos()];
-        let s = run_with(20.0, w, turn, 0.0, &tilted(phi, 0.0), false).sqrt();
+        let s = turn_after_learning(rho, w, &tilted(phi, 0.0));
         assert!(s < 0.01 * rho * TAU_S, "{s}");
+        // (Through a wrong pitch the same turn shows: the test can fail.)
+        let s = turn_after_learning(rho, [0.0, 0.0, rho * theta.cos()], &pitched(0.0));
+        assert!(s > 0.1 * rho * TAU_S, "{s}");
         // The first compass sample starts the heading: a constant 2 rad is no difference.
         let s = run(LEARN_S + 1.0, 0.0, |_| 2.0, 0.0).sqrt();
         assert!(s < 1e-6, "{s}");
         // A gyro sample that is not fresh (its value garbage) is not integrated.
         let s = run_with(20.0, 5.0, |_| 0.0, 0.0, &pitched(0.0), true).sqrt();
         assert!(s < 1e-6, "{s}");
+    }
+
+    #[test]
+    fn a_statistic_comes_only_with_a_compass_sample_and_a_reset_forgets_everything() {
+        let mut h = HeadingDrift::new();
+        let tick = |h: &mut HeadingDrift, k: u32| {
+            let f = Frame {
+                gyro: [0.0, 0.0, 0.01],
+                heading: 0.002 * k as f32 * 1e-3,
+                fresh: fresh::GYRO | if k % 10 == 0 { fresh::HEADING } else { 0 },
+                ..Frame::default()
+            };
+            h.update(&f, f.fresh, &pitched(0.0), 1e-3, false, false)
+        };
+        let n = (2.0 * LEARN_S * 1000.0) as u32;
+        let mut count = 0;
+        for k in 0..n {
+            let s = tick(&mut h, k);
+            assert!(
+                s.is_none() || k % 10 == 0,
+                "a statistic without a sample, tick {k}"
+            );
+            count += s.is_some() as u32;
+        }
+        // One per sample after the learning (the first sample only starts the heading).
+        let samples = (n - (LEARN_S * 1000.0) as u32) / 10;
+        assert!(
+            count + 2 >= samples && count <= samples,
+            "{count} of {samples}"
+        );
+        assert!(h.bias != 0.0 && h.started);
+        // After a reset: learning again from the next sample, as a new one.
+        h.reset();
+        let mut fresh_one = HeadingDrift::new();
+        for k in 0..n {
+            assert_eq!(tick(&mut h, k), tick(&mut fresh_one, k), "tick {k}");
+        }
     }
 
     #[test]
