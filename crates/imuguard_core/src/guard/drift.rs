@@ -307,7 +307,12 @@ mod tests {
             let f = Frame {
                 gyro: [0.0, 0.0, 0.01],
                 heading: 0.002 * k as f32 * 1e-3,
-                fresh: fresh::GYRO | if k % 10 == 0 { fresh::HEADING } else { 0 },
+                fresh: fresh::GYRO
+                    | if k.is_multiple_of(10) {
+                        fresh::HEADING
+                    } else {
+                        0
+                    },
                 ..Frame::default()
             };
             h.update(&f, f.fresh, &pitched(0.0), 1e-3, false, false)
