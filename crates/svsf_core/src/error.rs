@@ -145,6 +145,14 @@ pub enum Field {
     MinSpecificForce,
     /// The recovery's position `fit`.
     Fit,
+    /// The detector's `ins_gain`.
+    InsGain,
+    /// The detector's `ins_innovation_var`.
+    InsInnovationVar,
+    /// The detector's `ins_fix_dt`.
+    InsFixDt,
+    /// The detector's `ins_threshold`.
+    InsThreshold,
 }
 
 impl Field {
@@ -189,6 +197,10 @@ impl Field {
             Field::Gains => "gains",
             Field::MinSpecificForce => "min_specific_force",
             Field::Fit => "fit",
+            Field::InsGain => "ins_gain",
+            Field::InsInnovationVar => "ins_innovation_var",
+            Field::InsFixDt => "ins_fix_dt",
+            Field::InsThreshold => "ins_threshold",
         }
     }
 }

@@ -69,6 +69,18 @@ pub struct DetectorConfig {
     /// rose before the roll/pitch one and cleared within this many ticks isolates the
     /// position sensor (the acceleration impulse of a spoofed jump or drift onset); 0: off.
     pub cross_impulse: u16,
+    /// The INS step test's steady-state Kalman gain per position fix, for its states
+    /// position, velocity, acceleration error and that error's rate (1, 1/s, 1/s^2, 1/s^3;
+    /// finite). From the sensor specification: `imuguard.guard.ins_filter` (`ins.rs`).
+    pub ins_gain: [f32; 4],
+    /// Its innovation variance, m^2 (> 0).
+    pub ins_innovation_var: f32,
+    /// The position fixes' interval the gain is for, s (in (0, 1]).
+    pub ins_fix_dt: f32,
+    /// The thresholds of its two GLRs (dimensionless, > 0; `1e30`: off): a velocity step in
+    /// the position, an acceleration step in the INS. [`DetectorKind::Innovation`]: after
+    /// its hold the larger names the position sensor or the IMU.
+    pub ins_threshold: [f32; 2],
 }
 
 impl Default for DetectorConfig {
@@ -90,6 +102,10 @@ impl Default for DetectorConfig {
             heading_drift_threshold: 1.0e30,
             cross_persist: 0,
             cross_impulse: 0,
+            ins_gain: [0.0; 4],
+            ins_innovation_var: 1.0,
+            ins_fix_dt: 0.02,
+            ins_threshold: [1.0e30; 2],
         }
     }
 }
@@ -114,6 +130,17 @@ impl DetectorConfig {
         let (one, config) = (core::slice::from_ref, Error::InvalidConfig);
         all_positive(one(&self.heading_drift_nominal), config(nominal))?;
         all_positive(one(&self.heading_drift_threshold), config(threshold))?;
+        if !fmath::all_finite(&self.ins_gain) {
+            return Err(config(Field::InsGain));
+        }
+        all_positive(
+            one(&self.ins_innovation_var),
+            config(Field::InsInnovationVar),
+        )?;
+        if !(self.ins_fix_dt > 0.0 && self.ins_fix_dt <= 1.0) {
+            return Err(config(Field::InsFixDt));
+        }
+        all_positive(&self.ins_threshold, config(Field::InsThreshold))?;
         Ok(())
     }
 }

@@ -69,6 +69,8 @@ pub const GROUPS: usize = 5;
 /// The anomaly bit (in [`Output::anomaly`]) of the long-window heading test
 /// ([`Output::heading_drift`]; not a group: its statistic is not an estimator residual).
 pub const ANOMALY_HEADING_DRIFT: usize = 5;
+/// The anomaly bit of the INS step test ([`Output::ins`] over 1; `ins.rs`).
+pub const ANOMALY_INS: usize = 6;
 
 /// The isolated sensor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -154,6 +156,11 @@ pub struct Output {
     /// ([`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)): the compass against
     /// the gyro-integrated heading (`drift.rs`).
     pub heading_drift: f32,
+    /// The INS step test's GLRs over their thresholds
+    /// ([`DetectorConfig::ins_threshold`](super::DetectorConfig)), the largest over its onset
+    /// slots at the last position fix: a velocity step in the position, an acceleration step
+    /// in the INS (0 while it settles, or off).
+    pub ins: [f32; 2],
     /// The estimator's report of this tick.
     pub report: StepReport,
 }

@@ -81,6 +81,7 @@ mod config;
 mod cross;
 mod detector;
 mod drift;
+mod ins;
 mod io;
 mod stale;
 mod stats;
@@ -88,9 +89,11 @@ mod trust;
 
 pub use config::{DetectorConfig, DetectorKind, GuardConfig};
 pub use drift::LEARN_S as HEADING_DRIFT_LEARN_S;
+pub use ins::{HOLD_S as INS_HOLD_S, SETTLE_S as INS_SETTLE_S};
 pub use io::{
-    fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, ANOMALY_HEADING_DRIFT, GROUPS,
-    GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH, STALE_US,
+    fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, ANOMALY_HEADING_DRIFT,
+    ANOMALY_INS, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
+    STALE_US,
 };
 
 use crate::recovery::{Feedback, RecoveryCore};
@@ -98,6 +101,7 @@ use actuator::{ActuatorTest, Verdict};
 use cross::CrossCheck;
 use detector::Detector;
 use drift::HeadingDrift;
+use ins::InsStep;
 use stale::StaleMonitor;
 use svsf_core::{idx, Error, Field, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
@@ -133,6 +137,8 @@ pub struct Guard<const W: usize, const H: usize> {
     /// The long-window heading test and its ratio.
     heading: HeadingDrift,
     heading_drift: f32,
+    /// The INS step test (`ins.rs`).
+    ins: InsStep,
     detector: Detector,
     isolated: Sensor,
     first_detection_us: Option<u32>,
@@ -202,6 +208,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             cross: CrossCheck::new(),
             heading: HeadingDrift::new(),
             heading_drift: 0.0,
+            ins: InsStep::new(),
             detector: Detector::new(),
             isolated: Sensor::None,
             first_detection_us: None,
@@ -230,6 +237,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.cross.reset();
         self.heading.reset();
         self.heading_drift = 0.0;
+        self.ins.reset();
         self.detector.reset();
         self.isolated = Sensor::None;
         self.first_detection_us = None;
@@ -292,6 +300,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             {
                 self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
             }
+            // The INS step test (off, and free, with its thresholds off).
+            if self.ins_on() {
+                self.ins.update(f, ok, self.cfg.dt, &self.cfg.detector);
+            }
         }
 
         // The detector. Not while recovering either: its inputs hold their values, and the
@@ -319,7 +331,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             DetectionState::Warmup
         } else if self.isolated != Sensor::None {
             DetectionState::Isolated
-        } else if self.detector.anomaly != 0 {
+        } else if self.anomaly() != 0 {
             DetectionState::Anomaly
         } else {
             DetectionState::Nominal
@@ -327,11 +339,27 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.isolated = self.isolated;
         out.isolated_motor = self.motor;
         out.motor_efficiency = self.isolated_motor().map_or(1.0, |(_, e)| e);
-        out.anomaly = self.detector.anomaly;
+        out.anomaly = self.anomaly();
         out.chattering = self.chattering;
         out.ratio = self.ratio;
         out.chatter = self.chatter;
         out.heading_drift = self.heading_drift;
+        out.ins = self.ins.ratio();
+    }
+
+    /// Whether the INS step test runs: either of its thresholds set.
+    #[inline]
+    fn ins_on(&self) -> bool {
+        let t = self.cfg.detector.ins_threshold;
+        t[0] < 1.0e30 || t[1] < 1.0e30
+    }
+
+    /// The anomaly bits: the detector's and the INS step test's ([`ANOMALY_INS`]: either GLR
+    /// over its threshold at the last fix).
+    #[inline]
+    fn anomaly(&self) -> u8 {
+        let [v, a] = self.ins.ratio();
+        self.detector.anomaly | (((v > 1.0 || a > 1.0) as u8) << ANOMALY_INS)
     }
 
     /// The frame's good channels (fresh and finite; bits of [`fresh`]); the fresh but
@@ -357,7 +385,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     fn detect(&mut self, f: &Frame, chattering: u8) {
         self.detector
             .update(&self.ratio, self.heading_drift, &self.cfg.detector);
-        if self.detector.anomaly != 0 && self.first_detection_us.is_none() {
+        if self.anomaly() != 0 && self.first_detection_us.is_none() {
             self.first_detection_us = Some(f.t_us);
         }
         let open = matches!(self.isolated, Sensor::None | Sensor::Actuator);
@@ -378,6 +406,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         let s = self
             .detector
             .isolate(&self.cfg.detector, &self.ratio, chattering);
+        // The INS step test's verdict, after the other rules (its hold lets the fast tests
+        // decide first); not in a motor fault's aftermath, nor after one was named.
+        let innovation = self.cfg.detector.kind == DetectorKind::Innovation;
+        let s = if s == Sensor::None && innovation && !self.disturbed && self.motor == 0 {
+            self.ins.verdict()
+        } else {
+            s
+        };
         if s == Sensor::None {
             return;
         }

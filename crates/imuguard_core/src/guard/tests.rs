@@ -39,6 +39,8 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         // (The cross-check's lead and persistence rules: their own tests, with it set.)
         cross_persist: 0,
         cross_impulse: 0,
+        // (The INS step test: its own tests, ins.rs.)
+        ..DetectorConfig::default()
     }
 }
 
