@@ -75,13 +75,14 @@ pub(super) struct InsStep {
     dtheta: [f32; 3],
     dvel: [f32; 3],
     span: f32,
+    /// The last good fused attitude (ZYX Euler, rad) and whether there is one.
+    fused: [f32; 3],
+    fused_ok: bool,
     /// The attitude, body FRD to world NED (scalar first), and the gyro's bias (rad/s).
     q: [f32; 4],
     bias: [f32; 3],
     /// Per horizontal axis: position, velocity, acceleration error, its rate.
     x: [[f32; 4]; 2],
-    /// The last interval's NED horizontal acceleration (m/s^2).
-    accel: [f32; 2],
     /// The pending fix (NED north, east, m) and its measurement time (us).
     fix: [f32; 2],
     fix_us: u32,
@@ -112,10 +113,11 @@ impl InsStep {
             dtheta: [0.0; 3],
             dvel: [0.0; 3],
             span: 0.0,
+            fused: [0.0; 3],
+            fused_ok: false,
             q: [1.0, 0.0, 0.0, 0.0],
             bias: [0.0; 3],
             x: [[0.0; 4]; 2],
-            accel: [0.0; 2],
             fix: [0.0; 2],
             fix_us: 0,
             nu: [0.0; 2],
@@ -163,12 +165,16 @@ impl InsStep {
                 self.dvel[i] += f.accel[i] * dt;
             }
         }
+        if ok & fresh::ATTITUDE != 0 {
+            self.fused = f.attitude;
+            self.fused_ok = true;
+        }
         if ok & fresh::POSITION != 0 {
             // A fix before the last one's stages ran (a loop under 5 ticks per fix): the rest
             // of them now.
             while self.stage > 0 {
                 self.stage = self.stage.max(STAGE_INS);
-                self.run_stage(f, ok, d);
+                self.run_stage(f, d);
                 if self.stage > 0 {
                     self.stage += 1;
                 }
@@ -180,15 +186,15 @@ impl InsStep {
         }
         if self.stage > 0 {
             self.stage = self.stage.saturating_add(1);
-            self.run_stage(f, ok, d);
+            self.run_stage(f, d);
         }
     }
 
     /// The work of this tick's stage, if any; the stage after the last is 0 (none pending).
     #[inline]
-    fn run_stage(&mut self, f: &Frame, ok: u8, d: &DetectorConfig) {
+    fn run_stage(&mut self, f: &Frame, d: &DetectorConfig) {
         match self.stage.wrapping_sub(STAGE_INS) {
-            0 => self.filter(f, ok, d),
+            0 => self.filter(f, d),
             1 => self.advance(0, d),
             2 => {
                 self.advance(SLOTS / 2, d);
@@ -203,7 +209,7 @@ impl InsStep {
     /// step on the pending fix.
     #[inline(never)]
     #[allow(clippy::needless_range_loop)] // j indexes the axes' arrays
-    fn filter(&mut self, f: &Frame, ok: u8, d: &DetectorConfig) {
+    fn filter(&mut self, f: &Frame, d: &DetectorConfig) {
         let span = self.span;
         let (dth, dv) = (self.dtheta, self.dvel);
         self.dtheta = [0.0; 3];
@@ -219,11 +225,11 @@ impl InsStep {
             dv[1] + 0.5 * (dth[2] * dv[0] - dth[0] * dv[2]),
             dv[2] + 0.5 * (dth[0] * dv[1] - dth[1] * dv[0]),
         ];
+        if !self.fused_ok {
+            return;
+        }
         if !self.aligned {
-            if ok & fresh::ATTITUDE == 0 {
-                return;
-            }
-            self.q = euler_quat(f.attitude);
+            self.q = euler_quat(self.fused);
             self.aligned = true;
         }
         let [w, a, b, c] = self.q;
@@ -242,8 +248,8 @@ impl InsStep {
             rot[i] = dth[i] - self.bias[i] * span;
         }
         self.q = rotate(self.q, rot);
-        if ok & fresh::ATTITUDE != 0 {
-            let e = error(self.q, f.attitude);
+        {
+            let e = error(self.q, self.fused);
             let (kp, ki) = (span / TAU_S, span / (TAU_S * KI_TAU));
             let mut corr = [0.0; 3];
             for i in 0..3 {
@@ -268,7 +274,6 @@ impl InsStep {
         let age = if age > 0.0 && age < 0.5 { age } else { 0.0 };
         for j in 0..2 {
             let acc = dvn[j] / span;
-            self.accel[j] = acc;
             let x = &mut self.x[j];
             // x = F x + [dp, dv, 0, 0] (the INS's increments: dp beyond the velocity's carry).
             *x = predict(*x, dtf);
