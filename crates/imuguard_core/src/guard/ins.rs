@@ -191,7 +191,7 @@ impl InsStep {
     }
 
     /// The work of this tick's stage, if any; the stage after the last is 0 (none pending).
-    #[inline]
+    #[inline(never)]
     fn run_stage(&mut self, f: &Frame, d: &DetectorConfig) {
         match self.stage.wrapping_sub(STAGE_INS) {
             0 => self.filter(f, d),
@@ -209,6 +209,7 @@ impl InsStep {
     /// step on the pending fix.
     #[inline(never)]
     #[allow(clippy::needless_range_loop)] // j indexes the axes' arrays
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz, on a light tick
     fn filter(&mut self, f: &Frame, d: &DetectorConfig) {
         let span = self.span;
         let (dth, dv) = (self.dtheta, self.dvel);
@@ -296,6 +297,7 @@ impl InsStep {
     /// retired ones reopened, and their GLRs.
     #[inline(never)]
     #[allow(clippy::needless_range_loop)] // h indexes the hypotheses' arrays
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz, on a light tick
     fn advance(&mut self, from: usize, d: &DetectorConfig) {
         let dtf = d.ins_fix_dt;
         let life = (MAX_AGE_S / dtf) as u16;
@@ -350,6 +352,7 @@ impl InsStep {
 
     /// After the fix's slots: the hold, and its verdict.
     #[inline(never)]
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz, on a light tick
     fn decide(&mut self, d: &DetectorConfig) {
         if self.verdict != Sensor::None {
             return;
@@ -394,7 +397,7 @@ fn predict(x: [f32; 4], dt: f32) -> [f32; 4] {
 }
 
 /// `q` turned by the small body-frame rotation vector `r` (rad), normalised.
-#[inline]
+#[inline(never)]
 fn rotate(q: [f32; 4], r: [f32; 3]) -> [f32; 4] {
     let [w, x, y, z] = q;
     let [hx, hy, hz] = [0.5 * r[0], 0.5 * r[1], 0.5 * r[2]];
@@ -413,7 +416,7 @@ fn rotate(q: [f32; 4], r: [f32; 3]) -> [f32; 4] {
 }
 
 /// The quaternion of the ZYX Euler attitude `e` (roll, pitch, yaw; rad): `q_z q_y q_x`.
-#[inline]
+#[inline(never)]
 fn euler_quat(e: [f32; 3]) -> [f32; 4] {
     let (sr, cr) = fmath::sin_cos(0.5 * e[0]);
     let (sp, cp) = fmath::sin_cos(0.5 * e[1]);
