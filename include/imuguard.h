@@ -40,10 +40,10 @@
 // The storage was not initialised by `imuguard_init` (or was overwritten).
 #define IMUGUARD_ERR_NOT_INITIALISED -3
 
-// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.25 KiB
-// since the guard knows up to 8 motors and tests the actuators (`imuguard_state_bytes` gives
-// the size actually used).
-#define IMUGUARD_STORAGE_BYTES 4352
+// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
+// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
+// actuators; `imuguard_state_bytes` gives the size actually used).
+#define IMUGUARD_STORAGE_BYTES 4864
 
 // `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 #define IMUGUARD_FRESH_GYRO 1
@@ -299,6 +299,20 @@ typedef struct ImuguardConfig {
   // A cross-check anomaly that rose before the roll/pitch one and cleared within this many
   // ticks isolates the position sensor; 0: off. It fills what was padding.
   uint16_t cross_impulse;
+  // The INS step test's steady-state Kalman gain per position fix, for its states
+  // position, velocity, acceleration error and that error's rate (1, 1/s, 1/s^2, 1/s^3;
+  // finite), from the sensor specification (`imuguard.guard.ins_filter`; docs/fdi.md,
+  // "Slow attacks"). Appended with the three below: the struct grew by 32 bytes.
+  float ins_gain[4];
+  // Its innovation variance, m^2 (> 0).
+  float ins_innovation_var;
+  // The position fixes' interval the gain is for, s (in (0, 1]).
+  float ins_fix_dt;
+  // The thresholds of its two GLRs (> 0; 1e30: off, the default): a velocity step in the
+  // position, an acceleration step in the INS; `out.ins` are the GLRs over these. Under
+  // `IMUGUARD_DETECTOR_INNOVATION`, after its hold the larger names the position sensor or
+  // the IMU.
+  float ins_threshold[2];
 } ImuguardConfig;
 
 // Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned
@@ -389,6 +403,11 @@ typedef struct ImuguardOutput {
   // ([`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)): the compass against
   // the gyro-integrated heading (`drift.rs`).
   float heading_drift;
+  // The INS step test's GLRs over their thresholds
+  // ([`DetectorConfig::ins_threshold`](super::DetectorConfig)), the largest over its onset
+  // slots at the last position fix: a velocity step in the position, an acceleration step
+  // in the INS (0 while it settles, or off).
+  float ins[2];
   // The estimator's report of this tick.
   struct ImuguardStepReport report;
 } ImuguardOutput;

@@ -32,9 +32,17 @@ fuzz_target!(|data: &[u8]| {
     c.recover = (sel >> 4) & 1;
     c.chattering = (sel >> 5) & 1;
     c.warmup = data[1] as u32; // reach the tests, the isolation and the recovery quickly
-                               // The same guard built through the Rust API, independently of the C ABI's mapping
-                               // (`to_core`): the paper vehicle written out, the Rust preset with the selected rule,
-                               // mode and switches.
+    if sel & 0x80 != 0 {
+        // The INS step test on (off by default): a steady-state gain for 0.1 m fixes at
+        // 50 Hz, thresholds low enough for the fuzzed frames to cross.
+        c.ins_gain = [0.064_121_73, 0.106_220_17, -0.055_620_3, -0.013_681_22];
+        c.ins_innovation_var = 0.010_685_15;
+        c.ins_fix_dt = 0.02;
+        c.ins_threshold = [4.0, 4.0];
+    }
+    // The same guard built through the Rust API, independently of the C ABI's mapping
+    // (`to_core`): the paper vehicle written out, the Rust preset with the selected rule,
+    // mode and switches.
     let params = svsf_core::VehicleParams {
         mass: 0.125,
         jx: 6.0e-5,
@@ -61,6 +69,10 @@ fuzz_target!(|data: &[u8]| {
             heading_drift_threshold: c.heading_drift_threshold,
             cross_persist: c.cross_persist,
             cross_impulse: c.cross_impulse,
+            ins_gain: c.ins_gain,
+            ins_innovation_var: c.ins_innovation_var,
+            ins_fix_dt: c.ins_fix_dt,
+            ins_threshold: c.ins_threshold,
             ..DetectorConfig::default()
         },
     );

@@ -57,10 +57,10 @@ pub const IMUGUARD_ERR_CONFIG: i32 = -2;
 /// The storage was not initialised by `imuguard_init` (or was overwritten).
 pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
 
-/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.25 KiB
-/// since the guard knows up to 8 motors and tests the actuators (`imuguard_state_bytes` gives
-/// the size actually used).
-pub const IMUGUARD_STORAGE_BYTES: usize = 4352;
+/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
+/// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
+/// actuators; `imuguard_state_bytes` gives the size actually used).
+pub const IMUGUARD_STORAGE_BYTES: usize = 4864;
 
 /// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 pub const IMUGUARD_FRESH_GYRO: u8 = 1;
@@ -241,6 +241,20 @@ pub struct ImuguardConfig {
     /// A cross-check anomaly that rose before the roll/pitch one and cleared within this many
     /// ticks isolates the position sensor; 0: off. It fills what was padding.
     pub cross_impulse: u16,
+    /// The INS step test's steady-state Kalman gain per position fix, for its states
+    /// position, velocity, acceleration error and that error's rate (1, 1/s, 1/s^2, 1/s^3;
+    /// finite), from the sensor specification (`imuguard.guard.ins_filter`; docs/fdi.md,
+    /// "Slow attacks"). Appended with the three below: the struct grew by 32 bytes.
+    pub ins_gain: [f32; 4],
+    /// Its innovation variance, m^2 (> 0).
+    pub ins_innovation_var: f32,
+    /// The position fixes' interval the gain is for, s (in (0, 1]).
+    pub ins_fix_dt: f32,
+    /// The thresholds of its two GLRs (> 0; 1e30: off, the default): a velocity step in the
+    /// position, an acceleration step in the INS; `out.ins` are the GLRs over these. Under
+    /// `IMUGUARD_DETECTOR_INNOVATION`, after its hold the larger names the position sensor or
+    /// the IMU.
+    pub ins_threshold: [f32; 2],
 }
 
 impl ImuguardParams {
@@ -343,6 +357,10 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
             heading_drift_threshold: c.heading_drift_threshold,
             cross_persist: c.cross_persist,
             cross_impulse: c.cross_impulse,
+            ins_gain: c.ins_gain,
+            ins_innovation_var: c.ins_innovation_var,
+            ins_fix_dt: c.ins_fix_dt,
+            ins_threshold: c.ins_threshold,
         },
         recovery: RecoveryConfig {
             dt: c.dt,
@@ -431,6 +449,11 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         heading_drift_threshold: PAPER_HEADING_DRIFT[1],
         cross_persist: PAPER_CROSS_PERSIST,
         cross_impulse: PAPER_CROSS_IMPULSE,
+        // The INS step test: off (not calibrated for the preset).
+        ins_gain: d.ins_gain,
+        ins_innovation_var: d.ins_innovation_var,
+        ins_fix_dt: d.ins_fix_dt,
+        ins_threshold: d.ins_threshold,
     };
     IMUGUARD_OK
 }

@@ -121,6 +121,10 @@ fn bad_configuration_is_an_error_and_leaves_the_storage_invalid() {
         Box::new(|_, c| c.persist = 0),
         Box::new(|_, c| c.heading_drift_nominal = 0.0),
         Box::new(|_, c| c.heading_drift_threshold = f32::NAN),
+        Box::new(|_, c| c.ins_gain[2] = f32::INFINITY),
+        Box::new(|_, c| c.ins_innovation_var = 0.0),
+        Box::new(|_, c| c.ins_fix_dt = 1.5),
+        Box::new(|_, c| c.ins_threshold[1] = -1.0),
         Box::new(|_, c| c.dt = 0.0),
     ];
     for (i, edit) in cases.iter().enumerate() {
@@ -250,7 +254,7 @@ fn the_abi_numbers_are_the_published_ones() {
     );
     assert_eq!(
         (IMUGUARD_STORAGE_BYTES, IMUGUARD_STORAGE_WORDS),
-        (4352, 544)
+        (4864, 608)
     );
     assert_eq!(
         core::mem::size_of::<ImuguardStorage>(),
@@ -352,6 +356,10 @@ fn expected(
             heading_drift_threshold: c.heading_drift_threshold,
             cross_persist: c.cross_persist,
             cross_impulse: c.cross_impulse,
+            ins_gain: c.ins_gain,
+            ins_innovation_var: c.ins_innovation_var,
+            ins_fix_dt: c.ins_fix_dt,
+            ins_threshold: c.ins_threshold,
         },
         recovery: imuguard_core::RecoveryConfig {
             dt: c.dt,
@@ -392,6 +400,17 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
         ),
         (3, 200, 50, 0, 20, 1000)
     );
+    // The INS step test is off by default (the core's defaults).
+    let d = imuguard_core::DetectorConfig::default();
+    assert_eq!(
+        (
+            c0.ins_gain,
+            c0.ins_innovation_var,
+            c0.ins_fix_dt,
+            c0.ins_threshold
+        ),
+        (d.ins_gain, d.ins_innovation_var, d.ins_fix_dt, [1e30; 2])
+    );
     for (code, kind) in [(0u8, K::Innovation), (1, K::Paper), (2, K::ResidualOnly)] {
         for (rcode, mode) in [(0u8, M::Paper), (1, M::Observer)] {
             for flags in 0..8u8 {
@@ -408,6 +427,10 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
                 c.imu_confirm = 15;
                 c.actuator_window = 16;
                 c.warmup = 17;
+                c.ins_gain = [0.5, 2.0, 3.0, 4.0];
+                c.ins_innovation_var = 0.25;
+                c.ins_fix_dt = 0.04;
+                c.ins_threshold = [30.0, 40.0];
                 let got = to_core(&p, &c);
                 assert_eq!(
                     got,
@@ -540,6 +563,46 @@ fn every_detector_and_recovery_mode_through_the_c_abi_is_the_rust_guard() {
 }
 
 #[test]
+fn the_ins_step_test_through_the_c_abi_is_the_rust_guards() {
+    // Its thresholds set (a gain for 0.1 m fixes at 50 Hz): the C ABI's outputs are the Rust
+    // guard's tick by tick, and `out.ins` reports its GLRs once it has settled, here on a
+    // position drift of 0.5 m/s from 11 s.
+    let (mut s, p, mut c) = setup();
+    c.ins_gain = [0.064_121_73, 0.106_220_17, -0.055_620_3, -0.013_681_22];
+    c.ins_innovation_var = 0.010_685_15;
+    c.ins_fix_dt = 0.02;
+    c.ins_threshold = [40.0, 40.0];
+    let (params, cfg) = expected(
+        &c,
+        imuguard_core::DetectorKind::Innovation,
+        imuguard_core::RecoveryMode::Observer,
+    );
+    let mut g = imuguard_core::DefaultGuard::new(params, cfg).unwrap();
+    let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+    unsafe { assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK) };
+    let hover = params.hover_command();
+    let mut seen = [0.0f32; 2];
+    for k in 1..=13_000u32 {
+        let mut f = frame(k, hover);
+        if k > 11_000 {
+            f.position[0] = 0.5e-3 * (k - 11_000) as f32;
+        }
+        let r = g.step(&f);
+        unsafe { imuguard_step(&mut *s, &f, &mut out) };
+        assert_eq!(r, out, "tick {k}");
+        assert!(
+            out.ins.iter().all(|v| v.is_finite() && *v >= 0.0),
+            "tick {k}"
+        );
+        if k < 10_000 {
+            assert_eq!(out.ins, [0.0; 2], "settling, tick {k}");
+        }
+        seen = [seen[0].max(out.ins[0]), seen[1].max(out.ins[1])];
+    }
+    assert!(seen[0] > 0.0, "{seen:?}");
+}
+
+#[test]
 fn a_non_finite_motor_command_alone_is_an_input_fault() {
     let (mut s, p, c) = setup();
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
@@ -578,7 +641,12 @@ fn the_tick_counts_sit_together_before_warmup() {
     assert_eq!(offset_of!(ImuguardConfig, heading_drift_threshold), w + 8);
     assert_eq!(offset_of!(ImuguardConfig, cross_persist), w + 12);
     assert_eq!(offset_of!(ImuguardConfig, cross_impulse), w + 14);
-    assert_eq!(size_of::<ImuguardConfig>(), w + 16);
+    // Then the INS step test's (appended: 32 bytes more).
+    assert_eq!(offset_of!(ImuguardConfig, ins_gain), w + 16);
+    assert_eq!(offset_of!(ImuguardConfig, ins_innovation_var), w + 32);
+    assert_eq!(offset_of!(ImuguardConfig, ins_fix_dt), w + 36);
+    assert_eq!(offset_of!(ImuguardConfig, ins_threshold), w + 40);
+    assert_eq!(size_of::<ImuguardConfig>(), w + 48);
     // Eight motor slots in the frame and in the custom table.
     assert_eq!(
         size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
