@@ -9,7 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from imuguard.guard import DIAG_COLUMNS, DetectorConfig, GuardConfig
+from imuguard.guard import DIAG_COLUMNS, INS_SETTLE_S, DetectorConfig, GuardConfig, make_guard
+from imuguard.layout import DIAG
 from imuguard.sim import SimConfig, simulate
 from imuguard.vehicles import load_preset
 
@@ -167,6 +168,61 @@ def test_detector_config_validates_and_names_the_argument():
     bare = replace(PAPER, detector={})
     with pytest.raises(ValueError, match="calibrat"):
         DetectorConfig.from_preset(bare)
+
+
+#: The INS step test's steady-state gain and innovation variance for the paper preset's fixes
+#: (0.5 mm at 50 Hz; accelerometer 0.005 m/s^2/sqrt(Hz), 0.005 and 0.01 on the error and its
+#: rate), as the core's own tests compute them (ins.rs), and a threshold.
+INS = dict(ins_gain=(0.2454962, 1.7246579, -3.1596522, -2.4568334), ins_innovation_var=3.3134359e-07,
+           ins_fix_dt=0.02, ins_threshold=(40.0, 40.0))
+
+
+def test_ins_settings_are_validated_by_name():
+    # A bad fix interval with the test on (and off) is refused, naming the field.
+    for bad in (0.0, -0.02, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="ins_fix_dt"):
+            GuardConfig(detector=DetectorConfig(**{**INS, "ins_fix_dt": bad}))
+    with pytest.raises(ValueError, match="ins_fix_dt"):
+        default_guard(detector=replace(DetectorConfig.from_preset(PAPER), ins_threshold=(30.0, 30.0), ins_fix_dt=2.0))
+    with pytest.raises(ValueError, match="ins_gain"):
+        DetectorConfig(**{**INS, "ins_gain": (0.1, float("inf"), 0.0, 0.0)})
+    with pytest.raises(ValueError, match="ins_gain"):
+        DetectorConfig(ins_gain=(0.1, 0.2))
+    with pytest.raises(ValueError, match="ins_innovation_var"):
+        DetectorConfig(ins_innovation_var=0.0)
+    with pytest.raises(ValueError, match="ins_threshold"):
+        DetectorConfig(ins_threshold=(40.0, -1.0))
+    with pytest.raises(ValueError, match="ins_threshold"):
+        DetectorConfig(ins_threshold=(40.0,))
+    # The core refuses it too, by the same name (the dataclass's check bypassed).
+    d = DetectorConfig(**INS)
+    object.__setattr__(d, "ins_fix_dt", 1.5)
+    with pytest.raises(ValueError, match="ins_fix_dt"):
+        make_guard([PAPER.model_params()], GuardConfig(detector=d), 400.0)
+    # Off by default; the diagnostics name its two columns.
+    assert DetectorConfig().ins_threshold == (1e30, 1e30)
+    assert [c for c in DIAG_COLUMNS if c.startswith("ins")] == ["ins_velocity_step", "ins_accel_step"]
+    assert DIAG.ins == slice(COL["ins_velocity_step"], COL["ins_accel_step"] + 1)
+
+
+def test_a_guard_with_the_ins_thresholds_set_reports_its_glrs():
+    g = default_guard(detector=replace(DetectorConfig.from_preset(PAPER), **INS))
+    # (The fused attitude at 1 kHz: the core's INS test aligns and corrects its attitude only
+    # on a fused sample fresh at the tick of its filter stage, which the preset's 400 Hz
+    # never gives at 50 Hz fixes: it stayed at 0 throughout, as measured 2026-12-20.)
+    sensors = {**PAPER.sensors, "attitude": {**PAPER.sensors["attitude"], "rate_hz": 1000.0}}
+    fast = replace(PAPER, sensors=sensors)
+    r = simulate(SimConfig(vehicle=fast, duration=INS_SETTLE_S + 3.0, n=1, guard=g))
+    ins = r.log["guard"][:, 0, DIAG.ins]
+    assert ins.shape == (len(r.t), 2)
+    assert np.isfinite(ins).all() and (ins >= 0.0).all()
+    # Silent while it settles (from the first fix), then the two GLRs over their thresholds.
+    assert (ins[r.t < INS_SETTLE_S] == 0.0).all()
+    late = ins[r.t > INS_SETTLE_S + 0.5]
+    assert (late > 0.0).any(axis=0).all(), late.max(axis=0)
+    # Off (the preset's default), it does not run: zero throughout.
+    off = simulate(SimConfig(duration=INS_SETTLE_S + 1.0, n=1, guard=default_guard()))
+    assert (off.log["guard"][:, 0, DIAG.ins] == 0.0).all()
 
 
 def test_every_preset_has_a_calibrated_detector():

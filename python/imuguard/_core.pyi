@@ -19,6 +19,10 @@ SENSORS: List[str]
 FIT_CAPACITY: int
 #: The long-window heading test learns the gyro's heading bias this long from the first compass sample, s.
 HEADING_DRIFT_LEARN_S: float
+#: The INS step test is silent this long after the first position fix (its attitude and filter settle), s.
+INS_SETTLE_S: float
+#: The INS step test watches this long after its first crossing before it names a sensor, s.
+INS_HOLD_S: float
 
 _F = npt.NDArray[np.float64]
 

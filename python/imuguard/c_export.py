@@ -104,6 +104,10 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .heading_drift_threshold = {_f(d.heading_drift_threshold)}, /* ratio to nominal */
     .cross_persist = {d.cross_persist}, /* ticks */
     .cross_impulse = {d.cross_impulse}, /* ticks */
+    .ins_gain = {_arr(d.ins_gain)}, /* per fix: 1, 1/s, 1/s^2, 1/s^3 */
+    .ins_innovation_var = {_f(d.ins_innovation_var)}, /* m^2 */
+    .ins_fix_dt = {_f(d.ins_fix_dt)}, /* s */
+    .ins_threshold = {_arr(d.ins_threshold)}, /* GLR thresholds; 1e30: off */
 }};
 
 #endif

@@ -47,12 +47,20 @@ STATES = ("warmup", "nominal", "anomaly", "isolated")
 #: The long-window heading test learns the gyro's heading bias this long (s) from the first
 #: compass sample, and is silent until then (docs/fdi.md, "Slow attacks").
 HEADING_DRIFT_LEARN_S: float = _core.HEADING_DRIFT_LEARN_S
+#: The INS step test is silent this long (s) after the first position fix (its attitude and
+#: filter settle; start the guard before take-off), and watches this long (s) after its first
+#: crossing before it names a sensor (docs/fdi.md, "Slow attacks").
+INS_SETTLE_S: float = _core.INS_SETTLE_S
+INS_HOLD_S: float = _core.INS_HOLD_S
+#: The INS step test's two GLRs (the ``ins`` diagnostic and ``ins_threshold``): a velocity
+#: step in the position, an acceleration step in the INS.
+INS_TESTS = ("velocity_step", "accel_step")
 #: Columns of the per-tick diagnostics (``_core.Guard.step``'s ``diag``; the layout
 #: :data:`imuguard.layout.DIAG`), one name per column.
 DIAG_COLUMNS = tuple(
     name if n == 1 else f"{name}_{part}"
     for name, _at, n in DIAG.fields
-    for part in ({"ratio": GROUPS, "ch": ("p", "q", "r")}[name] if n > 1 else (None,))
+    for part in ({"ratio": GROUPS, "ch": ("p", "q", "r"), "ins": INS_TESTS}[name] if n > 1 else (None,))
 )
 #: Values of the ``source`` column: where the controller's feedback came from.
 SOURCES = ("imu", "recovery", "held")
@@ -62,7 +70,7 @@ PAPER_CH_Q_BAND = 0.06
 _OFF = 1e30
 
 
-def _positive_tuple(name: str, v, n: int) -> Tuple[float, ...]:
+def _positive_tuple(name: str, v, n: int, positive: bool = True) -> Tuple[float, ...]:
     try:
         t = tuple(float(x) for x in v)
     except TypeError:
@@ -70,7 +78,7 @@ def _positive_tuple(name: str, v, n: int) -> Tuple[float, ...]:
     if len(t) != n:
         raise ValueError(f"{name} must have {n} values, got {len(t)}")
     for x in t:
-        finite_number(name, x, positive=True)
+        finite_number(name, x, positive=positive)
     return t
 
 
@@ -108,6 +116,16 @@ class DetectorConfig:
     #: roll/pitch one and cleared within this many ticks isolates the position sensor (a
     #: spoofed jump's acceleration impulse); 0: off
     cross_impulse: int = field(default=0, metadata={"unit": "ticks"})
+    #: the INS step test (docs/fdi.md "Slow attacks"; ``ins.rs``): its steady-state Kalman
+    #: gain per position fix for the states position, velocity, acceleration error and that
+    #: error's rate (finite), its innovation variance, the fix interval the gain is for (in
+    #: (0, 1]), and the thresholds of its two GLRs (:data:`INS_TESTS`; 1e30: off, and off it
+    #: does not run); under the innovation rule, after its hold the larger names the position
+    #: sensor or the IMU
+    ins_gain: Tuple[float, ...] = field(default=(0.0,) * 4, metadata={"unit": "1, 1/s, 1/s^2, 1/s^3"})
+    ins_innovation_var: float = field(default=1.0, metadata={"unit": "m^2"})
+    ins_fix_dt: float = field(default=0.02, metadata={"unit": "s"})
+    ins_threshold: Tuple[float, ...] = field(default=(_OFF,) * 2, metadata={"unit": "-"})
 
     def __post_init__(self) -> None:
         if self.kind not in DETECTORS:
@@ -125,6 +143,11 @@ class DetectorConfig:
         finite_number("heading_drift_threshold", self.heading_drift_threshold, positive=True)
         integer("cross_persist", self.cross_persist, 0, 65535)
         integer("cross_impulse", self.cross_impulse, 0, 65535)
+        object.__setattr__(self, "ins_gain", _positive_tuple("ins_gain", self.ins_gain, 4, positive=False))
+        finite_number("ins_innovation_var", self.ins_innovation_var, positive=True)
+        if not finite_number("ins_fix_dt", self.ins_fix_dt, positive=True) <= 1.0:
+            raise ValueError(f"ins_fix_dt must be in (0, 1], got {self.ins_fix_dt}")
+        object.__setattr__(self, "ins_threshold", _positive_tuple("ins_threshold", self.ins_threshold, 2))
 
     @classmethod
     def from_preset(cls, preset, kind: str = "innovation") -> "DetectorConfig":
@@ -137,7 +160,8 @@ class DetectorConfig:
             )
         keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm",
                 "actuator_window", "warmup", "heading_drift_nominal", "heading_drift_threshold",
-                "cross_persist", "cross_impulse")
+                "cross_persist", "cross_impulse", "ins_gain", "ins_innovation_var", "ins_fix_dt",
+                "ins_threshold")
         return cls(kind=kind, **{k: d[k] for k in keys if k in d})
 
 
@@ -205,6 +229,6 @@ Sensor = Union[str, None]
 
 __all__ = [
     "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
-    "STATES", "HEADING_DRIFT_LEARN_S", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
+    "STATES", "HEADING_DRIFT_LEARN_S", "INS_SETTLE_S", "INS_HOLD_S", "INS_TESTS", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
     "GUARD_PRESETS", "guard_for",
 ]

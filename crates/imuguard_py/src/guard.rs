@@ -167,7 +167,8 @@ impl PyGuard {
     /// the columns of `layout.DIAG`: state, isolated, anomaly bits, chattering bits, fault
     /// bits, the five group ratios, CH_p, CH_q, CH_r, feedback source (0 IMU, 1 recovery,
     /// 2 held: IMU isolated without recovery), stale bits, the failing motor and its
-    /// efficiency, and the long-window heading test's ratio.
+    /// efficiency, the long-window heading test's ratio, and the INS step test's two GLRs
+    /// over their thresholds (velocity step in the position, acceleration step in the INS).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -325,4 +326,5 @@ fn write_output(out: &imuguard_core::Output, row: &mut [f64], d: &mut [f64]) {
     d[diag::MOTOR] = out.isolated_motor as f64;
     d[diag::MOTOR_EFFICIENCY] = out.motor_efficiency as f64;
     d[diag::HEADING_DRIFT] = out.heading_drift as f64;
+    put(&mut d[cols(diag::INS, out.ins.len())], &out.ins);
 }

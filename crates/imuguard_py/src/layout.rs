@@ -149,6 +149,9 @@ layout! {
         MOTOR_EFFICIENCY = "motor_efficiency" (1),
         /// The long-window heading test's statistic over its nominal.
         HEADING_DRIFT = "heading_drift" (1),
+        /// The INS step test's two GLRs over their thresholds: a velocity step in the
+        /// position, an acceleration step in the INS (0 while it settles, or off).
+        INS = "ins" (2),
     }
 }
 

@@ -62,6 +62,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "HEADING_DRIFT_LEARN_S",
         imuguard_core::guard::HEADING_DRIFT_LEARN_S,
     )?;
+    m.add("INS_SETTLE_S", imuguard_core::guard::INS_SETTLE_S)?;
+    m.add("INS_HOLD_S", imuguard_core::guard::INS_HOLD_S)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

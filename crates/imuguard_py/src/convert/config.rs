@@ -369,6 +369,10 @@ pub struct PyDetector {
     heading_drift_threshold: f32,
     cross_persist: u16,
     cross_impulse: u16,
+    ins_gain: [f32; 4],
+    ins_innovation_var: f32,
+    ins_fix_dt: f32,
+    ins_threshold: [f32; 2],
 }
 
 impl PyDetector {
@@ -397,6 +401,10 @@ impl PyDetector {
             heading_drift_threshold: self.heading_drift_threshold,
             cross_persist: self.cross_persist,
             cross_impulse: self.cross_impulse,
+            ins_gain: self.ins_gain,
+            ins_innovation_var: self.ins_innovation_var,
+            ins_fix_dt: self.ins_fix_dt,
+            ins_threshold: self.ins_threshold,
         };
         d.validate().map_err(errors::core)?;
         Ok(d)
