@@ -33,10 +33,10 @@
 
 use core::mem::{align_of, size_of, MaybeUninit};
 
-use imuguard_core::{
-    DefaultGuard, DetectorConfig, DetectorKind, GuardConfig, RecoveryConfig, RecoveryMode,
-};
-use svsf_core::{MotorLayout, Rotors, SvsfConfig, VehicleParams};
+use imuguard_core::{DefaultGuard, DetectorConfig};
+
+mod convert;
+pub use convert::to_core;
 
 pub use imuguard_core::guard::{
     DetectionState, FeedbackSource, Frame as ImuguardFrame, Output as ImuguardOutput, Sensor,
@@ -57,10 +57,10 @@ pub const IMUGUARD_ERR_CONFIG: i32 = -2;
 /// The storage was not initialised by `imuguard_init` (or was overwritten).
 pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
 
-/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.25 KiB
-/// since the guard knows up to 8 motors and tests the actuators (`imuguard_state_bytes` gives
-/// the size actually used).
-pub const IMUGUARD_STORAGE_BYTES: usize = 4352;
+/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
+/// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
+/// actuators; `imuguard_state_bytes` gives the size actually used).
+pub const IMUGUARD_STORAGE_BYTES: usize = 4864;
 
 /// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 pub const IMUGUARD_FRESH_GYRO: u8 = 1;
@@ -241,44 +241,20 @@ pub struct ImuguardConfig {
     /// A cross-check anomaly that rose before the roll/pitch one and cleared within this many
     /// ticks isolates the position sensor; 0: off. It fills what was padding.
     pub cross_impulse: u16,
-}
-
-impl ImuguardParams {
-    /// The core's parameter set (not validated here), or None for an unknown layout code or
-    /// a motor count the layout does not have.
-    pub fn to_vehicle_params(&self) -> Option<VehicleParams> {
-        let layout = layout(self.layout)?;
-        let n = self.motor_count as usize;
-        let custom = if layout == MotorLayout::Custom {
-            if !(3..=IMUGUARD_MAX_ROTORS).contains(&n) {
-                return None;
-            }
-            Rotors {
-                count: self.motor_count,
-                rotor: self.rotors,
-            }
-        } else {
-            if n != layout.count() {
-                return None;
-            }
-            Rotors::default()
-        };
-        Some(VehicleParams {
-            mass: self.mass,
-            jx: self.jx,
-            jy: self.jy,
-            jz: self.jz,
-            arm_length: self.arm_length,
-            thrust_coeff: self.thrust_coeff,
-            drag_torque_coeff: self.drag_torque_coeff,
-            motor_time_constant: self.motor_time_constant,
-            linear_drag: self.linear_drag,
-            rotational_drag: self.rotational_drag,
-            gravity: self.gravity,
-            layout,
-            custom,
-        })
-    }
+    /// The INS step test's steady-state Kalman gain per position fix, for its states
+    /// position, velocity, acceleration error and that error's rate (1, 1/s, 1/s^2, 1/s^3;
+    /// finite), from the sensor specification (`imuguard.guard.ins_filter`; docs/fdi.md,
+    /// "Slow attacks"). Appended with the three below: the struct grew by 32 bytes.
+    pub ins_gain: [f32; 4],
+    /// Its innovation variance, m^2 (> 0).
+    pub ins_innovation_var: f32,
+    /// The position fixes' interval the gain is for, s (in (0, 1]).
+    pub ins_fix_dt: f32,
+    /// The thresholds of its two GLRs (> 0; 1e30: off, the default): a velocity step in the
+    /// position, an acceleration step in the INS; `out.ins` are the GLRs over these. Under
+    /// `IMUGUARD_DETECTOR_INNOVATION`, after its hold the larger names the position sensor or
+    /// the IMU.
+    pub ins_threshold: [f32; 2],
 }
 
 const MAGIC: u32 = 0x1A9_0A4D;
@@ -292,68 +268,6 @@ struct Handle {
 // The storage must hold the state, suitably aligned (checked at compile time).
 const _: () = assert!(size_of::<Handle>() <= IMUGUARD_STORAGE_BYTES);
 const _: () = assert!(align_of::<Handle>() <= align_of::<ImuguardStorage>());
-
-fn layout(code: u8) -> Option<MotorLayout> {
-    match code {
-        IMUGUARD_LAYOUT_QUAD_X => Some(MotorLayout::QuadX),
-        IMUGUARD_LAYOUT_QUAD_PLUS => Some(MotorLayout::QuadPlus),
-        IMUGUARD_LAYOUT_HEXA_X => Some(MotorLayout::HexaX),
-        IMUGUARD_LAYOUT_HEXA_PLUS => Some(MotorLayout::HexaPlus),
-        IMUGUARD_LAYOUT_OCTO_X => Some(MotorLayout::OctoX),
-        IMUGUARD_LAYOUT_OCTO_PLUS => Some(MotorLayout::OctoPlus),
-        IMUGUARD_LAYOUT_CUSTOM => Some(MotorLayout::Custom),
-        _ => None,
-    }
-}
-
-/// The core's parameters and guard settings of a C configuration, as `imuguard_init` builds
-/// them (not validated here; `DefaultGuard::new` validates), or None for an unknown code.
-pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, GuardConfig)> {
-    let params = p.to_vehicle_params()?;
-    let kind = match c.detector {
-        IMUGUARD_DETECTOR_INNOVATION => DetectorKind::Innovation,
-        IMUGUARD_DETECTOR_PAPER => DetectorKind::Paper,
-        IMUGUARD_DETECTOR_RESIDUAL_ONLY => DetectorKind::ResidualOnly,
-        _ => return None,
-    };
-    let recovery_mode = match c.recovery_mode {
-        IMUGUARD_RECOVERY_PAPER => RecoveryMode::Paper,
-        IMUGUARD_RECOVERY_OBSERVER => RecoveryMode::Observer,
-        _ => return None,
-    };
-    if c.fdi > 1 || c.recover > 1 || c.chattering > 1 {
-        return None;
-    }
-    let mut svsf = SvsfConfig::paper(c.dt);
-    svsf.chattering.enabled = c.chattering == 1;
-    let cfg = GuardConfig {
-        svsf,
-        detector: DetectorConfig {
-            kind,
-            nominal: c.nominal,
-            threshold: c.threshold,
-            chatter_band: c.chatter_band,
-            persist: c.persist,
-            release: c.release,
-            confirm: c.confirm,
-            imu_confirm: c.imu_confirm,
-            actuator_window: c.actuator_window,
-            warmup: c.warmup,
-            heading_drift_nominal: c.heading_drift_nominal,
-            heading_drift_threshold: c.heading_drift_threshold,
-            cross_persist: c.cross_persist,
-            cross_impulse: c.cross_impulse,
-        },
-        recovery: RecoveryConfig {
-            dt: c.dt,
-            ..RecoveryConfig::default()
-        },
-        recovery_mode,
-        fdi: c.fdi == 1,
-        recover: c.recover == 1,
-    };
-    Some((params, cfg))
-}
 
 /// Size in bytes of the state `imuguard_init` writes (at most `IMUGUARD_STORAGE_BYTES`).
 #[no_mangle]
@@ -431,6 +345,11 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         heading_drift_threshold: PAPER_HEADING_DRIFT[1],
         cross_persist: PAPER_CROSS_PERSIST,
         cross_impulse: PAPER_CROSS_IMPULSE,
+        // The INS step test: off (not calibrated for the preset).
+        ins_gain: d.ins_gain,
+        ins_innovation_var: d.ins_innovation_var,
+        ins_fix_dt: d.ins_fix_dt,
+        ins_threshold: d.ins_threshold,
     };
     IMUGUARD_OK
 }
