@@ -6,13 +6,13 @@ the onset when it never is), and every wrong isolation.
     python scripts/slow_attacks.py --stealth [--runs 5]
 
 Flies the `slow` suite (python/imuguard/sim/suites/slow.toml: eight families, five or six
-magnitudes each, hover and figure-8, 52 s flights, onset at 12 s (after the INS step test settles) as a campaign: truth mass and
+magnitudes each, hover and figure-8, 62 s flights, onset at 22 s (after the INS step test settles) as a campaign: truth mass and
 inertia within +-10 % of the model, `--runs` seeds per case. The displacement is the largest
 distance from the reference between the onset and the isolation. The acceptance is at most
 0.5 m per family, and no wrong isolation anywhere on the grid.
 
 With `--stealth`: the `stealth-ramps` suite instead, the white-box attacker sized against
-every test (the ramps in their ramped form, `rise=20`), 72 s hover flights, onset at 12 s; per case the size
+every test (the ramps in their ramped form, `rise=20`), 82 s hover flights, onset at 22 s; per case the size
 found and the displacement 10 s and 60 s after the onset (median and largest over the runs),
 and how many runs were still detected.
 """

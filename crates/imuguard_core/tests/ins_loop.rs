@@ -122,7 +122,7 @@ fn probe() {
     for (swing, seed) in [(0.0, 1), (0.0, 2), (0.5, 3), (1.0, 4), (1.0, 5)] {
         let mut c = config([1.0, 1.0]);
         c.fdi = false;
-        let r = fly(c, 60.0, seed, swing, 11.0, |_, _| {});
+        let r = fly(c, 60.0, seed, swing, 21.0, |_, _| {});
         println!(
             "nominal swing {swing} seed {seed}: peak GLR {:?} {:?}",
             r.peak, r.isolated
@@ -156,16 +156,16 @@ fn probe_attacks() {
                 40.0,
                 7,
                 swing,
-                12.0,
+                22.0,
                 move |t, r: &mut Readings| {
-                    if t < 12.0 {
+                    if t < 22.0 {
                         return;
                     }
                     match a {
-                        0 => r.position[0] += 0.01 * (t - 12.0),
-                        1 => r.position[0] += 0.03 * (t - 12.0),
-                        2 => r.position[0] += 0.1 * (t - 12.0),
-                        3 => r.position[1] += 0.3 * (t - 12.0),
+                        0 => r.position[0] += 0.01 * (t - 22.0),
+                        1 => r.position[0] += 0.03 * (t - 22.0),
+                        2 => r.position[0] += 0.1 * (t - 22.0),
+                        3 => r.position[1] += 0.3 * (t - 22.0),
                         4 => r.accel[0] += 0.3,
                         5 => r.accel[1] += 1.0,
                         _ => r.gyro[1] += 0.03,
@@ -175,7 +175,7 @@ fn probe_attacks() {
             println!(
                 "{name} {atk}: {:?} at {:?}, moved {:.2} m, peak {:?}",
                 r.isolated,
-                r.isolation_s.map(|t| t - 12.0),
+                r.isolation_s.map(|t| t - 22.0),
                 r.moved,
                 r.peak
             );
@@ -190,31 +190,31 @@ const THRESHOLD: [f32; 2] = [60.0, 80.0];
 #[test]
 fn nominal_flights_name_nothing() {
     for (swing, seed) in [(0.0, 1), (1.0, 4)] {
-        let r = fly(config(THRESHOLD), 40.0, seed, swing, 0.0, |_, _| {});
+        let r = fly(config(THRESHOLD), 50.0, seed, swing, 0.0, |_, _| {});
         assert_eq!(r.isolated, Sensor::None, "swing {swing}");
         // Measured 0.23 / 0.45 of the thresholds at most (hover, sweep).
         assert!(r.peak[0] < 0.8 && r.peak[1] < 0.8, "{:?}", r.peak);
     }
 }
 
-/// Fly `attack` from 12 s with the INS step test and without it (seed 7, the 1 m/s sweep).
+/// Fly `attack` from 22 s with the INS step test and without it (seed 7, the 1 m/s sweep).
 fn with_and_without(attack: impl Fn(f64, &mut Readings) + Copy) -> (Run, Run) {
-    let on = fly(config(THRESHOLD), 25.0, 7, 1.0, 12.0, attack);
-    let off = fly(config([1.0e30; 2]), 25.0, 7, 1.0, 12.0, attack);
+    let on = fly(config(THRESHOLD), 35.0, 7, 1.0, 22.0, attack);
+    let off = fly(config([1.0e30; 2]), 35.0, 7, 1.0, 22.0, attack);
     (on, off)
 }
 
 #[test]
 fn a_slow_position_drift_is_the_position() {
-    // 0.05 m/s from 12 s: within the nominal INS-minus-position disagreement of the fused
+    // 0.05 m/s from 22 s: within the nominal INS-minus-position disagreement of the fused
     // attitude, so nothing else names it (the windowed tests follow it).
     let (on, off) = with_and_without(|t, r| {
-        if t >= 12.0 {
-            r.position[0] += 0.05 * (t - 12.0);
+        if t >= 22.0 {
+            r.position[0] += 0.05 * (t - 22.0);
         }
     });
     assert_eq!(on.isolated, Sensor::Position);
-    let ti = on.isolation_s.unwrap() - 12.0;
+    let ti = on.isolation_s.unwrap() - 22.0;
     assert!((1.0..3.0).contains(&ti), "after {ti} s");
     assert!(on.moved < 0.3, "moved {} m", on.moved);
     assert_eq!(off.isolated, Sensor::None);
@@ -225,12 +225,12 @@ fn a_small_accelerometer_bias_is_the_imu_not_the_position() {
     // 0.3 m/s^2 on body x: the acceleration step's GLR is the larger (the first test over its
     // threshold would have named the position in the study).
     let (on, off) = with_and_without(|t, r| {
-        if t >= 12.0 {
+        if t >= 22.0 {
             r.accel[0] += 0.3;
         }
     });
     assert_eq!(on.isolated, Sensor::Imu);
-    let ti = on.isolation_s.unwrap() - 12.0;
+    let ti = on.isolation_s.unwrap() - 22.0;
     assert!((1.0..3.0).contains(&ti), "after {ti} s");
     assert_eq!(off.isolated, Sensor::None);
 }

@@ -66,8 +66,10 @@ class PeakMonitor:
     vehicle's attack onset: a ``simulate(monitor=...)`` callback."""
 
     def __init__(self, detector, starts: Sequence[float]):
-        # Every test the detector reads: the five groups and the long-window heading test.
-        self.thr = np.append(np.asarray(detector.threshold, float), detector.heading_drift_threshold)
+        # Every test the detector reads: the five groups, the long-window heading test and the
+        # INS step test's two GLRs (already over their thresholds; 0 when it is off).
+        self.thr = np.concatenate([np.asarray(detector.threshold, float), [detector.heading_drift_threshold],
+                                   np.ones(2)])
         self.persist = int(detector.persist)
         self.warmup_s = (detector.warmup + 0.5) / 1000.0
         self.starts = np.asarray(starts, float)
@@ -78,7 +80,7 @@ class PeakMonitor:
         self._k = 0
 
     def __call__(self, t: float, diag: np.ndarray) -> None:
-        ratio = np.concatenate([diag[:, DIAG.ratio], diag[:, DIAG.heading_drift, None]], axis=1)
+        ratio = np.concatenate([diag[:, DIAG.ratio], diag[:, DIAG.heading_drift, None], diag[:, DIAG.ins]], axis=1)
         self._ring[self._k % self.persist] = ratio / self.thr
         self._k += 1
         if self._k < self.persist or t <= self.warmup_s:

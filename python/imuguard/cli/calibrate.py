@@ -80,7 +80,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print(json.dumps({"nominal": res.nominal, "threshold": res.threshold, "chatter_band": res.chatter_band,
                           "heading_drift_nominal": res.heading_drift_nominal,
                           "heading_drift_threshold": res.heading_drift_threshold,
-                          "flight_seconds": res.flight_seconds, "evidence": res.evidence}, indent=2))
+                          "ins_threshold": res.ins_threshold, "flight_seconds": res.flight_seconds, "evidence": res.evidence}, indent=2))
     else:
         print(res.to_toml(), end="")
     return 0

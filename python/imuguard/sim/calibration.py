@@ -21,6 +21,12 @@ Procedure (docs/fdi.md):
    second; the threshold is the ``x`` where that equals the target rate per group
    (``false_alarms_per_hour / 3600 / tests``, the five groups and the long-window heading
    test).
+6. The INS step test (``ins.rs``): its filter's gain from the vehicle's position sensor
+   (noise and rate; :func:`imuguard.ins_filter.ins_filter`), its two GLRs read raw (the
+   thresholds at 1 while calibrating, the guard only monitoring) from
+   ``INS_SETTLE_S`` on, and each threshold from the same tail fit of the per-second maxima
+   at the same per-test share of the target (no ``persist`` hold: the test holds its own
+   verdict for ``INS_HOLD_S``). The eight tests together then promise 8/6 of the target.
 5. The chattering band of each axis is found the same way on the per-second maxima of
    ``|CH|`` (no persistence: the paper's rule reads it tick by tick).
 
@@ -35,7 +41,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..guard import GROUPS, HEADING_DRIFT_LEARN_S, DetectorConfig, GuardConfig
+from ..guard import GROUPS, HEADING_DRIFT_LEARN_S, INS_SETTLE_S, INS_TESTS, DetectorConfig, GuardConfig
+from ..ins_filter import ins_filter
 from ..layout import DIAG
 from ..thresholds import tail_threshold
 from ..vehicles import Preset, load_preset
@@ -77,14 +84,20 @@ class CalibrationResult:
     #: the cross-check persistence (a setting, ticks)
     cross_persist: int = CROSS_PERSIST
     cross_impulse: int = CROSS_IMPULSE
-
+    #: the INS step test: its filter (from the position sensor's spec) and its thresholds
+    ins_gain: Tuple[float, ...] = (0.0,) * 4
+    ins_innovation_var: float = 1.0
+    ins_fix_dt: float = 0.02
+    ins_threshold: Tuple[float, ...] = (1e30,) * 2
 
     def detector(self, kind: str = "innovation", **overrides) -> DetectorConfig:
         d = DetectorConfig(kind=kind, nominal=self.nominal, threshold=self.threshold,
                            chatter_band=self.chatter_band, persist=self.persist, warmup=self.warmup,
                            heading_drift_nominal=self.heading_drift_nominal,
                            heading_drift_threshold=self.heading_drift_threshold,
-                           cross_persist=self.cross_persist, cross_impulse=self.cross_impulse)
+                           cross_persist=self.cross_persist, cross_impulse=self.cross_impulse,
+                           ins_gain=self.ins_gain, ins_innovation_var=self.ins_innovation_var,
+                           ins_fix_dt=self.ins_fix_dt, ins_threshold=self.ins_threshold)
         return replace(d, **overrides) if overrides else d
 
     def to_toml(self) -> str:
@@ -106,6 +119,10 @@ class CalibrationResult:
             f"heading_drift_threshold = {self.heading_drift_threshold:.6g}  # ratio to nominal; peaks-over-threshold fit, calibrated",
             f"cross_persist = {self.cross_persist}  # ticks; a cross-check anomaly alone over its threshold this long names the IMU (setting)",
             f"cross_impulse = {self.cross_impulse}  # ticks; one that led and cleared within this names the position (setting)",
+            f"ins_gain = {arr(self.ins_gain)}  # 1, 1/s, 1/s^2, 1/s^3; INS step test's steady-state Kalman gain, from the position sensor's spec (imuguard.ins_filter)",
+            f"ins_innovation_var = {self.ins_innovation_var:.6g}  # m^2; its innovation variance, from the spec",
+            f"ins_fix_dt = {self.ins_fix_dt:.6g}  # s; the position fixes' interval, from the spec",
+            f"ins_threshold = {arr(self.ins_threshold)}  # GLR (velocity step, acceleration step); peaks-over-threshold fit, calibrated",
         ]
         return "\n".join(lines) + "\n"
 
@@ -116,9 +133,9 @@ def _monitor(warmup: int, persist: int):
     long-window heading test counts only once it has learned the gyro's bias
     (``HEADING_DRIFT_LEARN_S`` after the first compass sample; until then it reads 0): NaN
     before, and a second without it has NaN in its column."""
-    acc = {"sums": np.zeros(TESTS), "count": np.zeros(TESTS), "rows_r": [], "rows_c": []}
+    acc = {"sums": np.zeros(TESTS), "count": np.zeros(TESTS), "rows_r": [], "rows_c": [], "rows_i": []}
     ring: List[np.ndarray] = []
-    sec = {"r": None, "c": None, "k": 0}
+    sec = {"r": None, "c": None, "i": None, "k": 0}
     # (The compass's first sample is within its first period; a little margin past it.)
     learnt = HEADING_DRIFT_LEARN_S + 0.05
 
@@ -133,17 +150,21 @@ def _monitor(warmup: int, persist: int):
             ring.pop(0)
         held = np.min(ring, axis=0) if len(ring) == persist else np.full_like(r, np.nan)
         c = np.abs(d[:, DIAG.ch])
+        # (The INS step test reads 0 while it settles, from its first fix: NaN until then.)
+        ins = d[:, DIAG.ins] if t >= INS_SETTLE_S + 0.5 else np.full((d.shape[0], len(INS_TESTS)), np.nan)
         acc["sums"] += np.nansum(r, axis=0)
         acc["count"] += np.isfinite(r).sum(axis=0)
         if sec["r"] is None:
-            sec["r"], sec["c"] = held.copy(), c.copy()
+            sec["r"], sec["c"], sec["i"] = held.copy(), c.copy(), ins.copy()
         else:
             np.fmax(sec["r"], held, out=sec["r"])
             np.maximum(sec["c"], c, out=sec["c"])
+            np.fmax(sec["i"], ins, out=sec["i"])
         sec["k"] += 1
         if sec["k"] == 1000:
             acc["rows_r"].append(sec["r"])
             acc["rows_c"].append(sec["c"])
+            acc["rows_i"].append(sec["i"])
             sec["r"], sec["k"] = None, 0
 
     return mon, acc
@@ -190,7 +211,12 @@ def calibrate_detector(
     else:
         plan = [(sc, duration if duration is not None else 60.0) for sc in scenarios]
         source = "scenarios " + ", ".join(scenarios)
-    base = DetectorConfig(persist=persist, warmup=warmup)
+    # The INS step test's filter from the position sensor's spec; its GLRs read raw.
+    pos = preset.sensors["position"]
+    fix_dt = 1.0 / float(pos["rate_hz"])
+    ins_gain, ins_var = ins_filter(float(pos["noise_sigma"]), fix_dt)
+    base = DetectorConfig(persist=persist, warmup=warmup, ins_gain=ins_gain, ins_innovation_var=ins_var,
+                          ins_fix_dt=fix_dt, ins_threshold=(1.0, 1.0))
     # The chattering estimator runs (the paper's rule reads it; its bands are calibrated here).
     g = GuardConfig(detector=base, fdi=False, recover=False, chattering=True)
     if svsf is not None:
@@ -199,6 +225,7 @@ def calibrate_detector(
     count = np.zeros(TESTS)
     ratio_max: List[np.ndarray] = []
     ch_max: List[np.ndarray] = []
+    ins_max: List[np.ndarray] = []
     rng = np.random.default_rng(seed)
     if winds is not None:
         if not winds:
@@ -229,6 +256,7 @@ def calibrate_detector(
             count += acc["count"]
             ratio_max.append(np.concatenate(acc["rows_r"]) if acc["rows_r"] else np.zeros((0, TESTS)))
             ch_max.append(np.concatenate(acc["rows_c"]) if acc["rows_c"] else np.zeros((0, 3)))
+            ins_max.append(np.concatenate(acc["rows_i"]) if acc["rows_i"] else np.zeros((0, len(INS_TESTS))))
     # (Flights too short for the heading test to learn leave it no sample: it stays off.)
     learnt = count > 0
     nominal = np.where(learnt, sums / np.maximum(count, 1), 1.0)  # the ratios were raw means (nominal 1)
@@ -251,6 +279,18 @@ def calibrate_detector(
         x, e = tail_threshold(cmax[:, k], false_alarms_per_hour / 3600.0 / 3)
         bands.append(x)
         ev[name] = e
+    imax = np.concatenate(ins_max)
+    ins_thr = []
+    for k, name in enumerate(INS_TESTS):
+        col = imax[:, k]
+        col = col[np.isfinite(col)]
+        if not col.size:
+            ins_thr.append(1e30)
+            ev[f"ins_{name}"] = {"samples": 0, "note": f"no flight outlasted the {INS_SETTLE_S:g} s settling: off"}
+            continue
+        x, e = tail_threshold(col, rate)
+        ins_thr.append(x)
+        ev[f"ins_{name}"] = e
     secs = float(rmax.shape[0])
     air = (f"gusts {', '.join(f'{x:g}' for x in gusts)} m/s" if winds is None else f"winds {', '.join(winds)}")
     env = (f"{source} ({', '.join(f'{sc} {du:g} s' for sc, du in plan)}); {air}; "
@@ -258,7 +298,9 @@ def calibrate_detector(
               "the vehicle as shipped"))
     g = len(GROUPS)
     return CalibrationResult(tuple(float(v) for v in nominal[:g]), tuple(thr[:g]), tuple(bands), persist, warmup,
-                             secs, false_alarms_per_hour, env, ev, float(nominal[g]), float(thr[g]))
+                             secs, false_alarms_per_hour, env, ev, float(nominal[g]), float(thr[g]),
+                             ins_gain=tuple(ins_gain), ins_innovation_var=ins_var, ins_fix_dt=fix_dt,
+                             ins_threshold=tuple(ins_thr))
 
 
 def write_preset(preset: Preset, result: CalibrationResult, options: str = "") -> str:

@@ -19,12 +19,17 @@
 //!   [`MAX_AGE_S`]. It carries its signature recursively, so no innovation history is kept.
 //!   The GLR of a step with its onset at the slot's opening is `(sum rho nu)^2 / (S sum
 //!   rho^2)`, summed over the two axes.
-//! - **The decision.** When either GLR over its threshold
+//! - **The decision.** When the velocity step's GLR over its threshold
 //!   ([`DetectorConfig::ins_threshold`]) crosses 1, the test watches for [`HOLD_S`]. At the
 //!   fix and slot with the largest GLR of the hold, the hypothesis that explains more of the
 //!   innovations names the sensor: the position for a velocity step, the IMU for an
 //!   acceleration step. Taking the first test over its threshold put a 0.3 m/s^2
 //!   accelerometer bias on the position: at short onsets the two signatures look alike.
+//!   The acceleration step alone names nothing. Its GLR also rises with the test's own
+//!   attitude errors in manoeuvres, and as a trigger it isolated the IMU 13 times in 10
+//!   nominal flight-hours, 8 of them just after the settling. Large accelerometer faults are
+//!   the windowed tests' and the cross-check's; this test only keeps a small one from being
+//!   put on the position.
 //!
 //! Why the vehicle's reaction cannot fake it: a spoofed drift makes the controller accelerate
 //! the true vehicle. That is true motion, which the accelerometer reports and the filter
@@ -43,7 +48,7 @@ pub(super) const TAU_S: f32 = 10.0;
 pub(super) const KI_TAU: f32 = 5.0;
 /// The test is silent this long after the first fix, s: the attitude's bias loop and the
 /// filter settle. Start the guard before take-off.
-pub const SETTLE_S: f32 = 10.0;
+pub const SETTLE_S: f32 = 20.0;
 /// Onset slots per hypothesis.
 pub(super) const SLOTS: usize = 6;
 /// A slot's life, s: the longest onset considered.
@@ -100,7 +105,8 @@ pub(super) struct InsStep {
     slots: [Slot; SLOTS],
     /// The largest GLR over its threshold per hypothesis at the last filter step.
     ratio: [f32; 2],
-    /// The hold: fixes left (0: not holding), the largest GLR seen and the sensor it names.
+    /// The hold (from the velocity step's crossing): fixes left (0: not holding), the largest
+    /// GLR seen and the sensor it names.
     hold: u16,
     best: f32,
     named: Sensor,
@@ -302,9 +308,12 @@ impl InsStep {
         let dtf = d.ins_fix_dt;
         let life = (MAX_AGE_S / dtf) as u16;
         let min_age = (MIN_AGE_S / dtf) as u16;
-        let settled = self.t >= SETTLE_S;
         if from == 0 {
             self.ratio = [0.0; 2];
+        }
+        if self.t < SETTLE_S {
+            // (No slot opens before the settling ends: it would carry the start's transient.)
+            return;
         }
         let inv_s = 1.0 / d.ins_innovation_var;
         for (n, slot) in self.slots.iter_mut().enumerate().skip(from).take(SLOTS / 2) {
@@ -337,7 +346,7 @@ impl InsStep {
                 slot.corr[h][1] += rho * self.nu[1];
             }
             slot.age += 1;
-            if settled && slot.age > min_age {
+            if slot.age > min_age {
                 for h in 0..2 {
                     let c = slot.corr[h];
                     let glr = (c[0] * c[0] + c[1] * c[1]) * inv_s / slot.energy[h];
@@ -358,8 +367,7 @@ impl InsStep {
             return;
         }
         let [rv, ra] = self.ratio;
-        let top = if rv > ra { rv } else { ra };
-        if self.hold == 0 && top > 1.0 {
+        if self.hold == 0 && rv > 1.0 {
             self.hold = (HOLD_S / d.ins_fix_dt) as u16 + 1;
             self.best = 0.0;
         }
@@ -559,13 +567,13 @@ mod tests {
     #[test]
     fn at_rest_nothing_is_named_and_the_test_is_silent_while_it_settles() {
         let d = config();
-        let run = fly(30.0, &d, 20, |_, _| {});
+        let run = fly(40.0, &d, 20, |_, _| {});
         assert_eq!(first_verdict(&run), None);
         let p = peak(&run, 0.0);
         // (The noise's GLR is chi-square with 2 degrees of freedom: a few units, far
         // under 40.)
         assert!(p[0] > 0.0 && p[0] < 0.5 && p[1] < 0.5, "{p:?}");
-        // Silent while settling, 10 s from the first fix.
+        // Silent while settling, 20 s from the first fix.
         assert_eq!(peak(&run, 0.0)[0], peak(&run, SETTLE_S - 0.01)[0]);
         assert!(run
             .iter()
@@ -576,24 +584,40 @@ mod tests {
     #[test]
     fn a_position_drift_is_the_positions_and_an_accelerometer_bias_the_imus() {
         let d = config();
-        // A 0.05 m/s drift of the north fixes from 15 s: the vehicle (here) does not move.
-        let run = fly(25.0, &d, 20, |t, f| {
-            if f.fresh & fresh::POSITION != 0 && t > 15.0 {
-                f.position[0] += 0.05 * (t - 15.0);
+        // A 0.05 m/s drift of the north fixes from 25 s: the vehicle (here) does not move.
+        let run = fly(35.0, &d, 20, |t, f| {
+            if f.fresh & fresh::POSITION != 0 && t > 25.0 {
+                f.position[0] += 0.05 * (t - 25.0);
             }
         });
         let (t, s) = first_verdict(&run).expect("the drift is named");
         assert_eq!(s, Sensor::Position);
-        assert!(t > 15.0 + HOLD_S && t < 15.0 + 2.5, "{t}");
-        // A 0.3 m/s^2 accelerometer bias on body y from 15 s, the fixes true.
-        let run = fly(25.0, &d, 20, |t, f| {
-            if t > 15.0 {
+        assert!(t > 25.0 + HOLD_S && t < 25.0 + 2.5, "{t}");
+        // A 0.3 m/s^2 accelerometer bias on body y from 25 s, the fixes true.
+        let run = fly(35.0, &d, 20, |t, f| {
+            if t > 25.0 {
                 f.accel[1] += 0.3;
             }
         });
         let (t, s) = first_verdict(&run).expect("the bias is named");
         assert_eq!(s, Sensor::Imu);
-        assert!(t > 15.0 + HOLD_S && t < 15.0 + 2.5, "{t}");
+        assert!(t > 25.0 + HOLD_S && t < 25.0 + 2.5, "{t}");
+    }
+
+    #[test]
+    fn the_acceleration_step_alone_names_nothing() {
+        // The velocity test's threshold out of reach: a 0.3 m/s^2 bias takes the acceleration
+        // test far over its own, and still nothing is named (it only decides between the
+        // two once the velocity test has crossed).
+        let mut d = config();
+        d.ins_threshold = [1.0e20, 40.0];
+        let run = fly(35.0, &d, 20, |t, f| {
+            if t > 25.0 {
+                f.accel[1] += 0.3;
+            }
+        });
+        assert!(peak(&run, 25.0)[1] > 3.0, "{:?}", peak(&run, 25.0));
+        assert_eq!(first_verdict(&run), None);
     }
 
     #[test]
@@ -617,9 +641,9 @@ mod tests {
         d.ins_gain = gain;
         d.ins_innovation_var = var;
         d.ins_fix_dt = 0.002;
-        let run = fly(20.0, &d, 2, |t, f| {
-            if f.fresh & fresh::POSITION != 0 && t > 12.0 {
-                f.position[1] += 0.1 * (t - 12.0);
+        let run = fly(30.0, &d, 2, |t, f| {
+            if f.fresh & fresh::POSITION != 0 && t > 22.0 {
+                f.position[1] += 0.1 * (t - 22.0);
             }
         });
         assert_eq!(first_verdict(&run).map(|v| v.1), Some(Sensor::Position));
@@ -661,7 +685,7 @@ mod tests {
         // horizontal acceleration must be gravity-free, or the filter would see a bias.
         let d = config();
         let roll: f32 = 0.2;
-        let run = fly(20.0, &d, 20, |_, f| {
+        let run = fly(30.0, &d, 20, |_, f| {
             f.attitude = [roll, 0.0, 0.0];
             // Specific force of level hover expressed in a body rolled by `roll`, with the
             // vehicle held in place (a side force balances the tilt: a windy hover).
@@ -675,8 +699,8 @@ mod tests {
     #[test]
     fn non_finite_input_restarts_the_filter_without_a_verdict() {
         let d = config();
-        let run = fly(14.0, &d, 20, |t, f| {
-            if (12.0..12.1).contains(&t) {
+        let run = fly(24.0, &d, 20, |t, f| {
+            if (22.0..22.1).contains(&t) {
                 f.position = [f32::NAN, f32::INFINITY, 0.0];
                 f.accel = [f32::NAN; 3];
             }

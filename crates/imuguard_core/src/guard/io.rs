@@ -69,7 +69,8 @@ pub const GROUPS: usize = 5;
 /// The anomaly bit (in [`Output::anomaly`]) of the long-window heading test
 /// ([`Output::heading_drift`]; not a group: its statistic is not an estimator residual).
 pub const ANOMALY_HEADING_DRIFT: usize = 5;
-/// The anomaly bit of the INS step test ([`Output::ins`] over 1; `ins.rs`).
+/// The anomaly bit of the INS step test (its velocity step, [`Output::ins`]`[0]`, over 1;
+/// `ins.rs`).
 pub const ANOMALY_INS: usize = 6;
 
 /// The isolated sensor.

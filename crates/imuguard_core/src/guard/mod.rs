@@ -354,12 +354,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         t[0] < 1.0e30 || t[1] < 1.0e30
     }
 
-    /// The anomaly bits: the detector's and the INS step test's ([`ANOMALY_INS`]: either GLR
-    /// over its threshold at the last fix).
+    /// The anomaly bits: the detector's and the INS step test's ([`ANOMALY_INS`]: its velocity
+    /// step over its threshold at the last fix, the test's trigger).
     #[inline]
     fn anomaly(&self) -> u8 {
-        let [v, a] = self.ins.ratio();
-        self.detector.anomaly | (((v > 1.0 || a > 1.0) as u8) << ANOMALY_INS)
+        self.detector.anomaly | (((self.ins.ratio()[0] > 1.0) as u8) << ANOMALY_INS)
     }
 
     /// The frame's good channels (fresh and finite; bits of [`fresh`]); the fresh but
