@@ -26,6 +26,11 @@ const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
 const HEADING_DRIFT: [f32; 2] = [2.17002e-05, 33.965];
 const CROSS_PERSIST: u16 = 700;
 const CROSS_IMPULSE: u16 = 480;
+/// The INS step test: gain, innovation variance (m^2), fix interval (s), thresholds.
+const INS_GAIN: [f32; 4] = [0.245496, 1.72466, -3.15965, -2.45683];
+const INS_VAR: f32 = 3.31344e-07;
+const INS_FIX_DT: f32 = 0.02;
+const INS_THRESHOLD: [f32; 2] = [95.6283, 150.433];
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {
@@ -37,6 +42,10 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
         heading_drift_threshold: HEADING_DRIFT[1],
         cross_persist: CROSS_PERSIST,
         cross_impulse: CROSS_IMPULSE,
+        ins_gain: INS_GAIN,
+        ins_innovation_var: INS_VAR,
+        ins_fix_dt: INS_FIX_DT,
+        ins_threshold: INS_THRESHOLD,
         ..DetectorConfig::default()
     }
 }
@@ -481,6 +490,10 @@ fn thresholds_here_are_the_presets() {
     assert_eq!(one("heading_drift_threshold"), HEADING_DRIFT[1]);
     assert_eq!(one("cross_persist"), CROSS_PERSIST as f32);
     assert_eq!(one("cross_impulse"), CROSS_IMPULSE as f32);
+    assert_eq!(read("ins_gain"), INS_GAIN.to_vec());
+    assert_eq!(one("ins_innovation_var"), INS_VAR);
+    assert_eq!(one("ins_fix_dt"), INS_FIX_DT);
+    assert_eq!(read("ins_threshold"), INS_THRESHOLD.to_vec());
     assert_eq!(
         read("chatter_band"),
         detector(DetectorKind::Paper).chatter_band.to_vec()
