@@ -141,6 +141,10 @@ impl DetectorConfig {
             return Err(config(Field::InsFixDt));
         }
         all_positive(&self.ins_threshold, config(Field::InsThreshold))?;
+        // (Built without the test, `--cfg imuguard_no_ins`: it cannot be turned on.)
+        if cfg!(imuguard_no_ins) && self.ins_threshold.iter().any(|t| *t < 1.0e30) {
+            return Err(config(Field::InsThreshold));
+        }
         Ok(())
     }
 }

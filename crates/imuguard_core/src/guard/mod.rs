@@ -81,6 +81,10 @@ mod config;
 mod cross;
 mod detector;
 mod drift;
+#[cfg(not(imuguard_no_ins))]
+mod ins;
+#[cfg(imuguard_no_ins)]
+#[path = "ins_off.rs"]
 mod ins;
 mod io;
 mod stale;
