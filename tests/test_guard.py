@@ -207,12 +207,10 @@ def test_ins_settings_are_validated_by_name():
 
 def test_a_guard_with_the_ins_thresholds_set_reports_its_glrs():
     g = default_guard(detector=replace(DetectorConfig.from_preset(PAPER), **INS))
-    # (The fused attitude at 1 kHz: the core's INS test aligns and corrects its attitude only
-    # on a fused sample fresh at the tick of its filter stage, which the preset's 400 Hz
-    # never gives at 50 Hz fixes: it stayed at 0 throughout, as measured 2026-12-20.)
-    sensors = {**PAPER.sensors, "attitude": {**PAPER.sensors["attitude"], "rate_hz": 1000.0}}
-    fast = replace(PAPER, sensors=sensors)
-    r = simulate(SimConfig(vehicle=fast, duration=INS_SETTLE_S + 3.0, n=1, guard=g))
+    # (The preset's 400 Hz fused attitude: a first build aligned and corrected its attitude
+    # only on a fused sample fresh at the tick of its filter stage, which 400 Hz never gives
+    # at 50 Hz fixes, and it stayed at 0 throughout.)
+    r = simulate(SimConfig(vehicle=PAPER, duration=INS_SETTLE_S + 3.0, n=1, guard=g))
     ins = r.log["guard"][:, 0, DIAG.ins]
     assert ins.shape == (len(r.t), 2)
     assert np.isfinite(ins).all() and (ins >= 0.0).all()
@@ -220,8 +218,9 @@ def test_a_guard_with_the_ins_thresholds_set_reports_its_glrs():
     assert (ins[r.t < INS_SETTLE_S] == 0.0).all()
     late = ins[r.t > INS_SETTLE_S + 0.5]
     assert (late > 0.0).any(axis=0).all(), late.max(axis=0)
-    # Off (the preset's default), it does not run: zero throughout.
-    off = simulate(SimConfig(duration=INS_SETTLE_S + 1.0, n=1, guard=default_guard()))
+    # Off, it does not run: zero throughout.
+    no_ins = replace(DetectorConfig.from_preset(PAPER), ins_threshold=(1e30, 1e30))
+    off = simulate(SimConfig(duration=INS_SETTLE_S + 1.0, n=1, guard=default_guard(detector=no_ins)))
     assert (off.log["guard"][:, 0, DIAG.ins] == 0.0).all()
 
 
