@@ -12,26 +12,68 @@
 //! running sum every `N` ticks. (Not `fmath::Ring`: the window is a run-time length inside
 //! the capacity, and each push edits the slot it evicts in place.)
 
-use crate::{Bits, Error, Field, NX};
+use crate::{mask, Bits, Error, Field, NX};
 
 /// Largest squared error one tick contributes (a finite but absurd sample saturates here, so
 /// the sums stay finite: at most 65535 x 1e30).
 pub const MAX_SQUARE: f32 = 1.0e30;
 
-/// Sliding-window residual over `N <= W` ticks for the 12 states.
+/// Number of columns of a residual over every state but the velocity (which no sensor of the
+/// guard measures): `Residual<W, NO_VELOCITY>`.
+pub const NO_VELOCITY: usize = NX - 3;
+
+/// Sliding-window residual over `N <= W` ticks, of `C` states: all 12 (`C = NX`, the
+/// default) or all but the velocity (`C = `[`NO_VELOCITY`]: the window then does not store
+/// the velocity states, whose measurements are ignored).
+///
+/// The sums and counts are kept per column: column `c` is state `c` for `C = NX`; for
+/// [`NO_VELOCITY`] the positions are columns 0-2 and the states from the roll on follow
+/// (state `j` in column `j - 3`). [`Residual::sum`] and [`Residual::count`] take a state.
+/// The values are those of the full residual, state by state (each state's sum is its own).
 #[derive(Clone, Debug)]
-pub struct Residual<const W: usize> {
-    buf: [[f32; NX]; W],
+pub struct Residual<const W: usize, const C: usize = NX> {
+    buf: [[f32; C]; W],
     fresh: [u16; W],
-    sum: [f32; NX],
-    fresh_sum: [f32; NX],
-    count: [u16; NX],
+    sum: [f32; C],
+    fresh_sum: [f32; C],
+    count: [u16; C],
     n: usize,
     head: usize,
     filled: usize,
 }
 
-impl<const W: usize> Residual<W> {
+/// The states of the velocity (bits of [`mask`]) and below: their column is the state.
+const LOW: u16 = mask::POSITION | mask::VELOCITY;
+
+impl<const W: usize, const C: usize> Residual<W, C> {
+    /// States not stored, from [`crate::idx::VX`] on (0 or 3); checks `C` at compile time.
+    const SKIP: usize = {
+        assert!(
+            C == NX || C == NO_VELOCITY,
+            "a residual stores 12 or 9 states"
+        );
+        NX - C
+    };
+
+    /// The states stored (bit mask of [`mask`]).
+    pub const STATES: u16 = if C == NX {
+        mask::ALL
+    } else {
+        mask::ALL & !mask::VELOCITY
+    };
+
+    /// The column of state `j`, or None for a state not stored (or past [`NX`]).
+    #[inline]
+    pub const fn column(j: usize) -> Option<usize> {
+        if j >= NX || Self::STATES & (1 << j) == 0 {
+            None
+        } else if j < crate::idx::ROLL {
+            Some(j)
+        } else {
+            Some(j - Self::SKIP)
+        }
+    }
+
     /// A residual over `n` ticks; `1 <= n <= W` and `W <= 65535`.
     pub fn new(n: usize) -> Result<Self, Error> {
         if n == 0 || n > W || W > u16::MAX as usize {
@@ -42,12 +84,13 @@ impl<const W: usize> Residual<W> {
 
     /// [`Residual::new`] of a window already checked (by [`crate::Svsf::new`]).
     pub(crate) fn empty(n: usize) -> Self {
+        let _ = Self::SKIP;
         Residual {
-            buf: [[0.0; NX]; W],
+            buf: [[0.0; C]; W],
             fresh: [0; W],
-            sum: [0.0; NX],
-            fresh_sum: [0.0; NX],
-            count: [0; NX],
+            sum: [0.0; C],
+            fresh_sum: [0.0; C],
+            count: [0; C],
             n,
             head: 0,
             filled: 0,
@@ -63,20 +106,21 @@ impl<const W: usize> Residual<W> {
     pub fn reset(&mut self) {
         // `n` was validated by `new`; rebuilding cannot fail.
         let n = self.n;
-        self.buf = [[0.0; NX]; W];
+        self.buf = [[0.0; C]; W];
         self.fresh = [0; W];
-        self.sum = [0.0; NX];
-        self.fresh_sum = [0.0; NX];
-        self.count = [0; NX];
+        self.sum = [0.0; C];
+        self.fresh_sum = [0.0; C];
+        self.count = [0; C];
         self.n = n;
         self.head = 0;
         self.filled = 0;
     }
 
     /// Add one tick: `e` the a-priori errors, `mask` bit `j` set when state `j` was measured.
-    /// Unmeasured entries of `e` are ignored.
+    /// Unmeasured entries of `e` are ignored, and so are the states not stored.
     #[inline]
     pub fn push(&mut self, e: &[f32; NX], mask: u16) {
+        let mask = mask & Self::STATES;
         let h = self.head;
         let (Some(slot), Some(old_mask)) = (self.buf.get_mut(h), self.fresh.get_mut(h)) else {
             return;
@@ -85,27 +129,30 @@ impl<const W: usize> Residual<W> {
         // Only states measured now or in the slot being overwritten change anything: an entry
         // whose bit is clear in both is 0 and stays 0.
         let old_bits = if full { *old_mask } else { 0 };
-        for j in Bits(mask | old_bits) {
-            let bit = 1u16 << j;
-            let now = mask & bit != 0;
-            // Saturated so that a wild (finite) sample cannot overflow the sums.
-            // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
-            // the instructions on the Cortex-M4F, which has no vmaxnm.)
-            let sq = e[j] * e[j];
-            let v = if !now {
-                0.0
-            } else if sq < MAX_SQUARE {
-                sq
-            } else {
-                MAX_SQUARE // (also a NaN)
-            };
-            // Clamped at 0, which also clears a NaN.
-            let t = self.sum[j] - slot[j] + v;
-            self.sum[j] = if t > 0.0 { t } else { 0.0 };
-            self.fresh_sum[j] += v;
-            slot[j] = v;
-            let c = self.count[j] as i32 + now as i32 - (old_bits & bit != 0) as i32;
-            self.count[j] = c.clamp(0, u16::MAX as i32) as u16;
+        let bits = mask | old_bits;
+        let (sum, fresh_sum, count) = (&mut self.sum, &mut self.fresh_sum, &mut self.count);
+        if Self::SKIP == 0 {
+            for j in Bits(bits) {
+                add(slot, sum, fresh_sum, count, j, j, e[j], mask, old_bits);
+            }
+        } else {
+            // (Two loops: in each the column is the state less a constant.)
+            for j in Bits(bits & LOW) {
+                add(slot, sum, fresh_sum, count, j, j, e[j], mask, old_bits);
+            }
+            for j in Bits(bits & !LOW) {
+                add(
+                    slot,
+                    sum,
+                    fresh_sum,
+                    count,
+                    j - Self::SKIP,
+                    j,
+                    e[j],
+                    mask,
+                    old_bits,
+                );
+            }
         }
         *old_mask = mask;
         if self.filled < self.n {
@@ -116,24 +163,79 @@ impl<const W: usize> Residual<W> {
             self.head = 0;
             // The ring holds exactly the last n values now: their fresh sum is exact.
             self.sum = self.fresh_sum;
-            self.fresh_sum = [0.0; NX];
+            self.fresh_sum = [0.0; C];
         }
     }
 
-    /// `r`: sums of squared a-priori errors over the window (units of each state, squared).
-    pub fn sums(&self) -> &[f32; NX] {
+    /// `r` per column: sums of squared a-priori errors over the window (units of each state,
+    /// squared). With `C = NX` the column is the state.
+    pub fn sums(&self) -> &[f32; C] {
         &self.sum
     }
 
-    /// Number of measured ticks of each state inside the window.
-    pub fn counts(&self) -> &[u16; NX] {
+    /// Number of measured ticks inside the window, per column.
+    pub fn counts(&self) -> &[u16; C] {
         &self.count
+    }
+
+    /// The sum of state `j` ([`Residual::sums`]); 0 for a state not stored.
+    #[inline]
+    pub fn sum(&self, j: usize) -> f32 {
+        match Self::column(j) {
+            Some(c) => self.sum.get(c).copied().unwrap_or(0.0),
+            None => 0.0,
+        }
+    }
+
+    /// The count of state `j` ([`Residual::counts`]); 0 for a state not stored.
+    #[inline]
+    pub fn count(&self, j: usize) -> u16 {
+        match Self::column(j) {
+            Some(c) => self.count.get(c).copied().unwrap_or(0),
+            None => 0,
+        }
     }
 
     /// True once `N` ticks have been pushed since the last reset.
     pub fn is_full(&self) -> bool {
         self.filled >= self.n
     }
+}
+
+/// One state's part of a push: state `j` (error `ej`) in column `c`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add<const C: usize>(
+    slot: &mut [f32; C],
+    sum: &mut [f32; C],
+    fresh_sum: &mut [f32; C],
+    count: &mut [u16; C],
+    c: usize,
+    j: usize,
+    ej: f32,
+    mask: u16,
+    old_bits: u16,
+) {
+    let bit = 1u16 << j;
+    let now = mask & bit != 0;
+    // Saturated so that a wild (finite) sample cannot overflow the sums.
+    // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
+    // the instructions on the Cortex-M4F, which has no vmaxnm.)
+    let sq = ej * ej;
+    let v = if !now {
+        0.0
+    } else if sq < MAX_SQUARE {
+        sq
+    } else {
+        MAX_SQUARE // (also a NaN)
+    };
+    // Clamped at 0, which also clears a NaN.
+    let t = sum[c] - slot[c] + v;
+    sum[c] = if t > 0.0 { t } else { 0.0 };
+    fresh_sum[c] += v;
+    slot[c] = v;
+    let n = count[c] as i32 + now as i32 - (old_bits & bit != 0) as i32;
+    count[c] = n.clamp(0, u16::MAX as i32) as u16;
 }
 
 #[cfg(test)]

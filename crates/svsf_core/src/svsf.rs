@@ -189,9 +189,10 @@ fn sat(v: f32) -> f32 {
     v.clamp(-1.0, 1.0)
 }
 
-/// The SVSF with a residual window of capacity `W` ticks.
+/// The SVSF with a residual window of capacity `W` ticks, over `C` states (all 12, or
+/// [`crate::residual::NO_VELOCITY`]: see [`Residual`]; the filter itself is the same).
 #[derive(Clone, Debug)]
-pub struct Svsf<const W: usize> {
+pub struct Svsf<const W: usize, const C: usize = NX> {
     model: Model,
     cfg: SvsfConfig,
     x_post: State,
@@ -208,12 +209,12 @@ pub struct Svsf<const W: usize> {
     since_position: f32,
     // 1 / boundary layer width (0 for the sign form), precomputed: no division per tick.
     inv_boundary: [f32; NX],
-    residual: Residual<W>,
+    residual: Residual<W, C>,
     chatter: Chattering,
     last_trig: Trig,
 }
 
-impl<const W: usize> Svsf<W> {
+impl<const W: usize, const C: usize> Svsf<W, C> {
     /// A filter for the vehicle `params` with settings `cfg`; the state starts at zero and each
     /// state is initialised from its first measurement.
     ///
@@ -485,7 +486,7 @@ impl<const W: usize> Svsf<W> {
     }
 
     /// Residual of eq. 5 over the window.
-    pub fn residual(&self) -> &Residual<W> {
+    pub fn residual(&self) -> &Residual<W, C> {
         &self.residual
     }
 

@@ -75,3 +75,72 @@ fn wild_samples_saturate_and_the_sum_is_exact_again_within_a_window() {
     assert_eq!(r.counts()[0], 3);
     assert!(r.sums().iter().all(|v| v.is_finite() && *v >= 0.0));
 }
+
+#[test]
+fn a_residual_without_the_velocity_sums_the_other_states_as_the_full_one() {
+    use svsf_core::residual::NO_VELOCITY;
+    use svsf_core::{idx, mask};
+    type Slim = Residual<20, NO_VELOCITY>;
+    // The columns: the positions, then the states from the roll on; no velocity.
+    assert_eq!(Slim::STATES, mask::ALL & !mask::VELOCITY);
+    assert_eq!(Residual::<20>::STATES, mask::ALL);
+    for j in 0..NX {
+        let want = match j {
+            0..=2 => Some(j),
+            3..=5 => None,
+            _ => Some(j - 3),
+        };
+        assert_eq!(Slim::column(j), want, "state {j}");
+        assert_eq!(Residual::<20>::column(j), Some(j));
+    }
+    assert_eq!(Slim::column(NX), None);
+    assert_eq!(Residual::<20>::column(NX), None);
+    assert_eq!(Slim::column(idx::R), Some(NO_VELOCITY - 1));
+
+    let mut full = Residual::<20>::new(7).unwrap();
+    let mut slim = Slim::new(7).unwrap();
+    let mut s = 99u32;
+    for k in 0..300u32 {
+        let mut err = [0.0f32; NX];
+        for v in err.iter_mut() {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            *v = (s % 2001) as f32 / 137.0 - 7.0;
+        }
+        // Every pattern of fresh bits, velocity included (it is ignored by the slim one).
+        let m = (s >> 7) as u16 & mask::ALL;
+        if k == 150 {
+            err[idx::P] = f32::NAN;
+            err[idx::X] = 1.0e20;
+        }
+        full.push(&err, m);
+        slim.push(&err, m);
+        for j in 0..NX {
+            let (want_s, want_c) = match Slim::column(j) {
+                Some(_) => (full.sums()[j], full.counts()[j]),
+                None => (0.0, 0),
+            };
+            assert_eq!(
+                slim.sum(j).to_bits(),
+                want_s.to_bits(),
+                "tick {k} state {j}"
+            );
+            assert_eq!(slim.count(j), want_c, "tick {k} state {j}");
+            assert_eq!(full.sum(j).to_bits(), full.sums()[j].to_bits());
+            assert_eq!(full.count(j), full.counts()[j]);
+            if let Some(c) = Slim::column(j) {
+                assert_eq!(slim.sums()[c].to_bits(), want_s.to_bits());
+                assert_eq!(slim.counts()[c], want_c);
+            }
+        }
+        assert_eq!(slim.is_full(), full.is_full());
+        if k == 200 {
+            full.reset();
+            slim.reset();
+            assert_eq!(slim.sums(), &[0.0; NO_VELOCITY]);
+        }
+    }
+    assert_eq!(full.sum(NX), 0.0);
+    assert_eq!(slim.count(NX), 0);
+}

@@ -99,6 +99,7 @@ use cross::CrossCheck;
 use detector::Detector;
 use drift::HeadingDrift;
 use stale::StaleMonitor;
+use svsf_core::residual::NO_VELOCITY;
 use svsf_core::{idx, Error, Field, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
 
@@ -121,7 +122,8 @@ struct Settings {
 /// the ring of trusted feedback it starts from, `trust.rs`).
 #[derive(Clone, Debug)]
 pub struct Guard<const W: usize, const H: usize> {
-    svsf: Svsf<W>,
+    /// (Its residual does not store the velocity, which no sensor of the guard measures.)
+    svsf: Svsf<W, NO_VELOCITY>,
     /// The recovery, flying on the estimator's model (the same vehicle and tick).
     recovery: RecoveryCore<H>,
     cfg: Settings,
@@ -534,7 +536,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     }
 
     /// The estimator.
-    pub fn svsf(&self) -> &Svsf<W> {
+    pub fn svsf(&self) -> &Svsf<W, NO_VELOCITY> {
         &self.svsf
     }
 

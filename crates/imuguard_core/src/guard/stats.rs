@@ -34,22 +34,17 @@ impl<const W: usize, const H: usize> Guard<W, H> {
 
         // Statistics: per group, the windowed squared innovations per measured tick, over the
         // nominal (written out per group: constant indices, no bounds checks).
-        let sums = self.svsf.residual().sums();
-        let counts = self.svsf.residual().counts();
+        // (By state: constant columns, no bounds checks.)
+        let r = self.svsf.residual();
+        let (s, n) = (|j| r.sum(j), |j| r.count(j) as u32);
         let (x, y, z) = (idx::X, idx::X + 1, idx::X + 2);
         let group = [
+            (s(x) + s(y) + s(z), n(x) + n(y) + n(z)),
+            (s(idx::ROLL) + s(idx::PITCH), n(idx::ROLL) + n(idx::PITCH)),
+            (s(idx::YAW), n(idx::YAW)),
             (
-                sums[x] + sums[y] + sums[z],
-                counts[x] as u32 + counts[y] as u32 + counts[z] as u32,
-            ),
-            (
-                sums[idx::ROLL] + sums[idx::PITCH],
-                counts[idx::ROLL] as u32 + counts[idx::PITCH] as u32,
-            ),
-            (sums[idx::YAW], counts[idx::YAW] as u32),
-            (
-                sums[idx::P] + sums[idx::Q] + sums[idx::R],
-                counts[idx::P] as u32 + counts[idx::Q] as u32 + counts[idx::R] as u32,
+                s(idx::P) + s(idx::Q) + s(idx::R),
+                n(idx::P) + n(idx::Q) + n(idx::R),
             ),
         ];
         for (g, (s, c)) in group.iter().enumerate() {

@@ -1245,15 +1245,15 @@ fn each_ratio_is_its_groups_windowed_innovation_over_its_nominal() {
         if k < 100 {
             continue;
         }
-        let s = g.svsf().residual().sums();
-        let c = g.svsf().residual().counts();
-        let c = |i: usize| c[i] as f32;
+        let r = g.svsf().residual();
+        let s = |i: usize| r.sum(i);
+        let c = |i: usize| r.count(i) as f32;
         let nom = cfg.detector.nominal;
         let want = [
-            (s[0] + s[1] + s[2]) / ((c(0) + c(1) + c(2)) * nom[0]),
-            (s[6] + s[7]) / ((c(6) + c(7)) * nom[1]),
-            s[8] / (c(8) * nom[2]),
-            (s[9] + s[10] + s[11]) / ((c(9) + c(10) + c(11)) * nom[3]),
+            (s(0) + s(1) + s(2)) / ((c(0) + c(1) + c(2)) * nom[0]),
+            (s(6) + s(7)) / ((c(6) + c(7)) * nom[1]),
+            s(8) / (c(8) * nom[2]),
+            (s(9) + s(10) + s(11)) / ((c(9) + c(10) + c(11)) * nom[3]),
         ];
         for (grp, (got, want)) in o.ratio.iter().zip(want).enumerate() {
             let rel = (got - want).abs() / want.abs().max(1e-30);
