@@ -44,6 +44,10 @@ pub struct Residual<const W: usize, const C: usize = NX> {
 
 /// The states of the velocity (bits of [`mask`]) and below: their column is the state.
 const LOW: u16 = mask::POSITION | mask::VELOCITY;
+/// The states from the roll on, as bits from [`ROLL`].
+const HIGH: u16 = (mask::ALL & !LOW) >> ROLL;
+/// The first of the states whose column is the state less the ones not stored.
+const ROLL: usize = crate::idx::ROLL;
 
 impl<const W: usize, const C: usize> Residual<W, C> {
     /// States not stored, from [`crate::idx::VX`] on (0 or 3); checks `C` at compile time.
@@ -67,7 +71,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     pub const fn column(j: usize) -> Option<usize> {
         if j >= NX || Self::STATES & (1 << j) == 0 {
             None
-        } else if j < crate::idx::ROLL {
+        } else if j < ROLL {
             Some(j)
         } else {
             Some(j - Self::SKIP)
@@ -131,27 +135,41 @@ impl<const W: usize, const C: usize> Residual<W, C> {
         let old_bits = if full { *old_mask } else { 0 };
         let bits = mask | old_bits;
         let (sum, fresh_sum, count) = (&mut self.sum, &mut self.fresh_sum, &mut self.count);
+        // State `j` in column `c`.
+        let mut add = |c: usize, j: usize| {
+            let bit = 1u16 << j;
+            let now = mask & bit != 0;
+            // Saturated so that a wild (finite) sample cannot overflow the sums.
+            // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
+            // the instructions on the Cortex-M4F, which has no vmaxnm.)
+            let sq = e[j] * e[j];
+            let v = if !now {
+                0.0
+            } else if sq < MAX_SQUARE {
+                sq
+            } else {
+                MAX_SQUARE // (also a NaN)
+            };
+            // Clamped at 0, which also clears a NaN.
+            let t = sum[c] - slot[c] + v;
+            sum[c] = if t > 0.0 { t } else { 0.0 };
+            fresh_sum[c] += v;
+            slot[c] = v;
+            let n = count[c] as i32 + now as i32 - (old_bits & bit != 0) as i32;
+            count[c] = n.clamp(0, u16::MAX as i32) as u16;
+        };
         if Self::SKIP == 0 {
             for j in Bits(bits) {
-                add(slot, sum, fresh_sum, count, j, j, e[j], mask, old_bits);
+                add(j, j);
             }
         } else {
-            // (Two loops: in each the column is the state less a constant.)
+            // (Two loops: in each the column is the state less a constant. The second counts
+            // from the roll, so that the bounds of its indices are known without checks.)
             for j in Bits(bits & LOW) {
-                add(slot, sum, fresh_sum, count, j, j, e[j], mask, old_bits);
+                add(j, j);
             }
-            for j in Bits(bits & !LOW) {
-                add(
-                    slot,
-                    sum,
-                    fresh_sum,
-                    count,
-                    j - Self::SKIP,
-                    j,
-                    e[j],
-                    mask,
-                    old_bits,
-                );
+            for k in Bits((bits >> ROLL) & HIGH) {
+                add(ROLL + k - Self::SKIP, ROLL + k);
             }
         }
         *old_mask = mask;
@@ -200,42 +218,6 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     pub fn is_full(&self) -> bool {
         self.filled >= self.n
     }
-}
-
-/// One state's part of a push: state `j` (error `ej`) in column `c`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn add<const C: usize>(
-    slot: &mut [f32; C],
-    sum: &mut [f32; C],
-    fresh_sum: &mut [f32; C],
-    count: &mut [u16; C],
-    c: usize,
-    j: usize,
-    ej: f32,
-    mask: u16,
-    old_bits: u16,
-) {
-    let bit = 1u16 << j;
-    let now = mask & bit != 0;
-    // Saturated so that a wild (finite) sample cannot overflow the sums.
-    // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
-    // the instructions on the Cortex-M4F, which has no vmaxnm.)
-    let sq = ej * ej;
-    let v = if !now {
-        0.0
-    } else if sq < MAX_SQUARE {
-        sq
-    } else {
-        MAX_SQUARE // (also a NaN)
-    };
-    // Clamped at 0, which also clears a NaN.
-    let t = sum[c] - slot[c] + v;
-    sum[c] = if t > 0.0 { t } else { 0.0 };
-    fresh_sum[c] += v;
-    slot[c] = v;
-    let n = count[c] as i32 + now as i32 - (old_bits & bit != 0) as i32;
-    count[c] = n.clamp(0, u16::MAX as i32) as u16;
 }
 
 #[cfg(test)]
