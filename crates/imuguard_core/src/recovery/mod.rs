@@ -32,13 +32,31 @@ mod paper;
 
 pub use history::HISTORY_SPACING_US;
 
+/// The attitude (roll, pitch, yaw, rad) and rates (p, q, r, rad/s) the recovery forms: the
+/// model state's slots from [`svsf_core::idx::ROLL`] on, indexed by [`at`].
+pub(crate) type Attitude = [f32; 6];
+
+/// Indices of [`Attitude`].
+pub(crate) mod at {
+    /// Roll.
+    pub const ROLL: usize = 0;
+    /// Pitch.
+    pub const PITCH: usize = 1;
+    /// Yaw.
+    pub const YAW: usize = 2;
+    /// Body rate p; q and r follow.
+    pub const P: usize = 3;
+    /// Body rate q.
+    pub const Q: usize = 4;
+    /// Body rate r.
+    pub const R: usize = 5;
+}
+
 use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig};
 use history::History;
 use observer::Observer;
 use paper::Paper;
-use svsf_core::{
-    all_non_negative, idx, Error, Field, Model, Motors, State, VehicleParams, MAX_ROTORS,
-};
+use svsf_core::{all_non_negative, Error, Field, Model, Motors, VehicleParams, MAX_ROTORS};
 
 /// How the feedback is formed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,10 +124,14 @@ pub struct Recovery<const H: usize> {
 /// stand-alone recovery is a [`Recovery`].
 #[derive(Clone, Debug)]
 pub struct RecoveryCore<const H: usize> {
-    cfg: RecoveryConfig,
+    /// Of the settings, the observer's gains per recovered attitude and per compass sample
+    /// ([`RecoveryConfig::gains`], [`RecoveryConfig::yaw_gains`]; the tick is the model's,
+    /// the fit and the least specific force the pipeline's).
+    gains: [f32; 3],
+    yaw_gains: [f32; 2],
     mode: RecoveryMode,
-    /// The feedback's attitude (both modes) and rates (observer) in the state's slots.
-    x: State,
+    /// The feedback's attitude (both modes) and rates (observer), see [`at`].
+    x: Attitude,
     rotor: Motors,
     // A motor known to be weak: (index, sqrt of its efficiency), applied to its command (the
     // motor lag is linear, so its rotor state scales alike).
@@ -153,9 +175,10 @@ impl<const H: usize> RecoveryCore<H> {
         .map_err(|_| Error::InvalidConfig(Field::Fit))?
         .with_drag(params.linear_drag / params.mass);
         Ok(RecoveryCore {
-            cfg,
+            gains: cfg.gains,
+            yaw_gains: cfg.yaw_gains,
             mode,
-            x: State::zeros(),
+            x: [0.0; 6],
             rotor: [params.hover_command(); MAX_ROTORS],
             weak: None,
             history: History::new(),
@@ -175,12 +198,11 @@ impl<const H: usize> RecoveryCore<H> {
             .chain(rates.iter())
             .chain(rotor.iter())
             .all(|v| v.is_finite());
-        self.x = State::zeros();
+        self.x = [0.0; 6];
         if ok {
-            for i in 0..3 {
-                self.x[idx::ROLL + i] = attitude[i];
-                self.x[idx::P + i] = rates[i];
-            }
+            let [roll, pitch, yaw] = attitude;
+            let [p, q, r] = rates;
+            self.x = [roll, pitch, yaw, p, q, r];
             self.rotor = rotor;
         }
         self.observer.reset();
@@ -227,7 +249,7 @@ impl<const H: usize> RecoveryCore<H> {
     }
 
     fn push_hist(&mut self, t_us: u32) {
-        let att = [self.x[idx::ROLL], self.x[idx::PITCH]];
+        let att = [self.x[at::ROLL], self.x[at::PITCH]];
         self.history.record(t_us, att);
     }
 
@@ -243,7 +265,7 @@ impl<const H: usize> RecoveryCore<H> {
     /// made since it was stored), or None when the history does not reach back that far.
     /// O(log H + corrections).
     pub fn attitude_at(&self, t_us: u32) -> Option<[f32; 2]> {
-        self.history.attitude_at(t_us, self.cfg.gains)
+        self.history.attitude_at(t_us, self.gains)
     }
 
     /// Forget the attitude history (the position fit is kept).
@@ -283,7 +305,7 @@ impl<const H: usize> RecoveryCore<H> {
         }
         if self.mode == RecoveryMode::Observer {
             self.observer
-                .predict(model, &mut self.rotor, &u, &mut self.x, self.cfg.dt);
+                .predict(model, &mut self.rotor, &u, &mut self.x, model.dt());
             self.push_hist(t_us);
         }
         // A fix is used on the tick after it arrives (the correction is carried forward to
@@ -300,15 +322,15 @@ impl<const H: usize> RecoveryCore<H> {
         }
         if let Some(h) = heading.filter(|h| h.is_finite()) {
             match self.mode {
-                RecoveryMode::Observer => self.observer.compass(&mut self.x, self.cfg.yaw_gains, h),
+                RecoveryMode::Observer => self.observer.compass(&mut self.x, self.yaw_gains, h),
                 RecoveryMode::Paper => self.paper.compass(&mut self.x, t_us, h),
             }
         }
         let x = &self.x;
         Feedback {
-            attitude: [x[idx::ROLL], x[idx::PITCH], x[idx::YAW]],
+            attitude: [x[at::ROLL], x[at::PITCH], x[at::YAW]],
             rates: match self.mode {
-                RecoveryMode::Observer => [x[idx::P], x[idx::Q], x[idx::R]],
+                RecoveryMode::Observer => [x[at::P], x[at::Q], x[at::R]],
                 RecoveryMode::Paper => self.paper.rates(),
             },
             valid: self.valid,
@@ -317,7 +339,7 @@ impl<const H: usize> RecoveryCore<H> {
 
     /// The recovered attitude of the current fit, handed to the mode.
     fn correct(&mut self, t_us: u32) {
-        let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[idx::YAW]) else {
+        let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[at::YAW]) else {
             return;
         };
         let applied = match self.mode {
@@ -328,7 +350,7 @@ impl<const H: usize> RecoveryCore<H> {
             RecoveryMode::Observer => self.observer.correct(
                 &mut self.x,
                 &mut self.history,
-                self.cfg.gains,
+                self.gains,
                 t_us,
                 t_ref,
                 [roll, pitch],

@@ -9,8 +9,9 @@
 //! are corrected by the compass.
 
 use super::history::{Correction, History};
+use super::{at, Attitude};
 use fmath::time::{not_before, since_s};
-use svsf_core::{idx, Model, Motors, State};
+use svsf_core::{Model, Motors};
 
 /// The observer's own state: the estimated torque-bias angular accelerations (roll, pitch),
 /// rad/s^2.
@@ -40,41 +41,32 @@ impl Observer {
         model: &Model,
         rotor: &mut Motors,
         u: &Motors,
-        x: &mut State,
+        x: &mut Attitude,
         dt: f32,
     ) {
         model.motor_step(rotor, u);
-        let att = [
-            x[idx::ROLL],
-            x[idx::PITCH],
-            x[idx::YAW],
-            x[idx::P],
-            x[idx::Q],
-            x[idx::R],
-        ];
-        let mut n = model.predict_attitude(&att, rotor);
-        n[3] += dt * self.bias[0];
-        n[4] += dt * self.bias[1];
+        // (The attitude is in the model's order.)
+        let mut n = model.predict_attitude(x, rotor);
+        n[at::P] += dt * self.bias[0];
+        n[at::Q] += dt * self.bias[1];
         if fmath::all_finite(&n) {
-            for (i, v) in n.iter().enumerate() {
-                x[idx::ROLL + i] = *v;
-            }
+            *x = n;
         }
     }
 
     /// A compass sample `h` (rad): yaw and yaw rate of `x` corrected with `yaw_gains`.
     #[inline]
-    pub(super) fn compass(&self, x: &mut State, yaw_gains: [f32; 2], h: f32) {
-        let e = fmath::wrap_pi(h - x[idx::YAW]);
-        x[idx::YAW] = fmath::wrap_pi(x[idx::YAW] + yaw_gains[0] * e);
-        x[idx::R] += yaw_gains[1] * e;
+    pub(super) fn compass(&self, x: &mut Attitude, yaw_gains: [f32; 2], h: f32) {
+        let e = fmath::wrap_pi(h - x[at::YAW]);
+        x[at::YAW] = fmath::wrap_pi(x[at::YAW] + yaw_gains[0] * e);
+        x[at::R] += yaw_gains[1] * e;
     }
 
     /// A recovered `(roll, pitch)` referring to `t_ref`, applied at `t_us` with `gains`:
     /// false (nothing changed) when the history does not reach back to `t_ref`.
     pub(super) fn correct<const H: usize>(
         &mut self,
-        x: &mut State,
+        x: &mut Attitude,
         history: &mut History<H>,
         gains: [f32; 3],
         t_us: u32,
@@ -99,8 +91,8 @@ impl Observer {
         let s = since_s(t_us, t_ref);
         let s = if not_before(t_us, t_ref) { s } else { 0.0 };
         for (i, ei) in e.iter().enumerate() {
-            x[idx::ROLL + i] += shift(s) * ei;
-            x[idx::P + i] += (l2 + l3 * s) * ei;
+            x[at::ROLL + i] += shift(s) * ei;
+            x[at::P + i] += (l2 + l3 * s) * ei;
             self.bias[i] += l3 * ei;
         }
         true

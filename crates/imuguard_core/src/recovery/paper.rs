@@ -3,8 +3,8 @@
 //! the rates are differences of consecutive values (the paper does not say how the rate
 //! feedback is formed; this is our reading).
 
+use super::{at, Attitude};
 use fmath::time::since_s;
-use svsf_core::{idx, State};
 
 /// The paper mode's own state: the last recovered `(t_ref, roll, pitch)`, the last heading
 /// sample `(t, yaw)` and the differenced rates.
@@ -29,7 +29,7 @@ impl Paper {
 
     /// A compass sample `h` (rad) at `t_us`: the yaw of `x`, the yaw rate from the last one.
     #[inline]
-    pub(super) fn compass(&mut self, x: &mut State, t_us: u32, h: f32) {
+    pub(super) fn compass(&mut self, x: &mut Attitude, t_us: u32, h: f32) {
         if let Some((t0, h0)) = self.heading {
             let dt = since_s(t_us, t0);
             if dt > 0.0 {
@@ -37,13 +37,13 @@ impl Paper {
             }
         }
         self.heading = Some((t_us, h));
-        x[idx::YAW] = h;
+        x[at::YAW] = h;
     }
 
     /// A recovered attitude referring to `t_ref`: the roll and pitch of `x`, their rates from
     /// the last one.
     #[inline]
-    pub(super) fn correct(&mut self, x: &mut State, t_ref: u32, roll: f32, pitch: f32) {
+    pub(super) fn correct(&mut self, x: &mut Attitude, t_ref: u32, roll: f32, pitch: f32) {
         if let Some((t0, r0, p0)) = self.rec {
             let dt = since_s(t_ref, t0);
             if dt > 0.0 {
@@ -52,7 +52,7 @@ impl Paper {
             }
         }
         self.rec = Some((t_ref, roll, pitch));
-        x[idx::ROLL] = roll;
-        x[idx::PITCH] = pitch;
+        x[at::ROLL] = roll;
+        x[at::PITCH] = pitch;
     }
 }
