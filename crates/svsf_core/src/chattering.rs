@@ -338,6 +338,12 @@ impl Chattering {
         Ok(Self::zeroed(cfg, dt))
     }
 
+    /// The estimator runs ([`ChatterConfig::enabled`]; the filter reads it each tick).
+    #[inline]
+    pub(crate) fn enabled(&self) -> bool {
+        self.cfg.enabled
+    }
+
     pub(crate) fn zeroed(cfg: ChatterConfig, dt: f32) -> Self {
         Chattering {
             cfg,

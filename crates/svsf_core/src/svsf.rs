@@ -194,7 +194,9 @@ fn sat(v: f32) -> f32 {
 #[derive(Clone, Debug)]
 pub struct Svsf<const W: usize, const C: usize = NX> {
     model: Model,
-    cfg: SvsfConfig,
+    // Of the settings, what a tick reads that no part keeps: the convergence rates (the tick
+    // is the model's, the window the residual's, the chattering settings the estimator's).
+    gamma: [f32; NX],
     x_post: State,
     x_prior: State,
     e_prior: [f32; NX],
@@ -243,7 +245,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         let hover = params.hover_command().clamp(0.0, 1.0);
         Ok(Svsf {
             model,
-            cfg,
+            gamma: cfg.gamma,
             x_post: State::zeros(),
             x_prior: State::zeros(),
             e_prior: [0.0; NX],
@@ -337,7 +339,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         if pred.trig.gimbal_clamped {
             report.flags |= flags::GIMBAL_CLAMPED;
         }
-        let chatter = self.cfg.chattering.enabled;
+        let chatter = self.chatter.enabled();
         if chatter {
             self.chatter.accumulate(
                 self.model.groups(),
@@ -349,7 +351,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         }
         self.x_prior = pred.x;
         self.last_trig = pred.trig;
-        self.since_position += self.cfg.dt;
+        self.since_position += self.model.dt();
 
         // Which measurements are usable.
         // Branch-free finiteness mask of the samples; a fresh non-finite one is a sensor fault.
@@ -450,7 +452,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         } else {
             1.0f32.copysign(e)
         };
-        let k = (e.abs() + self.cfg.gamma[j] * self.e_post[j].abs()) * s;
+        let k = (e.abs() + self.gamma[j] * self.e_post[j].abs()) * s;
         x[j] += k;
         // e_{k|k} = z - (x + K) = e - K (for angles e is already the wrapped difference,
         // so this is the wrapped a-posteriori error without a second wrap).
@@ -510,10 +512,23 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         &self.model
     }
 
-    /// The settings.
-    pub fn config(&self) -> &SvsfConfig {
-        &self.cfg
+    /// The tick, s ([`SvsfConfig::dt`]).
+    pub fn dt(&self) -> f32 {
+        self.model.dt()
     }
+
+    /// The convergence rates `gamma_j` ([`SvsfConfig::gamma`]).
+    pub fn gamma(&self) -> &[f32; NX] {
+        &self.gamma
+    }
+
+    /// The chattering estimator runs ([`ChatterConfig::enabled`]).
+    pub fn chattering_enabled(&self) -> bool {
+        self.chatter.enabled()
+    }
+
+    // (The settings are not kept whole: the boundary layers are kept as their inverses, the
+    // window by the residual, [`Residual::window`].)
 
     /// Rotor states of the model (normalised).
     pub fn rotor(&self) -> &Motors {

@@ -103,13 +103,11 @@ use svsf_core::residual::NO_VELOCITY;
 use svsf_core::{idx, Error, Field, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
 
-/// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
+/// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs:
+/// the tick is the estimator's model's, the residual window its residual's).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Settings {
     detector: DetectorConfig,
-    /// The tick, s.
-    dt: f32,
-    window: u16,
     fdi: bool,
     recover: bool,
 }
@@ -193,8 +191,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             recovery,
             cfg: Settings {
                 detector: cfg.detector,
-                dt: cfg.svsf.dt,
-                window: cfg.svsf.residual_window.min(u16::MAX as usize) as u16,
                 fdi: cfg.fdi,
                 recover: cfg.recover,
             },
@@ -290,7 +286,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             let anchor = self.disturbed || self.motor != 0;
             if let Some(h) = self
                 .heading
-                .update(f, ok, trig, self.cfg.dt, learning, anchor)
+                .update(f, ok, trig, self.svsf.dt(), learning, anchor)
             {
                 self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
             }
@@ -302,13 +298,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if !self.recovering {
             // (With the chattering estimator off, its state stays the zeroed one: the signals
             // are constant, and so are the bits from the first tick on. Computed once.)
-            if self.svsf.config().chattering.enabled || self.ticks == 1 {
+            if self.svsf.chattering_enabled() || self.ticks == 1 {
                 let ch4 = self.svsf.ch();
                 self.chatter = [ch4[1], ch4[2], ch4[3]];
                 self.chattering = self.detector.chattering(
                     &self.chatter,
                     &self.cfg.detector.chatter_band,
-                    self.cfg.window,
+                    // (At most the capacity W, which the estimator checked is <= 65535.)
+                    self.svsf.residual().window() as u16,
                 );
             }
             if testing {

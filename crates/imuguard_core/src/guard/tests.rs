@@ -1270,7 +1270,7 @@ fn chattering_bits_follow_the_band_for_one_residual_window() {
     // The paper's rule reads the chattering, so the guard runs its estimator whatever the
     // SVSF setting says (GuardConfig::improved turns it off).
     let mut g = guard(DetectorKind::Paper);
-    let w = g.cfg.window as u32;
+    let w = g.svsf.residual().window() as u32;
     assert_eq!(w, 20);
     // A band of zero on q only (any CH_q beyond it) until tick 100, then a huge one: the q
     // bit stays for the window's remaining ticks, p and r never rise.
