@@ -9,16 +9,18 @@
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ring<T, const N: usize> {
     buf: [T; N],
-    /// Next write position, in `0..N` (0 when `N == 0`).
-    next: usize,
+    /// Next write position, in `0..N` (0 when `N == 0`). (`u16`, as the length: `N <= 65535`,
+    /// checked at compile time; 4 bytes less than two `usize` on a 32-bit target.)
+    next: u16,
     /// Number of stored values, `0..=N`.
-    len: usize,
+    len: u16,
 }
 
 impl<T: Copy, const N: usize> Ring<T, N> {
-    /// An empty ring of capacity `N`, its storage filled with `fill`.
+    /// An empty ring of capacity `N` (at most 65535), its storage filled with `fill`.
     #[inline]
     pub const fn new(fill: T) -> Self {
+        const { assert!(N <= u16::MAX as usize, "a ring holds at most 65535 values") };
         Ring {
             buf: [fill; N],
             next: 0,
@@ -35,7 +37,7 @@ impl<T: Copy, const N: usize> Ring<T, N> {
     /// Number of stored values.
     #[inline]
     pub fn len(&self) -> usize {
-        self.len
+        self.len as usize
     }
 
     /// `true` when nothing is stored.
@@ -47,7 +49,7 @@ impl<T: Copy, const N: usize> Ring<T, N> {
     /// `true` when a push overwrites the oldest value.
     #[inline]
     pub fn is_full(&self) -> bool {
-        self.len >= N
+        self.len() >= N
     }
 
     /// Forget every value (the storage keeps its contents; see [`Ring::reset`]).
@@ -77,10 +79,12 @@ impl<T: Copy, const N: usize> Ring<T, N> {
     #[inline]
     pub fn push_in_place<R>(&mut self, f: impl FnOnce(&mut T, bool) -> R) -> Option<R> {
         let evicting = self.is_full();
-        let slot = self.buf.get_mut(self.next)?;
+        let next = self.next as usize;
+        let slot = self.buf.get_mut(next)?;
         let r = f(slot, evicting);
-        self.next = if self.next + 1 >= N { 0 } else { self.next + 1 };
-        if self.len < N {
+        // (Both below N <= 65535: the casts are exact.)
+        self.next = if next + 1 >= N { 0 } else { next as u16 + 1 };
+        if self.len() < N {
             self.len += 1;
         }
         Some(r)
@@ -89,14 +93,15 @@ impl<T: Copy, const N: usize> Ring<T, N> {
     /// The value `k` pushes before the newest (`k = 0`: the newest), or None when `k >= len`.
     #[inline]
     pub fn back(&self, k: usize) -> Option<&T> {
-        if k >= self.len {
+        let (next, len) = (self.next as usize, self.len as usize);
+        if k >= len {
             return None;
         }
-        let i = if k < self.next {
-            self.next - 1 - k
+        let i = if k < next {
+            next - 1 - k
         } else {
             // k < len <= N, so N - 1 - k does not underflow.
-            self.next + (N - 1 - k)
+            next + (N - 1 - k)
         };
         self.buf.get(i)
     }
