@@ -37,9 +37,10 @@ pub struct Residual<const W: usize, const C: usize = NX> {
     sum: [f32; C],
     fresh_sum: [f32; C],
     count: [u16; C],
-    n: usize,
-    head: usize,
-    filled: usize,
+    // (`u16`: the window is at most W <= 65535 ticks.)
+    n: u16,
+    head: u16,
+    filled: u16,
 }
 
 /// The states of the velocity (bits of [`mask`]) and below: their column is the state.
@@ -86,7 +87,8 @@ impl<const W: usize, const C: usize> Residual<W, C> {
         Ok(Self::empty(n))
     }
 
-    /// [`Residual::new`] of a window already checked (by [`crate::Svsf::new`]).
+    /// [`Residual::new`] of a window already checked (by [`crate::Svsf::new`]: `n <= W <=
+    /// 65535`, so the cast is exact).
     pub(crate) fn empty(n: usize) -> Self {
         let _ = Self::SKIP;
         Residual {
@@ -95,7 +97,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
             sum: [0.0; C],
             fresh_sum: [0.0; C],
             count: [0; C],
-            n,
+            n: n as u16,
             head: 0,
             filled: 0,
         }
@@ -103,7 +105,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
 
     /// Window length `N`, ticks.
     pub fn window(&self) -> usize {
-        self.n
+        self.n as usize
     }
 
     /// Clear the window.
@@ -125,7 +127,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     #[inline]
     pub fn push(&mut self, e: &[f32; NX], mask: u16) {
         let mask = mask & Self::STATES;
-        let h = self.head;
+        let h = self.head as usize;
         let (Some(slot), Some(old_mask)) = (self.buf.get_mut(h), self.fresh.get_mut(h)) else {
             return;
         };
