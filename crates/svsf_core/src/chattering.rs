@@ -319,7 +319,8 @@ pub struct Chattering {
     // Accumulated since the last correction of the channel.
     acc_rate: [[f32; 2]; 3],
     acc_rate_t: [f32; 3],
-    acc_rate_n: [u32; 3],
+    // Ticks accumulated, saturating (only "exactly one" is read: a `u8` is enough).
+    acc_rate_n: [u8; 3],
     vert: Vertical,
     last: [RegressionSample; 4],
     dt: f32,
