@@ -135,8 +135,11 @@ pub struct Guard<const W: usize, const H: usize> {
     heading_drift: f32,
     detector: Detector,
     isolated: Sensor,
-    first_detection_us: Option<u32>,
-    isolation_us: Option<u32>,
+    /// The times of the first anomaly bit and of the isolation (us), valid where their bit
+    /// ([`EVENT_DETECTION`], [`EVENT_ISOLATION`]) of `events` is set. (Not two `Option<u32>`:
+    /// their tags took 8 bytes, the bits one.)
+    event_us: [u32; 2],
+    events: u8,
     trust: Trust,
     /// The IMU feedback's last finite attitude (3) and rates (3).
     last_imu: [f32; 6],
@@ -159,6 +162,11 @@ pub struct Guard<const W: usize, const H: usize> {
     chatter: [f32; 3],
     chattering: u8,
 }
+
+/// Bit of `Guard::events`: the first anomaly bit (its time in `event_us[0]`).
+const EVENT_DETECTION: u8 = 1;
+/// Bit of `Guard::events`: the isolation (its time in `event_us[1]`).
+const EVENT_ISOLATION: u8 = 2;
 
 /// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
 pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, 56>;
@@ -202,8 +210,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             heading_drift: 0.0,
             detector: Detector::new(),
             isolated: Sensor::None,
-            first_detection_us: None,
-            isolation_us: None,
+            event_us: [0; 2],
+            events: 0,
             trust: Trust::new(),
             last_imu: [0.0; 6],
             recovering: false,
@@ -230,8 +238,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.heading_drift = 0.0;
         self.detector.reset();
         self.isolated = Sensor::None;
-        self.first_detection_us = None;
-        self.isolation_us = None;
+        self.event_us = [0; 2];
+        self.events = 0;
         self.trust.reset();
         self.last_imu = [0.0; 6];
         self.recovering = false;
@@ -356,8 +364,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     fn detect(&mut self, f: &Frame, chattering: u8) {
         self.detector
             .update(&self.ratio, self.heading_drift, &self.cfg.detector);
-        if self.detector.anomaly != 0 && self.first_detection_us.is_none() {
-            self.first_detection_us = Some(f.t_us);
+        if self.detector.anomaly != 0 && self.events & EVENT_DETECTION == 0 {
+            self.event(EVENT_DETECTION, f.t_us);
         }
         let open = matches!(self.isolated, Sensor::None | Sensor::Actuator);
         if !self.cfg.fdi || !open {
@@ -420,7 +428,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                     self.svsf.set_motor_efficiency(k, e);
                     self.recovery.set_motor_efficiency(Some((k, e)));
                     self.isolated = Sensor::Actuator;
-                    self.isolation_us = Some(f.t_us);
+                    self.event(EVENT_ISOLATION, f.t_us);
                     self.settling = self.settle_ticks();
                     self.disturbed = true;
                     self.actuator.clear();
@@ -429,7 +437,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             }
         }
         self.isolated = s;
-        self.isolation_us = Some(f.t_us);
+        self.event(EVENT_ISOLATION, f.t_us);
         if s == Sensor::Imu {
             let (att, rates) = self.trusted();
             if self.cfg.recover {
@@ -513,12 +521,28 @@ impl<const W: usize, const H: usize> Guard<W, H> {
 
     /// Time of the first anomaly bit, us.
     pub fn first_detection_us(&self) -> Option<u32> {
-        self.first_detection_us
+        self.event_at(EVENT_DETECTION)
     }
 
     /// Time of the isolation, us.
     pub fn isolation_us(&self) -> Option<u32> {
-        self.isolation_us
+        self.event_at(EVENT_ISOLATION)
+    }
+
+    /// Record the event `bit` ([`EVENT_DETECTION`] or [`EVENT_ISOLATION`]) at `t_us`.
+    #[inline]
+    fn event(&mut self, bit: u8, t_us: u32) {
+        if let Some(t) = self.event_us.get_mut((bit >> 1) as usize) {
+            *t = t_us;
+            self.events |= bit;
+        }
+    }
+
+    /// The time of the event `bit`, if it happened.
+    #[inline]
+    fn event_at(&self, bit: u8) -> Option<u32> {
+        let t = self.event_us.get((bit >> 1) as usize)?;
+        (self.events & bit != 0).then_some(*t)
     }
 
     /// The isolated sensor (or [`Sensor::Actuator`]).
