@@ -322,7 +322,10 @@ pub struct Chattering {
     // Ticks accumulated, saturating (only "exactly one" is read: a `u8` is enough).
     acc_rate_n: [u8; 3],
     vert: Vertical,
-    last: [RegressionSample; 4],
+    // The last regression sample of each channel (phi, y) and whether this tick updated it
+    // (bit per channel; [`Chattering::last_samples`] puts them together).
+    last: [([f32; 2], f32); 4],
+    last_valid: u8,
     dt: f32,
     inv_dt: f32,
     inv_lambda: f32,
@@ -356,7 +359,8 @@ impl Chattering {
             acc_rate_t: [0.0; 3],
             acc_rate_n: [0; 3],
             vert: Vertical::default(),
-            last: [RegressionSample::default(); 4],
+            last: [([0.0; 2], 0.0); 4],
+            last_valid: 0,
             dt,
             inv_dt: 1.0 / dt,
             inv_lambda: 1.0 / cfg.forgetting,
@@ -394,9 +398,7 @@ impl Chattering {
             self.acc_rate_n[i] = self.acc_rate_n[i].saturating_add(1);
         }
         self.vert.accumulate(dt, accel_z, self.phi_z);
-        for s in self.last.iter_mut() {
-            s.valid = false;
-        }
+        self.last_valid = 0;
     }
 
     /// A fresh measurement of rate `axis` (0 p, 1 q, 2 r) with a-priori error `e_prior` and the
@@ -421,11 +423,7 @@ impl Chattering {
             };
             let y = ((e_prior - e_post_prev) * inv).clamp(-MAX_OBSERVATION, MAX_OBSERVATION);
             let ok = self.rates[axis].update(phi, y, &self.cfg, self.inv_lambda);
-            self.last[1 + axis] = RegressionSample {
-                phi: [phi[0], phi[1]],
-                y,
-                valid: ok,
-            };
+            self.sampled(1 + axis, [phi[0], phi[1]], y, ok);
         }
         self.acc_rate[axis] = [0.0; 2];
         self.acc_rate_t[axis] = 0.0;
@@ -437,11 +435,7 @@ impl Chattering {
     pub fn vertical_measured(&mut self, z: f32) {
         if let Some((phi, y)) = self.vert.sample(z) {
             let ok = self.z.update(phi, y, &self.cfg, self.inv_lambda);
-            self.last[CH_ZDOT] = RegressionSample {
-                phi: [phi, 0.0],
-                y,
-                valid: ok,
-            };
+            self.sampled(CH_ZDOT, [phi, 0.0], y, ok);
         }
     }
 
@@ -495,8 +489,30 @@ impl Chattering {
     }
 
     /// The regression data of this tick, per channel (`CH_ZDOT`, `CH_P`, `CH_Q`, `CH_R`).
-    pub fn last_samples(&self) -> &[RegressionSample; 4] {
-        &self.last
+    pub fn last_samples(&self) -> [RegressionSample; 4] {
+        let mut out = [RegressionSample::default(); 4];
+        for (c, (o, &(phi, y))) in out.iter_mut().zip(self.last.iter()).enumerate() {
+            *o = RegressionSample {
+                phi,
+                y,
+                valid: self.last_valid & (1 << c) != 0,
+            };
+        }
+        out
+    }
+
+    /// Keep channel `c`'s sample `(phi, y)`, `ok` when it updated the channel.
+    #[inline]
+    fn sampled(&mut self, c: usize, phi: [f32; 2], y: f32, ok: bool) {
+        if let Some(s) = self.last.get_mut(c) {
+            *s = (phi, y);
+            let bit = 1u8 << c;
+            self.last_valid = if ok {
+                self.last_valid | bit
+            } else {
+                self.last_valid & !bit
+            };
+        }
     }
 
     /// The RLS state of a rate channel (0 p, 1 q, 2 r).
