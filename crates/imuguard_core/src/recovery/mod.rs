@@ -129,7 +129,8 @@ pub struct RecoveryCore<const H: usize> {
     /// the fit and the least specific force the pipeline's).
     gains: [f32; 3],
     yaw_gains: [f32; 2],
-    mode: RecoveryMode,
+    /// The mode, with its own state.
+    mode: Mode,
     /// The feedback's attitude (both modes) and rates (observer), see [`at`].
     x: Attitude,
     rotor: Motors,
@@ -144,8 +145,14 @@ pub struct RecoveryCore<const H: usize> {
     /// Fit -> thrust direction (with drag) -> roll and pitch.
     pipeline: AttitudeRecovery<16>,
     valid: bool,
-    paper: Paper,
-    observer: Observer,
+}
+
+/// The mode of a [`RecoveryCore`] and that mode's own state (the other mode's is never
+/// read; one enum, not both states).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    Paper(Paper),
+    Observer(Observer),
 }
 
 impl<const H: usize> RecoveryCore<H> {
@@ -179,7 +186,10 @@ impl<const H: usize> RecoveryCore<H> {
         Ok(RecoveryCore {
             gains: cfg.gains,
             yaw_gains: cfg.yaw_gains,
-            mode,
+            mode: match mode {
+                RecoveryMode::Paper => Mode::Paper(Paper::default()),
+                RecoveryMode::Observer => Mode::Observer(Observer::default()),
+            },
             x: [0.0; 6],
             rotor: [params.hover_command(); MAX_ROTORS],
             weak_motor: u8::MAX,
@@ -188,8 +198,6 @@ impl<const H: usize> RecoveryCore<H> {
             pending: false,
             pipeline,
             valid: false,
-            paper: Paper::default(),
-            observer: Observer::default(),
         })
     }
 
@@ -208,12 +216,14 @@ impl<const H: usize> RecoveryCore<H> {
             self.x = [roll, pitch, yaw, p, q, r];
             self.rotor = rotor;
         }
-        self.observer.reset();
+        match &mut self.mode {
+            Mode::Observer(o) => o.reset(),
+            Mode::Paper(p) => p.reset(),
+        }
         self.history.clear();
         self.pending = false;
         // The position fit is kept: fixes fed before the start (see `feed`) are still good.
         self.valid = false;
-        self.paper.reset();
         self.push_hist(t_us);
     }
 
@@ -306,9 +316,8 @@ impl<const H: usize> RecoveryCore<H> {
         if let Some(v) = u.get_mut(self.weak_motor as usize) {
             *v *= self.weak_scale;
         }
-        if self.mode == RecoveryMode::Observer {
-            self.observer
-                .predict(model, &mut self.rotor, &u, &mut self.x, model.dt());
+        if let Mode::Observer(o) = self.mode {
+            o.predict(model, &mut self.rotor, &u, &mut self.x, model.dt());
             self.push_hist(t_us);
         }
         // A fix is used on the tick after it arrives (the correction is carried forward to
@@ -324,17 +333,17 @@ impl<const H: usize> RecoveryCore<H> {
             }
         }
         if let Some(h) = heading.filter(|h| h.is_finite()) {
-            match self.mode {
-                RecoveryMode::Observer => self.observer.compass(&mut self.x, self.yaw_gains, h),
-                RecoveryMode::Paper => self.paper.compass(&mut self.x, t_us, h),
+            match &mut self.mode {
+                Mode::Observer(o) => o.compass(&mut self.x, self.yaw_gains, h),
+                Mode::Paper(p) => p.compass(&mut self.x, t_us, h),
             }
         }
         let x = &self.x;
         Feedback {
             attitude: [x[at::ROLL], x[at::PITCH], x[at::YAW]],
-            rates: match self.mode {
-                RecoveryMode::Observer => [x[at::P], x[at::Q], x[at::R]],
-                RecoveryMode::Paper => self.paper.rates(),
+            rates: match &self.mode {
+                Mode::Observer(_) => [x[at::P], x[at::Q], x[at::R]],
+                Mode::Paper(p) => p.rates(),
             },
             valid: self.valid,
         }
@@ -345,12 +354,12 @@ impl<const H: usize> RecoveryCore<H> {
         let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[at::YAW]) else {
             return;
         };
-        let applied = match self.mode {
-            RecoveryMode::Paper => {
-                self.paper.correct(&mut self.x, t_ref, roll, pitch);
+        let applied = match &mut self.mode {
+            Mode::Paper(p) => {
+                p.correct(&mut self.x, t_ref, roll, pitch);
                 true
             }
-            RecoveryMode::Observer => self.observer.correct(
+            Mode::Observer(o) => o.correct(
                 &mut self.x,
                 &mut self.history,
                 self.gains,
@@ -366,12 +375,18 @@ impl<const H: usize> RecoveryCore<H> {
 
     /// The estimated torque-bias angular accelerations (roll, pitch), rad/s^2.
     pub fn bias(&self) -> [f32; 2] {
-        self.observer.bias()
+        match &self.mode {
+            Mode::Observer(o) => o.bias(),
+            Mode::Paper(_) => [0.0; 2],
+        }
     }
 
     /// The mode.
     pub fn mode(&self) -> RecoveryMode {
-        self.mode
+        match self.mode {
+            Mode::Paper(_) => RecoveryMode::Paper,
+            Mode::Observer(_) => RecoveryMode::Observer,
+        }
     }
 }
 
