@@ -141,10 +141,11 @@ pub struct Guard<const W: usize, const H: usize> {
     event_us: [u32; 2],
     events: u8,
     trust: Trust,
-    /// The IMU feedback's last finite attitude (3) and rates (3).
+    /// The IMU feedback's last finite attitude (3) and rates (3); once the IMU is isolated
+    /// without a recovery, the held attitude in the first three (the IMU's feedback is then
+    /// never formed again until a reset: one array for both, 12 B less).
     last_imu: [f32; 6],
     recovering: bool,
-    held: [f32; 3],
     actuator: ActuatorTest,
     /// The failing motor (from 1; 0 none); its efficiency is the estimator's.
     motor: u8,
@@ -215,7 +216,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             trust: Trust::new(),
             last_imu: [0.0; 6],
             recovering: false,
-            held: [0.0; 3],
             actuator,
             motor: 0,
             settling: 0,
@@ -243,7 +243,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.trust.reset();
         self.last_imu = [0.0; 6];
         self.recovering = false;
-        self.held = [0.0; 3];
         self.actuator.reset();
         self.motor = 0;
         self.settling = 0;
@@ -445,7 +444,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 self.recovery.start(f.t_us, att, rates, rotor);
                 self.recovering = true;
             } else {
-                self.held = att;
+                let [roll, pitch, yaw] = att;
+                self.last_imu[0] = roll;
+                self.last_imu[1] = pitch;
+                self.last_imu[2] = yaw;
             }
         }
     }
@@ -462,7 +464,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             out.source = FeedbackSource::Recovery;
         } else if self.isolated == Sensor::Imu {
             out.feedback = Feedback {
-                attitude: self.held,
+                attitude: [self.last_imu[0], self.last_imu[1], self.last_imu[2]],
                 rates: [0.0; 3],
                 valid: false,
             };

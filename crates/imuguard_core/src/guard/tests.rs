@@ -936,6 +936,16 @@ fn without_recovery_an_imu_isolation_holds_the_trusted_attitude_invalid() {
         assert_eq!(o.feedback.attitude, [0.01, -0.02, 0.03]);
     }
     assert_eq!(r.outs[ti - 2].source, FeedbackSource::Imu);
+    // A reset forgets the held attitude and the events: the IMU's own feedback again.
+    let mut g = r.guard;
+    assert!(g.first_detection_us().is_some());
+    g.reset();
+    assert_eq!((g.first_detection_us(), g.isolation_us()), (None, None));
+    let mut f = hover_frame(1);
+    f.attitude = [0.05, 0.06, 0.07];
+    let o = g.step(&f);
+    assert_eq!(o.source, FeedbackSource::Imu);
+    assert_eq!(o.feedback.attitude, [0.05, 0.06, 0.07]);
 }
 
 #[test]
