@@ -184,9 +184,6 @@ mod tests {
     }
 }
 
-/// `Svsf::weak_motor` when no motor is weak (past [`MAX_ROTORS`]).
-const NO_MOTOR: u8 = u8::MAX;
-
 #[inline]
 fn sat(v: f32) -> f32 {
     v.clamp(-1.0, 1.0)
@@ -205,11 +202,9 @@ pub struct Svsf<const W: usize, const C: usize = NX> {
     e_prior: [f32; NX],
     e_post: [f32; NX],
     rotor: Motors,
-    // A motor known to be weak: its index ([`NO_MOTOR`]: none) and the sqrt of its
-    // efficiency, applied to its rotor state in the prediction (thrust and torque scale with
-    // the state squared). (Not an `Option<(u8, f32)>`: the index packs with `initialized`.)
-    weak_motor: u8,
-    weak_scale: f32,
+    // A motor known to be weak: (index, sqrt of its efficiency), applied to its rotor state
+    // in the prediction (thrust and torque scale with the state squared).
+    weak: Option<(u8, f32)>,
     // The last prediction's thrust over mass, C_L s_f / m (m/s^2).
     thrust_accel: f32,
     initialized: u16,
@@ -256,8 +251,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
             e_prior: [0.0; NX],
             e_post: [0.0; NX],
             rotor: [hover; MAX_ROTORS],
-            weak_motor: NO_MOTOR,
-            weak_scale: 1.0,
+            weak: None,
             thrust_accel: 0.0,
             initialized: 0,
             since_position: 0.0,
@@ -281,8 +275,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         self.e_post = [0.0; NX];
         self.initialized = if finite { mask::ALL } else { 0 };
         self.since_position = 0.0;
-        self.weak_motor = NO_MOTOR;
-        self.weak_scale = 1.0;
+        self.weak = None;
         self.residual.reset();
         self.chatter.reset();
     }
@@ -292,19 +285,13 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
     /// has identified); `reset` forgets it. An index past the rotor count, or a non-finite
     /// efficiency, clears it.
     pub fn set_motor_efficiency(&mut self, k: usize, efficiency: f32) {
-        // (k < the rotor count <= 8: never NO_MOTOR.)
-        (self.weak_motor, self.weak_scale) =
-            if k < self.model.mixer().count() && efficiency.is_finite() {
-                (k as u8, fmath::sqrt(efficiency.clamp(0.0, 1.0)))
-            } else {
-                (NO_MOTOR, 1.0)
-            };
+        self.weak = (k < self.model.mixer().count() && efficiency.is_finite())
+            .then(|| (k as u8, fmath::sqrt(efficiency.clamp(0.0, 1.0))));
     }
 
     /// The motor the prediction takes as weak, and its efficiency.
     pub fn motor_efficiency(&self) -> Option<(usize, f32)> {
-        (self.weak_motor != NO_MOTOR)
-            .then_some((self.weak_motor as usize, self.weak_scale * self.weak_scale))
+        self.weak.map(|(k, s)| (k as usize, s * s))
     }
 
     /// The last prediction's thrust over mass `C_L s_f / m`, m/s^2 (the model's specific
@@ -342,9 +329,10 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         // Prediction.
         // (One call site: the prediction stays inlined in the tick.)
         let mut w = self.rotor;
-        // (None: NO_MOTOR is past the motors.)
-        if let Some(v) = w.get_mut(self.weak_motor as usize) {
-            *v *= self.weak_scale;
+        if let Some((k, s)) = self.weak {
+            if let Some(v) = w.get_mut(k as usize) {
+                *v *= s;
+            }
         }
         let pred = self.model.predict(&self.x_post, &w);
         self.thrust_accel = self.model.groups().cl_over_m * pred.sums[0];

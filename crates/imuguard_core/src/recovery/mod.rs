@@ -134,11 +134,9 @@ pub struct RecoveryCore<const H: usize> {
     /// The feedback's attitude (both modes) and rates (observer), see [`at`].
     x: Attitude,
     rotor: Motors,
-    // A motor known to be weak: its index (at most 255; 255 past the motors, as none) and the
-    // sqrt of its efficiency, applied to its command (the motor lag is linear, so its rotor
-    // state scales alike). (Not an `Option<(u8, f32)>`: the index packs with the flags.)
-    weak_motor: u8,
-    weak_scale: f32,
+    // A motor known to be weak: (index, sqrt of its efficiency), applied to its command (the
+    // motor lag is linear, so its rotor state scales alike).
+    weak: Option<(u8, f32)>,
     history: History<H>,
     /// A position fix arrived last tick: correct on this one.
     pending: bool,
@@ -192,8 +190,7 @@ impl<const H: usize> RecoveryCore<H> {
             },
             x: [0.0; 6],
             rotor: [params.hover_command(); MAX_ROTORS],
-            weak_motor: u8::MAX,
-            weak_scale: 1.0,
+            weak: None,
             history: History::new(),
             pending: false,
             pipeline,
@@ -289,11 +286,9 @@ impl<const H: usize> RecoveryCore<H> {
     /// Fly the model with motor `k` (index) delivering the fraction `efficiency` of its
     /// thrust (the guard's actuator isolation); None forgets it.
     pub fn set_motor_efficiency(&mut self, weak: Option<(usize, f32)>) {
-        // (An index from 255 on, as None, names no motor: the step scales nothing.)
-        (self.weak_motor, self.weak_scale) = match weak.filter(|(_, e)| e.is_finite()) {
-            Some((k, e)) => (k.min(255) as u8, fmath::sqrt(e.clamp(0.0, 1.0))),
-            None => (u8::MAX, 1.0),
-        };
+        self.weak = weak
+            .filter(|(_, e)| e.is_finite())
+            .map(|(k, e)| (k.min(255) as u8, fmath::sqrt(e.clamp(0.0, 1.0))));
     }
 
     /// [`Recovery::step`] with the model `model` (the one this recovery was built for).
@@ -313,8 +308,10 @@ impl<const H: usize> RecoveryCore<H> {
                 *ui = v.clamp(0.0, 1.0);
             }
         }
-        if let Some(v) = u.get_mut(self.weak_motor as usize) {
-            *v *= self.weak_scale;
+        if let Some((k, s)) = self.weak {
+            if let Some(v) = u.get_mut(k as usize) {
+                *v *= s;
+            }
         }
         if let Mode::Observer(o) = self.mode {
             o.predict(model, &mut self.rotor, &u, &mut self.x, model.dt());
