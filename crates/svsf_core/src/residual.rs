@@ -43,10 +43,8 @@ pub struct Residual<const W: usize, const C: usize = NX> {
     filled: u16,
 }
 
-/// The states of the velocity (bits of [`mask`]) and below: their column is the state.
+/// Six states from a part's first (the positions and the velocity; the roll and after).
 const LOW: u16 = mask::POSITION | mask::VELOCITY;
-/// The states from the roll on, as bits from [`ROLL`].
-const HIGH: u16 = (mask::ALL & !LOW) >> ROLL;
 /// The first of the states whose column is the state less the ones not stored.
 const ROLL: usize = crate::idx::ROLL;
 
@@ -137,53 +135,38 @@ impl<const W: usize, const C: usize> Residual<W, C> {
         let old_bits = if full { *old_mask } else { 0 };
         let bits = mask | old_bits;
         let (sum, fresh_sum, count) = (&mut self.sum, &mut self.fresh_sum, &mut self.count);
-        // State `j` in column `c`.
-        let mut add = |c: usize, j: usize| {
-            let bit = 1u16 << j;
-            let now = mask & bit != 0;
-            // Saturated so that a wild (finite) sample cannot overflow the sums.
-            // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
-            // the instructions on the Cortex-M4F, which has no vmaxnm.)
-            let sq = e[j] * e[j];
-            let v = if !now {
-                0.0
-            } else if sq < MAX_SQUARE {
-                sq
-            } else {
-                MAX_SQUARE // (also a NaN)
-            };
-            // Clamped at 0, which also clears a NaN.
-            let t = sum[c] - slot[c] + v;
-            sum[c] = if t > 0.0 { t } else { 0.0 };
-            fresh_sum[c] += v;
-            slot[c] = v;
-            let n = count[c] as i32 + now as i32 - (old_bits & bit != 0) as i32;
-            count[c] = n.clamp(0, u16::MAX as i32) as u16;
-        };
         if Self::SKIP == 0 {
-            for j in Bits(bits) {
-                add(j, j);
-            }
+            part(slot, sum, fresh_sum, count, e, mask, old_bits, bits);
         } else {
-            // (Two loops: in each the column is the state less a constant. The second counts
-            // from the roll, so that the bounds of its indices are known without checks.)
-            for j in Bits(bits & LOW) {
-                add(j, j);
-            }
-            for k in Bits((bits >> ROLL) & HIGH) {
-                add(ROLL + k - Self::SKIP, ROLL + k);
-            }
+            // (In two parts, each indexed from its first state and first column, so that a
+            // state's column costs nothing: the positions (velocity bits clear), then the
+            // states from the roll on.)
+            part(slot, sum, fresh_sum, count, e, mask, old_bits, bits & LOW);
+            let c = ROLL - Self::SKIP;
+            part(
+                &mut slot[c..],
+                &mut sum[c..],
+                &mut fresh_sum[c..],
+                &mut count[c..],
+                &e[ROLL..],
+                mask >> ROLL,
+                old_bits >> ROLL,
+                (bits >> ROLL) & LOW,
+            );
         }
         *old_mask = mask;
         if self.filled < self.n {
             self.filled += 1;
         }
-        self.head += 1;
-        if self.head >= self.n {
+        // (Compared before it is stored: no truncation to u16 on the way.)
+        let next = h + 1;
+        if next >= self.n as usize {
             self.head = 0;
             // The ring holds exactly the last n values now: their fresh sum is exact.
             self.sum = self.fresh_sum;
             self.fresh_sum = [0.0; C];
+        } else {
+            self.head = next as u16;
         }
     }
 
@@ -219,6 +202,44 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     /// True once `N` ticks have been pushed since the last reset.
     pub fn is_full(&self) -> bool {
         self.filled >= self.n
+    }
+}
+
+/// The part of a push over the states of `bits` (bit `k`: entry `k` of every slice): `e` the
+/// a-priori errors, `mask` the states measured now, `old_bits` those of the slot evicted.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn part(
+    slot: &mut [f32],
+    sum: &mut [f32],
+    fresh_sum: &mut [f32],
+    count: &mut [u16],
+    e: &[f32],
+    mask: u16,
+    old_bits: u16,
+    bits: u16,
+) {
+    for k in Bits(bits) {
+        let bit = 1u16 << k;
+        let now = mask & bit != 0;
+        // Saturated so that a wild (finite) sample cannot overflow the sums.
+        // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
+        // the instructions on the Cortex-M4F, which has no vmaxnm.)
+        let sq = e[k] * e[k];
+        let v = if !now {
+            0.0
+        } else if sq < MAX_SQUARE {
+            sq
+        } else {
+            MAX_SQUARE // (also a NaN)
+        };
+        // Clamped at 0, which also clears a NaN.
+        let t = sum[k] - slot[k] + v;
+        sum[k] = if t > 0.0 { t } else { 0.0 };
+        fresh_sum[k] += v;
+        slot[k] = v;
+        let n = count[k] as i32 + now as i32 - (old_bits & bit != 0) as i32;
+        count[k] = n.clamp(0, u16::MAX as i32) as u16;
     }
 }
 
