@@ -122,7 +122,10 @@ impl<const W: usize, const C: usize> Residual<W, C> {
 
     /// Add one tick: `e` the a-priori errors, `mask` bit `j` set when state `j` was measured.
     /// Unmeasured entries of `e` are ignored, and so are the states not stored.
-    #[inline]
+    // (Out of line: inlined in the guard's tick, the two-part push changed the register
+    // allocation of the whole tick, +37 instructions on the M4's monitoring mean; out of line,
+    // +17 there and -7 while recovering, where the push does not run.)
+    #[inline(never)]
     pub fn push(&mut self, e: &[f32; NX], mask: u16) {
         let mask = mask & Self::STATES;
         let h = self.head as usize;
