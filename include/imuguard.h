@@ -43,7 +43,7 @@
 // Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
 // since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
 // actuators; `imuguard_state_bytes` gives the size actually used).
-#define IMUGUARD_STORAGE_BYTES 4864
+#define IMUGUARD_STORAGE_BYTES 4352
 
 // `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 #define IMUGUARD_FRESH_GYRO 1

@@ -60,7 +60,7 @@ pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
 /// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
 /// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
 /// actuators; `imuguard_state_bytes` gives the size actually used).
-pub const IMUGUARD_STORAGE_BYTES: usize = 4864;
+pub const IMUGUARD_STORAGE_BYTES: usize = 4352;
 
 /// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 pub const IMUGUARD_FRESH_GYRO: u8 = 1;

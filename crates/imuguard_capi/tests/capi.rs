@@ -254,7 +254,7 @@ fn the_abi_numbers_are_the_published_ones() {
     );
     assert_eq!(
         (IMUGUARD_STORAGE_BYTES, IMUGUARD_STORAGE_WORDS),
-        (4864, 608)
+        (4352, 544)
     );
     assert_eq!(
         core::mem::size_of::<ImuguardStorage>(),
@@ -582,10 +582,10 @@ fn the_ins_step_test_through_the_c_abi_is_the_rust_guards() {
     unsafe { assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK) };
     let hover = params.hover_command();
     let mut seen = [0.0f32; 2];
-    for k in 1..=13_000u32 {
+    for k in 1..=23_000u32 {
         let mut f = frame(k, hover);
-        if k > 11_000 {
-            f.position[0] = 0.5e-3 * (k - 11_000) as f32;
+        if k > 21_000 {
+            f.position[0] = 0.5e-3 * (k - 21_000) as f32;
         }
         let r = g.step(&f);
         unsafe { imuguard_step(&mut *s, &f, &mut out) };
@@ -594,7 +594,7 @@ fn the_ins_step_test_through_the_c_abi_is_the_rust_guards() {
             out.ins.iter().all(|v| v.is_finite() && *v >= 0.0),
             "tick {k}"
         );
-        if k < 10_000 {
+        if k < 20_000 {
             assert_eq!(out.ins, [0.0; 2], "settling, tick {k}");
         }
         seen = [seen[0].max(out.ins[0]), seen[1].max(out.ins[1])];

@@ -107,16 +107,15 @@ use detector::Detector;
 use drift::HeadingDrift;
 use ins::InsStep;
 use stale::StaleMonitor;
+use svsf_core::residual::NO_VELOCITY;
 use svsf_core::{idx, Error, Field, StepReport, Svsf, VehicleParams, NX};
 use trust::Trust;
 
-/// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs).
+/// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs:
+/// the tick is the estimator's model's, the residual window its residual's).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Settings {
     detector: DetectorConfig,
-    /// The tick, s.
-    dt: f32,
-    window: u16,
     fdi: bool,
     recover: bool,
 }
@@ -129,7 +128,8 @@ struct Settings {
 /// the ring of trusted feedback it starts from, `trust.rs`).
 #[derive(Clone, Debug)]
 pub struct Guard<const W: usize, const H: usize> {
-    svsf: Svsf<W>,
+    /// (Its residual does not store the velocity, which no sensor of the guard measures.)
+    svsf: Svsf<W, NO_VELOCITY>,
     /// The recovery, flying on the estimator's model (the same vehicle and tick).
     recovery: RecoveryCore<H>,
     cfg: Settings,
@@ -145,13 +145,17 @@ pub struct Guard<const W: usize, const H: usize> {
     ins: InsStep,
     detector: Detector,
     isolated: Sensor,
-    first_detection_us: Option<u32>,
-    isolation_us: Option<u32>,
+    /// The times of the first anomaly bit and of the isolation (us), valid where their bit
+    /// ([`EVENT_DETECTION`], [`EVENT_ISOLATION`]) of `events` is set. (Not two `Option<u32>`:
+    /// their tags took 8 bytes, the bits one.)
+    event_us: [u32; 2],
+    events: u8,
     trust: Trust,
-    /// The IMU feedback's last finite attitude (3) and rates (3).
+    /// The IMU feedback's last finite attitude (3) and rates (3); once the IMU is isolated
+    /// without a recovery, the held attitude in the first three (the IMU's feedback is then
+    /// never formed again until a reset: one array for both, 12 B less).
     last_imu: [f32; 6],
     recovering: bool,
-    held: [f32; 3],
     actuator: ActuatorTest,
     /// The failing motor (from 1; 0 none); its efficiency is the estimator's.
     motor: u8,
@@ -169,6 +173,11 @@ pub struct Guard<const W: usize, const H: usize> {
     chatter: [f32; 3],
     chattering: u8,
 }
+
+/// Bit of `Guard::events`: the first anomaly bit (its time in `event_us[0]`).
+const EVENT_DETECTION: u8 = 1;
+/// Bit of `Guard::events`: the isolation (its time in `event_us[1]`).
+const EVENT_ISOLATION: u8 = 2;
 
 /// The guard at its default capacities (20-tick residual window, 56-entry attitude history: 112 ms at 1 kHz ticks).
 pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, 56>;
@@ -201,8 +210,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             recovery,
             cfg: Settings {
                 detector: cfg.detector,
-                dt: cfg.svsf.dt,
-                window: cfg.svsf.residual_window.min(u16::MAX as usize) as u16,
                 fdi: cfg.fdi,
                 recover: cfg.recover,
             },
@@ -215,12 +222,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             ins: InsStep::new(),
             detector: Detector::new(),
             isolated: Sensor::None,
-            first_detection_us: None,
-            isolation_us: None,
+            event_us: [0; 2],
+            events: 0,
             trust: Trust::new(),
             last_imu: [0.0; 6],
             recovering: false,
-            held: [0.0; 3],
             actuator,
             motor: 0,
             settling: 0,
@@ -244,12 +250,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.ins.reset();
         self.detector.reset();
         self.isolated = Sensor::None;
-        self.first_detection_us = None;
-        self.isolation_us = None;
+        self.event_us = [0; 2];
+        self.events = 0;
         self.trust.reset();
         self.last_imu = [0.0; 6];
         self.recovering = false;
-        self.held = [0.0; 3];
         self.actuator.reset();
         self.motor = 0;
         self.settling = 0;
@@ -300,13 +305,13 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             let anchor = self.disturbed || self.motor != 0;
             if let Some(h) = self
                 .heading
-                .update(f, ok, trig, self.cfg.dt, learning, anchor)
+                .update(f, ok, trig, self.svsf.dt(), learning, anchor)
             {
                 self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
             }
             // The INS step test (off, and free, with its thresholds off).
             if self.ins_on() {
-                self.ins.update(f, ok, self.cfg.dt, &self.cfg.detector);
+                self.ins.update(f, ok, self.svsf.dt(), &self.cfg.detector);
             }
         }
 
@@ -316,13 +321,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         if !self.recovering {
             // (With the chattering estimator off, its state stays the zeroed one: the signals
             // are constant, and so are the bits from the first tick on. Computed once.)
-            if self.svsf.config().chattering.enabled || self.ticks == 1 {
+            if self.svsf.chattering_enabled() || self.ticks == 1 {
                 let ch4 = self.svsf.ch();
                 self.chatter = [ch4[1], ch4[2], ch4[3]];
                 self.chattering = self.detector.chattering(
                     &self.chatter,
                     &self.cfg.detector.chatter_band,
-                    self.cfg.window,
+                    // (At most the capacity W, which the estimator checked is <= 65535.)
+                    self.svsf.residual().window() as u16,
                 );
             }
             if testing {
@@ -388,8 +394,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     fn detect(&mut self, f: &Frame, chattering: u8) {
         self.detector
             .update(&self.ratio, self.heading_drift, &self.cfg.detector);
-        if self.anomaly() != 0 && self.first_detection_us.is_none() {
-            self.first_detection_us = Some(f.t_us);
+        if self.anomaly() != 0 && self.events & EVENT_DETECTION == 0 {
+            self.event(EVENT_DETECTION, f.t_us);
         }
         let open = matches!(self.isolated, Sensor::None | Sensor::Actuator);
         if !self.cfg.fdi || !open {
@@ -460,7 +466,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                     self.svsf.set_motor_efficiency(k, e);
                     self.recovery.set_motor_efficiency(Some((k, e)));
                     self.isolated = Sensor::Actuator;
-                    self.isolation_us = Some(f.t_us);
+                    self.event(EVENT_ISOLATION, f.t_us);
                     self.settling = self.settle_ticks();
                     self.disturbed = true;
                     self.actuator.clear();
@@ -469,7 +475,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             }
         }
         self.isolated = s;
-        self.isolation_us = Some(f.t_us);
+        self.event(EVENT_ISOLATION, f.t_us);
         if s == Sensor::Imu {
             let (att, rates) = self.trusted();
             if self.cfg.recover {
@@ -477,7 +483,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 self.recovery.start(f.t_us, att, rates, rotor);
                 self.recovering = true;
             } else {
-                self.held = att;
+                let [roll, pitch, yaw] = att;
+                self.last_imu[0] = roll;
+                self.last_imu[1] = pitch;
+                self.last_imu[2] = yaw;
             }
         }
     }
@@ -494,7 +503,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             out.source = FeedbackSource::Recovery;
         } else if self.isolated == Sensor::Imu {
             out.feedback = Feedback {
-                attitude: self.held,
+                attitude: [self.last_imu[0], self.last_imu[1], self.last_imu[2]],
                 rates: [0.0; 3],
                 valid: false,
             };
@@ -553,12 +562,28 @@ impl<const W: usize, const H: usize> Guard<W, H> {
 
     /// Time of the first anomaly bit, us.
     pub fn first_detection_us(&self) -> Option<u32> {
-        self.first_detection_us
+        self.event_at(EVENT_DETECTION)
     }
 
     /// Time of the isolation, us.
     pub fn isolation_us(&self) -> Option<u32> {
-        self.isolation_us
+        self.event_at(EVENT_ISOLATION)
+    }
+
+    /// Record the event `bit` ([`EVENT_DETECTION`] or [`EVENT_ISOLATION`]) at `t_us`.
+    #[inline]
+    fn event(&mut self, bit: u8, t_us: u32) {
+        if let Some(t) = self.event_us.get_mut((bit >> 1) as usize) {
+            *t = t_us;
+            self.events |= bit;
+        }
+    }
+
+    /// The time of the event `bit`, if it happened.
+    #[inline]
+    fn event_at(&self, bit: u8) -> Option<u32> {
+        let t = self.event_us.get((bit >> 1) as usize)?;
+        (self.events & bit != 0).then_some(*t)
     }
 
     /// The isolated sensor (or [`Sensor::Actuator`]).
@@ -573,7 +598,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     }
 
     /// The estimator.
-    pub fn svsf(&self) -> &Svsf<W> {
+    pub fn svsf(&self) -> &Svsf<W, NO_VELOCITY> {
         &self.svsf
     }
 

@@ -938,6 +938,16 @@ fn without_recovery_an_imu_isolation_holds_the_trusted_attitude_invalid() {
         assert_eq!(o.feedback.attitude, [0.01, -0.02, 0.03]);
     }
     assert_eq!(r.outs[ti - 2].source, FeedbackSource::Imu);
+    // A reset forgets the held attitude and the events: the IMU's own feedback again.
+    let mut g = r.guard;
+    assert!(g.first_detection_us().is_some());
+    g.reset();
+    assert_eq!((g.first_detection_us(), g.isolation_us()), (None, None));
+    let mut f = hover_frame(1);
+    f.attitude = [0.05, 0.06, 0.07];
+    let o = g.step(&f);
+    assert_eq!(o.source, FeedbackSource::Imu);
+    assert_eq!(o.feedback.attitude, [0.05, 0.06, 0.07]);
 }
 
 #[test]
@@ -1247,15 +1257,15 @@ fn each_ratio_is_its_groups_windowed_innovation_over_its_nominal() {
         if k < 100 {
             continue;
         }
-        let s = g.svsf().residual().sums();
-        let c = g.svsf().residual().counts();
-        let c = |i: usize| c[i] as f32;
+        let r = g.svsf().residual();
+        let s = |i: usize| r.sum(i);
+        let c = |i: usize| r.count(i) as f32;
         let nom = cfg.detector.nominal;
         let want = [
-            (s[0] + s[1] + s[2]) / ((c(0) + c(1) + c(2)) * nom[0]),
-            (s[6] + s[7]) / ((c(6) + c(7)) * nom[1]),
-            s[8] / (c(8) * nom[2]),
-            (s[9] + s[10] + s[11]) / ((c(9) + c(10) + c(11)) * nom[3]),
+            (s(0) + s(1) + s(2)) / ((c(0) + c(1) + c(2)) * nom[0]),
+            (s(6) + s(7)) / ((c(6) + c(7)) * nom[1]),
+            s(8) / (c(8) * nom[2]),
+            (s(9) + s(10) + s(11)) / ((c(9) + c(10) + c(11)) * nom[3]),
         ];
         for (grp, (got, want)) in o.ratio.iter().zip(want).enumerate() {
             let rel = (got - want).abs() / want.abs().max(1e-30);
@@ -1272,7 +1282,7 @@ fn chattering_bits_follow_the_band_for_one_residual_window() {
     // The paper's rule reads the chattering, so the guard runs its estimator whatever the
     // SVSF setting says (GuardConfig::improved turns it off).
     let mut g = guard(DetectorKind::Paper);
-    let w = g.cfg.window as u32;
+    let w = g.svsf.residual().window() as u32;
     assert_eq!(w, 20);
     // A band of zero on q only (any CH_q beyond it) until tick 100, then a huge one: the q
     // bit stays for the window's remaining ticks, p and r never rise.

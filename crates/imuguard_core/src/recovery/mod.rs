@@ -32,13 +32,31 @@ mod paper;
 
 pub use history::HISTORY_SPACING_US;
 
+/// The attitude (roll, pitch, yaw, rad) and rates (p, q, r, rad/s) the recovery forms: the
+/// model state's slots from [`svsf_core::idx::ROLL`] on, indexed by [`at`].
+pub(crate) type Attitude = [f32; 6];
+
+/// Indices of [`Attitude`].
+pub(crate) mod at {
+    /// Roll.
+    pub const ROLL: usize = 0;
+    /// Pitch.
+    pub const PITCH: usize = 1;
+    /// Yaw.
+    pub const YAW: usize = 2;
+    /// Body rate p; q and r follow.
+    pub const P: usize = 3;
+    /// Body rate q.
+    pub const Q: usize = 4;
+    /// Body rate r.
+    pub const R: usize = 5;
+}
+
 use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig};
 use history::History;
 use observer::Observer;
 use paper::Paper;
-use svsf_core::{
-    all_non_negative, idx, Error, Field, Model, Motors, State, VehicleParams, MAX_ROTORS,
-};
+use svsf_core::{all_non_negative, Error, Field, Model, Motors, VehicleParams, MAX_ROTORS};
 
 /// How the feedback is formed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,10 +124,15 @@ pub struct Recovery<const H: usize> {
 /// stand-alone recovery is a [`Recovery`].
 #[derive(Clone, Debug)]
 pub struct RecoveryCore<const H: usize> {
-    cfg: RecoveryConfig,
-    mode: RecoveryMode,
-    /// The feedback's attitude (both modes) and rates (observer) in the state's slots.
-    x: State,
+    /// Of the settings, the observer's gains per recovered attitude and per compass sample
+    /// ([`RecoveryConfig::gains`], [`RecoveryConfig::yaw_gains`]; the tick is the model's,
+    /// the fit and the least specific force the pipeline's).
+    gains: [f32; 3],
+    yaw_gains: [f32; 2],
+    /// The mode, with its own state.
+    mode: Mode,
+    /// The feedback's attitude (both modes) and rates (observer), see [`at`].
+    x: Attitude,
     rotor: Motors,
     // A motor known to be weak: (index, sqrt of its efficiency), applied to its command (the
     // motor lag is linear, so its rotor state scales alike).
@@ -120,8 +143,14 @@ pub struct RecoveryCore<const H: usize> {
     /// Fit -> thrust direction (with drag) -> roll and pitch.
     pipeline: AttitudeRecovery<16>,
     valid: bool,
-    paper: Paper,
-    observer: Observer,
+}
+
+/// The mode of a [`RecoveryCore`] and that mode's own state (the other mode's is never
+/// read; one enum, not both states).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    Paper(Paper),
+    Observer(Observer),
 }
 
 impl<const H: usize> RecoveryCore<H> {
@@ -153,17 +182,19 @@ impl<const H: usize> RecoveryCore<H> {
         .map_err(|_| Error::InvalidConfig(Field::Fit))?
         .with_drag(params.linear_drag / params.mass);
         Ok(RecoveryCore {
-            cfg,
-            mode,
-            x: State::zeros(),
+            gains: cfg.gains,
+            yaw_gains: cfg.yaw_gains,
+            mode: match mode {
+                RecoveryMode::Paper => Mode::Paper(Paper::default()),
+                RecoveryMode::Observer => Mode::Observer(Observer::default()),
+            },
+            x: [0.0; 6],
             rotor: [params.hover_command(); MAX_ROTORS],
             weak: None,
             history: History::new(),
             pending: false,
             pipeline,
             valid: false,
-            paper: Paper::default(),
-            observer: Observer::default(),
         })
     }
 
@@ -175,20 +206,21 @@ impl<const H: usize> RecoveryCore<H> {
             .chain(rates.iter())
             .chain(rotor.iter())
             .all(|v| v.is_finite());
-        self.x = State::zeros();
+        self.x = [0.0; 6];
         if ok {
-            for i in 0..3 {
-                self.x[idx::ROLL + i] = attitude[i];
-                self.x[idx::P + i] = rates[i];
-            }
+            let [roll, pitch, yaw] = attitude;
+            let [p, q, r] = rates;
+            self.x = [roll, pitch, yaw, p, q, r];
             self.rotor = rotor;
         }
-        self.observer.reset();
+        match &mut self.mode {
+            Mode::Observer(o) => o.reset(),
+            Mode::Paper(p) => p.reset(),
+        }
         self.history.clear();
         self.pending = false;
         // The position fit is kept: fixes fed before the start (see `feed`) are still good.
         self.valid = false;
-        self.paper.reset();
         self.push_hist(t_us);
     }
 
@@ -227,7 +259,7 @@ impl<const H: usize> RecoveryCore<H> {
     }
 
     fn push_hist(&mut self, t_us: u32) {
-        let att = [self.x[idx::ROLL], self.x[idx::PITCH]];
+        let att = [self.x[at::ROLL], self.x[at::PITCH]];
         self.history.record(t_us, att);
     }
 
@@ -243,7 +275,7 @@ impl<const H: usize> RecoveryCore<H> {
     /// made since it was stored), or None when the history does not reach back that far.
     /// O(log H + corrections).
     pub fn attitude_at(&self, t_us: u32) -> Option<[f32; 2]> {
-        self.history.attitude_at(t_us, self.cfg.gains)
+        self.history.attitude_at(t_us, self.gains)
     }
 
     /// Forget the attitude history (the position fit is kept).
@@ -281,9 +313,8 @@ impl<const H: usize> RecoveryCore<H> {
                 *v *= s;
             }
         }
-        if self.mode == RecoveryMode::Observer {
-            self.observer
-                .predict(model, &mut self.rotor, &u, &mut self.x, self.cfg.dt);
+        if let Mode::Observer(o) = self.mode {
+            o.predict(model, &mut self.rotor, &u, &mut self.x, model.dt());
             self.push_hist(t_us);
         }
         // A fix is used on the tick after it arrives (the correction is carried forward to
@@ -299,17 +330,17 @@ impl<const H: usize> RecoveryCore<H> {
             }
         }
         if let Some(h) = heading.filter(|h| h.is_finite()) {
-            match self.mode {
-                RecoveryMode::Observer => self.observer.compass(&mut self.x, self.cfg.yaw_gains, h),
-                RecoveryMode::Paper => self.paper.compass(&mut self.x, t_us, h),
+            match &mut self.mode {
+                Mode::Observer(o) => o.compass(&mut self.x, self.yaw_gains, h),
+                Mode::Paper(p) => p.compass(&mut self.x, t_us, h),
             }
         }
         let x = &self.x;
         Feedback {
-            attitude: [x[idx::ROLL], x[idx::PITCH], x[idx::YAW]],
-            rates: match self.mode {
-                RecoveryMode::Observer => [x[idx::P], x[idx::Q], x[idx::R]],
-                RecoveryMode::Paper => self.paper.rates(),
+            attitude: [x[at::ROLL], x[at::PITCH], x[at::YAW]],
+            rates: match &self.mode {
+                Mode::Observer(_) => [x[at::P], x[at::Q], x[at::R]],
+                Mode::Paper(p) => p.rates(),
             },
             valid: self.valid,
         }
@@ -317,18 +348,18 @@ impl<const H: usize> RecoveryCore<H> {
 
     /// The recovered attitude of the current fit, handed to the mode.
     fn correct(&mut self, t_us: u32) {
-        let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[idx::YAW]) else {
+        let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[at::YAW]) else {
             return;
         };
-        let applied = match self.mode {
-            RecoveryMode::Paper => {
-                self.paper.correct(&mut self.x, t_ref, roll, pitch);
+        let applied = match &mut self.mode {
+            Mode::Paper(p) => {
+                p.correct(&mut self.x, t_ref, roll, pitch);
                 true
             }
-            RecoveryMode::Observer => self.observer.correct(
+            Mode::Observer(o) => o.correct(
                 &mut self.x,
                 &mut self.history,
-                self.cfg.gains,
+                self.gains,
                 t_us,
                 t_ref,
                 [roll, pitch],
@@ -341,12 +372,18 @@ impl<const H: usize> RecoveryCore<H> {
 
     /// The estimated torque-bias angular accelerations (roll, pitch), rad/s^2.
     pub fn bias(&self) -> [f32; 2] {
-        self.observer.bias()
+        match &self.mode {
+            Mode::Observer(o) => o.bias(),
+            Mode::Paper(_) => [0.0; 2],
+        }
     }
 
     /// The mode.
     pub fn mode(&self) -> RecoveryMode {
-        self.mode
+        match self.mode {
+            Mode::Paper(_) => RecoveryMode::Paper,
+            Mode::Observer(_) => RecoveryMode::Observer,
+        }
     }
 }
 
