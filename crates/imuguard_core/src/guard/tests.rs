@@ -1676,3 +1676,151 @@ fn only_ticks_with_a_fresh_attitude_and_gyro_are_trusted() {
     g.step(&f);
     assert_eq!(g.trust.len(), before);
 }
+
+/// The paper vehicle's INS step test (`paper.toml`) with thresholds `thr`, under `kind`.
+fn with_ins(kind: DetectorKind, thr: [f32; 2]) -> GuardConfig {
+    let mut cfg = improved(kind);
+    cfg.detector.ins_gain = [0.245496, 1.72466, -3.15965, -2.45683];
+    cfg.detector.ins_innovation_var = 3.31344e-07;
+    cfg.detector.ins_fix_dt = 0.02;
+    cfg.detector.ins_threshold = thr;
+    cfg
+}
+
+/// A north position drift of `rate` m/s from 22 s (synthetic hover frames).
+fn drift(rate: f32) -> impl Fn(u32, &mut Frame) {
+    move |k, f| {
+        if k > 22_000 {
+            f.position[0] += rate * (k - 22_000) as f32 * 1e-3;
+        }
+    }
+}
+
+#[test]
+fn the_ins_test_runs_when_either_threshold_is_set_and_not_when_both_are_off() {
+    // (Its ratio is its GLR over the threshold: with 1e30 tiny, but not zero, once it runs.)
+    let late = |r: &Run, h: usize| {
+        r.outs[21_000..]
+            .iter()
+            .map(|o| o.ins[h])
+            .fold(0.0f32, f32::max)
+    };
+    // (Fixes with a millimetre of deterministic jitter: the innovations are not all zero.)
+    let jitter = |k: u32, f: &mut Frame| f.position[0] += ((k * 7919) % 13) as f32 * 1e-4;
+    let only_accel = run(
+        with_ins(DetectorKind::Innovation, [1.0e30, 40.0]),
+        22_000,
+        jitter,
+    );
+    assert!(late(&only_accel, 0) > 0.0 && late(&only_accel, 1) > 0.0);
+    let only_vel = run(
+        with_ins(DetectorKind::Innovation, [40.0, 1.0e30]),
+        22_000,
+        jitter,
+    );
+    assert!(late(&only_vel, 0) > 0.0 && late(&only_vel, 1) > 0.0);
+    let off = run(
+        with_ins(DetectorKind::Innovation, [1.0e30; 2]),
+        22_000,
+        jitter,
+    );
+    assert!(off.outs.iter().all(|o| o.ins == [0.0; 2]));
+    // Nominal: no INS anomaly bit.
+    assert!(only_vel
+        .outs
+        .iter()
+        .all(|o| o.anomaly & (1 << ANOMALY_INS) == 0));
+}
+
+#[test]
+fn a_slow_drift_raises_the_ins_bit_then_the_position_is_isolated_and_detected_first() {
+    // 0.05 m/s: under every windowed test.
+    let r = run(
+        with_ins(DetectorKind::Innovation, [95.6, 150.4]),
+        26_000,
+        drift(0.05),
+    );
+    assert_eq!(r.guard.isolated(), Sensor::Position);
+    let bit = r
+        .outs
+        .iter()
+        .position(|o| o.anomaly & (1 << ANOMALY_INS) != 0)
+        .expect("the INS bit rose");
+    let first = r.guard.first_detection_us().unwrap();
+    assert_eq!(
+        first,
+        (bit as u32 + 1) * 1000,
+        "the first detection is the INS bit's tick"
+    );
+    let iso = r.guard.isolation_us().unwrap();
+    assert!(
+        iso > first + 900_000 && iso < first + 1_200_000,
+        "{first} {iso}"
+    );
+    // (Only the INS bit: nothing else was anomalous.)
+    assert!(r.outs[..(iso / 1000) as usize - 1]
+        .iter()
+        .all(|o| o.anomaly & !(1 << ANOMALY_INS) == 0));
+}
+
+#[test]
+fn the_ins_verdict_is_the_innovation_rules_only_and_never_overrides_another_rule() {
+    // The paper's rule does not read it.
+    let r = run(
+        with_ins(DetectorKind::Paper, [95.6, 150.4]),
+        26_000,
+        drift(0.05),
+    );
+    assert_eq!(r.guard.isolated(), Sensor::None);
+    // The acceleration step's GLR alone raises no bit and names nothing.
+    let r = run(
+        with_ins(DetectorKind::Innovation, [1.0e20, 40.0]),
+        26_000,
+        |k, f| {
+            if k > 22_000 {
+                f.accel[1] += 0.3;
+            }
+        },
+    );
+    assert!(r.outs.iter().any(|o| o.ins[1] > 1.0));
+    assert_eq!(r.guard.isolated(), Sensor::None);
+    assert!(r.outs.iter().all(|o| o.anomaly == 0));
+    // A position jump the windowed test names at once stays named (the INS verdict, None
+    // then, does not replace it).
+    let r = run(
+        with_ins(DetectorKind::Innovation, [95.6, 150.4]),
+        22_100,
+        |k, f| {
+            if k > 22_000 {
+                f.position[0] += 0.5;
+            }
+        },
+    );
+    assert_eq!(r.guard.isolated(), Sensor::Position);
+    assert!(r.guard.isolation_us().unwrap() < 22_100_000);
+}
+
+#[test]
+fn the_ins_settings_are_checked() {
+    let ok = with_ins(DetectorKind::Innovation, [95.6, 150.4]).detector;
+    assert_eq!(ok.validate(), Ok(()));
+    assert_eq!(DetectorConfig::default().validate(), Ok(()));
+    let bad = |edit: &dyn Fn(&mut DetectorConfig), field: Field| {
+        let mut d = ok;
+        edit(&mut d);
+        assert_eq!(d.validate(), Err(Error::InvalidConfig(field)));
+    };
+    bad(&|d| d.ins_gain[2] = f32::NAN, Field::InsGain);
+    bad(&|d| d.ins_gain[0] = f32::INFINITY, Field::InsGain);
+    bad(&|d| d.ins_innovation_var = 0.0, Field::InsInnovationVar);
+    bad(&|d| d.ins_fix_dt = 0.0, Field::InsFixDt);
+    bad(&|d| d.ins_fix_dt = 1.5, Field::InsFixDt);
+    bad(&|d| d.ins_fix_dt = f32::NAN, Field::InsFixDt);
+    bad(&|d| d.ins_threshold[1] = 0.0, Field::InsThreshold);
+    bad(&|d| d.ins_threshold[0] = -1.0, Field::InsThreshold);
+    let mut d = ok;
+    d.ins_fix_dt = 1.0;
+    assert_eq!(d.validate(), Ok(()));
+    assert_eq!(Field::InsGain.name(), "ins_gain");
+    assert_eq!(Field::InsThreshold.name(), "ins_threshold");
+}
