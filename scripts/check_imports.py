@@ -17,7 +17,7 @@ LAYERS = (
     ("core", ("imuguard._core", "imuguard.layout", "imuguard.constants", "imuguard._validate",
               "imuguard._workers", "imuguard.thresholds")),
     ("model", ("imuguard", "imuguard.vehicles", "imuguard.estimator", "imuguard.attitude")),
-    ("guard", ("imuguard.guard", "imuguard.c_export")),
+    ("guard", ("imuguard.guard", "imuguard.ins_filter", "imuguard.c_export")),
     ("sim", ("imuguard.attacks", "imuguard.sim", "imuguard.rotorpy")),
     ("logs", ("imuguard.logs",)),
     ("experiments", ("imuguard.campaigns", "imuguard.experiments")),
