@@ -100,9 +100,23 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
             heading_drift_threshold: c.heading_drift_threshold,
             cross_persist: c.cross_persist,
             cross_impulse: c.cross_impulse,
-            ins_gain: c.ins_gain,
-            ins_innovation_var: c.ins_innovation_var,
-            ins_fix_dt: c.ins_fix_dt,
+            // (Built without the INS step test, only its thresholds are read: they must be
+            // off. Its other settings are not copied: the M4 library's flash.)
+            ins_gain: if cfg!(imuguard_no_ins) {
+                [0.0; 4]
+            } else {
+                c.ins_gain
+            },
+            ins_innovation_var: if cfg!(imuguard_no_ins) {
+                1.0
+            } else {
+                c.ins_innovation_var
+            },
+            ins_fix_dt: if cfg!(imuguard_no_ins) {
+                0.02
+            } else {
+                c.ins_fix_dt
+            },
             ins_threshold: c.ins_threshold,
         },
         recovery: RecoveryConfig {

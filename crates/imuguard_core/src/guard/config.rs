@@ -130,20 +130,25 @@ impl DetectorConfig {
         let (one, config) = (core::slice::from_ref, Error::InvalidConfig);
         all_positive(one(&self.heading_drift_nominal), config(nominal))?;
         all_positive(one(&self.heading_drift_threshold), config(threshold))?;
-        if !fmath::all_finite(&self.ins_gain) {
-            return Err(config(Field::InsGain));
-        }
-        all_positive(
-            one(&self.ins_innovation_var),
-            config(Field::InsInnovationVar),
-        )?;
-        if !(self.ins_fix_dt > 0.0 && self.ins_fix_dt <= 1.0) {
-            return Err(config(Field::InsFixDt));
-        }
-        all_positive(&self.ins_threshold, config(Field::InsThreshold))?;
-        // (Built without the test, `--cfg imuguard_no_ins`: it cannot be turned on.)
-        if cfg!(imuguard_no_ins) && self.ins_threshold.iter().any(|t| *t < 1.0e30) {
+        // Built without the INS step test (`--cfg imuguard_no_ins`, the M4 library): it cannot
+        // be turned on, and its other settings are not read (nor checked: 0.1 KB of code).
+        #[cfg(imuguard_no_ins)]
+        if self.ins_threshold.iter().any(|t| *t < 1.0e30 || t.is_nan()) {
             return Err(config(Field::InsThreshold));
+        }
+        #[cfg(not(imuguard_no_ins))]
+        {
+            if !fmath::all_finite(&self.ins_gain) {
+                return Err(config(Field::InsGain));
+            }
+            all_positive(
+                one(&self.ins_innovation_var),
+                config(Field::InsInnovationVar),
+            )?;
+            if !(self.ins_fix_dt > 0.0 && self.ins_fix_dt <= 1.0) {
+                return Err(config(Field::InsFixDt));
+            }
+            all_positive(&self.ins_threshold, config(Field::InsThreshold))?;
         }
         Ok(())
     }

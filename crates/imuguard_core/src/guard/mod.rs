@@ -87,6 +87,7 @@ mod ins;
 #[path = "ins_off.rs"]
 mod ins;
 mod io;
+mod query;
 mod stale;
 mod stats;
 mod trust;
@@ -361,7 +362,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     #[inline]
     fn ins_on(&self) -> bool {
         let t = self.cfg.detector.ins_threshold;
-        t[0] < 1.0e30 || t[1] < 1.0e30
+        // (Built without it, never: no code for the check.)
+        !cfg!(imuguard_no_ins) && (t[0] < 1.0e30 || t[1] < 1.0e30)
     }
 
     /// The anomaly bits: the detector's and the INS step test's ([`ANOMALY_INS`]: its velocity
@@ -558,63 +560,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         }
         let x = self.svsf.x_post();
         ([x[idx::ROLL], x[idx::PITCH], x[idx::YAW]], [0.0; 3])
-    }
-
-    /// Time of the first anomaly bit, us.
-    pub fn first_detection_us(&self) -> Option<u32> {
-        self.event_at(EVENT_DETECTION)
-    }
-
-    /// Time of the isolation, us.
-    pub fn isolation_us(&self) -> Option<u32> {
-        self.event_at(EVENT_ISOLATION)
-    }
-
-    /// Record the event `bit` ([`EVENT_DETECTION`] or [`EVENT_ISOLATION`]) at `t_us`.
-    #[inline]
-    fn event(&mut self, bit: u8, t_us: u32) {
-        if let Some(t) = self.event_us.get_mut((bit >> 1) as usize) {
-            *t = t_us;
-            self.events |= bit;
-        }
-    }
-
-    /// The time of the event `bit`, if it happened.
-    #[inline]
-    fn event_at(&self, bit: u8) -> Option<u32> {
-        let t = self.event_us.get((bit >> 1) as usize)?;
-        (self.events & bit != 0).then_some(*t)
-    }
-
-    /// The isolated sensor (or [`Sensor::Actuator`]).
-    pub fn isolated(&self) -> Sensor {
-        self.isolated
-    }
-
-    /// The failing motor (index from 0, PX4 order) and its estimated efficiency, once the
-    /// actuator test has named one.
-    pub fn isolated_motor(&self) -> Option<(usize, f32)> {
-        self.svsf.motor_efficiency().filter(|_| self.motor != 0)
-    }
-
-    /// The estimator.
-    pub fn svsf(&self) -> &Svsf<W, NO_VELOCITY> {
-        &self.svsf
-    }
-
-    /// The recovery (without its model: it flies on the estimator's, [`Svsf::model`]).
-    pub fn recovery(&self) -> &RecoveryCore<H> {
-        &self.recovery
-    }
-
-    /// The detector's settings.
-    pub fn detector(&self) -> &DetectorConfig {
-        &self.cfg.detector
-    }
-
-    /// True while the feedback comes from the recovery.
-    pub fn recovering(&self) -> bool {
-        self.recovering
     }
 }
 
