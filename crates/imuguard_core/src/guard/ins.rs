@@ -55,6 +55,8 @@ pub(super) const SLOTS: usize = 6;
 pub(super) const MAX_AGE_S: f32 = 3.0;
 /// The shortest onset tested, s.
 pub(super) const MIN_AGE_S: f32 = 0.25;
+/// A fix interval longer than this many nominal ones is a gap: the filter restarts.
+pub(super) const GAP: f32 = 2.5;
 /// How long the test watches after its first crossing before it names a sensor, s.
 pub const HOLD_S: f32 = 1.0;
 /// Ticks after a fix at which the test's three stages run (after the fix's own tick, with the
@@ -274,11 +276,25 @@ impl InsStep {
             return;
         }
         self.t += span;
-        self.fixes = self.fixes.wrapping_add(1);
         let dtf = d.ins_fix_dt;
         // The fix's age at this tick: the filter's position taken back by it.
         let age = f.t_us.wrapping_sub(self.fix_us) as f32 * 1.0e-6;
         let age = if age > 0.0 && age < 0.5 { age } else { 0.0 };
+        if span > GAP * dtf {
+            // Fixes missed (a dropout, a stale sensor): the filter's one step per fix would
+            // carry the velocity over the nominal interval only, and the gap's distance would
+            // read as a step. Restart on this fix, the velocity carried by the INS, and close
+            // every slot.
+            for (j, x) in self.x.iter_mut().enumerate() {
+                let v = x[1] + dvn[j];
+                *x = [self.fix[j] + v * age, v, x[2], x[3]];
+            }
+            for slot in self.slots.iter_mut() {
+                slot.open = false;
+            }
+            return;
+        }
+        self.fixes = self.fixes.wrapping_add(1);
         for j in 0..2 {
             let acc = dvn[j] / span;
             let x = &mut self.x[j];
@@ -618,6 +634,23 @@ mod tests {
         });
         assert!(peak(&run, 25.0)[1] > 3.0, "{:?}", peak(&run, 25.0));
         assert_eq!(first_verdict(&run), None);
+    }
+
+    #[test]
+    fn a_gap_in_the_fixes_restarts_the_filter_instead_of_reading_as_a_step() {
+        // The vehicle flies north at 1 m/s (the fixes and the INS agree), and 0.3 s of fixes
+        // go missing at 25 s: without the restart the gap's 0.3 m read as a velocity step.
+        let d = config();
+        let run = fly(30.0, &d, 20, |t, f| {
+            if f.fresh & fresh::POSITION != 0 {
+                f.position[0] += 1.0 * (t - 0.025);
+                if (25.0..25.3).contains(&t) {
+                    f.fresh &= !fresh::POSITION;
+                }
+            }
+        });
+        assert_eq!(first_verdict(&run), None);
+        assert!(peak(&run, 21.0)[0] < 0.5, "{:?}", peak(&run, 21.0));
     }
 
     #[test]
