@@ -10,8 +10,10 @@
 //!   driven by the specific force rotated to NED, with gravity added. Its states are the
 //!   position, the velocity, an acceleration error (the accelerometer's bias plus tilt times
 //!   g) and that error's rate. The gain is [`DetectorConfig::ins_gain`], computed from the
-//!   sensor specification by `imuguard.guard.ins_filter`. The fix's delay is removed with
-//!   the filter's own velocity and the last acceleration.
+//!   sensor specification by `imuguard.ins_filter.ins_filter`. The fix's delay is removed
+//!   with the filter's own velocity and the last acceleration. A gap of more than [`GAP`]
+//!   fix intervals restarts it on the next fix (brought forward by its age) and closes the
+//!   slots.
 //! - **Two matched tests on its innovations**: the signature of a velocity step in the
 //!   position (a drift's onset: the fixes turn into a ramp the filter must catch up with) and
 //!   that of an acceleration step in the INS (an accelerometer bias, or a tilt). Each is tried
