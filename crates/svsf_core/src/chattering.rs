@@ -525,3 +525,24 @@ impl Chattering {
         &self.z
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_that_did_not_update_its_channel_is_invalid_and_the_others_keep_theirs() {
+        let mut c = Chattering::new(ChatterConfig::default(), 1e-3).unwrap();
+        c.sampled(1, [1.0, 2.0], 3.0, true);
+        c.sampled(2, [4.0, 5.0], 6.0, true);
+        c.sampled(1, [0.5, 0.0], 0.25, false);
+        let s = c.last_samples();
+        let valid: [bool; 4] = core::array::from_fn(|k| s[k].valid);
+        assert_eq!(valid, [false, false, true, false]);
+        assert_eq!((s[1].phi, s[1].y), ([0.5, 0.0], 0.25));
+        assert_eq!((s[2].phi, s[2].y), ([4.0, 5.0], 6.0));
+        // Valid again with the next sample that updates it.
+        c.sampled(1, [1.0, 1.0], 1.0, true);
+        assert!(c.last_samples()[1].valid && c.last_samples()[2].valid);
+    }
+}
