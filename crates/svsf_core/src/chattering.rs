@@ -541,7 +541,9 @@ mod tests {
         assert_eq!(valid, [false, false, true, false]);
         assert_eq!((s[1].phi, s[1].y), ([0.5, 0.0], 0.25));
         assert_eq!((s[2].phi, s[2].y), ([4.0, 5.0], 6.0));
-        // Valid again with the next sample that updates it.
+        // Valid again with the next sample that updates it, and still valid after another.
+        c.sampled(1, [1.0, 1.0], 1.0, true);
+        assert!(c.last_samples()[1].valid && c.last_samples()[2].valid);
         c.sampled(1, [1.0, 1.0], 1.0, true);
         assert!(c.last_samples()[1].valid && c.last_samples()[2].valid);
     }

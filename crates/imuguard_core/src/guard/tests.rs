@@ -1824,3 +1824,29 @@ fn the_ins_settings_are_checked() {
     assert_eq!(Field::InsGain.name(), "ins_gain");
     assert_eq!(Field::InsThreshold.name(), "ins_threshold");
 }
+
+#[test]
+fn with_the_chattering_estimator_off_its_signals_stay_zero() {
+    // (The improved guard turns it off; its signals and bits are then the zeroed state's,
+    // whatever the gyro does. With the paper rule it runs: the signals move.)
+    let attack = |k: u32, f: &mut Frame| {
+        if k > 1200 {
+            let s = (k % 40) as f32 / 20.0 - 1.0;
+            f.gyro[1] = 0.5 * s;
+            f.u_prev[0] += 0.05 * s;
+            f.u_prev[2] -= 0.05 * s;
+        }
+    };
+    // (Monitoring only: the estimator keeps running after the attack.)
+    let mut off = improved(DetectorKind::Innovation);
+    off.fdi = false;
+    let r = run(off, 2000, attack);
+    assert!(r
+        .outs
+        .iter()
+        .all(|o| o.chatter == [0.0; 3] && o.chattering == 0));
+    let mut on = off;
+    on.svsf.chattering.enabled = true;
+    let r = run(on, 2000, attack);
+    assert!(r.outs.iter().any(|o| o.chatter != [0.0; 3]));
+}
