@@ -133,7 +133,7 @@ impl DetectorConfig {
         // Built without the INS step test (`--cfg imuguard_no_ins`, the M4 library): it cannot
         // be turned on, and its other settings are not read (nor checked: 0.1 KB of code).
         #[cfg(imuguard_no_ins)]
-        if self.ins_threshold.iter().any(|t| *t < 1.0e30 || t.is_nan()) {
+        if self.ins_requested() {
             return Err(config(Field::InsThreshold));
         }
         #[cfg(not(imuguard_no_ins))]
@@ -151,6 +151,14 @@ impl DetectorConfig {
             all_positive(&self.ins_threshold, config(Field::InsThreshold))?;
         }
         Ok(())
+    }
+
+    /// Whether the settings ask for the INS step test: either threshold below `1e30` (or NaN,
+    /// which [`validate`](Self::validate) refuses). Compiled in every build, so the host
+    /// tests pin the check the M4 build (`--cfg imuguard_no_ins`) refuses a config with.
+    #[inline]
+    pub fn ins_requested(&self) -> bool {
+        self.ins_threshold.iter().any(|t| *t < 1.0e30 || t.is_nan())
     }
 }
 

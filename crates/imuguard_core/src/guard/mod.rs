@@ -361,9 +361,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// Whether the INS step test runs: either of its thresholds set.
     #[inline]
     fn ins_on(&self) -> bool {
-        let t = self.cfg.detector.ins_threshold;
         // (Built without it, never: no code for the check.)
-        !cfg!(imuguard_no_ins) && (t[0] < 1.0e30 || t[1] < 1.0e30)
+        !cfg!(imuguard_no_ins) && self.cfg.detector.ins_requested()
     }
 
     /// The anomaly bits: the detector's and the INS step test's ([`ANOMALY_INS`]: its velocity

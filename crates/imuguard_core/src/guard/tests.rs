@@ -1850,3 +1850,20 @@ fn with_the_chattering_estimator_off_its_signals_stay_zero() {
     let r = run(on, 2000, attack);
     assert!(r.outs.iter().any(|o| o.chatter != [0.0; 3]));
 }
+
+/// The INS step test is asked for by either threshold below `1e30`, or by a NaN one (the
+/// M4 build refuses such a config, the host build runs the test): `1e30` itself is off.
+#[test]
+fn the_ins_test_is_requested_by_either_threshold_below_1e30_or_nan() {
+    let with = |t: [f32; 2]| DetectorConfig {
+        ins_threshold: t,
+        ..DetectorConfig::default()
+    };
+    assert!(!with([1.0e30, 1.0e30]).ins_requested());
+    assert!(!with([f32::INFINITY, 2.0e30]).ins_requested());
+    assert!(with([1.0e30, 150.0]).ins_requested());
+    assert!(with([95.0, 1.0e30]).ins_requested());
+    assert!(with([0.999e30, 1.0e30]).ins_requested());
+    assert!(with([f32::NAN, 1.0e30]).ins_requested());
+    assert!(with([1.0e30, f32::NAN]).ins_requested());
+}
