@@ -58,6 +58,25 @@ def table(rows):
     return dict(fam)
 
 
+def magnitudes(rows):
+    """Per family and magnitude: right / none / wrong counts, the right isolations' delays after
+    the onset (s) and the worst displacement (m, as in `table`)."""
+    out = defaultdict(lambda: {"right": 0, "none": 0, "wrong": 0, "delays": [], "worst": 0.0})
+    for r in rows:
+        m = out[(r["family"], r["magnitude"])]
+        iso = r["isolated"] or "none"
+        if iso == r["expect"]:
+            m["right"] += 1
+            m["delays"].append(r["isolation_time"] - r["attack_start"])
+        elif iso == "none":
+            m["none"] += 1
+        else:
+            m["wrong"] += 1
+        one = table([r])[r["family"]]
+        m["worst"] = max(m["worst"], one["worst"])
+    return dict(sorted(out.items(), key=lambda kv: (kv[0][0], float(kv[0][1]))))
+
+
 def stealth(a) -> int:
     res = run_campaign(CampaignConfig(suite="stealth-ramps", runs=a.runs, presets=(a.preset,), vehicle=a.vehicle,
                                       seed=a.seed), progress=sys.stderr.isatty())
@@ -109,6 +128,13 @@ def main(argv=None) -> int:
         for k, f in fam.items():
             for w in f["wrong"]:
                 print(f"wrong: {w}")
+        print()
+        print("| family | magnitude | right / none / wrong | right isolation after the onset | worst displacement |")
+        print("|---|---|---|---|---|")
+        for (fam_name, mag), m in magnitudes(res.rows).items():
+            d = m["delays"]
+            delay = f"{min(d):.2f}-{max(d):.2f} s" if d else "-"
+            print(f"| {fam_name} | {float(mag):g} | {m['right']} / {m['none']} / {m['wrong']} | {delay} | {m['worst']:.2f} m |")
     ok = all(f["worst"] <= LIMIT and not f["wrong"] for f in fam.values())
     print(f"acceptance: {'holds' if ok else 'fails'} (worst <= {LIMIT} m, no wrong isolation)")
     return 0 if ok else 1

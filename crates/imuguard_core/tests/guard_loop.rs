@@ -30,7 +30,7 @@ const CROSS_IMPULSE: u16 = 480;
 const INS_GAIN: [f32; 4] = [0.245496, 1.72466, -3.15965, -2.45683];
 const INS_VAR: f32 = 3.31344e-07;
 const INS_FIX_DT: f32 = 0.02;
-const INS_THRESHOLD: [f32; 2] = [95.6283, 150.433];
+const INS_THRESHOLD: [f32; 2] = [44.8689, 67.458];
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {

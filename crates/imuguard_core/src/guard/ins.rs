@@ -2,10 +2,12 @@
 //! (docs/fdi.md, "Slow attacks"). It names a position drift the windowed tests follow.
 //!
 //! - **An attitude of its own.** The gyro is integrated (Hamilton quaternion, body FRD to world
-//!   NED) and pulled towards the flight software's fused attitude over [`TAU_S`]. Its bias is
-//!   learned over `TAU_S * KI_TAU`. The fused attitude's fast errors (0.03-0.1 rad on a
-//!   multirotor, whose accelerometer sees the thrust and not gravity) stay out; its slow
-//!   truth is kept.
+//!   NED). Its roll and pitch are the filter's: after each fix the filter's acceleration
+//!   error is read as tilt and moved into the attitude, its rate into the gyro's bias
+//!   ([`InsStep::transfer`]). Only the heading is pulled towards the flight software's fused
+//!   attitude, over [`TAU_S`], its bias learned over `TAU_S * KI_TAU`. The fused tilt's
+//!   errors (0.03-0.1 rad on a multirotor, whose accelerometer sees the thrust and not
+//!   gravity) stay out: pulled towards it, the test's nominal GLRs were twice as large.
 //! - **A steady-state Kalman filter per horizontal axis**, one step per position fix. It is
 //!   driven by the specific force rotated to NED, with gravity added. Its states are the
 //!   position, the velocity, an acceleration error (the accelerometer's bias plus tilt times
@@ -27,6 +29,11 @@
 //!   innovations names the sensor: the position for a velocity step, the IMU for an
 //!   acceleration step. Taking the first test over its threshold put a 0.3 m/s^2
 //!   accelerometer bias on the position: at short onsets the two signatures look alike.
+//!   A third hypothesis, a heading error of the INS (its acceleration turned: it shows in
+//!   turns, not in hover), has a faded sum instead of slots; when it explains more than both,
+//!   nothing is named. A slow compass drift, below the heading test's reach, turns the
+//!   test's own heading (pulled towards the fused one) and so its acceleration: on the
+//!   figure-8 a 0.003-0.005 rad/s drift was put on the IMU 20-30 s after its onset.
 //!   The acceleration step alone names nothing. Its GLR also rises with the test's own
 //!   attitude errors in manoeuvres, and as a trigger it isolated the IMU 13 times in 10
 //!   nominal flight-hours, 8 of them just after the settling. Large accelerometer faults are
@@ -39,13 +46,19 @@
 //!
 //! Work: on every tick, the gyro's and the accelerometer's increments are summed (six adds).
 //! Everything else runs once per fix, spread over three ticks away from the fix's own tick and
-//! the cross-check's two ([`STAGE_INS`]): the attitude and the filter, then half the slots
-//! each. Memory: fixed, [`SLOTS`] slots of 14 floats and the two filters.
+//! the cross-check's two ([`STAGE_INS`]): the attitude, the filter and the heading hypothesis,
+//! then half the slots each. Memory: fixed, [`SLOTS`] slots of 14 floats, the two filters
+//! and the heading hypothesis's 10 floats.
 
 use super::{fresh, DetectorConfig, Frame, Sensor};
 
-/// The attitude's pull towards the fused attitude, time constant s.
+mod quat;
+use quat::{down_row, error, euler_quat, rotate, to_body};
+
+/// The heading's pull towards the fused heading, time constant s.
 pub(super) const TAU_S: f32 = 10.0;
+/// The heading hypothesis's memory, s.
+pub(super) const HEADING_MEMORY_S: f32 = 3.0;
 /// The bias loop's integral time, in units of [`TAU_S`].
 pub(super) const KI_TAU: f32 = 5.0;
 /// The test is silent this long after the first fix, s: the attitude's bias loop and the
@@ -107,6 +120,12 @@ pub(super) struct InsStep {
     /// Time since the first fix, s.
     t: f32,
     slots: [Slot; SLOTS],
+    /// The heading hypothesis: the filter's response to a unit heading error of the INS,
+    /// per axis (its input is the INS's horizontal acceleration turned by 90 degrees), and
+    /// its faded sums `sum rho^2`, `sum rho nu` ([`HEADING_MEMORY_S`]).
+    heading_sig: [[f32; 4]; 2],
+    heading_energy: f32,
+    heading_corr: f32,
     /// The largest GLR over its threshold per hypothesis at the last filter step.
     ratio: [f32; 2],
     /// The hold (from the velocity step's crossing): fixes left (0: not holding), the largest
@@ -137,6 +156,9 @@ impl InsStep {
             fixes: 0,
             t: 0.0,
             slots: [Slot::default(); SLOTS],
+            heading_sig: [[0.0; 4]; 2],
+            heading_energy: 0.0,
+            heading_corr: 0.0,
             ratio: [0.0; 2],
             hold: 0,
             best: 0.0,
@@ -253,7 +275,8 @@ impl InsStep {
                 + 2.0 * (b * c - w * a) * dvb[2],
         ];
         // (Gravity is along NED down: it adds nothing to the horizontal rows.)
-        // The attitude: the gyro, less its bias, then the pull towards the fused attitude.
+        // The attitude: the gyro, less its bias, then the heading's pull towards the fused one.
+        // (Roll and pitch are the filter's, below: the fused tilt is not pulled towards.)
         let mut rot = [0.0; 3];
         for i in 0..3 {
             rot[i] = dth[i] - self.bias[i] * span;
@@ -261,11 +284,15 @@ impl InsStep {
         self.q = rotate(self.q, rot);
         {
             let e = error(self.q, self.fused);
+            // The error's world-down part, back in the body frame: R^T (0, 0, e_w z).
+            let down = down_row(self.q);
+            let ez = down[0] * e[0] + down[1] * e[1] + down[2] * e[2];
             let (kp, ki) = (span / TAU_S, span / (TAU_S * KI_TAU));
             let mut corr = [0.0; 3];
             for i in 0..3 {
-                corr[i] = kp * e[i];
-                self.bias[i] -= ki * e[i];
+                let ei = ez * down[i];
+                corr[i] = kp * ei;
+                self.bias[i] -= ki * ei;
             }
             self.q = rotate(self.q, corr);
         }
@@ -311,9 +338,86 @@ impl InsStep {
                 *xi += k * self.nu[j];
             }
         }
+        self.heading(dvn, span, age, d);
+        self.transfer(dvb, span);
         if !fmath::all_finite(&[self.x[0][0], self.x[0][1], self.x[1][0], self.x[1][1]]) {
             // (Whatever came in: start again.)
             self.reset();
+        }
+    }
+
+    /// One fix of the heading hypothesis. An INS heading error `psi` (about down) turns the
+    /// INS's horizontal acceleration `a`: it errs by `psi (-a_e, a_n)`. The signature is the
+    /// filter's response to that input for `psi` = 1, held since the start (a heading error
+    /// is not a step: it is there, and shows whenever the vehicle accelerates), and its sums
+    /// fade over [`HEADING_MEMORY_S`].
+    #[inline(never)]
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz, on a light tick
+    fn heading(&mut self, dvn: [f32; 2], span: f32, age: f32, d: &DetectorConfig) {
+        let dtf = d.ins_fix_dt;
+        let input = [-dvn[1], dvn[0]];
+        let fade = 1.0 - dtf / HEADING_MEMORY_S;
+        let (mut energy, mut corr) = (self.heading_energy * fade, self.heading_corr * fade);
+        for (j, u) in input.into_iter().enumerate() {
+            let mut sig = predict(self.heading_sig[j], dtf);
+            sig[0] += 0.5 * u * span;
+            sig[1] += u;
+            let acc = u / span;
+            let rho = -(sig[0] - (sig[1] - 0.5 * acc * age) * age);
+            for (si, k) in sig.iter_mut().zip(d.ins_gain) {
+                *si += k * rho;
+            }
+            self.heading_sig[j] = sig;
+            energy += rho * rho;
+            corr += rho * self.nu[j];
+        }
+        if !(energy.is_finite()
+            && corr.is_finite()
+            && self.heading_sig.iter().flatten().all(|v| v.is_finite()))
+        {
+            (energy, corr) = (0.0, 0.0);
+            self.heading_sig = [[0.0; 4]; 2];
+        }
+        self.heading_energy = energy;
+        self.heading_corr = corr;
+    }
+
+    /// The heading hypothesis's GLR, `(sum rho nu)^2 / (S sum rho^2)` (0 without evidence).
+    fn heading_glr(&self, d: &DetectorConfig) -> f32 {
+        let e = self.heading_energy * d.ins_innovation_var;
+        if e > 0.0 {
+            self.heading_corr * self.heading_corr / e
+        } else {
+            0.0
+        }
+    }
+
+    /// The filter's acceleration error, read as the attitude's tilt (the specific force,
+    /// magnitude `F`, along the body's up: an INS tilt `d` (world) errs by `d x (0, 0, -F)`,
+    /// that is `(-F d_y, F d_x)`), moved into the attitude, and its rate into the gyro's bias.
+    /// For the filter's innovations this is a change of variables: the INS's acceleration
+    /// now carries what the state subtracted. It keeps the tilt small, so that a changing
+    /// thrust, a turn and the linearisation see the attitude's error and not its history.
+    #[inline(never)]
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz, on a light tick
+    fn transfer(&mut self, dvb: [f32; 3], span: f32) {
+        let f2 = dvb[0] * dvb[0] + dvb[1] * dvb[1] + dvb[2] * dvb[2];
+        // (Under about a fifth of g the tilt is not observable: leave it in the filter.)
+        if f2.is_nan() || f2 <= (2.0 * span) * (2.0 * span) {
+            return;
+        }
+        let inv_f = span / fmath::sqrt(f2);
+        let [n, e] = self.x;
+        let tilt = [e[2] * inv_f, -n[2] * inv_f, 0.0];
+        let rate = [e[3] * inv_f, -n[3] * inv_f, 0.0];
+        let (tb, rb) = (to_body(self.q, tilt), to_body(self.q, rate));
+        self.q = rotate(self.q, [-tb[0], -tb[1], -tb[2]]);
+        for (b, r) in self.bias.iter_mut().zip(rb) {
+            *b += r;
+        }
+        for x in self.x.iter_mut() {
+            x[2] = 0.0;
+            x[3] = 0.0;
         }
     }
 
@@ -395,7 +499,11 @@ impl InsStep {
             let g = if gv > ga { gv } else { ga };
             if g > self.best {
                 self.best = g;
-                self.named = if gv >= ga {
+                self.named = if self.heading_glr(d) > g {
+                    // A heading error explains more: the compass's (the heading test's
+                    // matter) or the gyro's; this test names neither.
+                    Sensor::None
+                } else if gv >= ga {
                     Sensor::Position
                 } else {
                     Sensor::Imu
@@ -420,53 +528,6 @@ fn predict(x: [f32; 4], dt: f32) -> [f32; 4] {
         x[2] + dt * x[3],
         x[3],
     ]
-}
-
-/// `q` turned by the small body-frame rotation vector `r` (rad), normalised.
-#[inline(never)]
-fn rotate(q: [f32; 4], r: [f32; 3]) -> [f32; 4] {
-    let [w, x, y, z] = q;
-    let [hx, hy, hz] = [0.5 * r[0], 0.5 * r[1], 0.5 * r[2]];
-    let n = [
-        w - x * hx - y * hy - z * hz,
-        x + w * hx + y * hz - z * hy,
-        y + w * hy - x * hz + z * hx,
-        z + w * hz + x * hy - y * hx,
-    ];
-    let s = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3];
-    let inv = if s > 0.0 { 1.0 / fmath::sqrt(s) } else { 0.0 };
-    if !(inv > 0.0 && inv.is_finite()) {
-        return [1.0, 0.0, 0.0, 0.0];
-    }
-    [n[0] * inv, n[1] * inv, n[2] * inv, n[3] * inv]
-}
-
-/// The quaternion of the ZYX Euler attitude `e` (roll, pitch, yaw; rad): `q_z q_y q_x`.
-#[inline(never)]
-fn euler_quat(e: [f32; 3]) -> [f32; 4] {
-    let (sr, cr) = fmath::sin_cos(0.5 * e[0]);
-    let (sp, cp) = fmath::sin_cos(0.5 * e[1]);
-    let (sy, cy) = fmath::sin_cos(0.5 * e[2]);
-    [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
-}
-
-/// The body-frame rotation vector (rad, small-angle) from `q` to the ZYX Euler attitude `e`.
-#[inline]
-fn error(q: [f32; 4], e: [f32; 3]) -> [f32; 3] {
-    let f = euler_quat(e);
-    let [w, x, y, z] = q;
-    // conj(q) f
-    let ew = w * f[0] + x * f[1] + y * f[2] + z * f[3];
-    let ex = w * f[1] - x * f[0] - y * f[3] + z * f[2];
-    let ey = w * f[2] + x * f[3] - y * f[0] - z * f[1];
-    let ez = w * f[3] - x * f[2] + y * f[1] - z * f[0];
-    let s = if ew >= 0.0 { 2.0 } else { -2.0 };
-    [s * ex, s * ey, s * ez]
 }
 
 #[cfg(test)]
@@ -685,7 +746,11 @@ mod tests {
     }
 
     #[test]
-    fn the_attitude_follows_the_fused_one_and_learns_the_gyro_bias() {
+    fn the_tilt_is_the_fixes_and_the_heading_the_fused_ones_and_the_gyro_bias_is_learned() {
+        // At rest, level (the accelerometer and the still fixes say so), heading 1 rad, the
+        // gyro biased; the fused attitude errs by 0.1 rad of roll and -0.05 of pitch (a
+        // multirotor's fused tilt, off in a manoeuvre). The test's attitude takes its tilt
+        // from the filter, not from the fused attitude, and its heading from the fused one.
         let d = config();
         let mut ins = InsStep::new();
         for k in 0..200_000u32 {
@@ -702,12 +767,18 @@ mod tests {
             };
             ins.update(&f, f.fresh, 1e-3, &d);
         }
-        // 200 s: the bias loop (50 s) has settled on the gyro's constant rate.
+        // 200 s: the bias has settled on the gyro's constant rate.
         for (b, g) in ins.bias.iter().zip([0.01, -0.02, 0.005]) {
             assert!((b - g).abs() < 2e-4, "{:?}", ins.bias);
         }
-        let e = error(ins.q, [0.1, -0.05, 1.0]);
-        assert!(e.iter().all(|v| v.abs() < 1e-3), "{e:?}");
+        let e = error(ins.q, [0.0, 0.0, 1.0]);
+        assert!(e[0].abs() < 1e-3 && e[1].abs() < 1e-3, "{e:?}");
+        // (The heading is pulled by the down part of the rotation to the fused attitude,
+        // which for a fused tilt off by (0.1, -0.05) holds their half product, 2.5e-3 rad.)
+        assert!(e[2].abs() < 4e-3, "{e:?}");
+        // (Pulled towards the fused tilt it would err by 0.1 rad: the flip this pins.)
+        let fused = error(ins.q, [0.1, -0.05, 1.0]);
+        assert!(fused[0].abs() > 0.09 && fused[1].abs() > 0.04, "{fused:?}");
         // The Euler angles round-trip through the quaternion (roll from its rotation matrix).
         let [w, x, y, z] = euler_quat([0.1, -0.05, 1.0]);
         let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
@@ -729,6 +800,54 @@ mod tests {
         assert_eq!(first_verdict(&run), None);
         let p = peak(&run, SETTLE_S);
         assert!(p[0] < 0.5 && p[1] < 0.5, "{p:?}");
+    }
+
+    /// The vehicle flies a 1 m circle at 1 rad/s (1 m/s^2, turning), level, heading north;
+    /// the fixes are the circle's, the accelerometer its specific force. `attack` as in `fly`.
+    fn circle(
+        seconds: f32,
+        d: &DetectorConfig,
+        mut attack: impl FnMut(f32, &mut Frame),
+    ) -> Vec<(f32, [f32; 2], Sensor)> {
+        fly(seconds, d, 20, |t, f| {
+            if f.fresh & fresh::POSITION != 0 {
+                let tf = t - 0.025;
+                f.position[0] += tf.sin();
+                f.position[1] += tf.cos() - 1.0;
+            }
+            f.accel[0] = -t.sin();
+            f.accel[1] = -t.cos();
+            attack(t, f);
+        })
+    }
+
+    #[test]
+    fn a_heading_error_in_a_turn_is_not_put_on_the_imu() {
+        // The fused heading (the compass's) drifts at 0.01 rad/s from 22 s: the test's own
+        // heading follows it, and in the turn its acceleration is turned by that error. The
+        // velocity test crosses, and the acceleration step explains more than the velocity
+        // step: without the heading hypothesis the IMU was named (at 25.5 s).
+        let d = config();
+        let drift = |t: f32, f: &mut Frame| {
+            if t > 22.0 {
+                f.attitude[2] += 0.01 * (t - 22.0);
+            }
+        };
+        let run = circle(45.0, &d, drift);
+        assert!(peak(&run, 22.0)[0] > 1.0, "{:?}", peak(&run, 22.0));
+        assert_eq!(first_verdict(&run), None);
+        // Nominal, the circle raises nothing; a position drift in it is still the position's.
+        let run = circle(45.0, &d, |_, _| {});
+        assert_eq!(first_verdict(&run), None);
+        assert!(peak(&run, 21.0)[0] < 0.5, "{:?}", peak(&run, 21.0));
+        let run = circle(35.0, &d, |t, f| {
+            if f.fresh & fresh::POSITION != 0 && t > 25.0 {
+                f.position[0] += 0.05 * (t - 25.0);
+            }
+        });
+        let (t, s) = first_verdict(&run).expect("the drift is named");
+        assert_eq!(s, Sensor::Position);
+        assert!(t > 25.0 + HOLD_S && t < 25.0 + 2.5, "{t}");
     }
 
     #[test]
