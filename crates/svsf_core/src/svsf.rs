@@ -284,6 +284,8 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
     /// `efficiency` (in [0, 1]) of its modelled thrust and torque (a failing motor the guard
     /// has identified); `reset` forgets it. An index past the rotor count, or a non-finite
     /// efficiency, clears it.
+    #[cfg_attr(target_os = "none", inline(never))] // once, when a motor is named
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))]
     pub fn set_motor_efficiency(&mut self, k: usize, efficiency: f32) {
         self.weak = (k < self.model.mixer().count() && efficiency.is_finite())
             .then(|| (k as u8, fmath::sqrt(efficiency.clamp(0.0, 1.0))));

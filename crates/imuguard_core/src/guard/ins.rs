@@ -161,8 +161,10 @@ impl InsStep {
         self.verdict
     }
 
-    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]).
-    #[inline]
+    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]). Out of line on
+    /// the target: the guard's tick calls it only with the test on (-24 B, docs/embedded.md).
+    #[cfg_attr(not(target_os = "none"), inline)]
+    #[cfg_attr(target_os = "none", inline(never))]
     pub(super) fn update(&mut self, f: &Frame, ok: u8, dt: f32, d: &DetectorConfig) {
         if ok & fresh::GYRO != 0 {
             for i in 0..3 {
@@ -424,6 +426,7 @@ fn predict(x: [f32; 4], dt: f32) -> [f32; 4] {
 
 /// `q` turned by the small body-frame rotation vector `r` (rad), normalised.
 #[inline(never)]
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz
 fn rotate(q: [f32; 4], r: [f32; 3]) -> [f32; 4] {
     let [w, x, y, z] = q;
     let [hx, hy, hz] = [0.5 * r[0], 0.5 * r[1], 0.5 * r[2]];

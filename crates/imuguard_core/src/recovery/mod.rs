@@ -285,6 +285,8 @@ impl<const H: usize> RecoveryCore<H> {
 
     /// Fly the model with motor `k` (index) delivering the fraction `efficiency` of its
     /// thrust (the guard's actuator isolation); None forgets it.
+    #[cfg_attr(target_os = "none", inline(never))] // once, when a motor is named
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))]
     pub fn set_motor_efficiency(&mut self, weak: Option<(usize, f32)>) {
         self.weak = weak
             .filter(|(_, e)| e.is_finite())
