@@ -1,5 +1,5 @@
 //! The INS step test left out (`--cfg imuguard_no_ins`, the Cortex-M4F library's build:
-//! `scripts/build-embedded`). `ins.rs` costs about 3.8 KB of flash there, past the 24 KiB
+//! `scripts/build-embedded`). `ins.rs` costs about 3.4 KB of flash there, past the 24 KiB
 //! target (docs/embedded.md); until that is paid for, the embedded guard runs without it, and
 //! a configuration that turns it on is refused (`Field::InsThreshold`). Same interface as
 //! `ins.rs`: nothing runs, nothing is named.
