@@ -183,8 +183,10 @@ impl InsStep {
         self.verdict
     }
 
-    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]).
-    #[inline]
+    /// One tick of `dt` s (`ok`: the frame's good channels, bits of [`fresh`]). Out of line on
+    /// the target: the guard's tick calls it only with the test on (-24 B, docs/embedded.md).
+    #[cfg_attr(not(target_os = "none"), inline)]
+    #[cfg_attr(target_os = "none", inline(never))]
     pub(super) fn update(&mut self, f: &Frame, ok: u8, dt: f32, d: &DetectorConfig) {
         if ok & fresh::GYRO != 0 {
             for i in 0..3 {

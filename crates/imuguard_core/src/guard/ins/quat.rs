@@ -3,6 +3,7 @@
 
 /// `q` turned by the small body-frame rotation vector `r` (rad), normalised.
 #[inline(never)]
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // 50 Hz
 pub(super) fn rotate(q: [f32; 4], r: [f32; 3]) -> [f32; 4] {
     let [w, x, y, z] = q;
     let [hx, hy, hz] = [0.5 * r[0], 0.5 * r[1], 0.5 * r[2]];
