@@ -603,9 +603,19 @@ mod tests {
         seconds: f32,
         d: &DetectorConfig,
         fix_every: u32,
+        attack: impl FnMut(f32, &mut Frame),
+    ) -> Vec<(f32, [f32; 2], Sensor)> {
+        fly_on(&mut InsStep::new(), seconds, d, fix_every, attack)
+    }
+
+    /// `fly` on a given test (its state left for the caller to inspect).
+    fn fly_on(
+        ins: &mut InsStep,
+        seconds: f32,
+        d: &DetectorConfig,
+        fix_every: u32,
         mut attack: impl FnMut(f32, &mut Frame),
     ) -> Vec<(f32, [f32; 2], Sensor)> {
-        let mut ins = InsStep::new();
         let mut seed = 12345u32;
         let mut noise = move || {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
@@ -850,6 +860,154 @@ mod tests {
         let (t, s) = first_verdict(&run).expect("the drift is named");
         assert_eq!(s, Sensor::Position);
         assert!(t > 25.0 + HOLD_S && t < 25.0 + 2.5, "{t}");
+    }
+
+    #[test]
+    fn the_hold_lasts_its_second_and_a_reset_forgets_everything() {
+        let d = config();
+        let mut ins = InsStep::new();
+        let run = fly_on(&mut ins, 30.0, &d, 20, |t, f| {
+            if f.fresh & fresh::POSITION != 0 && t > 25.0 {
+                f.position[0] += 0.05 * (t - 25.0);
+            }
+        });
+        let cross = run
+            .iter()
+            .find(|r| r.1[0] > 1.0)
+            .expect("the drift crosses")
+            .0;
+        let (named, s) = first_verdict(&run).expect("the drift is named");
+        assert_eq!(s, Sensor::Position);
+        // The crossing's fix starts the hold; the verdict comes HOLD_S of fixes later (plus
+        // the tick from the second slot half to the decision; a fix more or less is 20 ms).
+        assert!((named - cross - HOLD_S).abs() < 2.5e-3, "{cross} {named}");
+        assert!(
+            ins.slots.iter().all(|slot| slot.open),
+            "every onset slot is in use"
+        );
+        ins.reset();
+        assert_eq!(ins, InsStep::new());
+    }
+
+    #[test]
+    fn the_stages_run_on_the_ticks_after_the_fix() {
+        // The fix's tick stores it; the filter runs STAGE_INS - 1 ticks later, the two slot
+        // halves and the decision on the next two (not at the next fix).
+        let d = config();
+        let mut ins = InsStep::new();
+        let mut seen = Vec::new();
+        for k in 0..60u32 {
+            let mut f = Frame {
+                t_us: 1_000_000 + k * 1000,
+                accel: [0.0, 0.0, -9.80665],
+                fresh: fresh::GYRO | fresh::ACCEL | fresh::ATTITUDE,
+                ..Frame::default()
+            };
+            if k % 20 == 0 {
+                f.fresh |= fresh::POSITION;
+                f.position_time_us = f.t_us;
+            }
+            ins.update(&f, f.fresh, 1e-3, &d);
+            seen.push((ins.fixes, ins.stage));
+        }
+        let n = STAGE_INS as usize;
+        // (The first fix starts the filter; the second is its first step.)
+        assert_eq!(seen[20 + n - 2].0, 0);
+        assert_eq!(seen[20 + n - 1].0, 1);
+        assert!(seen[20 + n].1 > 0);
+        assert_eq!(seen[20 + n + 1].1, 0);
+    }
+
+    #[test]
+    fn stale_channels_are_not_read() {
+        // At rest: every 7th tick the gyro and the accelerometer are stale, and from 22 s on
+        // they hold garbage (read, it would be a gyro bias of 0.14 rad/s and an acceleration
+        // of 7 m/s^2 appearing after the settling).
+        let d = config();
+        let run = fly(40.0, &d, 20, |t, f| {
+            if ((t * 1000.0).round() as u32) % 7 == 3 {
+                f.fresh &= !(fresh::GYRO | fresh::ACCEL);
+                if t > 22.0 {
+                    f.gyro = [1.0, -1.0, 1.0];
+                    f.accel = [50.0, 50.0, 0.0];
+                }
+            }
+        });
+        assert_eq!(first_verdict(&run), None);
+        assert!(
+            peak(&run, 24.0)[0] < 0.5 && peak(&run, 24.0)[1] < 0.5,
+            "{:?}",
+            peak(&run, 24.0)
+        );
+        // In the turn: every 3rd tick the fused attitude is stale and holds garbage (its
+        // heading turns the test's acceleration).
+        let run = circle(40.0, &d, |t, f| {
+            if ((t * 1000.0).round() as u32) % 3 == 1 {
+                f.fresh &= !fresh::ATTITUDE;
+                f.attitude = [0.5, 0.5, 2.0];
+            }
+        });
+        assert_eq!(first_verdict(&run), None);
+        assert!(peak(&run, 21.0)[0] < 0.5, "{:?}", peak(&run, 21.0));
+    }
+
+    /// `decide` over fixes of given (ratios, heading GLR): the verdict after each.
+    fn decisions(fixes: &[([f32; 2], f32)]) -> Vec<Sensor> {
+        let mut d = config();
+        // (S = 0.25 and a heading energy of 4: the heading GLR is corr^2 exactly.)
+        d.ins_innovation_var = 0.25;
+        let mut ins = InsStep::new();
+        ins.heading_energy = 4.0;
+        fixes
+            .iter()
+            .map(|&(ratio, heading)| {
+                ins.ratio = ratio;
+                ins.heading_corr = heading.sqrt();
+                ins.decide(&d);
+                ins.verdict
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_decision_names_the_larger_glr_after_the_hold_unless_the_heading_explains_more() {
+        let hold = (HOLD_S / 0.02) as usize; // fixes after the crossing's
+        let quiet = ([0.1, 0.1], 0.0);
+        let after = |first: ([f32; 2], f32), second: Option<([f32; 2], f32)>| {
+            let mut fixes = std::vec![first];
+            fixes.extend(second);
+            fixes.resize(hold + 1, quiet);
+            let v = decisions(&fixes);
+            // Nothing before the hold has run its course, then the verdict.
+            assert!(v[..hold].iter().all(|s| *s == Sensor::None), "{v:?}");
+            v[hold]
+        };
+        // Thresholds 40: the ratios 2.0 and 1.2 are the GLRs 80 and 48.
+        assert_eq!(after(([2.0, 1.2], 0.0), None), Sensor::Position);
+        assert_eq!(after(([1.2, 2.0], 0.0), None), Sensor::Imu);
+        // The heading's GLR between the two: the larger of them decides.
+        assert_eq!(after(([2.0, 1.2], 60.0), None), Sensor::Position);
+        assert_eq!(after(([1.2, 2.0], 60.0), None), Sensor::Imu);
+        // Over both, or over the larger at a later fix of the hold with a larger GLR: none.
+        assert_eq!(after(([2.0, 1.2], 81.0), None), Sensor::None);
+        assert_eq!(
+            after(([2.0, 1.2], 0.0), Some(([2.5, 0.1], 101.0))),
+            Sensor::None
+        );
+        // Exactly equal to it, or at a fix whose GLR only equals the best: the first stands.
+        assert_eq!(after(([2.5, 1.2], 100.0), None), Sensor::Position);
+        assert_eq!(
+            after(([2.0, 1.2], 0.0), Some(([2.0, 0.1], 900.0))),
+            Sensor::Position
+        );
+        // A velocity ratio of exactly 1 does not start the hold; the acceleration's alone
+        // never does.
+        let v = decisions(&[([1.0, 5.0], 0.0); 80]);
+        assert!(v.iter().all(|s| *s == Sensor::None), "{v:?}");
+        // No heading evidence (energy 0) is a GLR of 0, whatever the sum.
+        let mut ins = InsStep::new();
+        ins.heading_corr = 5.0;
+        assert_eq!(ins.heading_glr(&config()), 0.0);
     }
 
     #[test]
