@@ -53,7 +53,7 @@
 use super::{fresh, DetectorConfig, Frame, Sensor};
 
 mod quat;
-use quat::{down_row, error, euler_quat, rotate, to_body};
+use quat::{error, euler_quat, rot, rotate, row_dot, to_body};
 
 /// The heading's pull towards the fused heading, time constant s.
 pub(super) const TAU_S: f32 = 10.0;
@@ -267,27 +267,20 @@ impl InsStep {
             self.q = euler_quat(self.fused);
             self.aligned = true;
         }
-        let [w, a, b, c] = self.q;
-        let dvn = [
-            (1.0 - 2.0 * (b * b + c * c)) * dvb[0]
-                + 2.0 * (a * b - w * c) * dvb[1]
-                + 2.0 * (a * c + w * b) * dvb[2],
-            2.0 * (a * b + w * c) * dvb[0]
-                + (1.0 - 2.0 * (a * a + c * c)) * dvb[1]
-                + 2.0 * (b * c - w * a) * dvb[2],
-        ];
+        let r = rot(self.q);
+        let dvn = [row_dot(&r, 0, dvb), row_dot(&r, 1, dvb)];
         // (Gravity is along NED down: it adds nothing to the horizontal rows.)
         // The attitude: the gyro, less its bias, then the heading's pull towards the fused one.
         // (Roll and pitch are the filter's, below: the fused tilt is not pulled towards.)
-        let mut rot = [0.0; 3];
+        let mut turn = [0.0; 3];
         for i in 0..3 {
-            rot[i] = dth[i] - self.bias[i] * span;
+            turn[i] = dth[i] - self.bias[i] * span;
         }
-        self.q = rotate(self.q, rot);
+        self.q = rotate(self.q, turn);
         {
             let e = error(self.q, self.fused);
             // The error's world-down part, back in the body frame: R^T (0, 0, e_w z).
-            let down = down_row(self.q);
+            let down = rot(self.q)[2];
             let ez = down[0] * e[0] + down[1] * e[1] + down[2] * e[2];
             let (kp, ki) = (span / TAU_S, span / (TAU_S * KI_TAU));
             let mut corr = [0.0; 3];
@@ -412,7 +405,8 @@ impl InsStep {
         let [n, e] = self.x;
         let tilt = [e[2] * inv_f, -n[2] * inv_f, 0.0];
         let rate = [e[3] * inv_f, -n[3] * inv_f, 0.0];
-        let (tb, rb) = (to_body(self.q, tilt), to_body(self.q, rate));
+        let r = rot(self.q);
+        let (tb, rb) = (to_body(&r, tilt), to_body(&r, rate));
         self.q = rotate(self.q, [-tb[0], -tb[1], -tb[2]]);
         for (b, r) in self.bias.iter_mut().zip(rb) {
             *b += r;

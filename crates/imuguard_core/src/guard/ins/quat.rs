@@ -21,23 +21,11 @@ pub(super) fn rotate(q: [f32; 4], r: [f32; 3]) -> [f32; 4] {
     [n[0] * inv, n[1] * inv, n[2] * inv, n[3] * inv]
 }
 
-/// The world-down row of the rotation of `q` (body to world): the body-frame components of
-/// the world's down axis.
+/// The rotation matrix of `q` (body to world), by rows.
 #[inline]
-pub(super) fn down_row(q: [f32; 4]) -> [f32; 3] {
+pub(super) fn rot(q: [f32; 4]) -> [[f32; 3]; 3] {
     let [w, a, b, c] = q;
     [
-        2.0 * (a * c - w * b),
-        2.0 * (b * c + w * a),
-        1.0 - 2.0 * (a * a + b * b),
-    ]
-}
-
-/// The world-frame vector `v` in the body frame of `q`: `R^T v`.
-#[inline]
-pub(super) fn to_body(q: [f32; 4], v: [f32; 3]) -> [f32; 3] {
-    let [w, a, b, c] = q;
-    let r = [
         [
             1.0 - 2.0 * (b * b + c * c),
             2.0 * (a * b - w * c),
@@ -53,7 +41,18 @@ pub(super) fn to_body(q: [f32; 4], v: [f32; 3]) -> [f32; 3] {
             2.0 * (b * c + w * a),
             1.0 - 2.0 * (a * a + b * b),
         ],
-    ];
+    ]
+}
+
+/// Row `i` of `r` times `v`: the world component `i` of the body-frame vector `v`.
+#[inline]
+pub(super) fn row_dot(r: &[[f32; 3]; 3], i: usize, v: [f32; 3]) -> f32 {
+    r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2]
+}
+
+/// The world-frame vector `v` in the body frame of `r`: `R^T v`.
+#[inline]
+pub(super) fn to_body(r: &[[f32; 3]; 3], v: [f32; 3]) -> [f32; 3] {
     [
         r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2],
         r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
