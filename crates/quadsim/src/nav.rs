@@ -10,7 +10,10 @@
 //!   the state at the fix's time is taken from a history, the correction is applied to the
 //!   current state. Three states per axis (position, velocity, accelerometer bias), a
 //!   steady-state Kalman gain for the fix interval and the sensor's noise, with its velocity
-//!   when it reports one. While the controller's attitude comes from elsewhere (the guard's
+//!   when it reports one. On the horizontal axes the bias is the attitude's tilt error times
+//!   g: after each fix it is handed to the attitude, which rotates by it (an error-state
+//!   reset; the attitude filter then integrates the gyro only, as an autopilot's EKF does
+//!   once it has GNSS). While the controller's attitude comes from elsewhere (the guard's
 //!   recovery, after an IMU isolation) the accelerometer is not used: the filter is driven
 //!   by the acceleration the controller commanded (thrust along the attitude it flies on,
 //!   plus gravity), with a process noise to match.
@@ -18,13 +21,15 @@
 use std::collections::VecDeque;
 
 /// Acceleration uncertainty of the INS prediction, m/s^2 per sqrt(s) (white). Not the
-/// accelerometer's noise (0.004): the attitude the specific force is rotated with is the
-/// simulated flight software's complementary filter, whose tilt lags in manoeuvres (its
-/// accelerometer sees the thrust, not gravity), and this filter has no tilt state. Measured
-/// on the paper vehicle in hover at 10 m, tilt RMS / position error RMS: 0.35 gives 1.7 deg
-/// / 4 cm on `rtk` and 2.8 deg / 11 cm on `gnss`; 0.1, 3.8 deg / 10 cm and 9 deg / 28 cm;
-/// 0.035 (PX4 EKF2's `EKF2_ACC_NOISE`, 0.35 m/s^2 per 10 ms prediction) diverges on both.
-pub const INS_ACCEL_NOISE: f64 = 0.35;
+/// accelerometer's noise (0.004): the drag, the wind's gusts and the vibration the
+/// accelerometer does not measure as the model expects. Measured on the paper vehicle in
+/// hover, 0.5 m/s gusts, `gnss` (fused tilt error RMS / position error RMS, median of 10):
+/// 0.1 gives 0.35 deg / 0.12 m with [`TILT_WALK`] 0.1; 0.35 gives 0.48 deg; with 0.03 of
+/// tilt walk, 1.3 deg. Before the filter corrected the tilt (the attitude from a
+/// complementary filter on the accelerometer, which on a multirotor sees the thrust), 0.35
+/// was needed, the fused tilt was 1.5 deg off, and some flights fell into a 0.5 Hz
+/// oscillation of 15 deg.
+pub const INS_ACCEL_NOISE: f64 = 0.1;
 /// The same while the filter is driven by the commanded acceleration (no accelerometer):
 /// the thrust model's and the wind's errors, m/s^2 per sqrt(s) (an estimate: 0.5 m/s gusts
 /// through the paper vehicle's drag give about 0.2 m/s^2).
@@ -32,6 +37,11 @@ pub const MODEL_ACCEL_NOISE: f64 = 1.0;
 /// Accelerometer bias random walk of the filter, m/s^3 per sqrt(s) (PX4 EKF2's
 /// `EKF2_ABL_NOISE` default is 3e-3).
 pub const BIAS_WALK: f64 = 3.0e-3;
+/// The horizontal axes' bias walk, m/s^3 per sqrt(s): there the bias state is the tilt error
+/// of the attitude the accelerometer is rotated with (times g), which the attitude takes
+/// after each fix ([`InsNav::take_tilt`]); it wanders with the gyro's bias and noise as the
+/// attitude integrates them (0.01 rad per sqrt(s); the tilt settles in about 3 s).
+pub const TILT_WALK: f64 = 0.1;
 /// The history kept for the fixes' delays, s.
 pub const HISTORY_S: f64 = 0.5;
 
@@ -224,9 +234,14 @@ pub struct InsNav {
     /// (time, p, v) of the recent ticks, oldest first.
     history: VecDeque<(f64, [f64; 3], [f64; 3])>,
     cap: usize,
-    /// Gains with the accelerometer, and with the commanded acceleration.
+    /// Gains with the accelerometer (horizontal axes: the bias is the attitude's tilt error
+    /// times g; vertical: the accelerometer's bias), and with the commanded acceleration.
     imu: Gains3,
+    imu_z: Gains3,
     model: Gains3,
+    /// The horizontal bias not yet handed to the attitude, NED m/s^2 (removed from the input
+    /// until it is).
+    tilt: [f64; 2],
     has_velocity: bool,
 }
 
@@ -244,8 +259,10 @@ impl InsNav {
             b: [0.0; 3],
             history: VecDeque::new(),
             cap: ((HISTORY_S / dt).ceil() as usize).max(1),
-            imu: Gains3::steady(h, sp, sv, INS_ACCEL_NOISE, BIAS_WALK),
+            imu: Gains3::steady(h, sp, sv, INS_ACCEL_NOISE, TILT_WALK),
+            imu_z: Gains3::steady(h, sp, sv, INS_ACCEL_NOISE, BIAS_WALK),
             model: Gains3::steady(h, sp, sv, MODEL_ACCEL_NOISE, 0.0),
+            tilt: [0.0; 2],
             has_velocity: sv.is_some(),
         }
     }
@@ -261,7 +278,7 @@ impl InsNav {
     pub fn tick(&mut self, t: f64, dt: f64, accel: &[f64; 3], from_imu: bool, fix: Option<&Fix>) {
         for i in 0..3 {
             let a = if from_imu {
-                accel[i] - self.b[i]
+                accel[i] - self.b[i] - if i < 2 { self.tilt[i] } else { 0.0 }
             } else {
                 accel[i]
             };
@@ -288,7 +305,11 @@ impl InsNav {
                 None => (self.p, self.v),
             },
         };
-        let g = if from_imu { self.imu } else { self.model };
+        let gains = |i: usize| match (from_imu, i) {
+            (false, _) => &self.model,
+            (true, 2) => &self.imu_z,
+            (true, _) => &self.imu,
+        };
         let vel =
             fx.v.filter(|v| self.has_velocity && v.iter().all(|x| x.is_finite()));
         // The corrections at the fix's time, then carried to each later time `s` after it as
@@ -299,6 +320,7 @@ impl InsNav {
         let mut db = [0.0; 3];
         for i in 0..3 {
             let ep = fx.p[i] - ph[i];
+            let g = gains(i);
             let (kp, kv, kb) = match vel {
                 Some(v) => {
                     let ev = v[i] - vh[i];
@@ -314,7 +336,15 @@ impl InsNav {
             dv[i] = kv;
             // (Driven by the commanded acceleration there is no bias to learn.)
             db[i] = if from_imu { kb } else { 0.0 };
+        }
+        for i in 0..3 {
             self.b[i] += db[i];
+        }
+        // The horizontal bias is the attitude's tilt error: handed to the attitude (which
+        // rotates by it, [`InsNav::take_tilt`]) and cleared here, an error-state reset.
+        for i in 0..2 {
+            self.tilt[i] += self.b[i];
+            self.b[i] = 0.0;
         }
         let carry = |s: f64, i: usize| (dp[i] + dv[i] * s - 0.5 * db[i] * s * s, dv[i] - db[i] * s);
         let s = (t - fx.t).max(0.0);
@@ -335,10 +365,23 @@ impl InsNav {
         }
     }
 
+    /// The horizontal acceleration error learned since the last call (NED m/s^2, north and
+    /// east): the tilt error of the attitude the accelerometer was rotated with, times g
+    /// (and the accelerometer's horizontal bias, which in hover cannot be told from it).
+    /// The caller rotates its attitude by it ([`crate::sensors::Mahony::correct_tilt`]).
+    pub fn take_tilt(&mut self) -> [f64; 2] {
+        core::mem::take(&mut self.tilt)
+    }
+
     /// Position, velocity and accelerometer bias estimates (the filter's, every correction
     /// applied).
     pub fn estimate(&self) -> ([f64; 3], [f64; 3], [f64; 3]) {
-        (self.p, self.v, self.b)
+        let b = [
+            self.b[0] + self.tilt[0],
+            self.b[1] + self.tilt[1],
+            self.b[2],
+        ];
+        (self.p, self.v, b)
     }
 }
 
@@ -404,7 +447,7 @@ mod tests {
                 worst = worst.max((nav.p[0] - x).abs());
             }
         }
-        (worst, nav.b[0])
+        (worst, nav.estimate().2[0])
     }
 
     #[test]

@@ -191,6 +191,53 @@ impl Mahony {
         self.integrate(&om, dt);
     }
 
+    /// One update over `dt` s on the gyro alone (the tilt corrected from elsewhere,
+    /// [`Mahony::correct_tilt`]).
+    pub fn propagate(&mut self, gyro: &[f64; 3], dt: f64) {
+        let om = [
+            gyro[0] - self.bias[0],
+            gyro[1] - self.bias[1],
+            gyro[2] - self.bias[2],
+        ];
+        self.integrate(&om, dt);
+    }
+
+    /// Rotate the estimate by the world-frame tilt correction `phi` (rad, about north and
+    /// east), and move the gyro-bias estimate as the accelerometer's correction would
+    /// (by `ki / kp` of the rotation, per second).
+    pub fn correct_tilt(&mut self, phi: [f64; 2]) {
+        if !(phi[0].is_finite() && phi[1].is_finite()) {
+            return;
+        }
+        let [w, x, y, z] = self.q;
+        let r = crate::rot(w, x, y, z);
+        // The rotation in the body frame: R^T phi.
+        let k = if self.kp > 0.0 {
+            self.ki / self.kp
+        } else {
+            0.0
+        };
+        for i in 0..3 {
+            let pb = r[0][i] * phi[0] + r[1][i] * phi[1];
+            self.bias[i] -= k * pb;
+        }
+        // q <- [1, phi / 2] (x) q (world frame), normalised.
+        let (a, b) = (0.5 * phi[0], 0.5 * phi[1]);
+        let mut n = [
+            w - a * x - b * y,
+            x + a * w + b * z,
+            y + b * w - a * z,
+            z + a * y - b * x,
+        ];
+        let norm = n.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > 0.0 && norm.is_finite() {
+            for v in &mut n {
+                *v /= norm;
+            }
+            self.q = n;
+        }
+    }
+
     /// A compass heading `yaw` (rad): pull the estimate's yaw towards it with gain `k_yaw`
     /// over `dt` s, a rotation about the world vertical.
     pub fn correct_yaw(&mut self, yaw: f64, dt: f64) {
