@@ -59,7 +59,7 @@ def attacked(vehicle: str, sensor: str, attack: str, seeds: int, altitude: float
     }
 
 
-def nominal(vehicle: str, sensor: str, hours: float) -> dict:
+def nominal(vehicle: str, sensor: str, hours: float, seed: int = 5000) -> dict:
     preset = PositionSensor.parse(sensor, load_preset(vehicle)).apply(load_preset(vehicle))
     guard = GuardConfig.preset("default", preset)
     scenarios = ("hover", "waypoints", "figure8")
@@ -69,7 +69,7 @@ def nominal(vehicle: str, sensor: str, hours: float) -> dict:
     for j, sc in enumerate(scenarios):
         ms = 1 + rng.uniform(-0.1, 0.1, per)
         js = 1 + rng.uniform(-0.1, 0.1, (per, 3))
-        res = simulate(SimConfig(vehicle=preset, scenario=sc, n=per, seed=5000 + 1000 * j, duration=60.0,
+        res = simulate(SimConfig(vehicle=preset, scenario=sc, n=per, seed=seed + 1000 * j, duration=60.0,
                                  gust_sigma=0.5, mass_scale=ms, inertia_scale=js, guard=guard))
         seconds += 60.0 * per
         isolations += [(sc, s, t) for s, t in zip(res.isolated, res.isolation_time) if s is not None]
@@ -86,6 +86,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=20, help="seeds per case (default 20)")
     ap.add_argument("--altitude", type=float, default=10.0, help="m (default 10)")
     ap.add_argument("--nominal-hours", type=float, default=1.0, help="nominal flight-hours per sensor (default 1; 0: none)")
+    ap.add_argument("--nominal-seed", type=int, default=5000,
+                    help="first seed of the nominal flights (default 5000; scenario j adds 1000 j)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     a = ap.parse_args(argv)
     if a.seeds < 1:
@@ -120,7 +122,7 @@ def main(argv=None) -> int:
                                  f"{r['touchdown_offset_max']} m")
                     print(line, flush=True)
             if a.nominal_hours > 0:
-                out["nominal"].append(nominal(v, s, a.nominal_hours))
+                out["nominal"].append(nominal(v, s, a.nominal_hours, a.nominal_seed))
                 if not a.json:
                     r = out["nominal"][-1]
                     print(f"{v:6s} {s:10s} nominal {r['flight_hours']} h: {r['isolations']} isolations {r['which']}",

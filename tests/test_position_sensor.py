@@ -155,6 +155,17 @@ def test_recovery_settings_follow_the_sensor_and_are_the_defaults_on_motion_capt
     # 10 Hz against the 50 Hz the gains were chosen at: l1 kept, l2 / 5, l3 / 25.
     assert r.gains == pytest.approx((d.gains[0], d.gains[1] / 5, d.gains[2] / 25))
     assert r.max_span_s == pytest.approx(0.8)  # 8 fixes at 10 Hz
+    # 50 Hz fixes 150 ms late: the dead time (60 ms of fit lag + the delay) is 2.47 times
+    # the defaults' 85 ms, so the poles are that much slower (each coefficient of the error
+    # polynomial by its power of it), and the polynomial stays Hurwitz (l1 l2 > l3 h).
+    late = RecoveryConfig.for_position_sensor(PositionSensor.parse("mocap:rate=50,delay=0.15", paper))
+    c = 0.085 / 0.21
+    assert late.gains == pytest.approx((d.gains[0] * c, d.gains[1] * c**2, d.gains[2] * c**3))
+    a1, a2, a3 = (x / 0.02 for x in late.gains)
+    assert a1 * a2 > a3
+    # gnss (10 Hz, 150 ms): 0.45 s of dead time, slightly beyond 4.25 fix intervals.
+    g = RecoveryConfig.for_position_sensor(PositionSensor.default("gnss"))
+    assert g.gains[2] < r.gains[2] and g.gains[0] < d.gains[0]
     lag = (d.window - 1) / 2 / 10.0 + 0.11
     assert r.history_spacing_s * HISTORY_ENTRIES >= 1.25 * lag - 1e-6
     with pytest.raises(ValueError, match="history_spacing_s"):

@@ -45,6 +45,8 @@ _DEFAULTS = _core.RECOVERY_DEFAULTS
 HISTORY_ENTRIES: int = _DEFAULTS["history_entries"]
 #: The position rate the default observer gains were chosen at, Hz (the paper's 50 Hz VICON).
 GAINS_TUNED_HZ: float = 50.0
+#: The position delay they were chosen with, s (the presets' motion capture).
+GAINS_TUNED_DELAY_S: float = 0.025
 
 
 @dataclass(frozen=True)
@@ -72,22 +74,32 @@ class RecoveryConfig:
         derived from its rate and delay; for the presets' 50 Hz motion capture these are the
         defaults (``overrides`` replace the defaults first, then the rules apply):
 
-        - **gains**: the defaults were chosen for fixes every ``h0`` = 20 ms. Corrections
-          every ``h`` s give the error dynamics (angle, rate, torque bias) the polynomial
-          ``s^3 + (l1/h) s^2 + (l2/h) s + l3/h``; its poles scale with the fix rate when
-          ``l1``, ``l2 h`` and ``l3 h^2`` are kept: ``l2 x h0/h``, ``l3 x (h0/h)^2``. Kept
-          per fix instead, 10 Hz fixes put them in the right half-plane (``l1 l2 < l3 h``):
-          the vehicle's attitude oscillated and diverged in 20-45 s on RTK fixes;
+        - **gains**: the defaults were chosen for fixes every ``h0`` = 20 ms, 25 ms late.
+          Corrections every ``h`` s give the error dynamics (angle, rate, torque bias) the
+          polynomial ``s^3 + (l1/h) s^2 + (l2/h) s + l3/h``. Its poles are placed as the
+          defaults' at ``h0``, scaled by ``h0 / h_eff``: ``l1 h/h_eff``, ``l2 h h0/h_eff^2``,
+          ``l3 h h0^2/h_eff^3``, with ``h_eff = max(h, (lag + delay) / r0)``, ``lag`` the
+          fit's ((window - 1) / 2 fixes) and ``r0`` = 4.25 the defaults' ratio of that dead
+          time to the fix interval. So the poles follow the fix rate (kept per fix, 10 Hz
+          fixes put them in the right half-plane, ``l1 l2 < l3 h``: the attitude oscillated
+          and diverged in 20-45 s on RTK fixes) and slow down when the dead time grows
+          beyond what they were tuned with (50 Hz fixes 150 ms late on the 50 Hz gains: lost
+          in every seed of the envelope);
         - **fit span**: the longest span is one fix more than the window (at least the
           default 0.5 s), or a 10 Hz fit is never valid;
         - **history spacing**: the history's entries cover 1.25 times the fit's lag plus the
           delay (at least the default 1.9 ms), or every correction is skipped."""
         base = cls(**overrides)
         rate, delay = float(sensor.rate), float(sensor.delay)
-        k = (1.0 / GAINS_TUNED_HZ) * rate  # h0 / h
-        l1, l2, l3 = base.gains
-        gains = (l1, l2 * k, l3 * k * k) if k != 1.0 else base.gains
+        h, h0 = 1.0 / rate, 1.0 / GAINS_TUNED_HZ
         lag = (base.window - 1) / 2 / rate
+        r0 = ((base.window - 1) / 2 * h0 + GAINS_TUNED_DELAY_S) / h0
+        h_eff = max(h, (lag + delay) / r0)
+        l1, l2, l3 = base.gains
+        if abs(h_eff - h0) > 1e-12:
+            gains = (l1 * h / h_eff, l2 * h * h0 / h_eff**2, l3 * h * h0**2 / h_eff**3)
+        else:
+            gains = base.gains
         span = max(base.max_span_s, (base.window + 1) / rate)
         spacing = max(base.history_spacing_s, round(1.25 * (lag + delay) / HISTORY_ENTRIES, 6))
         return replace(base, gains=gains, max_span_s=span, history_spacing_s=spacing)

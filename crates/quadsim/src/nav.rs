@@ -365,12 +365,17 @@ impl InsNav {
         }
     }
 
-    /// The horizontal acceleration error learned since the last call (NED m/s^2, north and
-    /// east): the tilt error of the attitude the accelerometer was rotated with, times g
-    /// (and the accelerometer's horizontal bias, which in hover cannot be told from it).
-    /// The caller rotates its attitude by it ([`crate::sensors::Mahony::correct_tilt`]).
-    pub fn take_tilt(&mut self) -> [f64; 2] {
-        core::mem::take(&mut self.tilt)
+    /// The share `frac` (0 to 1) of the horizontal acceleration error learned and not yet
+    /// taken (NED m/s^2, north and east): the tilt error of the attitude the accelerometer
+    /// is rotated with, times g (and the accelerometer's horizontal bias, which in hover
+    /// cannot be told from it). The caller rotates its attitude by it
+    /// ([`crate::sensors::Mahony::correct_tilt`]); the rest stays removed from the input.
+    pub fn take_tilt(&mut self, frac: f64) -> [f64; 2] {
+        let f = frac.clamp(0.0, 1.0);
+        let out = [f * self.tilt[0], f * self.tilt[1]];
+        self.tilt[0] -= out[0];
+        self.tilt[1] -= out[1];
+        out
     }
 
     /// Position, velocity and accelerometer bias estimates (the filter's, every correction

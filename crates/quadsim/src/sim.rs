@@ -433,10 +433,12 @@ impl Loop {
                     self.a_cmd
                 };
                 f.tick(t, self.dt, &a, from_imu, fix.as_ref());
-                // The horizontal acceleration error the fix revealed is the tilt error times
-                // g: rotate the attitude by phi = (b x s) / |s|^2, s the specific force in
-                // NED (in hover phi = [-b_e, b_n] / g).
-                let b = f.take_tilt();
+                // The horizontal acceleration error the fixes revealed is the tilt error
+                // times g: rotate the attitude by phi = (b x s) / |s|^2, s the specific
+                // force in NED (in hover phi = [-b_e, b_n] / g), spread over a fix interval
+                // (a share dt / h each tick, as EKF2's output predictor smooths its
+                // attitude corrections) so that the attitude does not step at each fix.
+                let b = f.take_tilt(self.dt * self.spec.position_rate_hz);
                 if from_imu && b != [0.0; 2] {
                     let sf = [a[0], a[1], a[2] - self.model.gravity];
                     let n2 = sf[0] * sf[0] + sf[1] * sf[1] + sf[2] * sf[2];

@@ -44,7 +44,7 @@ def arguments(c: argparse.ArgumentParser) -> None:
                    help="simulator to fly: builtin (default) or rotorpy (the vehicle file of a RotorPy vehicle; "
                    "one flight per vehicle, as RotorPy ships it)")
     c.add_argument("--suite", default="nominal", help="attack-free campaign suite to fly (default nominal)")
-    c.add_argument("--vehicles", type=int, default=10, help="flights per case and gust level (default 10)")
+    c.add_argument("--vehicles", type=int, default=20, help="flights per case and gust level (default 20)")
     c.add_argument("--wind", type=wind, action="append", metavar="SPEC",
                    help="fly this wind instead of calm air and 0.5 m/s gusts; repeat for several, "
                         "none for calm (e.g. --wind none --wind dryden:sigma=0.3)")

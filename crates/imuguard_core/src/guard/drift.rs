@@ -155,18 +155,24 @@ impl HeadingDrift {
         s2.is_finite().then_some(s2)
     }
 
-    /// The end of the warm-up: the bias from the slope of the line, the heading restarted at
-    /// the compass's `h`.
+    /// The end of the warm-up: the bias from the slope of the line, the heading restarted on
+    /// the line (its value now: the mean of the learning's samples, not the one compass
+    /// sample `h`, whose noise would otherwise start the test at up to 2.5 sigma and decay
+    /// only over [`TAU_S`]).
     #[cold]
     fn learned(&mut self, h: f32) {
         let [n, st, se, stt, ste] = self.fit;
         let slope = (n * ste - st * se) / (n * stt - st * st);
-        // (One sample gives 0 / 0, a non-finite sum no number either: no estimate.)
-        if slope.is_finite() {
+        // (One sample gives 0 / 0, a non-finite sum no number either: no estimate. The line's
+        // value is finite only with a finite slope.)
+        let on_line = (se - slope * st) / n + slope * self.t;
+        if on_line.is_finite() {
             self.bias = -slope;
+            self.psi = fmath::wrap_pi(self.psi + on_line);
+        } else {
+            self.psi = h;
         }
         self.fit = [0.0; 5];
-        self.psi = h;
         self.smooth = 0.0;
         self.since = 0.0;
     }
@@ -298,6 +304,26 @@ mod tests {
         // A gyro sample that is not fresh (its value garbage) is not integrated.
         let s = run_with(20.0, 5.0, |_| 0.0, 0.0, &pitched(0.0), true).sqrt();
         assert!(s < 1e-6, "{s}");
+    }
+
+    #[test]
+    fn the_test_starts_on_the_learned_line_not_on_one_compass_sample() {
+        // The compass still at 0, but its samples around the end of the learning 0.05 rad
+        // off (5 sigma of the presets' compass): 1 s later the statistic is the learning's
+        // error, not the sample's (measured: 0.0004 rad; restarted on that sample, 0.038).
+        let odd = |t: f32| {
+            if (LEARN_S - 0.005..LEARN_S + 0.025).contains(&t) {
+                0.05
+            } else {
+                0.0
+            }
+        };
+        let s = run(LEARN_S + 1.0, 0.0, odd, 0.0).sqrt();
+        assert!(s < 0.005, "{s}");
+        // The line's value, not its intercept: a 0.01 rad/s bias learned, the compass still,
+        // the test starts near 0 (the uncorrected heading is 0.04 rad off by then).
+        let s = run(LEARN_S + 1.0, 0.01, |_| 0.0, 0.0).sqrt();
+        assert!(s < 0.002, "{s}");
     }
 
     #[test]
