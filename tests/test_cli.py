@@ -106,12 +106,14 @@ def test_calibrate_prints_a_detector_table():
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert len(s["nominal"]) == 5 and len(s["threshold"]) == 5 and len(s["chatter_band"]) == 3
-    # The statistics of these 2 x 3 cases x 2 gust levels x 8 s, pinned (measured 2026-12-15:
-    # thresholds 12.0, 20.7, 35.0, 3.06, 16.9; nominals 1.56e-6 m^2, 1.97e-8, 1.98e-4, 1.53e-5,
-    # 3.12e-3 rad^2; bands 0.82e-3, 1.09e-3, 2.37e-3 rad/s per tick), within 25 %: a change
-    # that shifts a statistic or the fit moves them further.
-    want = {"threshold": (12.0, 20.7, 35.0, 3.06, 16.9), "nominal": (1.56e-6, 1.97e-8, 1.98e-4, 1.53e-5, 3.12e-3),
-            "chatter_band": (0.82e-3, 1.09e-3, 2.37e-3)}
+    # The statistics of these 2 x 3 cases x 2 gust levels x 8 s, pinned (measured 2026-12-21,
+    # each threshold the largest of the six cases' fits: thresholds 13.4, 16.3, 36.4, 3.50,
+    # 32.7; nominals 1.56e-6 m^2, 1.97e-8, 1.98e-4, 1.53e-5, 3.12e-3 rad^2; bands 1.25e-3,
+    # 1.58e-3, 2.91e-3 rad/s per tick; pooled over the cases they were 12.0, 20.7, 35.0,
+    # 3.06, 16.9 and 0.82e-3, 1.09e-3, 2.37e-3), within 25 %: a change that shifts a
+    # statistic or the fit moves them further.
+    want = {"threshold": (13.4, 16.3, 36.4, 3.50, 32.7), "nominal": (1.56e-6, 1.97e-8, 1.98e-4, 1.53e-5, 3.12e-3),
+            "chatter_band": (1.25e-3, 1.58e-3, 2.91e-3)}
     for key, values in want.items():
         assert s[key] == pytest.approx(values, rel=0.25), (key, s[key])
     assert s["flight_seconds"] >= 2 * 3 * 2 * 6

@@ -115,11 +115,11 @@ def test_altitude_moves_the_flight(tmp_path):
 
 def test_the_spec_changes_the_flight():
     """0.5 m fixes at 2 Hz move the hovering vehicle far more than motion capture's (measured
-    14 cm against 1.5 cm)."""
+    5.6 cm against 1.5 cm; 14 cm before the simulated INS corrected its tilt from the fixes)."""
     mocap = json.loads(run("simulate", "--duration", "3", "--no-fdi", "--json").stdout)
     coarse = json.loads(run("simulate", "--duration", "3", "--no-fdi", "--json", "--position-sensor",
                             "rtk:rate=2,noise=0.5").stdout)
-    assert coarse["position_error_max"] > 5 * mocap["position_error_max"]
+    assert coarse["position_error_max"] > 2 * mocap["position_error_max"]
 
 
 @pytest.mark.parametrize("spec", ["gnss:rate=5", "mocap:rate=100", "rtk:dropout=0.1"])

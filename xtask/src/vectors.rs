@@ -46,18 +46,18 @@ pub const HEXA_PARAMS: ImuguardParams = ImuguardParams {
 
 /// The `hexa` preset's `[detector]` table.
 pub const HEXA_NOMINAL: [f32; 5] = [
-    1.52826e-06,
-    1.69973e-08,
-    0.000199903,
-    9.72579e-06,
-    0.00331544,
+    1.52709e-06,
+    1.73633e-08,
+    0.000199609,
+    9.72578e-06,
+    0.00332009,
 ];
 /// The `hexa` preset's thresholds.
-pub const HEXA_THRESHOLD: [f32; 5] = [13.0561, 22.7712, 26.8926, 3.14381, 14.1184];
+pub const HEXA_THRESHOLD: [f32; 5] = [14.2692, 23.8972, 27.5537, 3.27422, 15.9091];
 /// Its long-window heading test: nominal (rad^2) and threshold (ratio).
-pub const HEXA_HEADING_DRIFT: [f32; 2] = [9.83503e-06, 53.2056];
+pub const HEXA_HEADING_DRIFT: [f32; 2] = [8.32e-06, 58.9059];
 /// The `hexa` preset's chattering band.
-pub const HEXA_CHATTER_BAND: [f32; 3] = [0.000610089, 0.000664636, 0.00111658];
+pub const HEXA_CHATTER_BAND: [f32; 3] = [0.00072313, 0.000771195, 0.00118424];
 
 /// The `hexa` preset's sensors (`[sensors]`: ICM-20602 class, as the f450's).
 fn hexa_sensors() -> SensorSpec {

@@ -360,16 +360,16 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
 
 /// The `paper` preset's calibrated detector (its `[detector]` table; a test checks they agree).
 const PAPER_NOMINAL: [f32; IMUGUARD_GROUPS] = [
-    1.52805e-06,
-    1.82679e-08,
-    0.000199904,
-    1.52066e-05,
-    0.00324129,
+    1.52686e-06,
+    1.85322e-08,
+    0.000199609,
+    1.52065e-05,
+    0.00324451,
 ];
-const PAPER_THRESHOLD: [f32; IMUGUARD_GROUPS] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
-const PAPER_CHATTER_BAND: [f32; 3] = [0.00076319, 0.000772066, 0.00238082];
+const PAPER_THRESHOLD: [f32; IMUGUARD_GROUPS] = [14.2584, 21.2437, 27.5525, 3.28315, 15.3045];
+const PAPER_CHATTER_BAND: [f32; 3] = [0.000855664, 0.000871524, 0.00257458];
 /// Its long-window heading test: nominal (rad^2) and threshold (ratio).
-const PAPER_HEADING_DRIFT: [f32; 2] = [2.17002e-05, 33.965];
+const PAPER_HEADING_DRIFT: [f32; 2] = [1.9904e-05, 43.2309];
 /// Its cross-check persistence, ticks.
 const PAPER_CROSS_PERSIST: u16 = 700;
 /// Its cross-check impulse, ticks.

@@ -15,29 +15,29 @@ use quadsim::sim::{Gains, Loop, Override, Readings, Reference};
 use quadsim::{Vehicle, VehicleSpec};
 
 const NOMINAL: [f32; 5] = [
-    1.52805e-06,
-    1.82679e-08,
-    0.000199904,
-    1.52066e-05,
-    0.00324129,
+    1.52686e-06,
+    1.85322e-08,
+    0.000199609,
+    1.52065e-05,
+    0.00324451,
 ];
-const THRESHOLD: [f32; 5] = [13.1335, 19.4165, 26.8951, 3.13837, 13.3569];
+const THRESHOLD: [f32; 5] = [14.2584, 21.2437, 27.5525, 3.28315, 15.3045];
 /// The long-window heading test (nominal rad^2, threshold) and the cross-check persistence.
-const HEADING_DRIFT: [f32; 2] = [2.17002e-05, 33.965];
+const HEADING_DRIFT: [f32; 2] = [1.9904e-05, 43.2309];
 const CROSS_PERSIST: u16 = 700;
 const CROSS_IMPULSE: u16 = 480;
 /// The INS step test: gain, innovation variance (m^2), fix interval (s), thresholds.
 const INS_GAIN: [f32; 4] = [0.245496, 1.72466, -3.15965, -2.45683];
 const INS_VAR: f32 = 3.31344e-07;
 const INS_FIX_DT: f32 = 0.02;
-const INS_THRESHOLD: [f32; 2] = [44.8689, 67.458];
+const INS_THRESHOLD: [f32; 2] = [75.1793, 160.641];
 
 fn detector(kind: DetectorKind) -> DetectorConfig {
     DetectorConfig {
         kind,
         nominal: NOMINAL,
         threshold: THRESHOLD,
-        chatter_band: [0.00076319, 0.000772066, 0.00238082],
+        chatter_band: [0.000855664, 0.000871524, 0.00257458],
         heading_drift_nominal: HEADING_DRIFT[0],
         heading_drift_threshold: HEADING_DRIFT[1],
         cross_persist: CROSS_PERSIST,
