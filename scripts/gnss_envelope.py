@@ -9,10 +9,12 @@ delay, with and without the receiver's velocity. Writes a PNG and prints a table
 
 Each cell: the paper vehicle hovering at 10 m, `gyro-resonance:amplitude=3,freq=25,accel=5` at
 5 s, 35 s; `hold` judged by survival to the end (30 s after the attack) with the IMU isolated and the recovery's position error, `land` by
-a touchdown under 1 m/s within 3 m of where the IMU was isolated. The detector's thresholds
-are the vehicle's table of the nearest sensor kind (`rtk` up to 5 cm of noise, else `gnss`;
-the INS step test's filter derived for the cell's sensor): the attack is loud, so what is
-mapped is the recovery, not the thresholds. Marked: the paper's motion capture (50 Hz,
+a touchdown under 1 m/s within 3 m of where the IMU was isolated. The detector is
+calibrated for each rate x noise x velocity (`--calibrate N` flights per case of the
+calibration, at the middle delay; a user calibrates for the sensor flown, `imuguard
+calibrate --position-sensor SPEC`), so that what is mapped is the recovery, not a
+calibration made for another sensor; `--calibrate 0` takes the vehicle's table of the
+nearest sensor kind instead (`rtk` up to 5 cm of noise, else `gnss`). Marked: the paper's motion capture (50 Hz,
 0.5 mm, 25 ms) and the rtk and gnss defaults (docs/gnss.md).
 """
 
@@ -24,8 +26,10 @@ import sys
 
 import numpy as np
 
+from dataclasses import replace
+
 from imuguard.guard import GuardConfig
-from imuguard.sim import SimConfig, simulate
+from imuguard.sim import SimConfig, calibrate_detector, simulate
 from imuguard.vehicles import PositionSensor, load_preset
 
 ATTACK = "gyro-resonance:amplitude=3,freq=25,accel=5,start=5"
@@ -46,13 +50,19 @@ def floats(text: str):
     return v
 
 
-def cell(vehicle: str, rate: float, noise: float, delay: float, velocity: bool, seeds: int) -> dict:
+def sensor(vehicle: str, rate: float, noise: float, delay: float, velocity: bool):
     base = load_preset(vehicle)
     kind = "rtk" if noise <= 0.05 else "gnss"
     spec = PositionSensor.parse(f"{kind}:rate={rate:g},noise={noise:g},delay={delay:g},"
                                 f"vel_noise={'0.05' if velocity else 'none'}", base)
-    preset = spec.apply(base)
+    return spec.apply(base)
+
+
+def cell(vehicle: str, rate: float, noise: float, delay: float, velocity: bool, seeds: int, detector=None) -> dict:
+    preset = sensor(vehicle, rate, noise, delay, velocity)
     guard = GuardConfig.preset("default", preset)
+    if detector is not None:
+        guard = replace(guard, detector=detector)
     out = {"rate": rate, "noise": noise, "delay": delay, "velocity": velocity}
     for mode in ("hold", "land"):
         res = simulate(SimConfig(vehicle=preset, n=seeds, seed=3000, duration=DURATION, altitude=10.0,
@@ -120,6 +130,9 @@ def main(argv=None) -> int:
                     help="m (default 0.001,0.01,0.1,0.5,2)")
     ap.add_argument("--delays", type=floats, default=[0.025, 0.15, 0.3], help="s (default 0.025,0.15,0.3)")
     ap.add_argument("--seeds", type=int, default=3, help="per cell (default 3)")
+    ap.add_argument("--calibrate", type=int, default=4, metavar="N",
+                    help="calibrate the detector per rate x noise x velocity on N flights per case (default 4; "
+                         "0: the nearest sensor kind's table)")
     ap.add_argument("--out", required=True, metavar="FILE.png", help="the figure")
     ap.add_argument("--json", action="store_true", help="print the cells as one JSON object")
     a = ap.parse_args(argv)
@@ -133,9 +146,18 @@ def main(argv=None) -> int:
         def tqdm(x, **_):
             return x
     grid = [(r, n, d, v) for v in (True, False) for d in a.delays for n in a.noises for r in a.rates]
-    cells = []
+    if a.calibrate < 0:
+        ap.error("--calibrate must be >= 0")
+    cells, detectors = [], {}
+    mid = sorted(a.delays)[len(a.delays) // 2]
     for r, n, d, v in tqdm(grid, desc="envelope", disable=a.json, file=sys.stderr):
-        cells.append(cell(a.vehicle, r, n, d, v, a.seeds))
+        det = None
+        if a.calibrate:
+            if (r, n, v) not in detectors:
+                res = calibrate_detector(sensor(a.vehicle, r, n, mid, v), n=a.calibrate)
+                detectors[(r, n, v)] = res.detector()
+            det = detectors[(r, n, v)]
+        cells.append(cell(a.vehicle, r, n, d, v, a.seeds, det))
         if not a.json:
             c = cells[-1]
             tqdm.write(f"rate {r:5g} Hz  noise {n:7g} m  delay {1000 * d:4g} ms  velocity {'yes' if v else 'no '}: "

@@ -277,8 +277,8 @@ def test_the_gnss_scripts_smoke_run(tmp_path, capsys):
     assert r["isolated_imu"] == 1 and r["landed_within_1ms_3m"] == 1
     env = _script("gnss_envelope")
     png = tmp_path / "e.png"
-    assert env.main(["--seeds", "1", "--rates", "10", "--noises", "0.5", "--delays", "0.15", "--out", str(png),
-                     "--json"]) == 0
+    assert env.main(["--seeds", "1", "--rates", "10", "--noises", "0.5", "--delays", "0.15", "--calibrate", "1",
+                     "--out", str(png), "--json"]) == 0
     cells = json.loads(capsys.readouterr().out)["cells"]
     assert png.stat().st_size > 10_000
     by = {c["velocity"]: c for c in cells}
