@@ -117,7 +117,7 @@ def plot(cells, rates, noises, delays, path: str) -> None:
                         ax.plot(j, i, "o", mfc="none", mec="k", ms=22, mew=1.5)
                         ax.annotate(label, (j, i), xytext=(4, 14), textcoords="offset points", fontsize=7)
     fig.suptitle("IMU-free recovery after the paper's resonance attack, paper vehicle at 10 m: "
-                 "% held 60 s / % landed", fontsize=11)
+                 "% held 30 s after the attack / % landed", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
