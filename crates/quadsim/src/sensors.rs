@@ -223,19 +223,12 @@ impl Mahony {
         }
         // q <- [1, phi / 2] (x) q (world frame), normalised.
         let (a, b) = (0.5 * phi[0], 0.5 * phi[1]);
-        let mut n = [
+        self.set_normalised([
             w - a * x - b * y,
             x + a * w + b * z,
             y + b * w - a * z,
             z + a * y - b * x,
-        ];
-        let norm = n.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm > 0.0 && norm.is_finite() {
-            for v in &mut n {
-                *v /= norm;
-            }
-            self.q = n;
-        }
+        ]);
     }
 
     /// A compass heading `yaw` (rad): pull the estimate's yaw towards it with gain `k_yaw`
@@ -255,20 +248,24 @@ impl Mahony {
     fn integrate(&mut self, om: &[f64; 3], dt: f64) {
         let [w, x, y, z] = self.q;
         let (p, q, r) = (om[0], om[1], om[2]);
-        let mut n = [
+        let n = [
             w + 0.5 * dt * (-x * p - y * q - z * r),
             x + 0.5 * dt * (w * p + y * r - z * q),
             y + 0.5 * dt * (w * q - x * r + z * p),
             z + 0.5 * dt * (w * r + x * q - y * p),
         ];
+        self.set_normalised(n);
+    }
+
+    /// Take `n` as the attitude, normalised; a zero or non-finite one (an attack can send
+    /// any reading) keeps the last good attitude.
+    fn set_normalised(&mut self, mut n: [f64; 4]) {
         let norm = n.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm > 0.0 && norm.is_finite() {
             for v in &mut n {
                 *v /= norm;
             }
             self.q = n;
-        } else {
-            // Non-finite readings (an attack can send anything): keep the last good attitude.
         }
     }
 }

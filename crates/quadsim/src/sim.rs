@@ -438,6 +438,8 @@ impl Loop {
                 // force in NED (in hover phi = [-b_e, b_n] / g), spread over a fix interval
                 // (a share dt / h each tick, as EKF2's output predictor smooths its
                 // attitude corrections) so that the attitude does not step at each fix.
+                // (Driven by the commanded acceleration, the attitude is not the fusion's:
+                // what drains then is dropped.)
                 let b = f.take_tilt(self.dt * self.spec.position_rate_hz);
                 if from_imu && b != [0.0; 2] {
                     let sf = [a[0], a[1], a[2] - self.model.gravity];
@@ -639,11 +641,16 @@ mod tests {
     }
 
     fn hover_loop(seed: u64) -> Loop {
+        hover_loop_with(sensors(), seed)
+    }
+
+    /// The small vehicle at rest 1 m up, with the sensors `sp`.
+    fn hover_loop_with(sp: SensorSpec, seed: u64) -> Loop {
         let v = small();
         Loop::new(
             v,
             v,
-            sensors(),
+            sp,
             Gains::default(),
             1e-3,
             [0.0, 0.0, -1.0],
@@ -678,11 +685,10 @@ mod tests {
 
     #[test]
     fn hover_without_biases_is_tight() {
-        let v = small();
         let mut sp = sensors();
         sp.gyro.bias_sigma = 0.0;
         sp.accel.bias_sigma = 0.0;
-        let mut l = Loop::new(v, v, sp, Gains::default(), 1e-3, [0.0, 0.0, -1.0], 0.0, 5).unwrap();
+        let mut l = hover_loop_with(sp, 5);
         let rf = Reference {
             p: [0.0, 0.0, -1.0],
             ..Default::default()
@@ -704,7 +710,6 @@ mod tests {
     /// A GNSS-class hover on the INS (10 Hz, 0.5 m, 0.05 m/s, 150 ms): the RMS of the fused
     /// roll/pitch error after 10 s (rad) and the worst position error (m).
     fn gnss_hover(seed: u64) -> (f64, f64) {
-        let v = small();
         let mut sp = sensors();
         sp.position_rate_hz = 10.0;
         sp.position_sigma = 0.5;
@@ -714,17 +719,7 @@ mod tests {
         // (A horizontal accelerometer bias b cannot be told from a tilt of b / g in hover: the
         // fused attitude then carries it. The gyro's bias stays.)
         sp.accel.bias_sigma = 0.0;
-        let mut l = Loop::new(
-            v,
-            v,
-            sp,
-            Gains::default(),
-            1e-3,
-            [0.0, 0.0, -1.0],
-            0.0,
-            seed,
-        )
-        .unwrap();
+        let mut l = hover_loop_with(sp, seed);
         let rf = Reference {
             p: [0.0, 0.0, -1.0],
             ..Default::default()
