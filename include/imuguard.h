@@ -37,13 +37,81 @@
 // `imuguard_init`: a vehicle parameter or a setting is non-finite or out of range.
 #define IMUGUARD_ERR_CONFIG -2
 
-// The storage was not initialised by `imuguard_init` (or was overwritten).
+// The storage was not initialised by `imuguard_init`, or was overwritten where it is checked:
+// its first word and the word after the state (a canary). A stray write elsewhere inside the
+// state is not detected (a checksum of the whole state every tick would cost more than the
+// tick itself).
 #define IMUGUARD_ERR_NOT_INITIALISED -3
 
-// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
+// A pointer argument is not aligned for its type (the storage: 8 bytes; the others: 4).
+#define IMUGUARD_ERR_ALIGNMENT -4
+
+// Two arguments overlap in memory (`frame`, `out` and `storage` must be disjoint; so must
+// `params`, `config` and `storage`). Forbidden by the contract, rejected where checked.
+#define IMUGUARD_ERR_ALIASING -5
+
+// The version of this interface: the layout of every struct, the meaning of every field,
+// code and bit. Changed whenever one changes; a firmware built against one header checks
+// `imuguard_abi_version() == IMUGUARD_ABI_VERSION` before anything else.
+#define IMUGUARD_ABI_VERSION 2
+
+// `ImuguardStepReport::flags` bit: a motor command was non-finite (its rotor state was held)
+// or outside `[0, 1]` (clamped).
+#define IMUGUARD_REPORT_MOTOR_CLAMPED 1
+
+// `ImuguardStepReport::flags` bit: the pitch estimate was at the Euler singularity; the
+// kinematics were clamped.
+#define IMUGUARD_REPORT_GIMBAL_CLAMPED 2
+
+// `ImuguardStepReport::flags` bit: the estimator's state had become non-finite and was reset
+// to the last measurements.
+#define IMUGUARD_REPORT_STATE_RESET 4
+
+// `ImuguardStepReport::corrected` / `rejected` bits, one per estimator state in the order
+// x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r (bit 0 = x): the position.
+#define IMUGUARD_STATES_POSITION 7
+
+// The velocity (corrected by pseudo-measurements; no sensor of the guard measures it).
+#define IMUGUARD_STATES_VELOCITY 56
+
+// Roll and pitch.
+#define IMUGUARD_STATES_ROLL_PITCH 192
+
+// Yaw (the compass).
+#define IMUGUARD_STATES_YAW 256
+
+// The body rates (the gyro).
+#define IMUGUARD_STATES_RATES 3584
+
+// `ImuguardOutput::stale` timeouts, us, per channel: gyro, accelerometer, attitude, heading,
+// position (bits 1, 2, 4, 8, 16 of `IMUGUARD_FRESH_*`).
+#define IMUGUARD_STALE_US_GYRO 50000
+
+// Accelerometer timeout, us.
+#define IMUGUARD_STALE_US_ACCEL 50000
+
+// Fused attitude timeout, us.
+#define IMUGUARD_STALE_US_ATTITUDE 250000
+
+// Heading timeout, us.
+#define IMUGUARD_STALE_US_HEADING 500000
+
+// Position timeout, us.
+#define IMUGUARD_STALE_US_POSITION 500000
+
+// Bytes of `ImuguardStorage`: the guard's whole state (no other memory is used). 4.75 KiB
 // since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
 // actuators; `imuguard_state_bytes` gives the size actually used).
 #define IMUGUARD_STORAGE_BYTES 4352
+
+// The most stack, in bytes, `imuguard_init` uses on the Cortex-M4F library (measured by
+// stack painting under QEMU, `scripts/embedded-report` `stack_bytes_init`, which fails above
+// this). The guard is built in place in the storage, not on the stack.
+#define IMUGUARD_STACK_BYTES_INIT 1024
+
+// The most stack, in bytes, `imuguard_step` uses (`stack_bytes_step`; every other call,
+// `imuguard_reset` included, uses no more).
+#define IMUGUARD_STACK_BYTES_STEP 1024
 
 // `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 #define IMUGUARD_FRESH_GYRO 1
@@ -123,7 +191,7 @@
 // the vehicle's motor count are ignored.
 #define IMUGUARD_MAX_ROTORS 8
 
-// Words of [`ImuguardStorage`] (8 bytes each).
+// Words of `ImuguardStorage` (8 bytes each).
 #define IMUGUARD_STORAGE_WORDS (IMUGUARD_STORAGE_BYTES / 8)
 
 // Where the controller's feedback comes from.
@@ -161,7 +229,7 @@ enum ImuguardDetectionState
   IMUGUARD_DETECTION_STATE_NOMINAL = 1,
   // An anomaly is raised but not (yet) isolated to a sensor.
   IMUGUARD_DETECTION_STATE_ANOMALY = 2,
-  // A sensor is isolated (latched until [`Guard::reset`](super::Guard::reset)).
+  // A sensor is isolated (latched until `imuguard_reset`).
   IMUGUARD_DETECTION_STATE_ISOLATED = 3,
 };
 #ifndef __cplusplus
@@ -187,7 +255,7 @@ enum ImuguardSensor
   // The compass.
   IMUGUARD_SENSOR_COMPASS = 3,
   // A motor (or its propeller or ESC) delivers less thrust than commanded: an actuator
-  // fault, not a sensor attack ([`Output::isolated_motor`] names it). The controller keeps
+  // fault, not a sensor attack (`ImuguardOutput::isolated_motor` names it). The controller keeps
   // its IMU feedback; the estimator models the weak motor from then on, and the sensors
   // are still tested (a later sensor isolation replaces this one in `isolated`).
   IMUGUARD_SENSOR_ACTUATOR = 4,
@@ -331,7 +399,7 @@ typedef struct ImuguardStorage {
 typedef float ImuguardMotors[IMUGUARD_MAX_ROTORS];
 
 // One tick's sensor frame. Units SI, world NED, body FRD, ZYX Euler angles, times in wrapping
-// `u32` microseconds.
+// `uint32_t` microseconds.
 typedef struct ImuguardFrame {
   // Time of this tick, us.
   uint32_t t_us;
@@ -349,11 +417,11 @@ typedef struct ImuguardFrame {
   // Measurement time of the position fix, us (earlier than `t_us` by the transport delay).
   uint32_t position_time_us;
   // The position sensor's velocity, NED m/s, measured with the fix (the fresh bit
-  // `VELOCITY`, 32; zeros and the bit clear for a sensor without one). The recovery's fit
+  // `IMUGUARD_FRESH_VELOCITY`; zeros and the bit clear for a sensor without one). The recovery's fit
   // then takes the acceleration from the velocities: far less noisy than the positions'
   // on GNSS.
   float velocity[3];
-  // Which channels hold a new sample this tick (bits of [`fresh`]).
+  // Which channels hold a new sample this tick (bits of `IMUGUARD_FRESH_*`).
   uint8_t fresh;
   // Motor commands sent last tick, normalised `[0, 1]`, PX4 order of the vehicle's layout
   // (entries past its rotor count are ignored).
@@ -376,7 +444,7 @@ typedef struct ImuguardStepReport {
   uint16_t corrected;
   // States whose fresh measurement was rejected as non-finite (a sensor fault).
   uint16_t rejected;
-  // See [`flags`].
+  // See `IMUGUARD_REPORT_*`.
   uint8_t flags;
 } ImuguardStepReport;
 
@@ -388,32 +456,32 @@ typedef struct ImuguardOutput {
   ImuguardFeedbackSource source;
   // The detection state.
   ImuguardDetectionState state;
-  // The isolated sensor (latched), or [`Sensor::Actuator`].
+  // The isolated sensor (latched), or `IMUGUARD_SENSOR_ACTUATOR`.
   ImuguardSensor isolated;
   // The failing motor, counted from 1 in PX4 order (0: none), latched.
   uint8_t isolated_motor;
   // Its estimated efficiency, the fraction of the modelled thrust it delivers (1: none).
   float motor_efficiency;
-  // Anomaly bit per group (bit `GROUP_*`), after persistence and hysteresis.
+  // Anomaly bit per group (bit `IMUGUARD_GROUP_*`), after persistence and hysteresis.
   uint8_t anomaly;
   // Chattering beyond its band within the last residual window, bit per axis p, q, r.
   uint8_t chattering;
-  // Channels of this frame that were non-finite (bits of [`fresh`]): sensor faults; they
+  // Channels of this frame that were non-finite (bits of `IMUGUARD_FRESH_*`): sensor faults; they
   // were treated as stale.
   uint8_t faults;
-  // Channels without a good sample for longer than their timeout ([`STALE_US`]; bits of
-  // [`fresh`]): a sensor that stopped (or time that jumped), reported, not acted on.
+  // Channels without a good sample for longer than their timeout (`IMUGUARD_STALE_US_*`; bits of
+  // `IMUGUARD_FRESH_*`): a sensor that stopped (or time that jumped), reported, not acted on.
   uint8_t stale;
   // Mean squared innovation over nominal, per group (1 on average in nominal flight).
   float ratio[IMUGUARD_GROUPS];
   // `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
   float chatter[3];
   // The long-window heading test's statistic over its nominal
-  // ([`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)): the compass against
-  // the gyro-integrated heading (`drift.rs`).
+  // (`ImuguardConfig::heading_drift_nominal`): the compass against
+  // the gyro-integrated heading.
   float heading_drift;
   // The INS step test's GLRs over their thresholds
-  // ([`DetectorConfig::ins_threshold`](super::DetectorConfig)), the largest over its onset
+  // (`ImuguardConfig::ins_threshold`), the largest over its onset
   // slots at the last position fix: a velocity step in the position, an acceleration step
   // in the INS (0 while it settles, or off).
   float ins[2];
@@ -421,12 +489,15 @@ typedef struct ImuguardOutput {
   struct ImuguardStepReport report;
 } ImuguardOutput;
 
-// No rotor (the unused entries of `ImuguardParams::rotors`).
-#define IMUGUARD_NO_ROTOR (ImuguardRotor){ .x = 0.0, .y = 0.0, .spin = 0.0, .thrust_scale = 0.0, .torque_scale = 0.0 }
-
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+// `IMUGUARD_ABI_VERSION` of the library linked (compare with the header's).
+uint32_t imuguard_abi_version(void);
+
+// The library's version, a NUL-terminated string such as "0.1.0" (the crate's).
+const char *imuguard_version(void);
 
 // Size in bytes of the state `imuguard_init` writes (at most `IMUGUARD_STORAGE_BYTES`).
 size_t imuguard_state_bytes(void);
@@ -450,9 +521,12 @@ int32_t imuguard_params_paper(struct ImuguardParams *out);
 int32_t imuguard_config_default(struct ImuguardConfig *out);
 
 // Initialise the guard in `storage` for the vehicle `params` with `config`. Returns
-// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` (a non-finite or non-physical
-// parameter, an unknown code, or a setting out of range; the storage is then left
-// uninitialised).
+// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, `IMUGUARD_ERR_ALIGNMENT`, `IMUGUARD_ERR_ALIASING`
+// (`storage` overlaps `params` or `config`), or `IMUGUARD_ERR_CONFIG` (a non-finite or
+// non-physical parameter, an unknown code, or a setting out of range). Everything is checked before
+// anything is written: on an error `storage` is left as it was (a guard running in it keeps
+// running). The guard is built in place: the call's stack is at most
+// `IMUGUARD_STACK_BYTES_INIT` (docs/embedded.md).
 //
 // # Safety
 // Each pointer must be NULL or valid; `storage` must not be in use by another call.
@@ -462,11 +536,14 @@ int32_t imuguard_init(struct ImuguardStorage *storage,
 
 // One tick: estimator, detector and recovery on `frame`; writes the controller's feedback and
 // the diagnostics into `out`. Returns `IMUGUARD_OK`, `IMUGUARD_INPUT_FAULT` (`out` valid; see
-// `out.faults`), `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_NOT_INITIALISED` (`out` untouched).
+// `out.faults`), or an error with `out` untouched: `IMUGUARD_ERR_NULL`,
+// `IMUGUARD_ERR_ALIGNMENT`, `IMUGUARD_ERR_ALIASING` (any two of `storage`, `frame` and `out`
+// overlap) or `IMUGUARD_ERR_NOT_INITIALISED`.
 //
 // # Safety
-// Each pointer must be NULL or valid; `storage` initialised by `imuguard_init` or holding
-// anything else (detected); no concurrent calls on the same storage.
+// Each pointer must be NULL or valid for its type's size; `storage` initialised by
+// `imuguard_init` or holding anything else (detected where `IMUGUARD_ERR_NOT_INITIALISED`
+// says); no concurrent calls on the same storage.
 int32_t imuguard_step(struct ImuguardStorage *storage,
                       const struct ImuguardFrame *frame,
                       struct ImuguardOutput *out);

@@ -28,6 +28,35 @@ extern "C" {
     fn imuguard_c_example() -> i32;
 }
 
+/// Bytes below the stack pointer painted before a measured call (far more than any call uses).
+const PAINT_BYTES: usize = 16 * 1024;
+const PAINT: u32 = 0xC0FF_EE11;
+
+/// Fill the `PAINT_BYTES` below the stack pointer with `PAINT` (inline: no frame of its own
+/// below the caller's).
+#[inline(always)]
+fn paint_stack() {
+    let sp = cortex_m::register::msp::read() as usize;
+    let mut a = (sp - PAINT_BYTES) & !3;
+    while a < (sp & !3) {
+        // SAFETY: below the stack pointer, unused until the next call (no interrupts run).
+        unsafe { core::ptr::write_volatile(a as *mut u32, PAINT) };
+        a += 4;
+    }
+}
+
+/// The deepest stack use since `paint_stack`, bytes below the stack pointer.
+#[inline(always)]
+fn stack_used() -> u32 {
+    let sp = cortex_m::register::msp::read() as usize & !3;
+    let mut a = (sp - PAINT_BYTES) & !3;
+    // SAFETY: as above.
+    while a < sp && unsafe { core::ptr::read_volatile(a as *const u32) } == PAINT {
+        a += 4;
+    }
+    (sp - a) as u32
+}
+
 /// SysTick counts per executed instruction under `-icount shift=0` on mps2-an386.
 const INSTRUCTIONS_PER_COUNT: u32 = 40;
 
@@ -44,7 +73,9 @@ fn empty(_: &ImuguardFrame, _: &mut ImuguardOutput) -> i32 {
 
 #[entry]
 fn main() -> ! {
+    paint_stack();
     let c_example = unsafe { imuguard_c_example() };
+    let stack_c_example = stack_used();
 
     let mut cp = cortex_m::Peripherals::take().unwrap();
     cp.SYST.set_clock_source(SystClkSource::Core);
@@ -80,6 +111,7 @@ fn main() -> ! {
 
     // The vehicle and settings the host sequence was flown with (the paper quad, or the hexa).
     let storage = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
+    let mut stack_init = 0;
     let init = if ok_layout {
         // SAFETY: the header holds a raw ImuguardParams and ImuguardConfig (checked sizes):
         // plain data of f32, u8, u16 and u32 fields, read unaligned.
@@ -87,7 +119,10 @@ fn main() -> ! {
             let p: ImuguardParams = core::ptr::read_unaligned(VECTORS.as_ptr().add(28) as *const _);
             let c: ImuguardConfig =
                 core::ptr::read_unaligned(VECTORS.as_ptr().add(28 + pb) as *const _);
-            imuguard_init(storage, &p, &c)
+            paint_stack();
+            let st = imuguard_init(storage, &p, &c);
+            stack_init = stack_used();
+            st
         }
     } else {
         IMUGUARD_ERR_CONFIG
@@ -96,6 +131,9 @@ fn main() -> ! {
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     let (mut sum, mut max, mut overhead) = (0u64, 0u32, u32::MAX);
     let mut max_at = (0u32, 0u8, 0u8); // tick, its fresh bits, its feedback source
+    // The deepest stack of any tick (the loop's other calls, the SysTick reads and `empty`,
+    // use less).
+    paint_stack();
     // Split by mode: monitoring (the IMU's feedback) and recovering.
     let (mut sum_mon, mut n_mon, mut max_mon) = (0u64, 0u32, 0u32);
     let (mut max_err, mut mismatches, mut faults) = (0.0f32, 0u32, 0u32);
@@ -149,6 +187,10 @@ fn main() -> ! {
             mismatches += 1;
         }
     }
+    let stack_step = stack_used();
+    paint_stack();
+    let reset = unsafe { imuguard_reset(storage) };
+    let stack_reset = stack_used();
     let n = ticks.max(1) as u64;
     let oh = if overhead == u32::MAX { 0 } else { overhead };
     let mean = (sum * INSTRUCTIONS_PER_COUNT as u64) / n;
@@ -163,7 +205,7 @@ fn main() -> ! {
     // The error as an integer count of 1e-9 (no float formatting on the target).
     let err_nano = if max_err.is_finite() { (max_err * 1.0e9) as u32 } else { u32::MAX };
     hprintln!(
-        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}, \"max_tick\": {}, \"max_tick_fresh\": {}, \"max_tick_source\": {}}}",
+        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}, \"max_tick\": {}, \"max_tick_fresh\": {}, \"max_tick_source\": {}, \"stack_bytes_init\": {}, \"stack_bytes_step\": {}, \"stack_bytes_c_example\": {}, \"stack_bytes_reset\": {}, \"reset\": {}}}",
         ticks,
         ok_layout,
         init,
@@ -182,7 +224,12 @@ fn main() -> ! {
         rec_mean,
         max_at.0,
         max_at.1,
-        max_at.2
+        max_at.2,
+        stack_init,
+        stack_step,
+        stack_c_example,
+        stack_reset,
+        reset
     );
     let pass = ok_layout && init == 0 && c_example == 0 && mismatches == 0 && max_err <= 1.0e-4;
     debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });

@@ -1,5 +1,6 @@
 //! The C ABI with arbitrary parameters and settings (every bit pattern): init returns OK or
-//! ERR_CONFIG, never anything else; a storage that failed init is refused by step; a
+//! ERR_CONFIG, never anything else; a blank storage that failed init (which writes nothing)
+//! is refused by step; a
 //! successful init then steps arbitrary frames to finite outputs.
 #![no_main]
 
@@ -43,7 +44,7 @@ fuzz_target!(|data: &[u8]| {
         }
         (p, c)
     };
-    let mut storage = MaybeUninit::<ImuguardStorage>::uninit();
+    let mut storage = MaybeUninit::<ImuguardStorage>::zeroed();
     // SAFETY: valid pointers.
     let st = unsafe { imuguard_init(storage.as_mut_ptr(), &p, &c) };
     assert!(
@@ -56,7 +57,7 @@ fuzz_target!(|data: &[u8]| {
         .take(256)
     {
         let f = common::frame(chunk);
-        // SAFETY: storage either initialised or invalidated by the failed init.
+        // SAFETY: storage either initialised or left blank (zeros) by the failed init.
         let s = unsafe { imuguard_step(storage.as_mut_ptr(), &f, &mut out) };
         if st == IMUGUARD_OK {
             common::check(&out, s);

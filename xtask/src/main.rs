@@ -25,7 +25,53 @@ fn header() -> Result<String, String> {
         .map_err(|e| format!("cbindgen: {e}"))?;
     let mut out = Vec::new();
     bindings.write(&mut out);
-    String::from_utf8(out).map_err(|e| e.to_string())
+    let text = String::from_utf8(out).map_err(|e| e.to_string())?;
+    c_names(&text)
+}
+
+/// The Rust doc links of the shared docs (the core's `Frame` and `Output`) as the C names
+/// they stand for; an error when a Rust-only link or path is left in the header.
+fn c_names(text: &str) -> Result<String, String> {
+    const NAMES: [(&str, &str); 13] = [
+        ("[`Guard::reset`](super::Guard::reset)", "`imuguard_reset`"),
+        (
+            "[`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)",
+            "`ImuguardConfig::heading_drift_nominal`",
+        ),
+        (
+            "[`DetectorConfig::ins_threshold`](super::DetectorConfig)",
+            "`ImuguardConfig::ins_threshold`",
+        ),
+        ("[`ImuguardStorage`]", "`ImuguardStorage`"),
+        (
+            "[`Output::isolated_motor`]",
+            "`ImuguardOutput::isolated_motor`",
+        ),
+        ("[`STALE_US`]", "`IMUGUARD_STALE_US_*`"),
+        ("[`Sensor::Actuator`]", "`IMUGUARD_SENSOR_ACTUATOR`"),
+        ("[`flags`]", "`IMUGUARD_REPORT_*`"),
+        ("[`fresh`]", "`IMUGUARD_FRESH_*`"),
+        ("(bit `GROUP_*`)", "(bit `IMUGUARD_GROUP_*`)"),
+        (
+            "(the fresh bit\n  // `VELOCITY`, 32;",
+            "(the fresh bit\n  // `IMUGUARD_FRESH_VELOCITY`;",
+        ),
+        (" (`drift.rs`)", ""),
+        ("`u32` microseconds", "`uint32_t` microseconds"),
+    ];
+    let mut text = text.to_string();
+    for (rust, c) in NAMES {
+        text = text.replace(rust, c);
+    }
+    for bad in ["[`", "](", "super::", "crate::", "Self::"] {
+        if let Some(at) = text.find(bad) {
+            let line = text[..at].lines().count();
+            return Err(format!(
+                "include/imuguard.h line {line}: a Rust-only name ({bad}...); add it to c_names"
+            ));
+        }
+    }
+    Ok(text)
 }
 
 fn main() -> ExitCode {

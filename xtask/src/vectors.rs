@@ -77,7 +77,7 @@ fn vehicle(name: &str) -> Result<(ImuguardParams, ImuguardConfig, SensorSpec), S
     // SAFETY: a valid pointer to a live value.
     unsafe { imuguard_config_default(&mut cfg) };
     match name {
-        "paper" => Ok((PAPER_PARAMS, cfg, SensorSpec::paper())),
+        "paper" => Ok((IMUGUARD_PAPER_PARAMS, cfg, SensorSpec::paper())),
         "hexa" => {
             cfg.nominal = HEXA_NOMINAL;
             cfg.threshold = HEXA_THRESHOLD;

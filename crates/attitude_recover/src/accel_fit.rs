@@ -137,6 +137,36 @@ impl<const CAP: usize> AccelFit<CAP> {
     /// (and at least 1 us).
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn new(cfg: AccelFitConfig) -> Result<Self, RecoverError> {
+        let max_span_us = Self::check(&cfg)?;
+        Ok(Self {
+            samples: Ring::new((0, [0.0; 3], [f32::NAN; 3])),
+            cfg,
+            max_span_us,
+        })
+    }
+
+    /// [`AccelFit::new`] of a checked configuration ([`AccelFit::check`]'s Ok value as
+    /// `max_span_us`) written into `slot` in place: no copy of the samples on the stack.
+    pub(crate) fn init_at(
+        slot: &mut core::mem::MaybeUninit<Self>,
+        cfg: AccelFitConfig,
+        max_span_us: u32,
+    ) {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written (the ring in place).
+        unsafe {
+            Ring::<(u32, [f32; 3], [f32; 3]), CAP>::init_at(
+                &mut *core::ptr::addr_of_mut!((*p).samples).cast(),
+                (0, [0.0; 3], [f32::NAN; 3]),
+            );
+            core::ptr::addr_of_mut!((*p).cfg).write(cfg);
+            core::ptr::addr_of_mut!((*p).max_span_us).write(max_span_us);
+        }
+    }
+
+    /// The checks of [`AccelFit::new`], nothing built; Ok holds the span in us.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn check(cfg: &AccelFitConfig) -> Result<u32, RecoverError> {
         if cfg.window < 3 || cfg.window > CAP {
             return Err(RecoverError::InvalidConfig("window"));
         }
@@ -148,11 +178,7 @@ impl<const CAP: usize> AccelFit<CAP> {
         if max_span_us == 0 {
             return Err(RecoverError::InvalidConfig("max_span_s"));
         }
-        Ok(Self {
-            samples: Ring::new((0, [0.0; 3], [f32::NAN; 3])),
-            cfg,
-            max_span_us,
-        })
+        Ok(max_span_us)
     }
 
     /// The configuration this fitter was built with.

@@ -74,18 +74,50 @@ impl<const CAP: usize> AttitudeRecovery<CAP> {
     /// Errors with [`RecoverError::InvalidConfig`] naming the bad field: `"window"`,
     /// `"max_span_s"` (see [`AccelFit::new`]), `"gravity"` or `"min_specific_force"`.
     pub fn new(cfg: AttitudeRecoveryConfig) -> Result<Self, RecoverError> {
-        if !(cfg.gravity.is_finite() && cfg.gravity > 0.0) {
-            return Err(RecoverError::InvalidConfig("gravity"));
-        }
-        if !(cfg.min_specific_force.is_finite() && cfg.min_specific_force >= 0.0) {
-            return Err(RecoverError::InvalidConfig("min_specific_force"));
-        }
+        Self::check(&cfg)?;
         Ok(Self {
             fit: AccelFit::new(cfg.fit)?,
             gravity: cfg.gravity,
             min_specific_force: cfg.min_specific_force,
             drag_over_m: None,
         })
+    }
+
+    /// [`AttitudeRecovery::new`] followed by [`AttitudeRecovery::with_drag`] (`Some`) written
+    /// into `slot` in place: no copy of the fit's samples on the stack (the firmware's set-up
+    /// has a stack budget). On an error `slot` is left as it was.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn init_at<'a>(
+        slot: &'a mut core::mem::MaybeUninit<Self>,
+        cfg: &AttitudeRecoveryConfig,
+        drag_over_m: Option<f32>,
+    ) -> Result<&'a mut Self, RecoverError> {
+        Self::check(cfg)?;
+        let max_span_us = AccelFit::<CAP>::check(&cfg.fit)?;
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is formed (the fit in place).
+        unsafe {
+            AccelFit::<CAP>::init_at(
+                &mut *core::ptr::addr_of_mut!((*p).fit).cast(),
+                cfg.fit,
+                max_span_us,
+            );
+            core::ptr::addr_of_mut!((*p).gravity).write(cfg.gravity);
+            core::ptr::addr_of_mut!((*p).min_specific_force).write(cfg.min_specific_force);
+            core::ptr::addr_of_mut!((*p).drag_over_m).write(drag_over_m);
+            Ok(slot.assume_init_mut())
+        }
+    }
+
+    /// The checks of [`AttitudeRecovery::new`], nothing built.
+    pub fn check(cfg: &AttitudeRecoveryConfig) -> Result<(), RecoverError> {
+        if !(cfg.gravity.is_finite() && cfg.gravity > 0.0) {
+            return Err(RecoverError::InvalidConfig("gravity"));
+        }
+        if !(cfg.min_specific_force.is_finite() && cfg.min_specific_force >= 0.0) {
+            return Err(RecoverError::InvalidConfig("min_specific_force"));
+        }
+        AccelFit::<CAP>::check(&cfg.fit).map(|_| ())
     }
 
     /// The same pipeline with the body's linear drag in the thrust direction:

@@ -28,6 +28,25 @@ impl<T: Copy, const N: usize> Ring<T, N> {
         }
     }
 
+    /// [`Ring::new`] written into `slot` in place: no copy of the ring on the stack (the
+    /// firmware's set-up has a stack budget, docs/embedded.md).
+    #[inline]
+    pub fn init_at(slot: &mut core::mem::MaybeUninit<Self>, fill: T) -> &mut Self {
+        const { assert!(N <= u16::MAX as usize, "a ring holds at most 65535 values") };
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written (the buffer element by element, within its N) before
+        // the reference is formed.
+        unsafe {
+            let buf = core::ptr::addr_of_mut!((*p).buf).cast::<T>();
+            for i in 0..N {
+                buf.add(i).write(fill);
+            }
+            core::ptr::addr_of_mut!((*p).next).write(0);
+            core::ptr::addr_of_mut!((*p).len).write(0);
+            slot.assume_init_mut()
+        }
+    }
+
     /// The capacity `N`.
     #[inline]
     pub fn capacity(&self) -> usize {
@@ -116,6 +135,26 @@ impl<T: Copy, const N: usize> Ring<T, N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ring_built_in_place_is_the_ring_new_builds() {
+        for fill in [0u8, 0xA5] {
+            let mut slot = core::mem::MaybeUninit::<Ring<(u32, f32), 5>>::uninit();
+            // SAFETY: u8 fill bytes; every byte of the slot is overwritten by init_at.
+            unsafe {
+                slot.as_mut_ptr()
+                    .cast::<u8>()
+                    .write_bytes(fill, size_of_ring())
+            };
+            let r = Ring::init_at(&mut slot, (7, 0.5));
+            assert_eq!(*r, Ring::new((7, 0.5)));
+            r.push((1, 1.0));
+            assert_eq!((r.len(), r.newest()), (1, Some(&(1, 1.0))));
+        }
+        fn size_of_ring() -> usize {
+            core::mem::size_of::<Ring<(u32, f32), 5>>()
+        }
+    }
 
     #[test]
     fn keeps_the_newest_values_by_age() {

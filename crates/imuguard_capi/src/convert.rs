@@ -1,8 +1,11 @@
 //! The C settings as the core's: the vehicle parameters and the guard configuration
 //! `imuguard_init` builds (not validated here; `DefaultGuard::new` validates).
 
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+
 use imuguard_core::{DetectorConfig, DetectorKind, GuardConfig, RecoveryConfig, RecoveryMode};
-use svsf_core::{MotorLayout, Rotors, SvsfConfig, VehicleParams};
+use svsf_core::{ChatterConfig, MotorLayout, VehicleParams, NX};
 
 use crate::{ImuguardConfig, ImuguardParams, IMUGUARD_MAX_ROTORS};
 use crate::{
@@ -16,37 +19,49 @@ impl ImuguardParams {
     /// The core's parameter set (not validated here), or None for an unknown layout code or
     /// a motor count the layout does not have.
     pub fn to_vehicle_params(&self) -> Option<VehicleParams> {
-        let layout = layout(self.layout)?;
-        let n = self.motor_count as usize;
-        let custom = if layout == MotorLayout::Custom {
-            if !(3..=IMUGUARD_MAX_ROTORS).contains(&n) {
-                return None;
-            }
-            Rotors {
-                count: self.motor_count,
-                rotor: self.rotors,
-            }
-        } else {
-            if n != layout.count() {
-                return None;
-            }
-            Rotors::default()
+        let mut out = MaybeUninit::uninit();
+        // SAFETY: `write_vehicle_params` returned true: it wrote every field.
+        self.write_vehicle_params(&mut out)
+            .then(|| unsafe { out.assume_init() })
+    }
+
+    /// [`ImuguardParams::to_vehicle_params`] written into `out` in place (no copy of the
+    /// rotor table on `imuguard_init`'s stack); false (and `out` not fully written) for an
+    /// unknown layout code or a wrong motor count.
+    pub(crate) fn write_vehicle_params(&self, out: &mut MaybeUninit<VehicleParams>) -> bool {
+        let Some(layout) = layout(self.layout) else {
+            return false;
         };
-        Some(VehicleParams {
-            mass: self.mass,
-            jx: self.jx,
-            jy: self.jy,
-            jz: self.jz,
-            arm_length: self.arm_length,
-            thrust_coeff: self.thrust_coeff,
-            drag_torque_coeff: self.drag_torque_coeff,
-            motor_time_constant: self.motor_time_constant,
-            linear_drag: self.linear_drag,
-            rotational_drag: self.rotational_drag,
-            gravity: self.gravity,
-            layout,
-            custom,
-        })
+        let n = self.motor_count as usize;
+        let custom = layout == MotorLayout::Custom;
+        if (custom && !(3..=IMUGUARD_MAX_ROTORS).contains(&n)) || (!custom && n != layout.count()) {
+            return false;
+        }
+        let v = out.as_mut_ptr();
+        // SAFETY: every field is written (the rotor table copied from `self` or zeroed: all
+        // its fields are f32 and u8, for which zero bytes are 0).
+        unsafe {
+            addr_of_mut!((*v).mass).write(self.mass);
+            addr_of_mut!((*v).jx).write(self.jx);
+            addr_of_mut!((*v).jy).write(self.jy);
+            addr_of_mut!((*v).jz).write(self.jz);
+            addr_of_mut!((*v).arm_length).write(self.arm_length);
+            addr_of_mut!((*v).thrust_coeff).write(self.thrust_coeff);
+            addr_of_mut!((*v).drag_torque_coeff).write(self.drag_torque_coeff);
+            addr_of_mut!((*v).motor_time_constant).write(self.motor_time_constant);
+            addr_of_mut!((*v).linear_drag).write(self.linear_drag);
+            addr_of_mut!((*v).rotational_drag).write(self.rotational_drag);
+            addr_of_mut!((*v).gravity).write(self.gravity);
+            addr_of_mut!((*v).layout).write(layout);
+            let rotors = addr_of_mut!((*v).custom);
+            if custom {
+                addr_of_mut!((*rotors).count).write(self.motor_count);
+                addr_of_mut!((*rotors).rotor).write(self.rotors);
+            } else {
+                rotors.write_bytes(0, 1);
+            }
+        }
+        true
     }
 }
 
@@ -66,26 +81,45 @@ fn layout(code: u8) -> Option<MotorLayout> {
 /// The core's parameters and guard settings of a C configuration, as `imuguard_init` builds
 /// them (not validated here; `DefaultGuard::new` validates), or None for an unknown code.
 pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams, GuardConfig)> {
-    let params = p.to_vehicle_params()?;
+    let mut out = MaybeUninit::uninit();
+    // SAFETY: `write_guard_config` returned true: it wrote every field.
+    let cfg = write_guard_config(c, &mut out).then(|| unsafe { out.assume_init() })?;
+    Some((p.to_vehicle_params()?, cfg))
+}
+
+/// The core's guard settings of a C configuration (not validated here) written into `out` in
+/// place (`imuguard_init`'s stack); false (and `out` not fully written) for an unknown code.
+pub(crate) fn write_guard_config(c: &ImuguardConfig, out: &mut MaybeUninit<GuardConfig>) -> bool {
     let kind = match c.detector {
         IMUGUARD_DETECTOR_INNOVATION => DetectorKind::Innovation,
         IMUGUARD_DETECTOR_PAPER => DetectorKind::Paper,
         IMUGUARD_DETECTOR_RESIDUAL_ONLY => DetectorKind::ResidualOnly,
-        _ => return None,
+        _ => return false,
     };
     let recovery_mode = match c.recovery_mode {
         IMUGUARD_RECOVERY_PAPER => RecoveryMode::Paper,
         IMUGUARD_RECOVERY_OBSERVER => RecoveryMode::Observer,
-        _ => return None,
+        _ => return false,
     };
     if c.fdi > 1 || c.recover > 1 || c.chattering > 1 {
-        return None;
+        return false;
     }
-    let mut svsf = SvsfConfig::paper(c.dt);
-    svsf.chattering.enabled = c.chattering == 1;
-    let cfg = GuardConfig {
-        svsf,
-        detector: DetectorConfig {
+    let g = out.as_mut_ptr();
+    // SAFETY: every field is written.
+    unsafe {
+        // (`SvsfConfig::paper(c.dt)` field by field: no copy of it on the stack.)
+        let svsf = addr_of_mut!((*g).svsf);
+        addr_of_mut!((*svsf).dt).write(c.dt);
+        addr_of_mut!((*svsf).gamma).write([0.1; NX]);
+        addr_of_mut!((*svsf).boundary).write([0.0; NX]);
+        addr_of_mut!((*svsf).residual_window).write(20);
+        addr_of_mut!((*svsf).chattering).write(ChatterConfig {
+            forgetting: 0.998,
+            initial_cov: 1.0,
+            max_cov_trace: 100.0,
+            enabled: c.chattering == 1,
+        });
+        addr_of_mut!((*g).detector).write(DetectorConfig {
             kind,
             nominal: c.nominal,
             threshold: c.threshold,
@@ -118,14 +152,14 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
                 c.ins_fix_dt
             },
             ins_threshold: c.ins_threshold,
-        },
-        recovery: RecoveryConfig {
+        });
+        addr_of_mut!((*g).recovery).write(RecoveryConfig {
             dt: c.dt,
             ..RecoveryConfig::default()
-        },
-        recovery_mode,
-        fdi: c.fdi == 1,
-        recover: c.recover == 1,
-    };
-    Some((params, cfg))
+        });
+        addr_of_mut!((*g).recovery_mode).write(recovery_mode);
+        addr_of_mut!((*g).fdi).write(c.fdi == 1);
+        addr_of_mut!((*g).recover).write(c.recover == 1);
+    }
+    true
 }

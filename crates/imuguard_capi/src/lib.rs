@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 use core::mem::{align_of, size_of, MaybeUninit};
+use core::ptr::addr_of_mut;
 
 use imuguard_core::{DefaultGuard, DetectorConfig};
 
@@ -54,13 +55,82 @@ pub const IMUGUARD_INPUT_FAULT: i32 = 1;
 pub const IMUGUARD_ERR_NULL: i32 = -1;
 /// `imuguard_init`: a vehicle parameter or a setting is non-finite or out of range.
 pub const IMUGUARD_ERR_CONFIG: i32 = -2;
-/// The storage was not initialised by `imuguard_init` (or was overwritten).
+/// The storage was not initialised by `imuguard_init`, or was overwritten where it is checked:
+/// its first word and the word after the state (a canary). A stray write elsewhere inside the
+/// state is not detected (a checksum of the whole state every tick would cost more than the
+/// tick itself).
 pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
+/// A pointer argument is not aligned for its type (the storage: 8 bytes; the others: 4).
+pub const IMUGUARD_ERR_ALIGNMENT: i32 = -4;
+/// Two arguments overlap in memory (`frame`, `out` and `storage` must be disjoint; so must
+/// `params`, `config` and `storage`). Forbidden by the contract, rejected where checked.
+pub const IMUGUARD_ERR_ALIASING: i32 = -5;
+
+/// The version of this interface: the layout of every struct, the meaning of every field,
+/// code and bit. Changed whenever one changes; a firmware built against one header checks
+/// `imuguard_abi_version() == IMUGUARD_ABI_VERSION` before anything else.
+pub const IMUGUARD_ABI_VERSION: u32 = 2;
+
+/// `ImuguardStepReport::flags` bit: a motor command was non-finite (its rotor state was held)
+/// or outside `[0, 1]` (clamped).
+pub const IMUGUARD_REPORT_MOTOR_CLAMPED: u8 = 1;
+/// `ImuguardStepReport::flags` bit: the pitch estimate was at the Euler singularity; the
+/// kinematics were clamped.
+pub const IMUGUARD_REPORT_GIMBAL_CLAMPED: u8 = 2;
+/// `ImuguardStepReport::flags` bit: the estimator's state had become non-finite and was reset
+/// to the last measurements.
+pub const IMUGUARD_REPORT_STATE_RESET: u8 = 4;
+/// `ImuguardStepReport::corrected` / `rejected` bits, one per estimator state in the order
+/// x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r (bit 0 = x): the position.
+pub const IMUGUARD_STATES_POSITION: u16 = 0x0007;
+/// The velocity (corrected by pseudo-measurements; no sensor of the guard measures it).
+pub const IMUGUARD_STATES_VELOCITY: u16 = 0x0038;
+/// Roll and pitch.
+pub const IMUGUARD_STATES_ROLL_PITCH: u16 = 0x00C0;
+/// Yaw (the compass).
+pub const IMUGUARD_STATES_YAW: u16 = 0x0100;
+/// The body rates (the gyro).
+pub const IMUGUARD_STATES_RATES: u16 = 0x0E00;
+/// `ImuguardOutput::stale` timeouts, us, per channel: gyro, accelerometer, attitude, heading,
+/// position (bits 1, 2, 4, 8, 16 of `IMUGUARD_FRESH_*`).
+pub const IMUGUARD_STALE_US_GYRO: u32 = 50_000;
+/// Accelerometer timeout, us.
+pub const IMUGUARD_STALE_US_ACCEL: u32 = 50_000;
+/// Fused attitude timeout, us.
+pub const IMUGUARD_STALE_US_ATTITUDE: u32 = 250_000;
+/// Heading timeout, us.
+pub const IMUGUARD_STALE_US_HEADING: u32 = 500_000;
+/// Position timeout, us.
+pub const IMUGUARD_STALE_US_POSITION: u32 = 500_000;
+
+const _: () = {
+    use svsf_core::{flags, mask};
+    assert!(IMUGUARD_REPORT_MOTOR_CLAMPED == flags::MOTOR_CLAMPED);
+    assert!(IMUGUARD_REPORT_GIMBAL_CLAMPED == flags::GIMBAL_CLAMPED);
+    assert!(IMUGUARD_REPORT_STATE_RESET == flags::STATE_RESET);
+    assert!(
+        IMUGUARD_STATES_POSITION == mask::POSITION && IMUGUARD_STATES_VELOCITY == mask::VELOCITY
+    );
+    assert!(IMUGUARD_STATES_ROLL_PITCH == mask::ROLL_PITCH && IMUGUARD_STATES_YAW == mask::YAW);
+    assert!(IMUGUARD_STATES_RATES == mask::RATES);
+    let s = imuguard_core::guard::STALE_US;
+    assert!(IMUGUARD_STALE_US_GYRO == s[0] && IMUGUARD_STALE_US_ACCEL == s[1]);
+    assert!(IMUGUARD_STALE_US_ATTITUDE == s[2] && IMUGUARD_STALE_US_HEADING == s[3]);
+    assert!(IMUGUARD_STALE_US_POSITION == s[4]);
+};
 
 /// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
 /// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
 /// actuators; `imuguard_state_bytes` gives the size actually used).
 pub const IMUGUARD_STORAGE_BYTES: usize = 4352;
+
+/// The most stack, in bytes, `imuguard_init` uses on the Cortex-M4F library (measured by
+/// stack painting under QEMU, `scripts/embedded-report` `stack_bytes_init`, which fails above
+/// this). The guard is built in place in the storage, not on the stack.
+pub const IMUGUARD_STACK_BYTES_INIT: usize = 1024;
+/// The most stack, in bytes, `imuguard_step` uses (`stack_bytes_step`; every other call,
+/// `imuguard_reset` included, uses no more).
+pub const IMUGUARD_STACK_BYTES_STEP: usize = 1024;
 
 /// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
 pub const IMUGUARD_FRESH_GYRO: u8 = 1;
@@ -183,7 +253,8 @@ pub struct ImuguardParams {
     pub rotors: [Rotor; IMUGUARD_MAX_ROTORS],
 }
 
-/// No rotor (the unused entries of `ImuguardParams::rotors`).
+/// No rotor (the unused entries of `ImuguardParams::rotors`; in C, zero them). Rust only: not
+/// in the header (a compound literal is not C++11).
 pub const IMUGUARD_NO_ROTOR: Rotor = Rotor {
     x: 0.0,
     y: 0.0,
@@ -262,16 +333,31 @@ pub struct ImuguardConfig {
 }
 
 const MAGIC: u32 = 0x1A9_0A4D;
+/// The 8 bytes after the guard's state (the last of `imuguard_state_bytes`).
+const CANARY: u64 = 0xC4A7_17E5_0DD5_EED5;
 
 #[repr(C)]
 struct Handle {
     magic: u32,
     guard: DefaultGuard,
+    canary: u64,
 }
 
 // The storage must hold the state, suitably aligned (checked at compile time).
 const _: () = assert!(size_of::<Handle>() <= IMUGUARD_STORAGE_BYTES);
 const _: () = assert!(align_of::<Handle>() <= align_of::<ImuguardStorage>());
+
+/// `IMUGUARD_ABI_VERSION` of the library linked (compare with the header's).
+#[no_mangle]
+pub extern "C" fn imuguard_abi_version() -> u32 {
+    IMUGUARD_ABI_VERSION
+}
+
+/// The library's version, a NUL-terminated string such as "0.1.0" (the crate's).
+#[no_mangle]
+pub extern "C" fn imuguard_version() -> *const core::ffi::c_char {
+    concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}
 
 /// Size in bytes of the state `imuguard_init` writes (at most `IMUGUARD_STORAGE_BYTES`).
 #[no_mangle]
@@ -282,7 +368,7 @@ pub extern "C" fn imuguard_state_bytes() -> usize {
 /// The `paper` vehicle preset (python/imuguard/vehicles/presets/paper.toml: the paper's 125 g,
 /// 100 mm quadrotor, quad X; inertia and propulsion are estimates, see the preset), the vehicle
 /// the default thresholds were calibrated for. A test checks the two agree.
-pub const PAPER_PARAMS: ImuguardParams = ImuguardParams {
+pub const IMUGUARD_PAPER_PARAMS: ImuguardParams = ImuguardParams {
     mass: 0.125,
     jx: 6.0e-5,
     jy: 6.5e-5,
@@ -310,7 +396,7 @@ pub unsafe extern "C" fn imuguard_params_paper(out: *mut ImuguardParams) -> i32 
     let Some(o) = out.as_mut() else {
         return IMUGUARD_ERR_NULL;
     };
-    *o = PAPER_PARAMS;
+    *o = IMUGUARD_PAPER_PARAMS;
     IMUGUARD_OK
 }
 
@@ -376,9 +462,12 @@ const PAPER_CROSS_PERSIST: u16 = 700;
 const PAPER_CROSS_IMPULSE: u16 = 480;
 
 /// Initialise the guard in `storage` for the vehicle `params` with `config`. Returns
-/// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` (a non-finite or non-physical
-/// parameter, an unknown code, or a setting out of range; the storage is then left
-/// uninitialised).
+/// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, `IMUGUARD_ERR_ALIGNMENT`, `IMUGUARD_ERR_ALIASING`
+/// (`storage` overlaps `params` or `config`), or `IMUGUARD_ERR_CONFIG` (a non-finite or
+/// non-physical parameter, an unknown code, or a setting out of range). Everything is checked before
+/// anything is written: on an error `storage` is left as it was (a guard running in it keeps
+/// running). The guard is built in place: the call's stack is at most
+/// `IMUGUARD_STACK_BYTES_INIT` (docs/embedded.md).
 ///
 /// # Safety
 /// Each pointer must be NULL or valid; `storage` must not be in use by another call.
@@ -389,33 +478,84 @@ pub unsafe extern "C" fn imuguard_init(
     params: *const ImuguardParams,
     config: *const ImuguardConfig,
 ) -> i32 {
+    if storage.is_null() || params.is_null() || config.is_null() {
+        return IMUGUARD_ERR_NULL;
+    }
+    if !(aligned(storage) && aligned(params) && aligned(config)) {
+        return IMUGUARD_ERR_ALIGNMENT;
+    }
+    if overlap(storage, params) || overlap(storage, config) {
+        return IMUGUARD_ERR_ALIASING;
+    }
     let (Some(s), Some(p), Some(c)) = (storage.as_mut(), params.as_ref(), config.as_ref()) else {
         return IMUGUARD_ERR_NULL;
     };
-    let h = s as *mut ImuguardStorage as *mut MaybeUninit<Handle>;
-    // Invalidate first, so a failed init leaves no valid state behind.
-    (*h).as_mut_ptr().cast::<u32>().write(0);
-    let Some((params, cfg)) = to_core(p, c) else {
+    // (Both written in place, and the guard below: the call's stack is a few hundred bytes.)
+    let (mut params, mut cfg) = (MaybeUninit::uninit(), MaybeUninit::uninit());
+    if !(p.write_vehicle_params(&mut params) && convert::write_guard_config(c, &mut cfg)) {
         return IMUGUARD_ERR_CONFIG;
-    };
-    match DefaultGuard::new(params, cfg) {
-        Ok(guard) => {
-            (*h).write(Handle {
-                magic: MAGIC,
-                guard,
-            });
+    }
+    let (params, cfg) = (params.assume_init_ref(), cfg.assume_init_ref());
+    if DefaultGuard::validate(params, cfg).is_err() {
+        return IMUGUARD_ERR_CONFIG;
+    }
+    let h = s as *mut ImuguardStorage as *mut Handle;
+    // Invalidate first: the storage holds no valid guard until the last write.
+    addr_of_mut!((*h).magic).write(0);
+    let slot = &mut *addr_of_mut!((*h).guard).cast::<MaybeUninit<DefaultGuard>>();
+    match DefaultGuard::init_at(slot, params, cfg) {
+        Ok(_) => {
+            addr_of_mut!((*h).canary).write(CANARY);
+            addr_of_mut!((*h).magic).write(MAGIC);
             IMUGUARD_OK
         }
+        // (Not reached: validated above.)
         Err(_) => IMUGUARD_ERR_CONFIG,
     }
 }
 
+/// `p` is aligned for `T`.
+fn aligned<T>(p: *const T) -> bool {
+    (p as usize).is_multiple_of(align_of::<T>())
+}
+
+/// The bytes of `*a` and `*b` overlap.
+fn overlap<A, B>(a: *const A, b: *const B) -> bool {
+    let (a, b) = (a as usize, b as usize);
+    a < b.wrapping_add(size_of::<B>()) && b < a.wrapping_add(size_of::<A>())
+}
+
+/// The checks of `imuguard_step`'s arguments (out of line: inlined, they changed the register
+/// allocation of the whole tick, +40 instructions per tick on the M4).
+#[inline(never)]
+unsafe fn step_args<'a>(
+    storage: *mut ImuguardStorage,
+    frame: *const Frame,
+    out: *mut Output,
+) -> Result<&'a mut Handle, i32> {
+    if frame.is_null() || out.is_null() {
+        return Err(IMUGUARD_ERR_NULL);
+    }
+    if !(aligned(frame) && aligned(out)) {
+        return Err(IMUGUARD_ERR_ALIGNMENT);
+    }
+    if overlap(frame, out) || overlap(storage, frame) || overlap(storage, out) {
+        return Err(IMUGUARD_ERR_ALIASING);
+    }
+    handle(storage)
+}
+
 unsafe fn handle<'a>(storage: *mut ImuguardStorage) -> Result<&'a mut Handle, i32> {
-    let s = storage.as_mut().ok_or(IMUGUARD_ERR_NULL)?;
-    let h = s as *mut ImuguardStorage as *mut Handle;
-    // The magic word is the first field of a repr(C) struct: readable even when the rest is
-    // garbage.
-    if h.cast::<u32>().read() != MAGIC {
+    if storage.is_null() {
+        return Err(IMUGUARD_ERR_NULL);
+    }
+    if !aligned(storage) {
+        return Err(IMUGUARD_ERR_ALIGNMENT);
+    }
+    let h = storage as *mut Handle;
+    // The magic word is the first field of a repr(C) struct, the canary the last: readable
+    // even when the rest is garbage.
+    if addr_of_mut!((*h).magic).read() != MAGIC || addr_of_mut!((*h).canary).read() != CANARY {
         return Err(IMUGUARD_ERR_NOT_INITIALISED);
     }
     Ok(&mut *h)
@@ -423,18 +563,21 @@ unsafe fn handle<'a>(storage: *mut ImuguardStorage) -> Result<&'a mut Handle, i3
 
 /// One tick: estimator, detector and recovery on `frame`; writes the controller's feedback and
 /// the diagnostics into `out`. Returns `IMUGUARD_OK`, `IMUGUARD_INPUT_FAULT` (`out` valid; see
-/// `out.faults`), `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_NOT_INITIALISED` (`out` untouched).
+/// `out.faults`), or an error with `out` untouched: `IMUGUARD_ERR_NULL`,
+/// `IMUGUARD_ERR_ALIGNMENT`, `IMUGUARD_ERR_ALIASING` (any two of `storage`, `frame` and `out`
+/// overlap) or `IMUGUARD_ERR_NOT_INITIALISED`.
 ///
 /// # Safety
-/// Each pointer must be NULL or valid; `storage` initialised by `imuguard_init` or holding
-/// anything else (detected); no concurrent calls on the same storage.
+/// Each pointer must be NULL or valid for its type's size; `storage` initialised by
+/// `imuguard_init` or holding anything else (detected where `IMUGUARD_ERR_NOT_INITIALISED`
+/// says); no concurrent calls on the same storage.
 #[no_mangle]
 pub unsafe extern "C" fn imuguard_step(
     storage: *mut ImuguardStorage,
     frame: *const Frame,
     out: *mut Output,
 ) -> i32 {
-    let h = match handle(storage) {
+    let h = match step_args(storage, frame, out) {
         Ok(h) => h,
         Err(e) => return e,
     };

@@ -106,8 +106,10 @@ fn init_step_reset_and_status_codes() {
 }
 
 #[test]
-fn bad_configuration_is_an_error_and_leaves_the_storage_invalid() {
+fn a_bad_configuration_is_an_error_and_leaves_the_storage_as_it_was() {
     let (mut s, p, c) = setup();
+    let (mut reference, _, _) = setup();
+    let mut want = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     type Edit = Box<dyn Fn(&mut ImuguardParams, &mut ImuguardConfig)>;
     let cases: Vec<Edit> = vec![
@@ -132,14 +134,33 @@ fn bad_configuration_is_an_error_and_leaves_the_storage_invalid() {
         let (mut p2, mut c2) = (p, c);
         edit(&mut p2, &mut c2);
         unsafe {
+            // A running guard keeps running, bit for bit as one that never saw the call.
             assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+            assert_eq!(imuguard_init(&mut *reference, &p, &c), IMUGUARD_OK);
+            for k in 0..30 {
+                imuguard_step(&mut *s, &frame(k, 0.6), &mut out);
+                imuguard_step(&mut *reference, &frame(k, 0.6), &mut want);
+            }
             assert_eq!(
                 imuguard_init(&mut *s, &p2, &c2),
                 IMUGUARD_ERR_CONFIG,
                 "case {i}"
             );
+            for k in 30..60 {
+                assert_eq!(
+                    imuguard_step(&mut *s, &frame(k, 0.6), &mut out),
+                    imuguard_step(&mut *reference, &frame(k, 0.6), &mut want),
+                    "case {i}"
+                );
+                assert_eq!(format!("{out:?}"), format!("{want:?}"), "case {i}");
+            }
+            // Storage that held no guard still holds none.
+            let mut blank = Box::new(ImuguardStorage {
+                opaque: [0; IMUGUARD_STORAGE_WORDS],
+            });
+            assert_eq!(imuguard_init(&mut *blank, &p2, &c2), IMUGUARD_ERR_CONFIG);
             assert_eq!(
-                imuguard_step(&mut *s, &frame(1, 0.6), &mut out),
+                imuguard_step(&mut *blank, &frame(1, 0.6), &mut out),
                 IMUGUARD_ERR_NOT_INITIALISED,
                 "case {i}"
             );
@@ -188,7 +209,7 @@ fn paper_params_are_the_paper_preset() {
         let v = line.split('=').nth(1).unwrap().split('#').next().unwrap();
         v.trim().parse().unwrap()
     };
-    let p = PAPER_PARAMS;
+    let p = IMUGUARD_PAPER_PARAMS;
     for (name, v) in [
         ("mass", p.mass),
         ("jx", p.jx),
@@ -652,5 +673,96 @@ fn the_tick_counts_sit_together_before_warmup() {
     assert_eq!(
         size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
         4 * IMUGUARD_MAX_ROTORS
+    );
+}
+
+#[test]
+fn misaligned_or_overlapping_arguments_are_rejected_and_nothing_is_written() {
+    let (mut s, p, c) = setup();
+    let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+    unsafe {
+        assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+        // A storage 4 bytes off its alignment.
+        let bytes = (&mut *s as *mut ImuguardStorage).cast::<u8>();
+        let off = bytes.add(4).cast::<ImuguardStorage>();
+        assert_eq!(imuguard_init(off, &p, &c), IMUGUARD_ERR_ALIGNMENT);
+        assert_eq!(
+            imuguard_step(off, &frame(1, 0.6), &mut out),
+            IMUGUARD_ERR_ALIGNMENT
+        );
+        assert_eq!(imuguard_reset(off), IMUGUARD_ERR_ALIGNMENT);
+        // The frame and the output over each other, or over the storage.
+        let mut buf = Box::new([0u64; 64]);
+        let f = buf.as_mut_ptr().cast::<ImuguardFrame>();
+        f.write(frame(1, 0.6));
+        let o = buf.as_mut_ptr().add(4).cast::<ImuguardOutput>();
+        let before = *buf;
+        assert_eq!(imuguard_step(&mut *s, f, o), IMUGUARD_ERR_ALIASING);
+        assert_eq!(*buf, before, "nothing written");
+        let inside = (&mut *s as *mut ImuguardStorage).cast::<u64>().add(8);
+        assert_eq!(
+            imuguard_step(&mut *s, &frame(1, 0.6), inside.cast()),
+            IMUGUARD_ERR_ALIASING
+        );
+        let params_inside = inside.cast::<ImuguardParams>();
+        assert_eq!(
+            imuguard_init(&mut *s, params_inside, &c),
+            IMUGUARD_ERR_ALIASING
+        );
+        // Side by side is not overlap.
+        let o2 = buf
+            .as_mut_ptr()
+            .add(size_of::<ImuguardFrame>().div_ceil(8))
+            .cast();
+        assert_eq!(imuguard_step(&mut *s, f, o2), IMUGUARD_OK);
+    }
+}
+
+#[test]
+fn an_overwritten_first_or_last_word_is_detected() {
+    let (mut s, p, c) = setup();
+    let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+    let last = imuguard_state_bytes() / 4 - 1;
+    for word in [0, last] {
+        unsafe {
+            assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+            assert_eq!(
+                imuguard_step(&mut *s, &frame(1, 0.6), &mut out),
+                IMUGUARD_OK
+            );
+            let w = (&mut *s as *mut ImuguardStorage).cast::<u32>().add(word);
+            let saved = w.read();
+            w.write(saved ^ 0x0100);
+            assert_eq!(
+                imuguard_step(&mut *s, &frame(2, 0.6), &mut out),
+                IMUGUARD_ERR_NOT_INITIALISED,
+                "word {word}"
+            );
+            w.write(saved);
+            assert_eq!(
+                imuguard_step(&mut *s, &frame(3, 0.6), &mut out),
+                IMUGUARD_OK
+            );
+        }
+    }
+}
+
+/// The ABI version names one layout: a change of any C struct's size or of the state's
+/// fails here until `IMUGUARD_ABI_VERSION` is raised and these sizes with it.
+#[test]
+fn the_abi_version_pins_the_layout() {
+    assert_eq!(imuguard_abi_version(), IMUGUARD_ABI_VERSION);
+    let version = unsafe { core::ffi::CStr::from_ptr(imuguard_version()) };
+    assert_eq!(version.to_str().unwrap(), env!("CARGO_PKG_VERSION"));
+    assert_eq!(
+        (
+            IMUGUARD_ABI_VERSION,
+            size_of::<ImuguardParams>(),
+            size_of::<ImuguardConfig>(),
+            size_of::<ImuguardFrame>(),
+            size_of::<ImuguardOutput>(),
+            IMUGUARD_STORAGE_BYTES,
+        ),
+        (2, 208, 124, 108, 92, 4352)
     );
 }

@@ -348,6 +348,40 @@ impl Chattering {
         self.cfg.enabled
     }
 
+    /// Run from now on ([`ChatterConfig::enabled`]).
+    pub(crate) fn enable(&mut self) {
+        self.cfg.enabled = true;
+    }
+
+    /// [`Chattering::zeroed`] written into `slot` in place (the firmware's set-up stack).
+    #[cfg_attr(
+        all(target_os = "none", imuguard_size_setup),
+        optimize(size),
+        inline(never)
+    )] // set-up, not the 1 kHz path; its own frame (its constants' temporaries)
+    #[allow(unsafe_code)]
+    pub(crate) fn zeroed_at(slot: &mut core::mem::MaybeUninit<Self>, cfg: ChatterConfig, dt: f32) {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written (a field added must be added here: the tests build
+        // the estimator over two byte patterns and compare).
+        unsafe {
+            core::ptr::addr_of_mut!((*p).cfg).write(cfg);
+            core::ptr::addr_of_mut!((*p).z).write(Rls1::new(cfg.initial_cov));
+            core::ptr::addr_of_mut!((*p).rates).write([Rls2::new(cfg.initial_cov); 3]);
+            core::ptr::addr_of_mut!((*p).phi_z).write(0.0);
+            core::ptr::addr_of_mut!((*p).phi_rates).write([[0.0; 2]; 3]);
+            core::ptr::addr_of_mut!((*p).acc_rate).write([[0.0; 2]; 3]);
+            core::ptr::addr_of_mut!((*p).acc_rate_t).write([0.0; 3]);
+            core::ptr::addr_of_mut!((*p).acc_rate_n).write([0; 3]);
+            core::ptr::addr_of_mut!((*p).vert).write(Vertical::default());
+            core::ptr::addr_of_mut!((*p).last).write([([0.0; 2], 0.0); 4]);
+            core::ptr::addr_of_mut!((*p).last_valid).write(0);
+            core::ptr::addr_of_mut!((*p).dt).write(dt);
+            core::ptr::addr_of_mut!((*p).inv_dt).write(1.0 / dt);
+            core::ptr::addr_of_mut!((*p).inv_lambda).write(1.0 / cfg.forgetting);
+        }
+    }
+
     pub(crate) fn zeroed(cfg: ChatterConfig, dt: f32) -> Self {
         Chattering {
             cfg,

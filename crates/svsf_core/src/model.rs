@@ -154,19 +154,41 @@ impl Model {
     /// [`Model::new`] of parameters and a step already validated (as [`crate::Svsf::new`]
     /// does, once): no check, no `Result` to copy the model through.
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    #[allow(unsafe_code)]
     pub(crate) fn build(params: &VehicleParams, dt: f32) -> Self {
-        Model {
-            gravity: params.gravity,
-            mixer: Mixer::new(&params.rotors()),
-            groups: Groups::of(params),
-            drag_over_m: params.linear_drag / params.mass,
-            rot_drag_over_j: [
+        let mut slot = core::mem::MaybeUninit::uninit();
+        Self::build_at(&mut slot, params, dt);
+        // SAFETY: `build_at` wrote every field.
+        unsafe { slot.assume_init() }
+    }
+
+    /// [`Model::build`] written into `slot` in place (the mixer too): no copy on the stack.
+    #[cfg_attr(
+        all(target_os = "none", imuguard_size_setup),
+        optimize(size),
+        inline(never)
+    )] // set-up, not the 1 kHz path; its own frame
+    #[allow(unsafe_code)]
+    pub(crate) fn build_at(
+        slot: &mut core::mem::MaybeUninit<Self>,
+        params: &VehicleParams,
+        dt: f32,
+    ) {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written (a field added must be added here: the tests build
+        // the estimator over two byte patterns and compare).
+        unsafe {
+            core::ptr::addr_of_mut!((*p).gravity).write(params.gravity);
+            Mixer::init_at(&mut *core::ptr::addr_of_mut!((*p).mixer).cast(), params);
+            core::ptr::addr_of_mut!((*p).groups).write(Groups::of(params));
+            core::ptr::addr_of_mut!((*p).drag_over_m).write(params.linear_drag / params.mass);
+            core::ptr::addr_of_mut!((*p).rot_drag_over_j).write([
                 params.rotational_drag / params.jx,
                 params.rotational_drag / params.jy,
                 params.rotational_drag / params.jz,
-            ],
-            motor_alpha: dt / (params.motor_time_constant + dt),
-            dt,
+            ]);
+            core::ptr::addr_of_mut!((*p).motor_alpha).write(dt / (params.motor_time_constant + dt));
+            core::ptr::addr_of_mut!((*p).dt).write(dt);
         }
     }
 

@@ -96,6 +96,18 @@ impl MotorLayout {
     /// in motor order, of a built-in layout (zeros past its count, and for `Custom`).
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn geometry(self) -> ([(f32, f32); MAX_ROTORS], Motors) {
+        let mut pos = [(0.0f32, 0.0f32); MAX_ROTORS];
+        let mut spin = [0.0f32; MAX_ROTORS];
+        for (i, (p, sp)) in pos.iter_mut().zip(spin.iter_mut()).enumerate() {
+            (*p, *sp) = self.arm(i);
+        }
+        (pos, spin)
+    }
+
+    /// Motor `i`'s arm direction and spin sign of [`MotorLayout::geometry`] (zeros past the
+    /// count, and for `Custom`), without the table (the set-up's stack).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn arm(self, i: usize) -> ((f32, f32), f32) {
         // Compact (the set-up's flash): a coordinate is a signed index into `VALUES` (the
         // sign its own; 0 is 0), a rotor `(x, y, spin)`; decoded to the same f32 constants.
         const S: f32 = core::f32::consts::FRAC_1_SQRT_2; // cos 45 deg
@@ -170,13 +182,10 @@ impl MotorLayout {
                 v
             }
         };
-        let mut pos = [(0.0f32, 0.0f32); MAX_ROTORS];
-        let mut spin = [0.0f32; MAX_ROTORS];
-        for ((p, sp), r) in pos.iter_mut().zip(spin.iter_mut()).zip(table.iter()) {
-            *p = (value(r[0]), value(r[1]));
-            *sp = r[2] as f32;
+        match table.get(i) {
+            Some(r) => ((value(r[0]), value(r[1])), r[2] as f32),
+            None => ((0.0, 0.0), 0.0),
         }
-        (pos, spin)
     }
 }
 
@@ -289,6 +298,32 @@ impl VehicleParams {
         }
     }
 
+    /// Rotor `i` of [`VehicleParams::rotors`] (a rotor of zeros past the count).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn rotor(&self, i: usize) -> Rotor {
+        let none = Rotor {
+            x: 0.0,
+            y: 0.0,
+            spin: 0.0,
+            thrust_scale: 0.0,
+            torque_scale: 0.0,
+        };
+        if i >= self.rotor_count() {
+            return none;
+        }
+        if self.layout == MotorLayout::Custom {
+            return self.custom.rotor.get(i).copied().unwrap_or(none);
+        }
+        let ((x, y), spin) = self.layout.arm(i);
+        Rotor {
+            x: x * self.arm_length,
+            y: y * self.arm_length,
+            spin,
+            thrust_scale: 1.0,
+            torque_scale: 1.0,
+        }
+    }
+
     /// The rotor table of this vehicle, positions in m: a built-in layout at `arm_length`
     /// with unit coefficients, or the custom table.
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
@@ -374,15 +409,47 @@ impl Mixer {
         let n = (t.count as usize).min(MAX_ROTORS);
         let mut cols = [[0.0f32; 4]; MAX_ROTORS];
         for (col, r) in cols.iter_mut().zip(t.rotor.iter()).take(n) {
-            // r x F with F = [0, 0, -f]: tau_x = -y f, tau_y = x f.
-            *col = [
-                r.thrust_scale,
-                -r.y * r.thrust_scale,
-                r.x * r.thrust_scale,
-                r.spin * r.torque_scale,
-            ];
+            *col = Self::column_of(r);
         }
         Mixer { cols, n: n as u8 }
+    }
+
+    /// Rotor `r`'s column: r x F with F = [0, 0, -f], so tau_x = -y f, tau_y = x f.
+    #[inline(always)]
+    fn column_of(r: &Rotor) -> [f32; 4] {
+        [
+            r.thrust_scale,
+            -r.y * r.thrust_scale,
+            r.x * r.thrust_scale,
+            r.spin * r.torque_scale,
+        ]
+    }
+
+    /// The mixer of `params` (`Mixer::new(&params.rotors())`) written into `slot` in place,
+    /// one rotor at a time: neither the rotor table nor the mixer is copied on the stack (the
+    /// firmware's set-up has a stack budget).
+    #[cfg_attr(
+        all(target_os = "none", imuguard_size_setup),
+        optimize(size),
+        inline(never)
+    )] // set-up, not the 1 kHz path; its own frame
+    #[allow(unsafe_code)]
+    pub(crate) fn init_at(slot: &mut core::mem::MaybeUninit<Self>, params: &VehicleParams) {
+        let n = params.rotor_count().min(MAX_ROTORS);
+        let p = slot.as_mut_ptr();
+        // SAFETY: every column (within MAX_ROTORS) and the count are written.
+        unsafe {
+            let cols = core::ptr::addr_of_mut!((*p).cols).cast::<[f32; 4]>();
+            for i in 0..MAX_ROTORS {
+                let col = if i < n {
+                    Self::column_of(&params.rotor(i))
+                } else {
+                    [0.0; 4]
+                };
+                cols.add(i).write(col);
+            }
+            core::ptr::addr_of_mut!((*p).n).write(n as u8);
+        }
     }
 
     /// Number of rotors.

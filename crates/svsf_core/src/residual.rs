@@ -82,22 +82,32 @@ impl<const W: usize, const C: usize> Residual<W, C> {
         if n == 0 || n > W || W > u16::MAX as usize {
             return Err(Error::InvalidConfig(Field::ResidualWindow));
         }
-        Ok(Self::empty(n))
+        let mut slot = core::mem::MaybeUninit::uninit();
+        Self::empty_at(&mut slot, n);
+        // SAFETY: `empty_at` wrote every field.
+        #[allow(unsafe_code)]
+        Ok(unsafe { slot.assume_init() })
     }
 
     /// [`Residual::new`] of a window already checked (by [`crate::Svsf::new`]: `n <= W <=
-    /// 65535`, so the cast is exact).
-    pub(crate) fn empty(n: usize) -> Self {
+    /// 65535`, so the cast is exact), written into `slot` in place (the window is most of
+    /// the estimator's bytes: no copy of it on the stack).
+    #[allow(unsafe_code)]
+    pub(crate) fn empty_at(slot: &mut core::mem::MaybeUninit<Self>, n: usize) -> &mut Self {
         let _ = Self::SKIP;
-        Residual {
-            buf: [[0.0; C]; W],
-            fresh: [0; W],
-            sum: [0.0; C],
-            fresh_sum: [0.0; C],
-            count: [0; C],
-            n: n as u16,
-            head: 0,
-            filled: 0,
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is formed; the two windows
+        // (arrays of f32 and u16, for which all-zero bytes are 0.0 and 0) as bytes.
+        unsafe {
+            core::ptr::addr_of_mut!((*p).buf).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).fresh).write_bytes(0, 1);
+            core::ptr::addr_of_mut!((*p).sum).write([0.0; C]);
+            core::ptr::addr_of_mut!((*p).fresh_sum).write([0.0; C]);
+            core::ptr::addr_of_mut!((*p).count).write([0; C]);
+            core::ptr::addr_of_mut!((*p).n).write(n as u16);
+            core::ptr::addr_of_mut!((*p).head).write(0);
+            core::ptr::addr_of_mut!((*p).filled).write(0);
+            slot.assume_init_mut()
         }
     }
 

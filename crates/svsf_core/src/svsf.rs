@@ -24,6 +24,9 @@
 //! layer. A caller with a real velocity sensor (GNSS velocity) sets the velocity freshness bits
 //! and its measurement is used instead.
 
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+
 use crate::chattering::{ChatterConfig, Chattering, ParamDeviation};
 use crate::model::{Model, Trig};
 use crate::params::{Motors, VehicleParams, MAX_ROTORS};
@@ -234,6 +237,16 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         inline(never)
     )] // set-up, not the 1 kHz path
     pub fn new(params: VehicleParams, cfg: SvsfConfig) -> Result<Self, Error> {
+        let mut slot = MaybeUninit::uninit();
+        Self::init_at(&mut slot, &params, &cfg)?;
+        // SAFETY: `init_at` returned Ok: it wrote every field.
+        #[allow(unsafe_code)]
+        Ok(unsafe { slot.assume_init() })
+    }
+
+    /// The checks of [`Svsf::new`], nothing built: Ok exactly when `new` would succeed.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn validate(params: &VehicleParams, cfg: &SvsfConfig) -> Result<(), Error> {
         // Every check once, in the order the parts' own constructors make them: the settings
         // (with the chattering estimator's), the vehicle, the window's capacity.
         cfg.validate(W)?;
@@ -241,25 +254,60 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         if W > u16::MAX as usize {
             return Err(Error::InvalidConfig(Field::ResidualWindow));
         }
-        let model = Model::build(&params, cfg.dt);
+        Ok(())
+    }
+
+    /// [`Svsf::new`] written into `slot` in place: no copy of the filter on the stack (the
+    /// firmware's set-up has a stack budget of 1 KiB, docs/embedded.md). On an error `slot`
+    /// is left as it was.
+    #[cfg_attr(
+        all(target_os = "none", imuguard_size_setup),
+        optimize(size),
+        inline(never)
+    )] // set-up, not the 1 kHz path
+    #[allow(unsafe_code)]
+    pub fn init_at<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        params: &VehicleParams,
+        cfg: &SvsfConfig,
+    ) -> Result<&'a mut Self, Error> {
+        Self::validate(params, cfg)?;
         let hover = params.hover_command().clamp(0.0, 1.0);
-        Ok(Svsf {
-            model,
-            gamma: cfg.gamma,
-            x_post: State::zeros(),
-            x_prior: State::zeros(),
-            e_prior: [0.0; NX],
-            e_post: [0.0; NX],
-            rotor: [hover; MAX_ROTORS],
-            weak: None,
-            thrust_accel: 0.0,
-            initialized: 0,
-            since_position: 0.0,
-            inv_boundary: cfg.boundary.map(|b| if b > 0.0 { 1.0 / b } else { 0.0 }),
-            residual: Residual::empty(cfg.residual_window),
-            chatter: Chattering::zeroed(cfg.chattering, cfg.dt),
-            last_trig: Trig::default(),
-        })
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is formed (a field added to
+        // the struct must be added here: the tests compare a filter built over two different
+        // byte patterns).
+        unsafe {
+            Model::build_at(&mut *addr_of_mut!((*p).model).cast(), params, cfg.dt);
+            addr_of_mut!((*p).gamma).write(cfg.gamma);
+            addr_of_mut!((*p).x_post).write(State::zeros());
+            addr_of_mut!((*p).x_prior).write(State::zeros());
+            addr_of_mut!((*p).e_prior).write([0.0; NX]);
+            addr_of_mut!((*p).e_post).write([0.0; NX]);
+            addr_of_mut!((*p).rotor).write([hover; MAX_ROTORS]);
+            addr_of_mut!((*p).weak).write(None);
+            addr_of_mut!((*p).thrust_accel).write(0.0);
+            addr_of_mut!((*p).initialized).write(0);
+            addr_of_mut!((*p).since_position).write(0.0);
+            addr_of_mut!((*p).inv_boundary).write(cfg.boundary.map(|b| {
+                if b > 0.0 {
+                    1.0 / b
+                } else {
+                    0.0
+                }
+            }));
+            Residual::<W, C>::empty_at(
+                &mut *addr_of_mut!((*p).residual).cast(),
+                cfg.residual_window,
+            );
+            Chattering::zeroed_at(
+                &mut *addr_of_mut!((*p).chatter).cast(),
+                cfg.chattering,
+                cfg.dt,
+            );
+            addr_of_mut!((*p).last_trig).write(Trig::default());
+            Ok(slot.assume_init_mut())
+        }
     }
 
     /// Restart from state `x0` (taken as already initialised when `x0` is finite).
@@ -527,6 +575,12 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
     /// The chattering estimator runs ([`ChatterConfig::enabled`]).
     pub fn chattering_enabled(&self) -> bool {
         self.chatter.enabled()
+    }
+
+    /// Run the chattering estimator from now on, whatever the settings said (a detector that
+    /// reads it; call before the first step).
+    pub fn enable_chattering(&mut self) {
+        self.chatter.enable();
     }
 
     // (The settings are not kept whole: the boundary layers are kept as their inverses, the

@@ -77,6 +77,7 @@
 //! recovering, the recovery step: O(1) (the recovery's O(H) history walk once per position fix).
 
 mod actuator;
+mod build;
 mod config;
 mod cross;
 mod detector;
@@ -109,7 +110,7 @@ use drift::HeadingDrift;
 use ins::InsStep;
 use stale::StaleMonitor;
 use svsf_core::residual::NO_VELOCITY;
-use svsf_core::{idx, Error, Field, StepReport, Svsf, VehicleParams, NX};
+use svsf_core::{idx, StepReport, Svsf, NX};
 use trust::Trust;
 
 /// What the guard keeps of its [`GuardConfig`] (the estimator and the recovery keep theirs:
@@ -187,56 +188,6 @@ pub type DefaultGuard = Guard<GUARD_WINDOW_CAPACITY, { crate::recovery::HISTORY_
 pub const GUARD_WINDOW_CAPACITY: usize = 20;
 
 impl<const W: usize, const H: usize> Guard<W, H> {
-    /// A guard for the vehicle `params`, or the error naming the bad field.
-    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
-    pub fn new(params: VehicleParams, cfg: GuardConfig) -> Result<Self, Error> {
-        cfg.detector.validate()?;
-        let mut cfg = cfg;
-        // The paper's rule reads the chattering: it is computed whatever the setting says.
-        if cfg.detector.kind == DetectorKind::Paper {
-            cfg.svsf.chattering.enabled = true;
-        }
-        if cfg.svsf.dt != cfg.recovery.dt {
-            return Err(Error::InvalidConfig(Field::RecoveryDt));
-        }
-        let svsf = Svsf::new(params, cfg.svsf)?;
-        // (Its model would be the estimator's, built from the same parameters and tick.)
-        let recovery = RecoveryCore::new(params, cfg.recovery, cfg.recovery_mode)?;
-        // (The actuator test's directions from the estimator's model. Built again, as before
-        // the checks were made once in `Svsf::new`, it cost 0.3 KB more of set-up code.)
-        let mut actuator = ActuatorTest::new();
-        actuator.prepare(svsf.model());
-        Ok(Guard {
-            svsf,
-            recovery,
-            cfg: Settings {
-                detector: cfg.detector,
-                fdi: cfg.fdi,
-                recover: cfg.recover,
-            },
-            ticks: 0,
-            stale: StaleMonitor::default(),
-            ratio: [0.0; GROUPS],
-            cross: CrossCheck::new(),
-            heading: HeadingDrift::new(),
-            heading_drift: 0.0,
-            ins: InsStep::new(),
-            detector: Detector::new(),
-            isolated: Sensor::None,
-            event_us: [0; 2],
-            events: 0,
-            trust: Trust::new(),
-            last_imu: [0.0; 6],
-            recovering: false,
-            actuator,
-            motor: 0,
-            settling: 0,
-            disturbed: false,
-            chatter: [0.0; 3],
-            chattering: 0,
-        })
-    }
-
     /// Forget everything (estimator, tests, isolation, recovery): a new flight.
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub fn reset(&mut self) {

@@ -7,8 +7,11 @@ extern crate std;
 
 use super::*;
 use crate::recovery::RecoveryMode;
+use core::mem::MaybeUninit;
 use detector::DRIFT_HOLD;
+use std::boxed::Box;
 use std::vec::Vec;
+use svsf_core::{Error, Field};
 // The paper preset's parameters, shared with the integration tests.
 #[path = "../../tests/common/mod.rs"]
 mod common;
@@ -1929,4 +1932,77 @@ fn the_ins_test_is_requested_by_either_threshold_below_1e30_or_nan() {
     assert!(with([0.999e30, 1.0e30]).ins_requested());
     assert!(with([f32::NAN, 1.0e30]).ins_requested());
     assert!(with([1.0e30, f32::NAN]).ins_requested());
+}
+
+/// `Guard::init_at` writes every field: a guard built over memory filled with one byte
+/// pattern equals one built over another, field by field (`Debug` prints every field), and
+/// flies the same. A field the constructors forget would show its pattern.
+#[test]
+fn a_guard_built_in_place_is_whole_whatever_the_memory_held() {
+    let cfgs = [
+        improved(DetectorKind::Innovation),
+        GuardConfig::paper(1e-3, detector(DetectorKind::Paper)),
+    ];
+    for cfg in cfgs {
+        let mut built = Vec::new();
+        for fill in [0x00u8, 0x01] {
+            let mut slot = Box::new(MaybeUninit::<DefaultGuard>::uninit());
+            // SAFETY: bytes of a MaybeUninit (0 and 1 are valid bools, tags and integers).
+            #[allow(unsafe_code)]
+            unsafe {
+                core::ptr::write_bytes(slot.as_mut_ptr(), fill, 1);
+            }
+            let g = DefaultGuard::init_at(&mut slot, &params(), &cfg).unwrap();
+            let mut outs = std::string::String::new();
+            for k in 0..300 {
+                let mut f = hover_frame(k);
+                gyro_attack(k, &mut f);
+                outs.push_str(&std::format!("{:?}", g.step(&f)));
+            }
+            built.push((std::format!("{g:?}"), outs));
+        }
+        assert_eq!(built[0], built[1]);
+        // And `new` is the same guard.
+        let g = DefaultGuard::new(params(), cfg).unwrap();
+        assert_eq!(
+            std::format!("{:?}", DefaultGuard::new(params(), cfg).unwrap()),
+            std::format!("{g:?}")
+        );
+    }
+}
+
+/// A failed `init_at` writes nothing, and `validate` agrees with `new` on every error.
+#[test]
+fn a_failed_init_in_place_leaves_the_slot_as_it_was() {
+    let good = improved(DetectorKind::Innovation);
+    let mut bad = good;
+    bad.recovery.gains[1] = -1.0;
+    let mut bad_dt = good;
+    bad_dt.recovery.dt = 2e-3;
+    let mut bad_window = good;
+    bad_window.svsf.residual_window = 0;
+    let mut bad_fit = good;
+    bad_fit.recovery.fit.window = 99;
+    for cfg in [bad, bad_dt, bad_window, bad_fit] {
+        let mut slot = Box::new(MaybeUninit::<DefaultGuard>::uninit());
+        let g = DefaultGuard::init_at(&mut slot, &params(), &good).unwrap();
+        for k in 0..50 {
+            g.step(&hover_frame(k));
+        }
+        let before = std::format!("{g:?}");
+        let err = DefaultGuard::init_at(&mut slot, &params(), &cfg).map(|_| ());
+        assert!(err.is_err());
+        assert_eq!(err, DefaultGuard::validate(&params(), &cfg));
+        assert_eq!(
+            err.map_err(|e| std::format!("{e:?}")),
+            DefaultGuard::new(params(), cfg)
+                .map(|_| ())
+                .map_err(|e| std::format!("{e:?}"))
+        );
+        // SAFETY: the first init_at succeeded; the failed one wrote nothing.
+        #[allow(unsafe_code)]
+        let g = unsafe { slot.assume_init_ref() };
+        assert_eq!(std::format!("{g:?}"), before);
+    }
+    assert_eq!(DefaultGuard::validate(&params(), &good), Ok(()));
 }

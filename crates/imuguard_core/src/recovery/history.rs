@@ -38,15 +38,25 @@ pub(super) struct History<const H: usize> {
 }
 
 impl<const H: usize> History<H> {
-    pub(super) fn new(spacing_us: u32) -> Self {
-        History {
-            spacing_us,
-            attitudes: Ring::new((0, [0.0; 2])),
-            corrections: Ring::new(Correction {
-                t_ref: 0,
-                t_apply: 0,
-                e: [0.0; 2],
-            }),
+    /// An empty history written into `slot` in place (no copy of it on the stack).
+    #[allow(unsafe_code)]
+    pub(super) fn init_at(slot: &mut core::mem::MaybeUninit<Self>, spacing_us: u32) {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written (the rings in place, through `Ring::init_at`).
+        unsafe {
+            core::ptr::addr_of_mut!((*p).spacing_us).write(spacing_us);
+            Ring::<(u32, [f32; 2]), H>::init_at(
+                &mut *core::ptr::addr_of_mut!((*p).attitudes).cast(),
+                (0, [0.0; 2]),
+            );
+            Ring::<Correction, EVENTS>::init_at(
+                &mut *core::ptr::addr_of_mut!((*p).corrections).cast(),
+                Correction {
+                    t_ref: 0,
+                    t_apply: 0,
+                    e: [0.0; 2],
+                },
+            );
         }
     }
 

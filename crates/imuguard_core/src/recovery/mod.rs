@@ -52,6 +52,9 @@ pub(crate) mod at {
     pub const R: usize = 5;
 }
 
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+
 use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig};
 use history::History;
 use observer::Observer;
@@ -162,19 +165,27 @@ impl<const H: usize> RecoveryCore<H> {
     /// The recovery of [`Recovery::new`] without its model: `params` must be those a
     /// [`Model`] was built from (validated) at the tick `cfg.dt`, and [`RecoveryCore::step`]
     /// is then given that model.
-    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
     pub(crate) fn new(
         params: VehicleParams,
         cfg: RecoveryConfig,
         mode: RecoveryMode,
     ) -> Result<Self, Error> {
+        let mut slot = MaybeUninit::uninit();
+        Self::init_at(&mut slot, &params, &cfg, mode)?;
+        // SAFETY: `init_at` returned Ok: it wrote every field.
+        #[allow(unsafe_code)]
+        Ok(unsafe { slot.assume_init() })
+    }
+
+    /// Check the settings [`RecoveryCore::init_at`] would be given (what it checks, nothing
+    /// built).
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub(crate) fn validate(params: &VehicleParams, cfg: &RecoveryConfig) -> Result<(), Error> {
         if H < 2 {
             return Err(Error::InvalidConfig(Field::HistoryCapacity));
         }
         all_non_negative(&cfg.gains, Error::InvalidConfig(Field::Gains))?;
         all_non_negative(&cfg.yaw_gains, Error::InvalidConfig(Field::Gains))?;
-        // (Written out: the pipeline below checks it again, and this form lets the compiler
-        // drop that second check.)
         if !(cfg.min_specific_force.is_finite() && cfg.min_specific_force >= 0.0) {
             return Err(Error::InvalidConfig(Field::MinSpecificForce));
         }
@@ -182,28 +193,61 @@ impl<const H: usize> RecoveryCore<H> {
             return Err(Error::InvalidConfig(Field::HistoryCapacity));
         }
         // (The gravity is the validated vehicle's: what is left to fail is the fit.)
-        let pipeline = AttitudeRecovery::new(AttitudeRecoveryConfig {
+        AttitudeRecovery::<16>::check(&AttitudeRecoveryConfig {
             fit: cfg.fit,
             gravity: params.gravity,
             min_specific_force: cfg.min_specific_force,
         })
-        .map_err(|_| Error::InvalidConfig(Field::Fit))?
-        .with_drag(params.linear_drag / params.mass);
-        Ok(RecoveryCore {
-            gains: cfg.gains,
-            yaw_gains: cfg.yaw_gains,
-            mode: match mode {
+        .map_err(|_| Error::InvalidConfig(Field::Fit))
+    }
+
+    /// [`RecoveryCore::new`] written into `slot` in place: no copy of the recovery (its
+    /// history is most of it) on the stack. On an error `slot` is left as it was.
+    #[cfg_attr(
+        all(target_os = "none", imuguard_size_setup),
+        optimize(size),
+        inline(never)
+    )] // set-up, not the 1 kHz path
+    #[allow(unsafe_code)]
+    pub(crate) fn init_at<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        params: &VehicleParams,
+        cfg: &RecoveryConfig,
+        mode: RecoveryMode,
+    ) -> Result<&'a mut Self, Error> {
+        Self::validate(params, cfg)?;
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is formed (the history in
+        // place; a field added to the struct must be added here: a test builds the guard over
+        // two byte patterns and compares).
+        unsafe {
+            addr_of_mut!((*p).gains).write(cfg.gains);
+            addr_of_mut!((*p).yaw_gains).write(cfg.yaw_gains);
+            addr_of_mut!((*p).mode).write(match mode {
                 RecoveryMode::Paper => Mode::Paper(Paper::default()),
                 RecoveryMode::Observer => Mode::Observer(Observer::default()),
-            },
-            x: [0.0; 6],
-            rotor: [params.hover_command(); MAX_ROTORS],
-            weak: None,
-            history: History::new(cfg.history_spacing_us),
-            pending: false,
-            pipeline,
-            valid: false,
-        })
+            });
+            addr_of_mut!((*p).x).write([0.0; 6]);
+            addr_of_mut!((*p).rotor).write([params.hover_command(); MAX_ROTORS]);
+            addr_of_mut!((*p).weak).write(None);
+            History::<H>::init_at(
+                &mut *addr_of_mut!((*p).history).cast(),
+                cfg.history_spacing_us,
+            );
+            addr_of_mut!((*p).pending).write(false);
+            AttitudeRecovery::<16>::init_at(
+                &mut *addr_of_mut!((*p).pipeline).cast(),
+                &AttitudeRecoveryConfig {
+                    fit: cfg.fit,
+                    gravity: params.gravity,
+                    min_specific_force: cfg.min_specific_force,
+                },
+                Some(params.linear_drag / params.mass),
+            )
+            .map_err(|_| Error::InvalidConfig(Field::Fit))?;
+            addr_of_mut!((*p).valid).write(false);
+            Ok(slot.assume_init_mut())
+        }
     }
 
     /// Start recovering at `t_us` from the last trusted attitude (rad) and rates (rad/s), with
