@@ -24,6 +24,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
+// Words of `ImuguardStorage` (8 bytes each).
+#define IMUGUARD_STORAGE_WORDS (IMUGUARD_STORAGE_BYTES / 8)
+
 // Success.
 #define IMUGUARD_OK 0
 
@@ -190,9 +193,6 @@
 // Size of every motor array (`ImuguardFrame::u_prev`, `ImuguardParams::rotors`); entries past
 // the vehicle's motor count are ignored.
 #define IMUGUARD_MAX_ROTORS 8
-
-// Words of `ImuguardStorage` (8 bytes each).
-#define IMUGUARD_STORAGE_WORDS (IMUGUARD_STORAGE_BYTES / 8)
 
 // Where the controller's feedback comes from.
 enum ImuguardFeedbackSource

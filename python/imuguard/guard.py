@@ -70,6 +70,19 @@ SOURCES = ("imu", "recovery", "held")
 #: are not given, so it is reported beside the calibrated band, not used as is.
 PAPER_CH_Q_BAND = 0.06
 _OFF = 1e30
+#: The detector's counts, as the presets, the calibration and :class:`DetectorConfig`'s
+#: defaults give them: ticks of the 1 kHz loop, i.e. milliseconds. At another loop rate
+#: :meth:`DetectorConfig.at_rate` turns each into the same time in that loop's ticks.
+COUNT_FIELDS = ("persist", "release", "confirm", "imu_confirm", "actuator_window", "warmup", "cross_persist",
+                "cross_impulse")
+#: The paper's residual window, s (20 ticks at 1 kHz).
+RESIDUAL_WINDOW_S = 0.02
+
+
+def rate_table(loop_rate: float) -> Optional[str]:
+    """The name of the ``[detector]`` sub-table calibrated at ``loop_rate`` Hz (None: 1 kHz,
+    the table itself), e.g. ``loop_400hz``."""
+    return None if float(loop_rate) == 1000.0 else f"loop_{float(loop_rate):g}hz"
 
 
 def _positive_tuple(name: str, v, n: int, positive: bool = True) -> Tuple[float, ...]:
@@ -151,15 +164,31 @@ class DetectorConfig:
             raise ValueError(f"ins_fix_dt must be in (0, 1], got {self.ins_fix_dt}")
         object.__setattr__(self, "ins_threshold", _positive_tuple("ins_threshold", self.ins_threshold, 2))
 
+    def at_rate(self, loop_rate: float) -> "DetectorConfig":
+        """This detector, its counts given in ticks of 1 kHz (:data:`COUNT_FIELDS`), for a loop
+        of ``loop_rate`` Hz: each count the same time in that loop's ticks, rounded (at least 1
+        tick; 0, off, stays 0). The thresholds are not changed: calibrate at the rate
+        (``imuguard calibrate VEHICLE --loop-rate HZ``)."""
+        rate = finite_number("loop_rate", loop_rate, positive=True)
+        if rate == 1000.0:
+            return self
+        scaled = {f: (0 if getattr(self, f) == 0 else max(1, int(round(getattr(self, f) * rate / 1000.0))))
+                  for f in COUNT_FIELDS}
+        return replace(self, **scaled)
+
     @classmethod
-    def from_preset(cls, preset, kind: str = "innovation") -> "DetectorConfig":
+    def from_preset(cls, preset, kind: str = "innovation", loop_rate: float = 1000.0) -> "DetectorConfig":
         """The calibrated detector stored in a vehicle preset's ``[detector]`` table: for its
         own position sensor (motion capture), or the ``[detector.KIND]`` table for a preset
         whose position sensor is another kind (:meth:`imuguard.vehicles.PositionSensor.apply`).
         Those are calibrated at the kind's defaults; with other rates, noises or delays the
         INS step test's filter (``ins_gain``, ``ins_innovation_var``, ``ins_fix_dt``) is
         derived for the sensor as it is, the thresholds are the kind's (recalibrate with
-        ``imuguard calibrate VEHICLE --position-sensor SPEC`` for exact ones)."""
+        ``imuguard calibrate VEHICLE --position-sensor SPEC`` for exact ones).
+
+        At a ``loop_rate`` (Hz) other than 1 kHz the thresholds are those of the table
+        calibrated at that rate (:func:`rate_table`, inside the sensor kind's), the counts still
+        in ticks of 1 kHz (:meth:`at_rate` converts them)."""
         d = dict(getattr(preset, "detector", {}) or {})
         if not d:
             raise ValueError(
@@ -176,10 +205,22 @@ class DetectorConfig:
                     f"{sensor.kind} --write"
                 )
             d = dict(sub)
-            if sensor != PositionSensor.default(sensor.kind):
-                fix_dt = 1.0 / sensor.rate
-                gain, var = ins_filter(sensor.noise, fix_dt)
-                d.update(ins_gain=tuple(gain), ins_innovation_var=var, ins_fix_dt=fix_dt)
+        table = rate_table(loop_rate)
+        if table is not None:
+            sub = d.get(table)
+            where = "detector" if sensor.kind == "mocap" else f"detector.{sensor.kind}"
+            if not isinstance(sub, dict) or not sub:
+                raise ValueError(
+                    f"vehicle {preset.name!r} has no [{where}.{table}] table (its detector calibrated at a "
+                    f"{float(loop_rate):g} Hz loop); run imuguard calibrate {preset.name} --loop-rate "
+                    f"{float(loop_rate):g}" + ("" if sensor.kind == "mocap" else f" --position-sensor {sensor.kind}")
+                    + " --write"
+                )
+            d = dict(sub)
+        if sensor.kind != "mocap" and sensor != PositionSensor.default(sensor.kind):
+            fix_dt = 1.0 / sensor.rate
+            gain, var = ins_filter(sensor.noise, fix_dt)
+            d.update(ins_gain=tuple(gain), ins_innovation_var=var, ins_fix_dt=fix_dt)
         keys = ("nominal", "threshold", "chatter_band", "persist", "release", "confirm", "imu_confirm",
                 "actuator_window", "warmup", "heading_drift_nominal", "heading_drift_threshold",
                 "cross_persist", "cross_impulse", "ins_gain", "ins_innovation_var", "ins_fix_dt",
@@ -213,28 +254,44 @@ class GuardConfig:
             raise ValueError(f"recovery_mode must be one of {', '.join(RECOVERY_MODES)}, got {self.recovery_mode!r}")
 
     @classmethod
-    def preset(cls, name: str, vehicle, **overrides) -> "GuardConfig":
+    def preset(cls, name: str, vehicle, loop_rate: float = 1000.0, **overrides) -> "GuardConfig":
         """``"paper"``: the paper's detector rule and plain recovery; ``"default"``: the
         innovation detector and the observer recovery; ``"residual-only"``: the baseline
         detector with the observer recovery. All use the paper's SVSF and the thresholds
-        calibrated for ``vehicle`` (a :class:`imuguard.vehicles.Preset`)."""
+        calibrated for ``vehicle`` (a :class:`imuguard.vehicles.Preset`), for a loop of
+        ``loop_rate`` Hz (:meth:`at_rate`)."""
         # (The recovery's fit, history and gains follow the vehicle's position sensor; for the
         # presets' motion capture they are the defaults.)
         recovery = RecoveryConfig.for_position_sensor(of_preset(vehicle))
         if name == "paper":
-            c = cls(detector=DetectorConfig.from_preset(vehicle, "paper"), recovery=recovery, recovery_mode="paper")
+            c = cls(detector=DetectorConfig.from_preset(vehicle, "paper", loop_rate), recovery=recovery,
+                    recovery_mode="paper")
         elif name in ("default", "residual-only"):
             kind = "innovation" if name == "default" else "residual-only"
-            c = cls(detector=DetectorConfig.from_preset(vehicle, kind), recovery=recovery)
+            c = cls(detector=DetectorConfig.from_preset(vehicle, kind, loop_rate), recovery=recovery)
         else:
             raise ValueError(f"guard preset must be 'paper', 'default' or 'residual-only', got {name!r}")
+        c = c.at_rate(loop_rate)
         return replace(c, **overrides) if overrides else c
 
+    def at_rate(self, loop_rate: float) -> "GuardConfig":
+        """This guard (its settings those of a 1 kHz loop: counts in ticks of 1 kHz, the
+        paper's 20-tick window) for a loop of ``loop_rate`` Hz: the estimator's tick, the
+        residual window (:data:`RESIDUAL_WINDOW_S`) and the detector's counts
+        (:meth:`DetectorConfig.at_rate`) in that loop's ticks; the recovery ticks with the
+        estimator. The thresholds are kept (calibrate at the rate)."""
+        rate = finite_number("loop_rate", loop_rate, positive=True)
+        if rate == 1000.0:
+            return self
+        window = max(1, int(round(RESIDUAL_WINDOW_S * rate)))
+        return replace(self, svsf=replace(self.svsf, dt=1.0 / rate, residual_window=window),
+                       detector=self.detector.at_rate(rate))
 
-def guard_for(name: str, vehicle) -> Optional[GuardConfig]:
+
+def guard_for(name: str, vehicle, loop_rate: float = 1000.0) -> Optional[GuardConfig]:
     """The guard of preset ``name`` (:data:`GUARD_PRESETS`; ``"none"``: no guard, None) for
-    ``vehicle`` (a :class:`imuguard.vehicles.Preset`)."""
-    return None if name == "none" else GuardConfig.preset(name, vehicle)
+    ``vehicle`` (a :class:`imuguard.vehicles.Preset`) at a loop of ``loop_rate`` Hz."""
+    return None if name == "none" else GuardConfig.preset(name, vehicle, loop_rate)
 
 
 def make_guard(params: Sequence, config: GuardConfig, attitude_rate_hz: float):
@@ -255,5 +312,5 @@ Sensor = Union[str, None]
 __all__ = [
     "DetectorConfig", "GuardConfig", "DETECTORS", "RECOVERY_MODES", "GROUPS", "SENSORS",
     "STATES", "HEADING_DRIFT_LEARN_S", "INS_SETTLE_S", "INS_HOLD_S", "INS_TESTS", "DIAG_COLUMNS", "PAPER_CH_Q_BAND", "detector_for", "make_guard",
-    "GUARD_PRESETS", "guard_for",
+    "GUARD_PRESETS", "guard_for", "COUNT_FIELDS", "RESIDUAL_WINDOW_S", "rate_table",
 ]

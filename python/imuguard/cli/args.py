@@ -112,6 +112,26 @@ def altitude(text: str) -> float:
     return v
 
 
+LOOP_RATE_HELP = ("Hz: the whole closed loop (physics, sensors, controller, guard) ticks at this rate, "
+                  "250 to 1000 (default 1000; PX4 and ArduPilot run 400); the guard's thresholds are the "
+                  "vehicle's calibration at that rate (imuguard calibrate VEHICLE --loop-rate HZ --write)")
+
+
+def loop_rate(text: str) -> float:
+    """A loop rate, Hz (250 to 1000)."""
+    from ..sim.runner import loop_dt
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    try:
+        loop_dt(v)
+    except (TypeError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace("loop_rate must be", "must be")) from None
+    return v
+
+
 def engine(name: str, preset):
     """The flight function of engine ``name`` for ``preset`` (None: the built-in simulator);
     ``ValueError`` naming ``--engine`` for a vehicle the engine cannot fly."""

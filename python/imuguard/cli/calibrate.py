@@ -9,8 +9,9 @@ import sys
 from ..sim.calibration import calibrate_detector, write_preset
 from ..vehicles import load_preset
 from ..vehicles.position import PositionSensor, of_preset
-from .args import (ENGINES, POSITION_SENSOR_HELP, engine, position_sensor, positive, refuse_position_sensor, vehicle,
-                   wind, with_position_sensor)
+from ..guard import rate_table
+from .args import (ENGINES, POSITION_SENSOR_HELP, engine, loop_rate, position_sensor, positive, refuse_position_sensor,
+                   vehicle, wind, with_position_sensor)
 
 
 NAME = "calibrate"
@@ -49,6 +50,9 @@ def arguments(c: argparse.ArgumentParser) -> None:
                    help="fly this wind instead of calm air and 0.5 m/s gusts; repeat for several, "
                         "none for calm (e.g. --wind none --wind dryden:sigma=0.3)")
     c.add_argument("--duration", type=positive, default=None, help="flight length, s (default: the suite's)")
+    c.add_argument("--loop-rate", type=loop_rate, default=1000.0, metavar="HZ",
+                   help="Hz: calibrate at this loop rate, 250 to 1000 (default 1000); --write stores the table as "
+                        "[detector.loop_HZhz]")
     c.add_argument("--false-alarms-per-hour", type=positive, default=0.01,
                    help="target false-alarm rate, per flight hour (default 0.01)")
     c.add_argument("--position-sensor", type=position_sensor, default=None, metavar="SPEC",
@@ -81,7 +85,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         res = calibrate_detector(preset, n=args.vehicles, duration=args.duration,
                                  false_alarms_per_hour=args.false_alarms_per_hour, suite=args.suite,
-                                 fly=engine(args.engine, preset), winds=args.wind)
+                                 fly=engine(args.engine, preset), winds=args.wind, loop_rate=args.loop_rate)
     except ValueError as exc:
         parser.error(str(exc))
     if args.write:
@@ -91,7 +95,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             path = write_preset(preset, res, " ".join(options))
         except ValueError as exc:
             parser.error(str(exc))
-        sys.stderr.write(f"wrote the {_table(sensor)} table into {path}\n")
+        sys.stderr.write(f"wrote the {_table(sensor, args.loop_rate)} table into {path}\n")
     if args.json:
         print(json.dumps({"position_sensor": sensor.to_dict(), "nominal": res.nominal, "threshold": res.threshold,
                           "chatter_band": res.chatter_band,
@@ -101,14 +105,17 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     else:
         if preset is not base:
             print(f"# calibrated with the position sensor {sensor}")
-        print(res.to_toml().replace("[detector]", _table(sensor), 1), end="")
+        print(res.to_toml().replace("[detector]", _table(sensor, args.loop_rate), 1), end="")
     return 0
 
 
-def _table(sensor: PositionSensor) -> str:
+def _table(sensor: PositionSensor, loop_rate: float = 1000.0) -> str:
     """The preset file's detector table for ``sensor``'s kind (:meth:`DetectorConfig.from_preset`):
-    ``[detector]`` for motion capture, ``[detector.KIND]`` for another kind."""
-    return "[detector]" if sensor.kind == "mocap" else f"[detector.{sensor.kind}]"
+    ``[detector]`` for motion capture, ``[detector.KIND]`` for another kind, each with
+    ``.loop_HZhz`` at a loop rate other than 1 kHz."""
+    parts = [] if sensor.kind == "mocap" else [sensor.kind]
+    rate = rate_table(loop_rate)
+    return "[" + ".".join(["detector", *parts, *([rate] if rate else [])]) + "]"
 
 
 def _refuse_write(parser: argparse.ArgumentParser, text: str, base, sensor: PositionSensor) -> None:

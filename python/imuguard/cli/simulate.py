@@ -13,8 +13,8 @@ from ..sim.landing import MODES as LANDING_MODES
 from ..sim.plot import plot, save_log
 from ..vehicles import load_preset
 from ..vehicles.position import of_preset
-from .args import (ENGINES, POSITION_SENSOR_HELP, altitude, engine, png, position_sensor, positive,
-                   refuse_overwrite, refuse_position_sensor, vehicle, wind, with_position_sensor)
+from .args import (ENGINES, LOOP_RATE_HELP, POSITION_SENSOR_HELP, altitude, engine, loop_rate, png, position_sensor,
+                   positive, refuse_overwrite, refuse_position_sensor, vehicle, wind, with_position_sensor)
 
 
 NAME = "simulate"
@@ -45,6 +45,7 @@ def arguments(s: argparse.ArgumentParser) -> None:
                    "(descend at 0.5 m/s where it is, on the recovered attitude; JSON keys landed, "
                    "touchdown_speed, touchdown_offset)")
     s.add_argument("--duration", type=positive, default=10.0, help="simulated time, s (default 10)")
+    s.add_argument("--loop-rate", type=loop_rate, default=1000.0, metavar="HZ", help=LOOP_RATE_HELP)
     s.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     s.add_argument("--attack", action="append", default=[], metavar="SPEC", help="attack spec, repeatable")
     s.add_argument("--wind", type=wind, default=None, metavar="SPEC",
@@ -73,12 +74,12 @@ def guard_config(args: argparse.Namespace, preset, parser: argparse.ArgumentPars
     --recovery/--no-recovery, with the thresholds calibrated for ``preset`` and the recovery's
     fit and history for its position sensor (for the presets' motion capture, the defaults)."""
     try:
-        detector = DetectorConfig.from_preset(preset, args.detector)
+        detector = DetectorConfig.from_preset(preset, args.detector, args.loop_rate)
     except ValueError as exc:
         parser.error(str(exc))
     recovery = RecoveryConfig.for_position_sensor(of_preset(preset))
     return GuardConfig(detector=detector, recovery=recovery, recovery_mode=args.recovery_mode, fdi=args.fdi,
-                       recover=args.recovery)
+                       recover=args.recovery).at_rate(args.loop_rate)
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -96,6 +97,9 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.on_imu_loss == "land" and (args.engine != "builtin" or not args.fdi):
         parser.error("--on-imu-loss land: the vehicle lands when the guard isolates the IMU; it needs "
                      "--engine builtin and isolation on (not --no-fdi)")
+    if args.engine != "builtin" and args.loop_rate != 1000.0:
+        parser.error(f"--loop-rate {args.loop_rate:g}: the RotorPy engine ticks at 1 kHz; other loop rates need "
+                     "--engine builtin")
     if args.engine != "builtin" and args.altitude != 1.0:
         parser.error(f"--altitude {args.altitude:g}: the {args.engine} engine flies its vehicle 1 m above the ground; "
                      "other altitudes need --engine builtin")
@@ -111,7 +115,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         result = fly(SimConfig(vehicle=preset, scenario=args.scenario, duration=args.duration,
                                seed=args.seed, attacks=specs, guard=guard, wind_model=args.wind,
                                reallocate=args.reallocate, altitude=args.altitude,
-                               on_imu_loss=args.on_imu_loss))
+                               on_imu_loss=args.on_imu_loss, loop_rate=args.loop_rate))
     except ValueError as exc:
         parser.error(str(exc))
     if args.plot:

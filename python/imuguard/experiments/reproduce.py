@@ -95,11 +95,29 @@ def _table(rows: List[dict]) -> str:
     return head + "\n".join(out) + "\n"
 
 
-def _batch(vehicle, preset_name, cases, seed, record_every=10) -> SimResult:
+def _batch(vehicle, preset_name, cases, seed, record_every=10, loop_rate: float = 1000.0) -> SimResult:
     dur = max(c[2] for c in cases)
     return simulate(SimConfig(vehicle=vehicle, duration=dur, n=len(cases), seed=seed,
-                              attacks=[[c[1]] if c[1] else [] for c in cases], guard=guard_for(preset_name, vehicle),
-                              record_every=record_every))
+                              attacks=[[c[1]] if c[1] else [] for c in cases],
+                              guard=guard_for(preset_name, vehicle, loop_rate), record_every=record_every,
+                              loop_rate=loop_rate))
+
+
+def table_rows(seed: int = 0, loop_rate: float = 1000.0, presets=GUARD_PRESETS) -> List[dict]:
+    """The table of :func:`reproduce` (every case under every guard preset of ``presets``) at
+    a loop of ``loop_rate`` Hz, without the figures."""
+    vehicle = load_preset("paper")
+    long_cases = [c for c in CASES if c[2] > 20]
+    short_cases = [c for c in CASES if c[2] <= 20]
+    rows: List[dict] = []
+    for p in presets:
+        for cs in (long_cases, short_cases):
+            res = _batch(vehicle, p, cs, seed, loop_rate=loop_rate)
+            for i, c in enumerate(cs):
+                rows.append(_row(c[0], c[1], c[3], p, _summ(res, i, c[2])))
+    order = {c[0]: k for k, c in enumerate(CASES)}
+    rows.sort(key=lambda r: (order[r["case"]], list(presets).index(r["guard"])))
+    return rows
 
 
 def _summ(res: SimResult, i: int, duration: float) -> dict:
@@ -109,7 +127,8 @@ def _summ(res: SimResult, i: int, duration: float) -> dict:
     return s
 
 
-def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = False) -> Dict[str, object]:
+def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = False,
+              loop_rate: float = 1000.0) -> Dict[str, object]:
     """Run every case under every guard preset, write the figures and the table into ``out``;
     returns the table as a dict."""
     import matplotlib
@@ -127,7 +146,7 @@ def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = Fal
     for p in GUARD_PRESETS:
         results[p] = {}
         for name, cs in (("long", long_cases), ("short", short_cases)):
-            res = _batch(vehicle, p, cs, seed)
+            res = _batch(vehicle, p, cs, seed, loop_rate=loop_rate)
             results[p][name] = res
             for i, c in enumerate(cs):
                 rows.append(_row(c[0], c[1], c[3], p, _summ(res, i, c[2])))
@@ -135,18 +154,19 @@ def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = Fal
     order = {c[0]: k for k, c in enumerate(CASES)}
     rows.sort(key=lambda r: (order[r["case"]], GUARD_PRESETS.index(r["guard"])))
 
-    _fig_isolation(vehicle, seed, os.path.join(out, "fig_isolation_sim_result.png"))
+    _fig_isolation(vehicle, seed, loop_rate, os.path.join(out, "fig_isolation_sim_result.png"))
     steps.update()
-    _fig_recovery(vehicle, seed, os.path.join(out, "fig_recovery_sim_result.png"))
+    _fig_recovery(vehicle, seed, loop_rate, os.path.join(out, "fig_recovery_sim_result.png"))
     steps.update()
-    _fig_rocking(vehicle, seed, os.path.join(out, "fig_exp_result1_sensorfault.png"))
+    _fig_rocking(vehicle, seed, loop_rate, os.path.join(out, "fig_exp_result1_sensorfault.png"))
     steps.update()
-    _fig_comparison(vehicle, seed, os.path.join(out, "recovery_comparison.png"))
+    _fig_comparison(vehicle, seed, loop_rate, os.path.join(out, "recovery_comparison.png"))
     steps.update()
     steps.close()
 
     md = ["# imuguard reproduce: the paper's simulation cases", "",
-          f"Vehicle `paper` (125 g), hover at 1 m, default sensor noise, seed {seed}; attacks start at "
+          f"Vehicle `paper` (125 g), hover at 1 m, default sensor noise, seed {seed}, a {loop_rate:g} Hz loop; "
+          f"attacks start at "
           f"{ONSET:g} s. Thresholds: the preset's calibrated `[detector]` table. Guards: `none` (unprotected), "
           "`paper` (the paper's residual + chattering rule and its plain recovery), `residual-only` "
           "(residuals naming their own sensor, our recovery), `default` (our innovation detector and observer "
@@ -156,7 +176,7 @@ def reproduce(out: str = "imuguard-results", seed: int = 0, progress: bool = Fal
           "`fig_exp_result1_sensorfault.png`, `recovery_comparison.png`. See docs/fdi.md for the readings.", ""]
     with open(os.path.join(out, "results.md"), "w") as f:
         f.write("\n".join(md))
-    table = {"seed": seed, "rows": rows}
+    table = {"seed": seed, "loop_rate": loop_rate, "rows": rows}
     with open(os.path.join(out, "results.json"), "w") as f:
         json.dump(table, f, indent=2)
     return table
@@ -180,13 +200,13 @@ def _save(fig, path: str, title: str) -> None:
     plt.close(fig)
 
 
-def _fig_isolation(vehicle, seed, path):
+def _fig_isolation(vehicle, seed, loop_rate, path):
     import matplotlib.pyplot as plt
 
-    g = replace(GuardConfig.preset("paper", vehicle), fdi=False)
+    g = replace(GuardConfig.preset("paper", vehicle, loop_rate), fdi=False)
     specs = ["position-bias:axis=x,value=0.5,start=5", "gyro-bias:axis=y,value=-0.7,start=5"]
     labels = ["x-position bias +0.5 m", "q-gyro bias -0.7 rad/s"]
-    res = simulate(SimConfig(vehicle=vehicle, duration=9.0, n=2, seed=seed, attacks=[[s] for s in specs],
+    res = simulate(SimConfig(vehicle=vehicle, loop_rate=loop_rate, duration=9.0, n=2, seed=seed, attacks=[[s] for s in specs],
                              guard=g, record_every=1))
     t = res.t
     sel = t > 3.0
@@ -223,16 +243,16 @@ def _fig_isolation(vehicle, seed, path):
               "the paper's SVSF monitoring")
 
 
-def _fig_recovery(vehicle, seed, path):
+def _fig_recovery(vehicle, seed, loop_rate, path):
     import matplotlib.pyplot as plt
 
     spec = "gyro-resonance:amplitude=3,freq=25,accel=5,start=5"
-    g = GuardConfig.preset("default", vehicle)
+    g = GuardConfig.preset("default", vehicle, loop_rate)
     fig, ax = plt.subplots(2, 2, figsize=(12, 7.5))
     for col, (gg, title) in enumerate(((replace(g, recover=False), "(a) IMU isolated, no FR"),
                                        (g, "(b) IMU isolated, with FR"))):
         dur = 12.0 if col == 0 else 65.0
-        res = simulate(SimConfig(vehicle=vehicle, duration=dur, seed=seed, attacks=[spec], guard=gg))
+        res = simulate(SimConfig(vehicle=vehicle, loop_rate=loop_rate, duration=dur, seed=seed, attacks=[spec], guard=gg))
         t = res.t
         e = np.degrees(euler_of(res.log["q"][:, 0]))
         fb = np.degrees(res.log["feedback"][:, 0])
@@ -260,14 +280,14 @@ def _fig_recovery(vehicle, seed, path):
     _save(fig, path, "fig:recovery_sim_result: " + spec + " (red: attack; magenta: IMU isolated)")
 
 
-def _fig_rocking(vehicle, seed, path):
+def _fig_rocking(vehicle, seed, loop_rate, path):
     import matplotlib.pyplot as plt
 
     spec = "imu-rocking:start=5"
     fig, ax = plt.subplots(2, 3, figsize=(14, 7))
     for row, (gg, title) in enumerate(((None, "(a) without FDI/FR"),
-                                       (GuardConfig.preset("default", vehicle), "(b) with FDI + FR"))):
-        res = simulate(SimConfig(vehicle=vehicle, duration=15.0, seed=seed, attacks=[spec], guard=gg, record_every=1))
+                                       (GuardConfig.preset("default", vehicle, loop_rate), "(b) with FDI + FR"))):
+        res = simulate(SimConfig(vehicle=vehicle, loop_rate=loop_rate, duration=15.0, seed=seed, attacks=[spec], guard=gg, record_every=1))
         t = res.t
         end = res.crash_time[0] if res.crashed[0] else t[-1]
         keep = (t >= 4.5) & (t <= end + 0.05)
@@ -298,17 +318,17 @@ def _fig_rocking(vehicle, seed, path):
               "(red: attack; magenta: IMU isolated)")
 
 
-def _fig_comparison(vehicle, seed, path):
+def _fig_comparison(vehicle, seed, loop_rate, path):
     import matplotlib.pyplot as plt
 
     spec = "gyro-resonance:amplitude=3,freq=25,accel=5,start=5"
-    g = GuardConfig.preset("default", vehicle)
+    g = GuardConfig.preset("default", vehicle, loop_rate)
     fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True)
     soft = Gains(att_kp=(30.0, 40.0), att_kd=(10.0, 8.0))
     for mode, gains, c, name in (("paper", Gains(), "C3", "paper recovery"),
                                  ("paper", soft, "C1", "paper recovery, attitude PD 30/s^2, 10/s"),
                                  ("observer", Gains(), "C0", "observer recovery")):
-        res = simulate(SimConfig(vehicle=vehicle, duration=25.0, seed=seed, attacks=[spec], gains=gains,
+        res = simulate(SimConfig(vehicle=vehicle, loop_rate=loop_rate, duration=25.0, seed=seed, attacks=[spec], gains=gains,
                                  guard=replace(g, recovery_mode=mode)))
         t = res.t
         s = res.summary()

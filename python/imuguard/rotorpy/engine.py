@@ -125,6 +125,9 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
 
     if cfg.n != 1:
         raise ValueError("the RotorPy engine flies one vehicle (n = 1)")
+    if cfg.loop_rate != 1000.0:
+        raise ValueError(f"loop_rate {cfg.loop_rate:g} Hz: the RotorPy engine ticks at 1 kHz (its sensors are "
+                         "decimated by whole ticks); other loop rates need the built-in engine")
     preset = cfg.vehicle if isinstance(cfg.vehicle, Preset) else load_preset(cfg.vehicle)
     name = preset.vehicle.get("rotorpy_vehicle")
     if name is None:

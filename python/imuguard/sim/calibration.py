@@ -45,14 +45,14 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..guard import GROUPS, HEADING_DRIFT_LEARN_S, INS_SETTLE_S, INS_TESTS, DetectorConfig, GuardConfig
+from ..guard import GROUPS, HEADING_DRIFT_LEARN_S, INS_SETTLE_S, INS_TESTS, DetectorConfig, GuardConfig, rate_table
 from ..attitude import RecoveryConfig
 from ..ins_filter import ins_filter
 from ..layout import DIAG
 from ..thresholds import tail_threshold
 from ..vehicles import Preset, load_preset
 from ..vehicles.position import PositionSensor, of_preset
-from .runner import SimConfig, simulate
+from .runner import SimConfig, loop_dt, simulate
 from .wind import parse_wind
 from .suite import load_suite
 
@@ -95,6 +95,8 @@ class CalibrationResult:
     ins_innovation_var: float = 1.0
     ins_fix_dt: float = 0.02
     ins_threshold: Tuple[float, ...] = (1e30,) * 2
+    #: the loop rate it was calibrated at, Hz (its counts are still in ticks of 1 kHz)
+    loop_rate: float = 1000.0
 
     def detector(self, kind: str = "innovation", **overrides) -> DetectorConfig:
         d = DetectorConfig(kind=kind, nominal=self.nominal, threshold=self.threshold,
@@ -115,16 +117,18 @@ class CalibrationResult:
             f"# Calibrated by imuguard.sim.calibrate_detector: {self.flight_seconds:.0f} s of nominal flight,",
             f"# target {self.target_false_alarms_per_hour:g} false alarms per flight hour (docs/fdi.md).",
             f"# Envelope: {self.envelope}.",
+            *([] if self.loop_rate == 1000.0 else
+              [f"# At a {self.loop_rate:g} Hz loop; the counts below are in ticks of 1 kHz (ms), as everywhere."]),
             "# Per group: position, roll_pitch, heading, rates, cross_check; per axis: CH_p, CH_q, CH_r.",
             f"nominal = {arr(self.nominal)}  # m^2, rad^2, rad^2, (rad/s)^2, rad^2; mean squared innovation, calibrated",
             f"threshold = {arr(self.threshold)}  # ratio to nominal; peaks-over-threshold fit, calibrated",
             f"chatter_band = {arr(self.chatter_band)}  # rad/s per tick; peaks-over-threshold fit, calibrated",
-            f"persist = {self.persist}  # ticks; consecutive ticks over threshold (setting)",
-            f"warmup = {self.warmup}  # ticks; estimator convergence before testing (setting)",
+            f"persist = {self.persist}  # ticks of 1 kHz (ms); consecutive ticks over threshold (setting)",
+            f"warmup = {self.warmup}  # ticks of 1 kHz (ms); estimator convergence before testing (setting)",
             f"heading_drift_nominal = {self.heading_drift_nominal:.6g}  # rad^2; long-window heading test, calibrated",
             f"heading_drift_threshold = {self.heading_drift_threshold:.6g}  # ratio to nominal; peaks-over-threshold fit, calibrated",
-            f"cross_persist = {self.cross_persist}  # ticks; a cross-check anomaly alone over its threshold this long names the IMU (setting)",
-            f"cross_impulse = {self.cross_impulse}  # ticks; one that led and cleared within this names the position (setting)",
+            f"cross_persist = {self.cross_persist}  # ticks of 1 kHz (ms); a cross-check anomaly alone over its threshold this long names the IMU (setting)",
+            f"cross_impulse = {self.cross_impulse}  # ticks of 1 kHz (ms); one that led and cleared within this names the position (setting)",
             f"ins_gain = {arr(self.ins_gain)}  # 1, 1/s, 1/s^2, 1/s^3; INS step test's steady-state Kalman gain, from the position sensor's spec (imuguard.ins_filter)",
             f"ins_innovation_var = {self.ins_innovation_var:.6g}  # m^2; its innovation variance, from the spec",
             f"ins_fix_dt = {self.ins_fix_dt:.6g}  # s; the position fixes' interval, from the spec",
@@ -133,7 +137,7 @@ class CalibrationResult:
         return "\n".join(lines) + "\n"
 
 
-def _monitor(warmup: int, persist: int):
+def _monitor(warmup: int, persist: int, loop_rate: float = 1000.0):
     """A guard monitor for one flight, and what it accumulates: the sums and counts of the raw
     ratios after the warm-up, and per second the maxima of the held ratio and of |CH|. The
     long-window heading test counts only once it has learned the gyro's bias
@@ -144,6 +148,8 @@ def _monitor(warmup: int, persist: int):
     sec = {"r": None, "c": None, "i": None, "k": 0}
     # (The compass's first sample is within its first period; a little margin past it.)
     learnt = HEADING_DRIFT_LEARN_S + 0.05
+    # (`warmup` in ms; `persist` in ticks of the loop; a second is `loop_rate` ticks.)
+    per_second = int(round(loop_rate))
 
     def mon(t, d):
         if t * 1000.0 <= warmup + 0.5:
@@ -167,7 +173,7 @@ def _monitor(warmup: int, persist: int):
             np.maximum(sec["c"], c, out=sec["c"])
             np.fmax(sec["i"], ins, out=sec["i"])
         sec["k"] += 1
-        if sec["k"] == 1000:
+        if sec["k"] == per_second:
             acc["rows_r"].append(sec["r"])
             acc["rows_c"].append(sec["c"])
             acc["rows_i"].append(sec["i"])
@@ -211,6 +217,7 @@ def calibrate_detector(
     suite: str = "nominal",
     fly=None,
     winds: Optional[Sequence[str]] = None,
+    loop_rate: float = 1000.0,
 ) -> CalibrationResult:
     """Calibrate the detector of ``vehicle`` (preset name, path or :class:`Preset`) on
     ``n`` x cases x ``len(gusts)`` nominal flights, gusts in m/s, mass and inertia spread as a
@@ -223,7 +230,11 @@ def calibrate_detector(
     foreign simulator's own), gusts as its wind model ``gust:sigma=``.
 
     ``winds``: wind specs (:mod:`imuguard.sim.wind`, ``"none"`` for calm air) flown instead of
-    ``gusts``, e.g. ``("none", "dryden:sigma=0.3")``."""
+    ``gusts``, e.g. ``("none", "dryden:sigma=0.3")``.
+
+    ``loop_rate``: the loop (Hz) the flights and the guard tick at; ``persist`` and ``warmup``
+    stay in ticks of 1 kHz (ms) and are converted (:meth:`GuardConfig.at_rate`)."""
+    loop_dt(loop_rate)
     preset = vehicle if isinstance(vehicle, Preset) else load_preset(vehicle)
     if not (false_alarms_per_hour > 0):
         raise ValueError(f"false_alarms_per_hour must be > 0, got {false_alarms_per_hour!r}")
@@ -250,6 +261,7 @@ def calibrate_detector(
                     recover=False, chattering=True)
     if svsf is not None:
         g = replace(g, svsf=svsf)
+    g = g.at_rate(loop_rate)
     sums = np.zeros(TESTS)
     count = np.zeros(TESTS)
     # Per case (scenario x air), the per-second maxima of its flights.
@@ -275,15 +287,15 @@ def calibrate_detector(
             js = 1.0 + rng.uniform(-spread, spread, (n, 3))
             flights = [(SimConfig(vehicle=preset, scenario=sc, duration=du, n=n, seed=seed + 100 * j,
                                   gust_sigma=gs, wind_model=None if winds is None else wind, mass_scale=ms,
-                                  inertia_scale=js, guard=g), simulate)]
+                                  inertia_scale=js, guard=g, loop_rate=loop_rate), simulate)]
         else:
             flights = [(SimConfig(vehicle=preset, scenario=sc, duration=du, n=1, seed=seed + 100 * j + i,
-                                  wind_model=wind, guard=g), fly) for i in range(n)]
+                                  wind_model=wind, guard=g, loop_rate=loop_rate), fly) for i in range(n)]
         ratio_max.append([])
         ch_max.append([])
         ins_max.append([])
         for cfg, engine in flights:
-            mon, acc = _monitor(warmup, persist)
+            mon, acc = _monitor(warmup, g.detector.persist, loop_rate)
             engine(cfg, monitor=mon)
             sums += acc["sums"]
             count += acc["count"]
@@ -329,7 +341,7 @@ def calibrate_detector(
     return CalibrationResult(tuple(float(v) for v in nominal[:g]), tuple(thr[:g]), tuple(bands), persist, warmup,
                              secs, false_alarms_per_hour, env, ev, float(nominal[g]), float(thr[g]),
                              ins_gain=tuple(ins_gain), ins_innovation_var=ins_var, ins_fix_dt=fix_dt,
-                             ins_threshold=tuple(ins_thr))
+                             ins_threshold=tuple(ins_thr), loop_rate=float(loop_rate))
 
 
 def write_preset(preset: Preset, result: CalibrationResult, options: str = "") -> str:
@@ -357,11 +369,16 @@ def write_preset(preset: Preset, result: CalibrationResult, options: str = "") -
             tables = _detector_tables(text[text.index(cut):])
             break
     name = preset.source if not preset.source.startswith("imuguard/") else Path(preset.source).stem
-    key = "" if sensor.kind == "mocap" else sensor.kind
+    kind = "" if sensor.kind == "mocap" else sensor.kind
+    rate = rate_table(result.loop_rate)
+    key = ".".join(filter(None, (kind, rate)))
     body = result.to_toml()
     if key:
         body = body.replace("[detector]", f"[detector.{key}]", 1)
-        options = " ".join(filter(None, (options, f"--position-sensor {key}")))
+    if kind:
+        options = " ".join(filter(None, (options, f"--position-sensor {kind}")))
+    if rate:
+        options = " ".join(filter(None, (options, f"--loop-rate {result.loop_rate:g}")))
     tables[key] = ("# Regenerate: imuguard calibrate " + name + (" " + options if options else "") + " --write\n"
                    + body)
     if "" not in tables:

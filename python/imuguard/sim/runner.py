@@ -27,7 +27,18 @@ from .landing import Landing
 from .scenarios import SCENARIOS, reference
 from .wind import Wind, parse_wind
 
-DT = 1e-3
+DT = 1e-3  # s, the default tick (1 kHz)
+#: The loop rates the simulator and the guard support, Hz.
+LOOP_RATES = (250.0, 1000.0)
+
+
+def loop_dt(rate: float) -> float:
+    """The tick (s) of a loop at ``rate`` Hz, which must be in :data:`LOOP_RATES`."""
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate):
+        raise TypeError(f"loop_rate must be a number of Hz, got {rate!r}")
+    if not LOOP_RATES[0] <= rate <= LOOP_RATES[1]:
+        raise ValueError(f"loop_rate must be {LOOP_RATES[0]:g} to {LOOP_RATES[1]:g} Hz, got {rate:g}")
+    return 1.0 / float(rate)
 CRASH_TILT = math.pi / 2
 CRASH_IMPACT = 1.0  # m/s
 GEOFENCE = 10.0  # m
@@ -76,6 +87,10 @@ class SimConfig:
     #: once the guard isolates the IMU: "hold" (fly on, the scenario) or "land" (descend where
     #: it is, :mod:`imuguard.sim.landing`); "land" needs a guard
     on_imu_loss: str = "hold"
+    #: Hz: the whole closed loop (physics, sensors, controller, guard) ticks at this rate,
+    #: 250 to 1000 (PX4's and ArduPilot's rate loops run at 400 Hz by default); a guard must
+    #: be built for it (``GuardConfig.preset(..., loop_rate=...)``)
+    loop_rate: float = 1000.0
 
 
 @dataclass
@@ -244,6 +259,13 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
         raise ValueError(f"duration must be a positive number, got {cfg.duration!r}")
     if not (isinstance(cfg.altitude, (int, float)) and math.isfinite(cfg.altitude) and 0.2 <= cfg.altitude <= 500):
         raise ValueError(f"altitude must be 0.2 to 500 m, got {cfg.altitude!r}")
+    dt = loop_dt(cfg.loop_rate)
+    if cfg.guard is not None and abs(cfg.guard.svsf.dt - dt) > 1e-9 * dt:
+        raise ValueError(
+            f"guard.svsf.dt is {cfg.guard.svsf.dt:g} s but the loop ticks every {dt:g} s (loop_rate "
+            f"{cfg.loop_rate:g} Hz): build the guard for the rate, GuardConfig.preset(name, vehicle, "
+            f"loop_rate={cfg.loop_rate:g})"
+        )
     landing = Landing(cfg.n, cfg.on_imu_loss)
     if cfg.on_imu_loss == "land" and cfg.guard is None:
         raise ValueError("on_imu_loss='land' needs a guard (it lands when the guard isolates the IMU)")
@@ -266,9 +288,9 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     if cfg.seeds is not None and len(cfg.seeds) != n:
         raise ValueError(f"seeds must have one entry per vehicle ({n}), got {len(cfg.seeds)}")
     seeds = [int(x) for x in cfg.seeds] if cfg.seeds is not None else [cfg.seed + i for i in range(n)]
-    sim = _core.Sim(truth, model, suite, cfg.gains, DT, p0, np.zeros(n), seeds)
+    sim = _core.Sim(truth, model, suite, cfg.gains, dt, p0, np.zeros(n), seeds)
 
-    ticks = int(round(cfg.duration / DT))
+    ticks = int(round(cfg.duration / dt))
     # The reference trajectory, computed a block of ticks at a time (memory does not grow
     # with the flight's length).
     block = 10_000
@@ -285,9 +307,9 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     if cfg.wind_model is not None:
         if cfg.gust_sigma > 0 or any(cfg.wind):
             raise ValueError("wind_model replaces wind and gust_sigma: give one or the other")
-        windgen = Wind(parse_wind(cfg.wind_model), n, DT, np.random.default_rng(cfg.seed + 104729))
+        windgen = Wind(parse_wind(cfg.wind_model), n, dt, np.random.default_rng(cfg.seed + 104729))
     rng = np.random.default_rng(cfg.seed + 7919)
-    a_g = math.exp(-DT / 1.0)
+    a_g = math.exp(-dt / 1.0)
     has = {ch: bool(aset.groups[ch]) for ch in aset.groups}
     check_motor_faults(attacks, preset.rotor_count)
     healthy = np.ones((n, CONTROL.u.stop - CONTROL.u.start))
@@ -305,7 +327,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     impact_time = np.full(n, np.nan)
     r = 0
     for k in range(ticks):
-        t = (k + 1) * DT
+        t = (k + 1) * dt
         if windgen is not None:
             w = windgen.step()
         elif cfg.gust_sigma > 0:
@@ -347,7 +369,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
             if o is not None:
                 feedback = o
         if k % block == 0:
-            ref = reference(cfg.scenario, (np.arange(k, min(k + block, ticks)) + 1) * DT, ref_origin)
+            ref = reference(cfg.scenario, (np.arange(k, min(k + block, ticks)) + 1) * dt, ref_origin)
         j = k % block
         if n == 1:
             rk = ref[j : j + 1]

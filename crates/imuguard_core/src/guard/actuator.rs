@@ -47,8 +47,8 @@ pub const DELTA_IMPOSSIBLE: f32 = 3.0;
 pub const PEAK_FACTOR: f32 = 1.5;
 /// The accelerometer's thrust deficit within this factor of the one the loss predicts.
 pub const THRUST_AGREE: f32 = 3.0;
-/// Time constant of the vertical specific-force baseline, ticks.
-const BASELINE_TICKS: f32 = 500.0;
+/// Time constant of the vertical specific-force baseline, s.
+const BASELINE_S: f32 = 0.5;
 
 /// What the test concluded about the current run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -166,6 +166,7 @@ impl ActuatorTest {
     /// (m/s^2, `C_L s_f / m` of the prediction), and whether a run is on (the rates anomaly
     /// being decided).
     #[inline]
+    #[allow(clippy::too_many_arguments)] // the tick's values, each in a register
     pub(super) fn update(
         &mut self,
         gyro: Option<&[f32; 3]>,
@@ -174,6 +175,7 @@ impl ActuatorTest {
         accel_z: Option<f32>,
         a_thrust: f32,
         run: bool,
+        dt: f32,
     ) {
         if let Some(az) = accel_z {
             // Measured minus modelled specific force along body z (the model's is -a_thrust).
@@ -185,7 +187,7 @@ impl ActuatorTest {
             if run {
                 self.sum_fz += fz - self.fz_base;
             } else {
-                self.fz_base += (fz - self.fz_base) * (1.0 / BASELINE_TICKS);
+                self.fz_base += (fz - self.fz_base) * (dt * (1.0 / BASELINE_S));
             }
         }
         if run {
@@ -332,7 +334,7 @@ mod tests {
         let still = [0.0; 3];
         let mut g = [0.0f32; 3];
         for _ in 0..50 {
-            t.update(Some(&g), &still, &still, Some(-thrust), thrust, false);
+            t.update(Some(&g), &still, &still, Some(-thrust), thrust, false, DT);
         }
         for k in 0..ticks {
             for i in 0..3 {
@@ -345,6 +347,7 @@ mod tests {
                 Some(-thrust + deficit),
                 thrust,
                 true,
+                DT,
             );
         }
     }
@@ -352,6 +355,20 @@ mod tests {
     fn hover(m: &Model) -> Motors {
         let _ = m;
         [0.6; MAX_ROTORS]
+    }
+
+    /// The specific-force baseline's time constant is 0.5 s at every loop rate: a step of
+    /// the specific force is 1 - 1/e of the way after 0.5 s.
+    #[test]
+    fn the_baseline_follows_the_tick() {
+        for dt in [1e-3f32, 2.5e-3, 4e-3] {
+            let mut t = ActuatorTest::new();
+            t.update(None, &[0.0; 3], &[0.0; 3], Some(-9.0), 9.0, false, dt);
+            for _ in 0..(0.5 / dt).round() as u32 {
+                t.update(None, &[0.0; 3], &[0.0; 3], Some(-8.0), 9.0, false, dt);
+            }
+            assert!((t.fz_base - 0.632).abs() < 0.01, "{dt}: {}", t.fz_base);
+        }
     }
 
     #[test]
@@ -449,18 +466,34 @@ mod tests {
         let still = [0.0; 3];
         let mut g = [0.0f32; 3];
         for _ in 0..2000 {
-            t.update(Some(&g), &still, &still, Some(-thrust + 3.0), thrust, false);
+            t.update(
+                Some(&g),
+                &still,
+                &still,
+                Some(-thrust + 3.0),
+                thrust,
+                false,
+                DT,
+            );
         }
         // A brief transient just before the run moves a slow baseline (500 ticks) little.
         for _ in 0..5 {
-            t.update(Some(&g), &still, &still, Some(-thrust + 6.0), thrust, false);
+            t.update(
+                Some(&g),
+                &still,
+                &still,
+                Some(-thrust + 6.0),
+                thrust,
+                false,
+                DT,
+            );
         }
         for _ in 0..20 {
             for i in 0..3 {
                 g[i] += a[i] * DT;
             }
             let az = -thrust + 3.0 + d * h[3];
-            t.update(Some(&g), &still, &still, Some(az), thrust, true);
+            t.update(Some(&g), &still, &still, Some(az), thrust, true, DT);
         }
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
         // A new flight forgets the run.
@@ -470,7 +503,15 @@ mod tests {
         let mut t = ActuatorTest::new();
         t.prepare(&m);
         let mut g = [0.0f32; 3];
-        t.update(Some(&g), &still, &still, Some(-thrust + 3.0), thrust, false);
+        t.update(
+            Some(&g),
+            &still,
+            &still,
+            Some(-thrust + 3.0),
+            thrust,
+            false,
+            DT,
+        );
         for _ in 0..20 {
             for i in 0..3 {
                 g[i] += a[i] * DT;
@@ -482,6 +523,7 @@ mod tests {
                 Some(-thrust + 3.0 + d * h[3]),
                 thrust,
                 true,
+                DT,
             );
         }
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
@@ -491,7 +533,7 @@ mod tests {
         t.prepare(&m);
         let mut g = [0.0f32; 3];
         for _ in 0..50 {
-            t.update(Some(&g), &still, &still, Some(-thrust), thrust, false);
+            t.update(Some(&g), &still, &still, Some(-thrust), thrust, false, DT);
         }
         for k in 0..20 {
             let model_thrust = thrust + 0.2 * k as f32;
@@ -499,19 +541,19 @@ mod tests {
                 g[i] += a[i] * DT;
             }
             let az = -model_thrust + d * h[3];
-            t.update(Some(&g), &still, &still, Some(az), model_thrust, true);
+            t.update(Some(&g), &still, &still, Some(az), model_thrust, true, DT);
         }
         assert!(matches!(t.verdict(20, &m, &u), Verdict::Motor(2, _)));
         // Without a fresh gyro sample the run gathers nothing, and is not waited on for ever.
         let mut t = ActuatorTest::new();
         t.prepare(&m);
         for _ in 0..30 {
-            t.update(None, &still, &still, None, thrust, true);
+            t.update(None, &still, &still, None, thrust, true, DT);
         }
         assert_eq!(t.verdict(20, &m, &u), Verdict::Wait);
         assert!(t.deciding(20));
         for _ in 0..300 {
-            t.update(None, &still, &still, None, thrust, true);
+            t.update(None, &still, &still, None, thrust, true, DT);
         }
         assert!(!t.deciding(20));
     }

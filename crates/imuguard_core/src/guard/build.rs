@@ -7,7 +7,7 @@ use core::ptr::addr_of_mut;
 
 use super::actuator::ActuatorTest;
 use super::cross::CrossCheck;
-use super::detector::Detector;
+use super::detector::{ticks_of, Detector, DRIFT_HOLD_S};
 use super::drift::HeadingDrift;
 use super::ins::InsStep;
 use super::stale::StaleMonitor;
@@ -87,6 +87,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             addr_of_mut!((*p).cfg.detector).write(cfg.detector);
             addr_of_mut!((*p).cfg.fdi).write(cfg.fdi);
             addr_of_mut!((*p).cfg.recover).write(cfg.recover);
+            addr_of_mut!((*p).cfg.drift_hold).write(ticks_of(DRIFT_HOLD_S, cfg.svsf.dt));
             addr_of_mut!((*p).ticks).write(0);
             addr_of_mut!((*p).stale).write(StaleMonitor::default());
             addr_of_mut!((*p).ratio).write([0.0; GROUPS]);

@@ -2,19 +2,33 @@
 //! bits and the rule that names the isolated sensor (see the module docs of [`super`]).
 
 use super::{
-    DetectorConfig, DetectorKind, Sensor, ANOMALY_HEADING_DRIFT, GROUPS, GROUP_CROSS,
+    DetectorConfig, DetectorKind, Sensor, Settings, ANOMALY_HEADING_DRIFT, GROUPS, GROUP_CROSS,
     GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
 };
 
 /// The tests with an anomaly bit: the groups, then the long-window heading test.
 const TESTS: usize = GROUPS + 1;
 
-/// Ticks the long-window heading test's anomaly must stand before it names the compass. The
-/// test compares the compass with the gyro, so a failing gyro crosses it too: a zeroed gyro
-/// lets the vehicle turn, and the heading test rose 25 ms before the rates test did. A slow
-/// heading drift loses nothing by waiting (0.005 rad at 0.01 rad/s); the fast tests decide
-/// first. At 1 kHz, 0.5 s: the test's own smoothing time ([`super::drift`]).
-pub(super) const DRIFT_HOLD: u16 = 500;
+/// How long the long-window heading test's anomaly must stand before it names the compass,
+/// s. The test compares the compass with the gyro, so a failing gyro crosses it too: a zeroed
+/// gyro lets the vehicle turn, and the heading test rose 25 ms before the rates test did. A
+/// slow heading drift loses nothing by waiting (0.005 rad at 0.01 rad/s); the fast tests
+/// decide first. The test's own smoothing time ([`super::drift`]).
+pub(super) const DRIFT_HOLD_S: f32 = 0.5;
+
+/// `seconds` in ticks of `dt` (s), rounded, at least 1 and at most `u16::MAX` (the guard keeps
+/// [`DRIFT_HOLD_S`] so: 500 ticks at 1 kHz, 200 at 400 Hz, 125 at 250 Hz).
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+pub(super) fn ticks_of(seconds: f32, dt: f32) -> u16 {
+    let n = seconds / dt + 0.5;
+    if n >= u16::MAX as f32 {
+        u16::MAX
+    } else if n >= 1.0 {
+        n as u16
+    } else {
+        1
+    }
+}
 
 /// Per group: consecutive ticks over the threshold and below half of it, the anomaly bits;
 /// the rule's decision counter, the length of the current anomalous run and, per axis, the
@@ -32,7 +46,7 @@ pub(super) struct Detector {
     /// least half its threshold (for `imu_confirm`).
     rates_for: u16,
     heading_for: u16,
-    /// Ticks the long-window heading test's anomaly bit has been set (for [`DRIFT_HOLD`]).
+    /// Ticks the long-window heading test's anomaly bit has been set (for [`DRIFT_HOLD_S`]).
     drift_for: u16,
     /// Ticks the cross-check anomaly has lasted with no anomaly of the position, heading
     /// and rates tests (the roll/pitch group may be anomalous), and of those, the ticks its
@@ -187,10 +201,13 @@ impl Detector {
     #[allow(clippy::needless_range_loop)] // g indexes the ratios and the thresholds
     pub(super) fn isolate(
         &mut self,
-        d: &DetectorConfig,
+        s: &Settings,
         ratio: &[f32; GROUPS],
         chattering: u8,
     ) -> Sensor {
+        // (The settings whole, not the detector's and the hold apart: a fifth argument went
+        // on the stack, one SysTick count more on the M4's worst tick.)
+        let (d, drift_hold) = (&s.detector, s.drift_hold);
         let a = match d.kind {
             DetectorKind::Innovation => self.anomaly,
             // The baselines read the estimator's residuals only.
@@ -223,11 +240,11 @@ impl Detector {
                     Sensor::Position
                 } else if has(GROUP_HEADING)
                     || (has(ANOMALY_HEADING_DRIFT)
-                        && self.drift_for >= DRIFT_HOLD
+                        && self.drift_for >= drift_hold
                         && !self.slow_off
                         && !has(GROUP_ROLL_PITCH))
                 {
-                    // (The heading drift, once it has stood DRIFT_HOLD ticks: the compass
+                    // (The heading drift, once it has stood DRIFT_HOLD_S: the compass
                     // denies a rotation the gyro saw. Beside a roll/pitch anomaly the gyro may
                     // be the one that is wrong: the rules below decide.)
                     Sensor::Compass
@@ -289,5 +306,21 @@ impl Detector {
                 best.1
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The heading test's hold is a time: the same 0.5 s at every loop rate, kept by `reset`.
+    #[test]
+    fn the_drift_hold_is_half_a_second_at_every_rate() {
+        assert_eq!(ticks_of(DRIFT_HOLD_S, 1e-3), 500);
+        assert_eq!(ticks_of(DRIFT_HOLD_S, 2.5e-3), 200);
+        assert_eq!(ticks_of(DRIFT_HOLD_S, 4e-3), 125);
+        // Rounded, at least one tick, saturated.
+        assert_eq!((ticks_of(0.0026, 1e-3), ticks_of(1e-6, 4e-3)), (3, 1));
+        assert_eq!(ticks_of(1e9, 1e-3), u16::MAX);
     }
 }

@@ -120,6 +120,9 @@ struct Settings {
     detector: DetectorConfig,
     fdi: bool,
     recover: bool,
+    /// The heading test's hold ([`detector::DRIFT_HOLD_S`]) in ticks of the estimator. (In
+    /// what was padding: no field of the guard moved.)
+    drift_hold: u16,
 }
 
 /// The guard with a residual window capacity of `W` ticks and a recovery history of `H` ticks.
@@ -365,9 +368,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             self.disturbed = false;
         }
         self.detector.slow_off = self.disturbed;
-        let s = self
-            .detector
-            .isolate(&self.cfg.detector, &self.ratio, chattering);
+        let s = self.detector.isolate(&self.cfg, &self.ratio, chattering);
         // The INS step test's verdict, after the other rules (its hold lets the fast tests
         // decide first); not in a motor fault's aftermath, nor after one was named.
         let innovation = self.cfg.detector.kind == DetectorKind::Innovation;

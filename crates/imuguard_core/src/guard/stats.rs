@@ -74,6 +74,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 (ok & fresh::ACCEL != 0).then_some(f.accel[2]),
                 self.svsf.thrust_accel(),
                 run,
+                self.svsf.model().dt(),
             );
         }
     }

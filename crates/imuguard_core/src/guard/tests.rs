@@ -8,7 +8,7 @@ extern crate std;
 use super::*;
 use crate::recovery::RecoveryMode;
 use core::mem::MaybeUninit;
-use detector::DRIFT_HOLD;
+use detector::DRIFT_HOLD_S;
 use std::boxed::Box;
 use std::vec::Vec;
 use svsf_core::{Error, Field};
@@ -61,7 +61,7 @@ fn bits(groups: &[usize]) -> u8 {
 /// `isolate` with the anomaly bits of `groups` and the chattering bits `ch`.
 fn isolate_with(g: &mut DefaultGuard, groups: &[usize], ch: u8) -> Sensor {
     g.detector.anomaly = bits(groups);
-    g.detector.isolate(&g.cfg.detector, &g.ratio, ch)
+    g.detector.isolate(&g.cfg, &g.ratio, ch)
 }
 
 // ---------------------------------------------------------------- the innovation rule
@@ -133,7 +133,7 @@ fn tick_with(g: &mut DefaultGuard, over: &[usize]) -> Sensor {
         ratio[k] = 2.0 * d.threshold[k];
     }
     g.detector.update(&ratio, 0.0, &d);
-    g.detector.isolate(&d, &ratio, 0)
+    g.detector.isolate(&g.cfg, &ratio, 0)
 }
 
 /// One detector tick with the groups of `over` at twice their threshold (the rest at zero)
@@ -146,13 +146,13 @@ fn tick_drift(g: &mut DefaultGuard, over: &[usize], drift: f32) -> Sensor {
     }
     g.detector
         .update(&ratio, drift * d.heading_drift_threshold, &d);
-    g.detector.isolate(&d, &ratio, 0)
+    g.detector.isolate(&g.cfg, &ratio, 0)
 }
 
 #[test]
 fn the_heading_drift_names_the_compass_under_the_innovation_rule_only() {
     let persist = detector(DetectorKind::Innovation).persist as usize;
-    let hold = DRIFT_HOLD as usize;
+    let hold = (DRIFT_HOLD_S / 1e-3).round() as usize; // (1 kHz)
     let mut g = guard(DetectorKind::Innovation);
     for k in 1..persist {
         assert_eq!(tick_drift(&mut g, &[], 2.0), Sensor::None, "tick {k}");
@@ -304,7 +304,7 @@ fn a_cross_check_that_leads_and_clears_is_the_position_one_that_lasts_the_imu() 
     for k in 0..2 * n {
         g.detector.update(&at, 0.0, &gd);
         assert_eq!(
-            g.detector.isolate(&gd, &at, 0),
+            g.detector.isolate(&g.cfg, &at, 0),
             Sensor::None,
             "at the threshold, tick {k}"
         );
@@ -377,7 +377,7 @@ fn imu_confirm_holds_a_lone_rates_or_heading_anomaly_for_its_ticks() {
         let mut ratio = [0.0f32; GROUPS];
         ratio[RT] = x * d.threshold[RT];
         g.detector.update(&ratio, 0.0, &d);
-        g.detector.isolate(&d, &ratio, 0)
+        g.detector.isolate(&g.cfg, &ratio, 0)
     };
     let mut g = with(n);
     for _ in 0..persist {

@@ -1,0 +1,160 @@
+//! The C ABI's named values: status codes, the ABI version, the stack bounds, the storage's
+//! size, and every bit, mask, index and code of the structs (each checked against the core's
+//! at compile time).
+
+/// Success.
+pub const IMUGUARD_OK: i32 = 0;
+/// The step ran and `out` is valid, but a fresh channel of the frame (or a motor command) was
+/// not finite: that sensor is reported in `out.faults` and its sample was ignored.
+pub const IMUGUARD_INPUT_FAULT: i32 = 1;
+/// A pointer argument was NULL.
+pub const IMUGUARD_ERR_NULL: i32 = -1;
+/// `imuguard_init`: a vehicle parameter or a setting is non-finite or out of range.
+pub const IMUGUARD_ERR_CONFIG: i32 = -2;
+/// The storage was not initialised by `imuguard_init`, or was overwritten where it is checked:
+/// its first word and the word after the state (a canary). A stray write elsewhere inside the
+/// state is not detected (a checksum of the whole state every tick would cost more than the
+/// tick itself).
+pub const IMUGUARD_ERR_NOT_INITIALISED: i32 = -3;
+/// A pointer argument is not aligned for its type (the storage: 8 bytes; the others: 4).
+pub const IMUGUARD_ERR_ALIGNMENT: i32 = -4;
+/// Two arguments overlap in memory (`frame`, `out` and `storage` must be disjoint; so must
+/// `params`, `config` and `storage`). Forbidden by the contract, rejected where checked.
+pub const IMUGUARD_ERR_ALIASING: i32 = -5;
+
+/// The version of this interface: the layout of every struct, the meaning of every field,
+/// code and bit. Changed whenever one changes; a firmware built against one header checks
+/// `imuguard_abi_version() == IMUGUARD_ABI_VERSION` before anything else.
+pub const IMUGUARD_ABI_VERSION: u32 = 2;
+
+/// `ImuguardStepReport::flags` bit: a motor command was non-finite (its rotor state was held)
+/// or outside `[0, 1]` (clamped).
+pub const IMUGUARD_REPORT_MOTOR_CLAMPED: u8 = 1;
+/// `ImuguardStepReport::flags` bit: the pitch estimate was at the Euler singularity; the
+/// kinematics were clamped.
+pub const IMUGUARD_REPORT_GIMBAL_CLAMPED: u8 = 2;
+/// `ImuguardStepReport::flags` bit: the estimator's state had become non-finite and was reset
+/// to the last measurements.
+pub const IMUGUARD_REPORT_STATE_RESET: u8 = 4;
+/// `ImuguardStepReport::corrected` / `rejected` bits, one per estimator state in the order
+/// x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r (bit 0 = x): the position.
+pub const IMUGUARD_STATES_POSITION: u16 = 0x0007;
+/// The velocity (corrected by pseudo-measurements; no sensor of the guard measures it).
+pub const IMUGUARD_STATES_VELOCITY: u16 = 0x0038;
+/// Roll and pitch.
+pub const IMUGUARD_STATES_ROLL_PITCH: u16 = 0x00C0;
+/// Yaw (the compass).
+pub const IMUGUARD_STATES_YAW: u16 = 0x0100;
+/// The body rates (the gyro).
+pub const IMUGUARD_STATES_RATES: u16 = 0x0E00;
+/// `ImuguardOutput::stale` timeouts, us, per channel: gyro, accelerometer, attitude, heading,
+/// position (bits 1, 2, 4, 8, 16 of `IMUGUARD_FRESH_*`).
+pub const IMUGUARD_STALE_US_GYRO: u32 = 50_000;
+/// Accelerometer timeout, us.
+pub const IMUGUARD_STALE_US_ACCEL: u32 = 50_000;
+/// Fused attitude timeout, us.
+pub const IMUGUARD_STALE_US_ATTITUDE: u32 = 250_000;
+/// Heading timeout, us.
+pub const IMUGUARD_STALE_US_HEADING: u32 = 500_000;
+/// Position timeout, us.
+pub const IMUGUARD_STALE_US_POSITION: u32 = 500_000;
+
+const _: () = {
+    use svsf_core::{flags, mask};
+    assert!(IMUGUARD_REPORT_MOTOR_CLAMPED == flags::MOTOR_CLAMPED);
+    assert!(IMUGUARD_REPORT_GIMBAL_CLAMPED == flags::GIMBAL_CLAMPED);
+    assert!(IMUGUARD_REPORT_STATE_RESET == flags::STATE_RESET);
+    assert!(
+        IMUGUARD_STATES_POSITION == mask::POSITION && IMUGUARD_STATES_VELOCITY == mask::VELOCITY
+    );
+    assert!(IMUGUARD_STATES_ROLL_PITCH == mask::ROLL_PITCH && IMUGUARD_STATES_YAW == mask::YAW);
+    assert!(IMUGUARD_STATES_RATES == mask::RATES);
+    let s = imuguard_core::guard::STALE_US;
+    assert!(IMUGUARD_STALE_US_GYRO == s[0] && IMUGUARD_STALE_US_ACCEL == s[1]);
+    assert!(IMUGUARD_STALE_US_ATTITUDE == s[2] && IMUGUARD_STALE_US_HEADING == s[3]);
+    assert!(IMUGUARD_STALE_US_POSITION == s[4]);
+};
+
+/// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
+/// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
+/// actuators; `imuguard_state_bytes` gives the size actually used).
+pub const IMUGUARD_STORAGE_BYTES: usize = 4352;
+
+/// The most stack, in bytes, `imuguard_init` uses on the Cortex-M4F library (measured by
+/// stack painting under QEMU, `scripts/embedded-report` `stack_bytes_init`, which fails above
+/// this). The guard is built in place in the storage, not on the stack.
+pub const IMUGUARD_STACK_BYTES_INIT: usize = 1024;
+/// The most stack, in bytes, `imuguard_step` uses (`stack_bytes_step`; every other call,
+/// `imuguard_reset` included, uses no more).
+pub const IMUGUARD_STACK_BYTES_STEP: usize = 1024;
+
+/// `ImuguardFrame::fresh` / `ImuguardOutput::faults` bit: a new gyro sample.
+pub const IMUGUARD_FRESH_GYRO: u8 = 1;
+/// Bit: a new accelerometer sample.
+pub const IMUGUARD_FRESH_ACCEL: u8 = 2;
+/// Bit: a new fused attitude from the flight software's attitude filter.
+pub const IMUGUARD_FRESH_ATTITUDE: u8 = 4;
+/// Bit: a new compass heading.
+pub const IMUGUARD_FRESH_HEADING: u8 = 8;
+/// Bit: a new position fix (with its measurement time).
+pub const IMUGUARD_FRESH_POSITION: u8 = 16;
+/// Bit: `ImuguardFrame::velocity` holds the position sensor's velocity with this fix (a GNSS
+/// receiver's Doppler velocity, NED m/s, measured at the fix's time).
+pub const IMUGUARD_FRESH_VELOCITY: u8 = 32;
+/// Number of statistic groups (`ImuguardOutput::ratio`, `ImuguardConfig::nominal/threshold`).
+pub const IMUGUARD_GROUPS: usize = 5;
+/// Group index (and `ImuguardOutput::anomaly` bit): position.
+pub const IMUGUARD_GROUP_POSITION: usize = 0;
+/// Group index: roll/pitch (the fused attitude).
+pub const IMUGUARD_GROUP_ROLL_PITCH: usize = 1;
+/// Group index: heading.
+pub const IMUGUARD_GROUP_HEADING: usize = 2;
+/// Group index: body rates (the gyro).
+pub const IMUGUARD_GROUP_RATES: usize = 3;
+/// Group index: the attitude cross-check (fused against position + heading recovered).
+pub const IMUGUARD_GROUP_CROSS: usize = 4;
+
+// The C constants are the core's.
+const _: () = {
+    use imuguard_core::guard::{fresh, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION};
+    use imuguard_core::guard::{GROUP_RATES, GROUP_ROLL_PITCH};
+    assert!(IMUGUARD_FRESH_GYRO == fresh::GYRO && IMUGUARD_FRESH_ACCEL == fresh::ACCEL);
+    assert!(IMUGUARD_FRESH_ATTITUDE == fresh::ATTITUDE && IMUGUARD_FRESH_HEADING == fresh::HEADING);
+    assert!(IMUGUARD_FRESH_POSITION == fresh::POSITION && IMUGUARD_GROUPS == GROUPS);
+    assert!(IMUGUARD_FRESH_VELOCITY == fresh::VELOCITY);
+    assert!(
+        IMUGUARD_GROUP_POSITION == GROUP_POSITION && IMUGUARD_GROUP_ROLL_PITCH == GROUP_ROLL_PITCH
+    );
+    assert!(IMUGUARD_GROUP_HEADING == GROUP_HEADING && IMUGUARD_GROUP_RATES == GROUP_RATES);
+    assert!(IMUGUARD_GROUP_CROSS == GROUP_CROSS);
+};
+
+/// `ImuguardConfig::detector`: per-sensor innovation tests with the attitude cross-check (ours).
+pub const IMUGUARD_DETECTOR_INNOVATION: u8 = 0;
+/// `ImuguardConfig::detector`: the paper's residual + chattering rule.
+pub const IMUGUARD_DETECTOR_PAPER: u8 = 1;
+/// `ImuguardConfig::detector`: residuals alone, each naming its own sensor (baseline).
+pub const IMUGUARD_DETECTOR_RESIDUAL_ONLY: u8 = 2;
+/// `ImuguardConfig::recovery_mode`: the paper's plain thrust-vector recovery.
+pub const IMUGUARD_RECOVERY_PAPER: u8 = 0;
+/// `ImuguardConfig::recovery_mode`: the delay-compensated model observer (ours).
+pub const IMUGUARD_RECOVERY_OBSERVER: u8 = 1;
+/// `ImuguardParams::layout`: quad X, PX4 motor order (4 motors).
+pub const IMUGUARD_LAYOUT_QUAD_X: u8 = 0;
+/// `ImuguardParams::layout`: quad +, PX4 motor order (4 motors).
+pub const IMUGUARD_LAYOUT_QUAD_PLUS: u8 = 1;
+/// `ImuguardParams::layout`: hexa X, PX4 motor order (6 motors).
+pub const IMUGUARD_LAYOUT_HEXA_X: u8 = 2;
+/// `ImuguardParams::layout`: hexa +, PX4 motor order (6 motors).
+pub const IMUGUARD_LAYOUT_HEXA_PLUS: u8 = 3;
+/// `ImuguardParams::layout`: octo X, PX4 motor order (8 motors).
+pub const IMUGUARD_LAYOUT_OCTO_X: u8 = 4;
+/// `ImuguardParams::layout`: octo +, PX4 motor order (8 motors).
+pub const IMUGUARD_LAYOUT_OCTO_PLUS: u8 = 5;
+/// `ImuguardParams::layout`: the table `ImuguardParams::rotors` (`motor_count` of them, 3 to
+/// `IMUGUARD_MAX_ROTORS`), as PX4's `CA_ROTORn_*` parameters give it.
+pub const IMUGUARD_LAYOUT_CUSTOM: u8 = 6;
+/// Size of every motor array (`ImuguardFrame::u_prev`, `ImuguardParams::rotors`); entries past
+/// the vehicle's motor count are ignored.
+pub const IMUGUARD_MAX_ROTORS: usize = 8;
+const _: () = assert!(IMUGUARD_MAX_ROTORS == svsf_core::MAX_ROTORS);
