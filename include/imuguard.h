@@ -194,6 +194,31 @@
 // the vehicle's motor count are ignored.
 #define IMUGUARD_MAX_ROTORS 8
 
+// `ImuguardOutput::recovery.reason` (`ImuguardRecoveryHealth`): ready (idle) or usable
+// (feeding back).
+#define IMUGUARD_HEALTH_READY 0
+
+// No fit aligned with the attitude history within `IMUGUARD_MAX_CORRECTION_AGE_US`, and no
+// attempt failed since: the position fixes stopped, or none came yet.
+#define IMUGUARD_HEALTH_NO_FIX 1
+
+// The last fit was not valid: too few fixes within its span, a gap, or the specific force
+// below the least trusted (near free fall).
+#define IMUGUARD_HEALTH_FIT_INVALID 2
+
+// The last fit refers to a time older than the attitude history reaches: the position's
+// delay plus the fit's lag exceed the history's span. The recovery cannot correct on this
+// sensor with these settings; docs/integration.md gives the envelope.
+#define IMUGUARD_HEALTH_FIT_TOO_OLD 3
+
+// Feeding back and ready, but not corrected since it started (the first fix measured after
+// the isolation has not come yet): the feedback is the attitude trusted at the isolation,
+// propagated on the model.
+#define IMUGUARD_HEALTH_STARTING 4
+
+// How old the last aligned fit may be for the recovery to be ready, us.
+#define IMUGUARD_MAX_CORRECTION_AGE_US 500000
+
 // Where the controller's feedback comes from.
 enum ImuguardFeedbackSource
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -434,7 +459,9 @@ typedef struct ImuguardFeedback {
   float attitude[3];
   // Body rates p, q, r, rad/s.
   float rates[3];
-  // False until the first recovered attitude (the feedback then holds the start values).
+  // The feedback may be flown on now. From the IMU: its attitude and gyro are current (no
+  // channel stale). From the recovery: it is usable (`ImuguardRecoveryHealth::usable`: corrected since it
+  // started, the last aligned fit at most `IMUGUARD_MAX_CORRECTION_AGE_US` old). Held: never.
   bool valid;
 } ImuguardFeedback;
 
@@ -447,6 +474,24 @@ typedef struct ImuguardStepReport {
   // See `IMUGUARD_REPORT_*`.
   uint8_t flags;
 } ImuguardStepReport;
+
+// The recovery's health, every tick.
+typedef struct ImuguardRecoveryHealth {
+  // The recovery feeds back, has been corrected since it started, and is ready: the
+  // feedback may be flown on.
+  bool usable;
+  // A fit was aligned within the last `IMUGUARD_MAX_CORRECTION_AGE_US` (idle: a recovery started
+  // now would be corrected).
+  bool ready;
+  // Why not usable while feeding back, why not ready while idle (`IMUGUARD_HEALTH_*`; 0: usable,
+  // ready).
+  uint8_t reason;
+  // Fits that could not be aligned since the recovery started (idle: since the guard
+  // started), saturating.
+  uint16_t skipped;
+  // Time since the last aligned fit, us (`u32::MAX`: none yet).
+  uint32_t correction_age_us;
+} ImuguardRecoveryHealth;
 
 // What one step returns.
 typedef struct ImuguardOutput {
@@ -487,6 +532,9 @@ typedef struct ImuguardOutput {
   float ins[2];
   // The estimator's report of this tick.
   struct ImuguardStepReport report;
+  // Whether the recovery can be flown on, and why not (every tick: while the IMU is
+  // trusted it says whether the fallback would work).
+  struct ImuguardRecoveryHealth recovery;
 } ImuguardOutput;
 
 #ifdef __cplusplus

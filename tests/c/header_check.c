@@ -82,6 +82,17 @@ int imuguard_header_check(struct ImuguardStorage *s) {
         || IMUGUARD_STALE_US_ATTITUDE == 0u || IMUGUARD_STALE_US_HEADING == 0u) {
         return 7;
     }
+    /* Idle at the first tick: not feeding back, not ready, no fix yet. */
+    if (o.recovery.usable || o.recovery.ready || o.recovery.reason != IMUGUARD_HEALTH_NO_FIX
+        || o.recovery.correction_age_us <= IMUGUARD_MAX_CORRECTION_AGE_US) {
+        return 10;
+    }
+    (void)IMUGUARD_HEALTH_READY; (void)IMUGUARD_HEALTH_FIT_INVALID; (void)IMUGUARD_HEALTH_FIT_TOO_OLD;
+    (void)IMUGUARD_HEALTH_STARTING;
+    {
+        uint16_t skipped = o.recovery.skipped;
+        (void)skipped;
+    }
     if (imuguard_events(s, &t_detect, &detected, &t_isolate, &isolated) != IMUGUARD_OK
         || imuguard_reset(s) != IMUGUARD_OK) {
         return 8;

@@ -32,7 +32,13 @@ fn header() -> Result<String, String> {
 /// The Rust doc links of the shared docs (the core's `Frame` and `Output`) as the C names
 /// they stand for; an error when a Rust-only link or path is left in the header.
 fn c_names(text: &str) -> Result<String, String> {
-    const NAMES: [(&str, &str); 13] = [
+    const NAMES: [(&str, &str); 16] = [
+        ("[`Health::usable`]", "`ImuguardRecoveryHealth::usable`"),
+        (
+            "[`MAX_CORRECTION_AGE_US`]",
+            "`IMUGUARD_MAX_CORRECTION_AGE_US`",
+        ),
+        ("(`why::*`; 0: usable,", "(`IMUGUARD_HEALTH_*`; 0: usable,"),
         ("[`Guard::reset`](super::Guard::reset)", "`imuguard_reset`"),
         (
             "[`DetectorConfig::heading_drift_nominal`](super::DetectorConfig)",

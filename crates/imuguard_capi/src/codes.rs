@@ -158,3 +158,32 @@ pub const IMUGUARD_LAYOUT_CUSTOM: u8 = 6;
 /// the vehicle's motor count are ignored.
 pub const IMUGUARD_MAX_ROTORS: usize = 8;
 const _: () = assert!(IMUGUARD_MAX_ROTORS == svsf_core::MAX_ROTORS);
+
+/// `ImuguardOutput::recovery.reason` (`ImuguardRecoveryHealth`): ready (idle) or usable
+/// (feeding back).
+pub const IMUGUARD_HEALTH_READY: u8 = 0;
+/// No fit aligned with the attitude history within `IMUGUARD_MAX_CORRECTION_AGE_US`, and no
+/// attempt failed since: the position fixes stopped, or none came yet.
+pub const IMUGUARD_HEALTH_NO_FIX: u8 = 1;
+/// The last fit was not valid: too few fixes within its span, a gap, or the specific force
+/// below the least trusted (near free fall).
+pub const IMUGUARD_HEALTH_FIT_INVALID: u8 = 2;
+/// The last fit refers to a time older than the attitude history reaches: the position's
+/// delay plus the fit's lag exceed the history's span. The recovery cannot correct on this
+/// sensor with these settings; docs/integration.md gives the envelope.
+pub const IMUGUARD_HEALTH_FIT_TOO_OLD: u8 = 3;
+/// Feeding back and ready, but not corrected since it started (the first fix measured after
+/// the isolation has not come yet): the feedback is the attitude trusted at the isolation,
+/// propagated on the model.
+pub const IMUGUARD_HEALTH_STARTING: u8 = 4;
+/// How old the last aligned fit may be for the recovery to be ready, us.
+pub const IMUGUARD_MAX_CORRECTION_AGE_US: u32 = 500_000;
+
+const _: () = {
+    use imuguard_core::recovery::{why, MAX_CORRECTION_AGE_US};
+    assert!(IMUGUARD_HEALTH_READY == why::READY && IMUGUARD_HEALTH_NO_FIX == why::NO_FIX);
+    assert!(IMUGUARD_HEALTH_FIT_INVALID == why::FIT_INVALID);
+    assert!(IMUGUARD_HEALTH_FIT_TOO_OLD == why::FIT_TOO_OLD);
+    assert!(IMUGUARD_HEALTH_STARTING == why::STARTING);
+    assert!(IMUGUARD_MAX_CORRECTION_AGE_US == MAX_CORRECTION_AGE_US);
+};

@@ -763,6 +763,6 @@ fn the_abi_version_pins_the_layout() {
             size_of::<ImuguardOutput>(),
             IMUGUARD_STORAGE_BYTES,
         ),
-        (2, 208, 124, 108, 92, 4352)
+        (2, 208, 124, 108, 104, 4352)
     );
 }

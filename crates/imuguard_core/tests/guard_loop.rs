@@ -61,6 +61,14 @@ struct Flight {
     /// Per group, the mean and the largest ratio over the ticks after 2 s.
     ratio_mean: [f64; 5],
     ratio_max: [f64; 5],
+    /// While the recovery fed back: ticks its feedback was valid, ticks it was not, and ticks
+    /// it was not with no reason given (`out.recovery.reason` READY); the reasons seen (bits).
+    valid_ticks: usize,
+    invalid_ticks: usize,
+    unexplained: usize,
+    reasons: u8,
+    /// The health half a second before the attack (the IMU still trusted).
+    health_before: imuguard_core::recovery::Health,
 }
 
 /// Fly `seconds` hovering at 1 m with the guard in the loop; `attack(t, readings)` edits the
@@ -80,12 +88,25 @@ fn fly_with(
     faults: &[(usize, f64, f64)],
     edit: impl Fn(&mut Frame),
 ) -> Flight {
+    fly_sensors(cfg, sensors(), seconds, seed, attack, faults, edit)
+}
+
+/// As [`fly_with`] with the sensors `suite`.
+fn fly_sensors(
+    cfg: GuardConfig,
+    suite: quadsim::sim::SensorSpec,
+    seconds: f64,
+    seed: u64,
+    attack: impl Fn(f64, &mut Readings),
+    faults: &[(usize, f64, f64)],
+    edit: impl Fn(&mut Frame),
+) -> Flight {
     let p = params();
     let spec = VehicleSpec::from(&p);
     let mut l = Loop::new(
         Vehicle::new(&spec).unwrap(),
         Vehicle::new(&spec).unwrap(),
-        sensors(),
+        suite,
         Gains::default(),
         1e-3,
         [0.0, 0.0, -1.0],
@@ -102,6 +123,8 @@ fn fly_with(
     let mut worst: f64 = 0.0;
     let mut survived = true;
     let (mut ratio_sum, mut ratio_max, mut n_ratio) = ([0.0f64; 5], [0.0f64; 5], 0usize);
+    let (mut valid_ticks, mut invalid_ticks, mut unexplained, mut reasons) = (0, 0, 0, 0u8);
+    let mut health_before = Default::default();
     for k in 1..=(seconds * 1000.0) as u64 {
         let t = k as f64 * 1e-3;
         if faults.iter().any(|f| (t - f.2).abs() < 0.5e-3) {
@@ -145,6 +168,21 @@ fn fly_with(
         let mut frame = frame;
         edit(&mut frame);
         let out = g.step(&frame);
+        if (t - 4.5).abs() < 0.5e-3 {
+            health_before = out.recovery;
+        }
+        if out.source == FeedbackSource::Recovery {
+            if out.feedback.valid {
+                valid_ticks += 1;
+            } else {
+                invalid_ticks += 1;
+                reasons |= 1 << out.recovery.reason;
+                if out.recovery.reason == imuguard_core::recovery::why::READY {
+                    unexplained += 1;
+                }
+            }
+            assert_eq!(out.feedback.valid, out.recovery.usable);
+        }
         if t > 2.0 {
             for (i, r) in out.ratio.iter().enumerate() {
                 ratio_sum[i] += *r as f64;
@@ -184,6 +222,11 @@ fn fly_with(
         recovering: g.recovering(),
         ratio_mean: ratio_sum.map(|v| v / n_ratio.max(1) as f64),
         ratio_max,
+        valid_ticks,
+        invalid_ticks,
+        unexplained,
+        reasons,
+        health_before,
     }
 }
 
@@ -774,4 +817,63 @@ fn a_weak_motor_is_named_with_a_slower_gyro() {
         },
     );
     assert_eq!(f.motor.map(|m| m.0), Some(0));
+}
+
+/// The two cases, with the C library's default recovery (its history covers 106 ms):
+/// 25 Hz position (the fit's lag 120 ms) and 50 ms of delay at 50 Hz. Either the recovery
+/// works, or its health says why it does not, before the attack (the IMU still trusted) and
+/// on every tick its feedback is not valid; never `valid = false` with no reason. With the
+/// history spaced for the sensor (`RecoveryConfig::history_spacing_us`, what
+/// `imuguard.RecoveryConfig.for_position_sensor` sets), both fly.
+#[test]
+fn at_25_hz_or_50_ms_late_the_recovery_works_or_says_why_not() {
+    use imuguard_core::recovery::why;
+    let resonance = |t: f64, r: &mut Readings| {
+        if t >= 5.0 {
+            let s = (2.0 * std::f64::consts::PI * 25.0 * (t - 5.0)).sin();
+            r.gyro[0] += 3.0 * s;
+            r.gyro[1] += 3.0 * s;
+            r.accel[0] += 5.0 * s;
+        }
+    };
+    // (rate, delay, the fit's lag)
+    for (rate, delay, lag) in [(25.0, 0.025, 0.120), (50.0, 0.050, 0.060)] {
+        let mut suite = sensors();
+        suite.position_rate_hz = rate;
+        suite.position_delay_s = delay;
+        let f = fly_sensors(improved(), suite, 8.0, 3, resonance, &[], |_| {});
+        assert_eq!(f.isolated, Sensor::Imu, "{rate} Hz");
+        assert_eq!(f.unexplained, 0, "{rate} Hz: not valid with no reason");
+        // The default history (56 entries, one per 2 ms tick once recovering: 110 ms) does
+        // not reach back over the lag and the delay (145 and 110 ms): said before the attack
+        // (the IMU trusted), and after it, on every tick the feedback is not valid.
+        let h = f.health_before;
+        assert!(
+            !h.ready && h.reason == why::FIT_TOO_OLD && h.skipped > 10,
+            "{rate} Hz: {h:?}"
+        );
+        assert!(
+            f.invalid_ticks > 0 && f.reasons & (1 << why::FIT_TOO_OLD) != 0,
+            "{rate} Hz"
+        );
+        // Spaced for the sensor (1.25 x (lag + delay) over the 56 entries): it flies.
+        let mut cfg = improved();
+        cfg.recovery.history_spacing_us = (1.25e6 * (lag + delay) / 56.0) as u32;
+        let f = fly_sensors(cfg, suite, 8.0, 3, resonance, &[], |_| {});
+        let h = f.health_before;
+        assert!(h.ready && h.reason == why::READY, "{rate} Hz spaced: {h:?}");
+        assert!(f.survived && f.recovering, "{rate} Hz spaced");
+        assert_eq!(f.unexplained, 0);
+        // Valid from the first correction on: within the fit's window of the isolation.
+        assert!(
+            f.valid_ticks as f64 > 0.9 * 3000.0,
+            "{rate} Hz: {} valid",
+            f.valid_ticks
+        );
+        assert!(
+            f.max_error_after_attack < 0.3,
+            "{rate} Hz: {}",
+            f.max_error_after_attack
+        );
+    }
 }

@@ -5,7 +5,7 @@
 //! attitude, and the position-derived attitude disagrees with it.
 
 use super::{fresh, Frame};
-use crate::recovery::RecoveryCore;
+use crate::recovery::{why, RecoveryCore};
 
 /// Smoothing of the cross-check's squared attitude difference, per position fix (an
 /// exponential average over about 5 fixes, 100 ms at 50 Hz).
@@ -60,6 +60,7 @@ impl CrossCheck {
         recovery: &mut RecoveryCore<H>,
         f: &Frame,
         ok: u8,
+        dt: f32,
     ) -> Option<f32> {
         if ok & fresh::ATTITUDE != 0 {
             recovery.record(f.t_us, [f.attitude[0], f.attitude[1]]);
@@ -72,12 +73,15 @@ impl CrossCheck {
             Stage::Fit => {
                 self.stage = match recovery.fit_thrust() {
                     Some((t_ref, thrust)) => Stage::Compare(t_ref, thrust),
-                    None => Stage::Idle,
+                    None => {
+                        recovery.note_attempt(f.t_us, why::FIT_INVALID);
+                        Stage::Idle
+                    }
                 };
             }
             Stage::Compare(t_ref, thrust) => {
                 self.stage = Stage::Idle;
-                changed = self.compare(recovery, t_ref, thrust, f.attitude[2]);
+                changed = self.compare(recovery, dt, f.t_us, t_ref, thrust, f.attitude[2]);
             }
             Stage::Idle => {}
         }
@@ -89,17 +93,27 @@ impl CrossCheck {
         changed
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn compare<const H: usize>(
         &mut self,
-        recovery: &RecoveryCore<H>,
+        recovery: &mut RecoveryCore<H>,
+        dt: f32,
+        t_us: u32,
         t_ref: u32,
         thrust: [f32; 3],
         fused_yaw: f32,
     ) -> Option<f32> {
         let yaw = self.heading.unwrap_or(fused_yaw);
-        let (roll, pitch) = recovery.thrust_attitude(thrust, yaw)?;
+        let Some((roll, pitch)) = recovery.thrust_attitude(thrust, yaw) else {
+            recovery.note_attempt(t_us, why::FIT_INVALID);
+            return None;
+        };
         // The fused attitude at t_ref (the recovery's history holds it while it is idle).
-        let a = recovery.attitude_at(t_ref)?;
+        let Some(a) = recovery.attitude_at(t_ref) else {
+            recovery.note_attempt(t_us, why::FIT_TOO_OLD);
+            return None;
+        };
+        recovery.note_idle_alignment(t_us, t_ref, dt);
         let (dr, dp) = (roll - a[0], pitch - a[1]);
         let e2 = fmath::min(dr * dr + dp * dp, 1.0e6);
         if !e2.is_finite() {

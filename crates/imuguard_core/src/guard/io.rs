@@ -3,7 +3,7 @@
 //! and the channels' timeouts. Units SI, world NED, body FRD, ZYX Euler angles, times in
 //! wrapping `u32` microseconds; every struct is `repr(C)`, as the C ABI exports it.
 
-use crate::recovery::Feedback;
+use crate::recovery::{Feedback, Health};
 use svsf_core::{Motors, StepReport};
 
 /// Bits of [`Frame::fresh`] and of [`Output::faults`].
@@ -172,4 +172,7 @@ pub struct Output {
     pub ins: [f32; 2],
     /// The estimator's report of this tick.
     pub report: StepReport,
+    /// Whether the recovery can be flown on, and why not (every tick: while the IMU is
+    /// trusted it says whether the fallback would work).
+    pub recovery: Health,
 }

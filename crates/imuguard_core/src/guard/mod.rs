@@ -246,7 +246,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // The cross-check, on each position fix (before the recovery takes the fit over).
         self.cross.heading(f, ok);
         if !self.recovering {
-            if let Some(cross) = self.cross.update(&mut self.recovery, f, ok) {
+            if let Some(cross) =
+                self.cross
+                    .update(&mut self.recovery, f, ok, self.svsf.model().dt())
+            {
                 self.ratio[GROUP_CROSS] = cross / self.cfg.detector.nominal[GROUP_CROSS];
             }
             // The long-window heading test.
@@ -482,12 +485,18 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             out.feedback = Feedback {
                 attitude: [l[0], l[1], l[2]],
                 rates: [l[3], l[4], l[5]],
-                valid: ok & (fresh::ATTITUDE | fresh::GYRO) != 0,
+                // Current: neither channel stale (`out.stale`, set at the tick's start).
+                valid: out.stale & (fresh::ATTITUDE | fresh::GYRO) == 0,
             };
             // (Here the IMU is not isolated: its samples are trusted.)
             if ok & fresh::ATTITUDE != 0 && ok & fresh::GYRO != 0 {
                 self.trust.push(f);
             }
+        }
+        // (After the recovery's step: its correction of this tick counts.)
+        out.recovery = self.recovery.health(f.t_us, self.recovering);
+        if self.recovering {
+            out.feedback.valid = out.recovery.usable;
         }
     }
 

@@ -1510,22 +1510,37 @@ fn the_imu_feedback_passes_through_and_holds_its_last_finite_value() {
     let o = g.step(&f);
     assert_eq!(o.feedback.attitude, [0.7, -0.2, 0.8]);
     assert_eq!(o.feedback.rates, [0.4, 0.9, 1.0]);
-    // Valid while the attitude or the gyro brought a good sample this tick.
-    for (fr, valid) in [
-        (fresh::GYRO, true),
-        (fresh::ATTITUDE, true),
-        (fresh::ACCEL | fresh::HEADING | fresh::POSITION, false),
-        (0, false),
-    ] {
+    // Valid while neither the attitude nor the gyro is stale: a tick without their samples
+    // (a slower sensor) is still valid, until the channel's timeout.
+    for fr in [fresh::GYRO, fresh::ATTITUDE, fresh::POSITION, 0] {
         let mut f = hover_frame(3);
         f.fresh = fr;
-        assert_eq!(g.step(&f).feedback.valid, valid, "fresh {fr:b}");
+        assert!(g.step(&f).feedback.valid, "fresh {fr:b}");
     }
-    // Fresh but non-finite is not a good sample.
-    let mut f = hover_frame(4);
-    f.fresh = fresh::GYRO;
-    f.gyro[0] = f32::NAN;
-    assert!(!g.step(&f).feedback.valid);
+    // Fresh but non-finite is not a good sample: once the gyro has had none for its timeout
+    // (50 ms), the feedback is not valid, and the next good sample makes it valid again.
+    let mut k = 4;
+    let mut last = true;
+    while k < 4 + 60 {
+        let mut f = hover_frame(k);
+        f.gyro[0] = f32::NAN;
+        last = g.step(&f).feedback.valid;
+        if !last {
+            break;
+        }
+        k += 1;
+    }
+    assert!(
+        !last && (49..=53).contains(&(k - 4)),
+        "stale after {} ticks",
+        k - 4
+    );
+    // (The staleness monitor checks one channel a tick: within 6 ticks of good samples.)
+    let back = (1..=8).find(|j| g.step(&hover_frame(k + j)).feedback.valid);
+    assert!(
+        back.is_some_and(|j| j <= 6),
+        "valid again after {back:?} ticks"
+    );
 }
 
 #[test]

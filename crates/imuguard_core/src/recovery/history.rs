@@ -60,6 +60,12 @@ impl<const H: usize> History<H> {
         }
     }
 
+    /// Least spacing of the entries, us.
+    #[inline]
+    pub(super) fn spacing_us(&self) -> u32 {
+        self.spacing_us
+    }
+
     /// Forget every entry and correction.
     pub(super) fn clear(&mut self) {
         self.attitudes.clear();

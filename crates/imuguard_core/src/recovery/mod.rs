@@ -26,10 +26,12 @@
 //! Work: O(1) per tick; per position fix O(log H) for the history search plus O(8) for the
 //! corrections it is read with. Bounded.
 
+mod health;
 mod history;
 mod observer;
 mod paper;
 
+pub use health::{why, Health, MAX_CORRECTION_AGE_US};
 pub use history::HISTORY_SPACING_US;
 
 /// The attitude (roll, pitch, yaw, rad) and rates (p, q, r, rad/s) the recovery forms: the
@@ -56,6 +58,8 @@ use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
 use attitude_recover::{AccelFitConfig, AttitudeRecovery, AttitudeRecoveryConfig};
+use fmath::time::since_us;
+use health::Attempts;
 use history::History;
 use observer::Observer;
 use paper::Paper;
@@ -113,7 +117,9 @@ pub struct Feedback {
     pub attitude: [f32; 3],
     /// Body rates p, q, r, rad/s.
     pub rates: [f32; 3],
-    /// False until the first recovered attitude (the feedback then holds the start values).
+    /// The feedback may be flown on now. From the IMU: its attitude and gyro are current (no
+    /// channel stale). From the recovery: it is usable ([`Health::usable`]: corrected since it
+    /// started, the last aligned fit at most [`MAX_CORRECTION_AGE_US`] old). Held: never.
     pub valid: bool,
 }
 
@@ -150,7 +156,10 @@ pub struct RecoveryCore<const H: usize> {
     pending: bool,
     /// Fit -> thrust direction (with drag) -> roll and pitch.
     pipeline: AttitudeRecovery<16>,
+    /// Corrected since it started.
     valid: bool,
+    /// The attempts to align a fit with the history (idle and active).
+    attempts: Attempts,
 }
 
 /// The mode of a [`RecoveryCore`] and that mode's own state (the other mode's is never
@@ -246,6 +255,7 @@ impl<const H: usize> RecoveryCore<H> {
             )
             .map_err(|_| Error::InvalidConfig(Field::Fit))?;
             addr_of_mut!((*p).valid).write(false);
+            addr_of_mut!((*p).attempts).write(Attempts::NONE);
             Ok(slot.assume_init_mut())
         }
     }
@@ -271,8 +281,10 @@ impl<const H: usize> RecoveryCore<H> {
         }
         self.history.clear();
         self.pending = false;
-        // The position fit is kept: fixes fed before the start (see `feed`) are still good.
+        // The position fit is kept: fixes fed before the start (see `feed`) are still good,
+        // and so is the readiness they gave.
         self.valid = false;
+        self.attempts.restart_count();
         self.push_hist(t_us);
     }
 
@@ -338,6 +350,8 @@ impl<const H: usize> RecoveryCore<H> {
     /// Forget the attitude history (the position fit is kept).
     pub fn clear_history(&mut self) {
         self.history.clear();
+        self.valid = false;
+        self.attempts = Attempts::NONE;
     }
 
     /// Fly the model with motor `k` (index) delivering the fraction `efficiency` of its
@@ -416,13 +430,45 @@ impl<const H: usize> RecoveryCore<H> {
                 Mode::Observer(_) => [x[at::P], x[at::Q], x[at::R]],
                 Mode::Paper(p) => p.rates(),
             },
+            // (Corrected since it started; the guard makes it `Health::usable`, with the
+            // age of the last correction.)
             valid: self.valid,
         }
+    }
+
+    /// The health at `t_us`, `active`: the recovery feeds back.
+    #[inline]
+    pub fn health(&self, t_us: u32, active: bool) -> Health {
+        self.attempts.health(t_us, active.then_some(self.valid))
+    }
+
+    /// An attempt to align a fit with the history at `t_us` (the cross-check's while idle):
+    /// aligned (`why::READY`) or the reason it failed.
+    #[inline]
+    pub(crate) fn note_attempt(&mut self, t_us: u32, reason: u8) {
+        self.attempts.note(t_us, reason);
+    }
+
+    /// An idle alignment at `t_us` of a fit referring to `t_ref`, on a model ticking every
+    /// `dt` s: READY only if the history, recording every tick once the recovery runs, would
+    /// still reach back that far (idle it records the fused attitude, at its own slower rate,
+    /// and spans longer).
+    #[inline]
+    pub(crate) fn note_idle_alignment(&mut self, t_us: u32, t_ref: u32, dt: f32) {
+        let tick_us = (dt * 1.0e6) as u32;
+        let span = (H as u32 - 1).saturating_mul(self.history.spacing_us().max(tick_us));
+        let reason = if since_us(t_us, t_ref) <= span {
+            why::READY
+        } else {
+            why::FIT_TOO_OLD
+        };
+        self.attempts.note(t_us, reason);
     }
 
     /// The recovered attitude of the current fit, handed to the mode.
     fn correct(&mut self, t_us: u32) {
         let Some((t_ref, roll, pitch)) = self.fit_attitude(self.x[at::YAW]) else {
+            self.attempts.note(t_us, why::FIT_INVALID);
             return;
         };
         let applied = match &mut self.mode {
@@ -442,6 +488,14 @@ impl<const H: usize> RecoveryCore<H> {
         if applied {
             self.valid = true;
         }
+        self.attempts.note(
+            t_us,
+            if applied {
+                why::READY
+            } else {
+                why::FIT_TOO_OLD
+            },
+        );
     }
 
     /// The estimated torque-bias angular accelerations (roll, pitch), rad/s^2.
@@ -559,8 +613,16 @@ impl<const H: usize> Recovery<H> {
         velocity: Option<[f32; 3]>,
         heading: Option<f32>,
     ) -> Feedback {
-        self.core
-            .step_fix(&self.model, u_prev, t_us, position, velocity, heading)
+        let mut fb = self
+            .core
+            .step_fix(&self.model, u_prev, t_us, position, velocity, heading);
+        fb.valid = self.core.health(t_us, true).usable;
+        fb
+    }
+
+    /// The health at `t_us` (the recovery feeding back).
+    pub fn health(&self, t_us: u32) -> Health {
+        self.core.health(t_us, true)
     }
 
     /// The estimated torque-bias angular accelerations (roll, pitch), rad/s^2.
