@@ -219,6 +219,32 @@
 // How old the last aligned fit may be for the recovery to be ready, us.
 #define IMUGUARD_MAX_CORRECTION_AGE_US 500000
 
+// `ImuguardOutput::faults` bit (beside the `IMUGUARD_FRESH_*` channels): a motor command was
+// non-finite (its rotor state held) or outside its range (clamped); `imuguard_step` then
+// returns `IMUGUARD_INPUT_FAULT`.
+#define IMUGUARD_FAULT_MOTORS 64
+
+// `ImuguardConfig::motor_input`: `ImuguardFrame::u_prev` holds the model's command `u` in
+// `[0, 1]`, thrust `thrust_coeff * u^2` (the default).
+#define IMUGUARD_MOTOR_COMMAND 0
+
+// `u_prev` holds each motor's thrust as a fraction of its full thrust, `[0, 1]`.
+#define IMUGUARD_MOTOR_THRUST 1
+
+// `u_prev` holds PX4's `actuator_motors.control[]`: `[0, 1]` (the reversible range below 0 is
+// out of range here), NaN for a stopped motor (zero thrust, not a fault), thrust
+// `e c^2 + (1 - e) c` with `e = motor_expo` = `THR_MDL_FAC`.
+#define IMUGUARD_MOTOR_PX4 2
+
+// `u_prev` holds ArduPilot's actuator outputs (`[0, 1]`, the PWM fraction): over
+// `motor_spin` = `[MOT_SPIN_MIN, MOT_SPIN_MAX]`, then thrust `e c^2 + (1 - e) c` with
+// `e = motor_expo` = `MOT_THST_EXPO`.
+#define IMUGUARD_MOTOR_ARDUPILOT 3
+
+// `u_prev` holds the PWM pulse widths, us: over `motor_pwm_us` (`[PWM_MIN, PWM_MAX]`), then
+// as `IMUGUARD_MOTOR_ARDUPILOT` (`motor_spin` `[0, 1]` for PX4's PWM outputs).
+#define IMUGUARD_MOTOR_PWM 4
+
 // Where the controller's feedback comes from.
 enum ImuguardFeedbackSource
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -410,6 +436,18 @@ typedef struct ImuguardConfig {
   // `IMUGUARD_DETECTOR_INNOVATION`, after its hold the larger names the position sensor or
   // the IMU.
   float ins_threshold[2];
+  // What `ImuguardFrame::u_prev` holds: `IMUGUARD_MOTOR_*` (the default
+  // `IMUGUARD_MOTOR_COMMAND`: the model's command).
+  uint8_t motor_input;
+  // The thrust curve's expo `e` in `[0, 1]`: PX4's `THR_MDL_FAC`, ArduPilot's
+  // `MOT_THST_EXPO` (thrust `e c^2 + (1 - e) c`; the default 1: the model's square law).
+  float motor_expo;
+  // `IMUGUARD_MOTOR_PWM`: the pulse widths of zero and full output, us (finite, min < max;
+  // default 1000, 2000).
+  float motor_pwm_us[2];
+  // `IMUGUARD_MOTOR_ARDUPILOT` and `_PWM`: the output fractions of zero and full thrust,
+  // ArduPilot's `MOT_SPIN_MIN` and `MOT_SPIN_MAX` (`0 <= min < max <= 1`; default 0, 1).
+  float motor_spin[2];
 } ImuguardConfig;
 
 // Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned
@@ -512,7 +550,8 @@ typedef struct ImuguardOutput {
   // Chattering beyond its band within the last residual window, bit per axis p, q, r.
   uint8_t chattering;
   // Channels of this frame that were non-finite (bits of `IMUGUARD_FRESH_*`): sensor faults; they
-  // were treated as stale.
+  // were treated as stale. Bit `IMUGUARD_FAULT_MOTORS`: a motor command non-finite or outside
+  // `[0, 1]`.
   uint8_t faults;
   // Channels without a good sample for longer than their timeout (`IMUGUARD_STALE_US_*`; bits of
   // `IMUGUARD_FRESH_*`): a sensor that stopped (or time that jumped), reported, not acted on.

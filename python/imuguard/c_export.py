@@ -108,6 +108,10 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .ins_innovation_var = {_f(d.ins_innovation_var)}, /* m^2 */
     .ins_fix_dt = {_f(d.ins_fix_dt)}, /* s */
     .ins_threshold = {_arr(d.ins_threshold)}, /* GLR thresholds; 1e30: off */
+    .motor_input = IMUGUARD_MOTOR_COMMAND, /* u_prev: the model's command (see the header) */
+    .motor_expo = 1.0f,
+    .motor_pwm_us = {{1000.0f, 2000.0f}},
+    .motor_spin = {{0.0f, 1.0f}},
 }};
 
 #endif

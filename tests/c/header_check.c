@@ -37,6 +37,14 @@ int imuguard_header_check(struct ImuguardStorage *s) {
     c.detector = IMUGUARD_DETECTOR_INNOVATION;
     c.recovery_mode = IMUGUARD_RECOVERY_OBSERVER;
     p.layout = IMUGUARD_LAYOUT_QUAD_X;
+    c.motor_input = IMUGUARD_MOTOR_PX4;
+    c.motor_expo = 1.0f; /* THR_MDL_FAC 1: PX4's command is the model's */
+    c.motor_pwm_us[0] = 1000.0f;
+    c.motor_pwm_us[1] = 2000.0f;
+    c.motor_spin[0] = 0.0f;
+    c.motor_spin[1] = 1.0f;
+    (void)IMUGUARD_MOTOR_COMMAND; (void)IMUGUARD_MOTOR_THRUST; (void)IMUGUARD_MOTOR_ARDUPILOT;
+    (void)IMUGUARD_MOTOR_PWM;
     (void)IMUGUARD_LAYOUT_QUAD_PLUS; (void)IMUGUARD_LAYOUT_HEXA_X; (void)IMUGUARD_LAYOUT_HEXA_PLUS;
     (void)IMUGUARD_LAYOUT_OCTO_X; (void)IMUGUARD_LAYOUT_OCTO_PLUS; (void)IMUGUARD_LAYOUT_CUSTOM;
     (void)IMUGUARD_DETECTOR_PAPER; (void)IMUGUARD_DETECTOR_RESIDUAL_ONLY; (void)IMUGUARD_RECOVERY_PAPER;
@@ -75,7 +83,8 @@ int imuguard_header_check(struct ImuguardStorage *s) {
                            | IMUGUARD_REPORT_STATE_RESET)) != 0) {
         return 5;
     }
-    if ((o.report.rejected & IMUGUARD_STATES_RATES) != 0 || (o.stale & IMUGUARD_FRESH_GYRO) != 0) {
+    if ((o.report.rejected & IMUGUARD_STATES_RATES) != 0 || (o.stale & IMUGUARD_FRESH_GYRO) != 0
+        || (o.faults & IMUGUARD_FAULT_MOTORS) != 0) {
         return 6;
     }
     if (IMUGUARD_STALE_US_GYRO > IMUGUARD_STALE_US_POSITION || IMUGUARD_STALE_US_ACCEL == 0u

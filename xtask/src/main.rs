@@ -32,7 +32,8 @@ fn header() -> Result<String, String> {
 /// The Rust doc links of the shared docs (the core's `Frame` and `Output`) as the C names
 /// they stand for; an error when a Rust-only link or path is left in the header.
 fn c_names(text: &str) -> Result<String, String> {
-    const NAMES: [(&str, &str); 16] = [
+    const NAMES: [(&str, &str); 17] = [
+        ("[`FAULT_MOTORS`]", "`IMUGUARD_FAULT_MOTORS`"),
         ("[`Health::usable`]", "`ImuguardRecoveryHealth::usable`"),
         (
             "[`MAX_CORRECTION_AGE_US`]",

@@ -187,3 +187,26 @@ const _: () = {
     assert!(IMUGUARD_HEALTH_STARTING == why::STARTING);
     assert!(IMUGUARD_MAX_CORRECTION_AGE_US == MAX_CORRECTION_AGE_US);
 };
+
+/// `ImuguardOutput::faults` bit (beside the `IMUGUARD_FRESH_*` channels): a motor command was
+/// non-finite (its rotor state held) or outside its range (clamped); `imuguard_step` then
+/// returns `IMUGUARD_INPUT_FAULT`.
+pub const IMUGUARD_FAULT_MOTORS: u8 = 64;
+const _: () = assert!(IMUGUARD_FAULT_MOTORS == imuguard_core::guard::FAULT_MOTORS);
+
+/// `ImuguardConfig::motor_input`: `ImuguardFrame::u_prev` holds the model's command `u` in
+/// `[0, 1]`, thrust `thrust_coeff * u^2` (the default).
+pub const IMUGUARD_MOTOR_COMMAND: u8 = 0;
+/// `u_prev` holds each motor's thrust as a fraction of its full thrust, `[0, 1]`.
+pub const IMUGUARD_MOTOR_THRUST: u8 = 1;
+/// `u_prev` holds PX4's `actuator_motors.control[]`: `[0, 1]` (the reversible range below 0 is
+/// out of range here), NaN for a stopped motor (zero thrust, not a fault), thrust
+/// `e c^2 + (1 - e) c` with `e = motor_expo` = `THR_MDL_FAC`.
+pub const IMUGUARD_MOTOR_PX4: u8 = 2;
+/// `u_prev` holds ArduPilot's actuator outputs (`[0, 1]`, the PWM fraction): over
+/// `motor_spin` = `[MOT_SPIN_MIN, MOT_SPIN_MAX]`, then thrust `e c^2 + (1 - e) c` with
+/// `e = motor_expo` = `MOT_THST_EXPO`.
+pub const IMUGUARD_MOTOR_ARDUPILOT: u8 = 3;
+/// `u_prev` holds the PWM pulse widths, us: over `motor_pwm_us` (`[PWM_MIN, PWM_MAX]`), then
+/// as `IMUGUARD_MOTOR_ARDUPILOT` (`motor_spin` `[0, 1]` for PX4's PWM outputs).
+pub const IMUGUARD_MOTOR_PWM: u8 = 4;

@@ -35,9 +35,11 @@ use core::mem::{align_of, size_of, MaybeUninit};
 use core::ptr::addr_of_mut;
 
 use imuguard_core::{DefaultGuard, DetectorConfig};
+use motors::MotorInput;
 
 mod codes;
 mod convert;
+mod motors;
 pub use codes::*;
 pub use convert::to_core;
 
@@ -175,6 +177,18 @@ pub struct ImuguardConfig {
     /// `IMUGUARD_DETECTOR_INNOVATION`, after its hold the larger names the position sensor or
     /// the IMU.
     pub ins_threshold: [f32; 2],
+    /// What `ImuguardFrame::u_prev` holds: `IMUGUARD_MOTOR_*` (the default
+    /// `IMUGUARD_MOTOR_COMMAND`: the model's command).
+    pub motor_input: u8,
+    /// The thrust curve's expo `e` in `[0, 1]`: PX4's `THR_MDL_FAC`, ArduPilot's
+    /// `MOT_THST_EXPO` (thrust `e c^2 + (1 - e) c`; the default 1: the model's square law).
+    pub motor_expo: f32,
+    /// `IMUGUARD_MOTOR_PWM`: the pulse widths of zero and full output, us (finite, min < max;
+    /// default 1000, 2000).
+    pub motor_pwm_us: [f32; 2],
+    /// `IMUGUARD_MOTOR_ARDUPILOT` and `_PWM`: the output fractions of zero and full thrust,
+    /// ArduPilot's `MOT_SPIN_MIN` and `MOT_SPIN_MAX` (`0 <= min < max <= 1`; default 0, 1).
+    pub motor_spin: [f32; 2],
 }
 
 const MAGIC: u32 = 0x1A9_0A4D;
@@ -185,6 +199,8 @@ const CANARY: u64 = 0xC4A7_17E5_0DD5_EED5;
 struct Handle {
     magic: u32,
     guard: DefaultGuard,
+    /// The motor convention (`ImuguardConfig::motor_input`).
+    motors: MotorInput,
     canary: u64,
 }
 
@@ -285,6 +301,10 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         ins_innovation_var: d.ins_innovation_var,
         ins_fix_dt: d.ins_fix_dt,
         ins_threshold: d.ins_threshold,
+        motor_input: IMUGUARD_MOTOR_COMMAND,
+        motor_expo: 1.0,
+        motor_pwm_us: [1000.0, 2000.0],
+        motor_spin: [0.0, 1.0],
     };
     IMUGUARD_OK
 }
@@ -341,6 +361,10 @@ pub unsafe extern "C" fn imuguard_init(
         return IMUGUARD_ERR_CONFIG;
     }
     let (params, cfg) = (params.assume_init_ref(), cfg.assume_init_ref());
+    // (Checked here, built again into the storage below: not kept on this stack.)
+    if MotorInput::of(c).is_none() {
+        return IMUGUARD_ERR_CONFIG;
+    }
     if DefaultGuard::validate(params, cfg).is_err() {
         return IMUGUARD_ERR_CONFIG;
     }
@@ -350,6 +374,7 @@ pub unsafe extern "C" fn imuguard_init(
     let slot = &mut *addr_of_mut!((*h).guard).cast::<MaybeUninit<DefaultGuard>>();
     match DefaultGuard::init_at(slot, params, cfg) {
         Ok(_) => {
+            addr_of_mut!((*h).motors).write(MotorInput::of(c).unwrap_or(MotorInput::COMMAND));
             addr_of_mut!((*h).canary).write(CANARY);
             addr_of_mut!((*h).magic).write(MAGIC);
             IMUGUARD_OK
@@ -388,6 +413,17 @@ unsafe fn step_args<'a>(
         return Err(IMUGUARD_ERR_ALIASING);
     }
     handle(storage)
+}
+
+/// The step on a copy of the frame with the autopilot's motor commands as the model's (out of
+/// line: the copy's 108 bytes are on the stack only for a convention that needs them).
+#[inline(never)]
+fn step_converted(h: &mut Handle, f: &Frame, o: &mut Output) {
+    let mut g = *f;
+    for u in g.u_prev.iter_mut() {
+        *u = h.motors.command_of(*u);
+    }
+    h.guard.step_into(&g, o);
 }
 
 unsafe fn handle<'a>(storage: *mut ImuguardStorage) -> Result<&'a mut Handle, i32> {
@@ -429,9 +465,12 @@ pub unsafe extern "C" fn imuguard_step(
     let (Some(f), Some(o)) = (frame.as_ref(), out.as_mut()) else {
         return IMUGUARD_ERR_NULL;
     };
-    h.guard.step_into(f, o);
-    let motors_ok = fmath::all_finite(&f.u_prev);
-    if o.faults != 0 || !motors_ok {
+    if h.motors.is_command() {
+        h.guard.step_into(f, o);
+    } else {
+        step_converted(h, f, o);
+    }
+    if o.faults != 0 {
         IMUGUARD_INPUT_FAULT
     } else {
         IMUGUARD_OK

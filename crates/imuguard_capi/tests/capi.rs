@@ -86,7 +86,7 @@ fn init_step_reset_and_status_codes() {
         f.gyro[1] = f32::NAN;
         f.u_prev[0] = f32::INFINITY;
         assert_eq!(imuguard_step(&mut *s, &f, &mut out), IMUGUARD_INPUT_FAULT);
-        assert_eq!(out.faults, fresh::GYRO);
+        assert_eq!(out.faults, fresh::GYRO | IMUGUARD_FAULT_MOTORS);
         assert!(out.feedback.attitude.iter().all(|v| v.is_finite()));
         // Events.
         let (mut a, mut da, mut b, mut db) = (7u32, 7u8, 7u32, 7u8);
@@ -625,7 +625,7 @@ fn the_ins_step_test_through_the_c_abi_is_the_rust_guards() {
 }
 
 #[test]
-fn a_non_finite_motor_command_alone_is_an_input_fault() {
+fn a_non_finite_or_out_of_range_motor_command_is_an_input_fault_with_its_bit() {
     let (mut s, p, c) = setup();
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     unsafe {
@@ -633,10 +633,17 @@ fn a_non_finite_motor_command_alone_is_an_input_fault() {
         let hover = (p.mass * p.gravity / (4.0 * p.thrust_coeff)).sqrt();
         for i in 0..4 {
             let mut f = frame(1 + i as u32, hover);
-            f.u_prev[i] = f32::NAN;
+            f.u_prev[i] = [f32::NAN, 1.7, -0.1, f32::INFINITY][i];
             assert_eq!(imuguard_step(&mut *s, &f, &mut out), IMUGUARD_INPUT_FAULT);
-            assert_eq!(out.faults, 0);
+            assert_eq!(out.faults, IMUGUARD_FAULT_MOTORS, "motor {i}");
         }
+        // Past the vehicle's rotor count nothing is read; 0 and 1 are in range.
+        let mut f = frame(5, hover);
+        f.u_prev[4] = f32::NAN;
+        f.u_prev[0] = 1.0;
+        f.u_prev[1] = 0.0;
+        assert_eq!(imuguard_step(&mut *s, &f, &mut out), IMUGUARD_OK);
+        assert_eq!(out.faults, 0);
         // A fault in the frame alone, too.
         let mut f = frame(10, hover);
         f.accel[2] = f32::INFINITY;
@@ -668,7 +675,12 @@ fn the_tick_counts_sit_together_before_warmup() {
     assert_eq!(offset_of!(ImuguardConfig, ins_innovation_var), w + 32);
     assert_eq!(offset_of!(ImuguardConfig, ins_fix_dt), w + 36);
     assert_eq!(offset_of!(ImuguardConfig, ins_threshold), w + 40);
-    assert_eq!(size_of::<ImuguardConfig>(), w + 48);
+    // Then the motor convention (appended: 24 bytes more).
+    assert_eq!(offset_of!(ImuguardConfig, motor_input), w + 48);
+    assert_eq!(offset_of!(ImuguardConfig, motor_expo), w + 52);
+    assert_eq!(offset_of!(ImuguardConfig, motor_pwm_us), w + 56);
+    assert_eq!(offset_of!(ImuguardConfig, motor_spin), w + 64);
+    assert_eq!(size_of::<ImuguardConfig>(), w + 72);
     // Eight motor slots in the frame and in the custom table.
     assert_eq!(
         size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
@@ -763,6 +775,76 @@ fn the_abi_version_pins_the_layout() {
             size_of::<ImuguardOutput>(),
             IMUGUARD_STORAGE_BYTES,
         ),
-        (2, 208, 124, 108, 104, 4352)
+        (2, 208, 148, 108, 104, 4352)
+    );
+}
+
+/// The autopilots' motor commands, each converted to the model's: a guard fed PX4's
+/// actuator_motors (THR_MDL_FAC 0.3), ArduPilot's outputs (MOT_THST_EXPO 0.3, spin 0.15 to
+/// 0.95) or PWM flies bit for bit as one fed the model's command; NaN is a stopped PX4 motor,
+/// not a fault; a setting out of range is refused.
+#[test]
+fn the_autopilots_motor_conventions_are_the_models_command() {
+    let (mut s, p, c) = setup();
+    let hover = (p.mass * p.gravity / (4.0 * p.thrust_coeff)).sqrt();
+    let (t, e) = (hover * hover, 0.3f32);
+    let cmd = (-(1.0 - e) + ((1.0 - e) * (1.0 - e) + 4.0 * e * t).sqrt()) / (2.0 * e);
+    let a = 0.15 + 0.8 * cmd;
+    let cases = [
+        (IMUGUARD_MOTOR_THRUST, t),
+        (IMUGUARD_MOTOR_PX4, cmd),
+        (IMUGUARD_MOTOR_ARDUPILOT, a),
+        (IMUGUARD_MOTOR_PWM, 1100.0 + 800.0 * a),
+    ];
+    for (kind, x) in cases {
+        let mut c2 = c;
+        c2.motor_input = kind;
+        c2.motor_expo = e;
+        c2.motor_pwm_us = [1100.0, 1900.0];
+        c2.motor_spin = [0.15, 0.95];
+        let (mut s2, _, _) = setup();
+        let (mut o1, mut o2) = unsafe {
+            (
+                core::mem::zeroed::<ImuguardOutput>(),
+                core::mem::zeroed::<ImuguardOutput>(),
+            )
+        };
+        unsafe {
+            assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+            assert_eq!(imuguard_init(&mut *s2, &p, &c2), IMUGUARD_OK);
+            for k in 1..200 {
+                let f1 = frame(k, hover);
+                let mut f2 = f1;
+                f2.u_prev = [x; IMUGUARD_MAX_ROTORS];
+                assert_eq!(
+                    imuguard_step(&mut *s, &f1, &mut o1),
+                    imuguard_step(&mut *s2, &f2, &mut o2)
+                );
+                // (The conversion is f32 arithmetic: the same to 1e-6, the decisions equal.)
+                assert_eq!(
+                    (o1.state, o1.isolated, o1.faults),
+                    (o2.state, o2.isolated, o2.faults),
+                    "{kind}"
+                );
+                for (a, b) in o1.ratio.iter().zip(o2.ratio.iter()) {
+                    assert!((a - b).abs() <= 1e-3 * a.abs().max(1e-6), "{kind}: {a} {b}");
+                }
+            }
+            if kind == IMUGUARD_MOTOR_PX4 {
+                let mut f = frame(300, hover);
+                f.u_prev = [cmd, f32::NAN, cmd, cmd, 0.0, 0.0, 0.0, 0.0];
+                assert_eq!(imuguard_step(&mut *s2, &f, &mut o2), IMUGUARD_OK);
+                f.u_prev[1] = 1.3;
+                assert_eq!(imuguard_step(&mut *s2, &f, &mut o2), IMUGUARD_INPUT_FAULT);
+                assert_eq!(o2.faults, IMUGUARD_FAULT_MOTORS);
+            }
+        }
+    }
+    let mut bad = c;
+    bad.motor_input = IMUGUARD_MOTOR_PWM;
+    bad.motor_pwm_us = [2000.0, 1000.0];
+    assert_eq!(
+        unsafe { imuguard_init(&mut *s, &p, &bad) },
+        IMUGUARD_ERR_CONFIG
     );
 }

@@ -451,7 +451,10 @@ fn warmup_then_nominal_then_bad_samples_are_faults_not_nan() {
     f.fresh |= fresh::HEADING;
     f.u_prev = [f32::NAN; 8];
     let out = g.step(&f);
-    assert_eq!(out.faults, fresh::GYRO | fresh::HEADING);
+    assert_eq!(
+        out.faults,
+        fresh::GYRO | fresh::HEADING | imuguard_core::guard::FAULT_MOTORS
+    );
     assert!(out.ratio.iter().all(|v| v.is_finite()));
     // A stale (not fresh) non-finite channel is not a fault: it was not read.
     let mut f = frame(warm + 2);

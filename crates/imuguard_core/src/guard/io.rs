@@ -23,6 +23,10 @@ pub mod fresh {
     pub const VELOCITY: u8 = 32;
 }
 
+/// Bit of [`Output::faults`] (not a channel of the frame): a motor command of the vehicle's
+/// rotors was non-finite (its rotor state was held) or outside `[0, 1]` (clamped).
+pub const FAULT_MOTORS: u8 = 64;
+
 /// One tick's sensor frame. Units SI, world NED, body FRD, ZYX Euler angles, times in wrapping
 /// `u32` microseconds.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -152,7 +156,8 @@ pub struct Output {
     /// Chattering beyond its band within the last residual window, bit per axis p, q, r.
     pub chattering: u8,
     /// Channels of this frame that were non-finite (bits of [`fresh`]): sensor faults; they
-    /// were treated as stale.
+    /// were treated as stale. Bit [`FAULT_MOTORS`]: a motor command non-finite or outside
+    /// `[0, 1]`.
     pub faults: u8,
     /// Channels without a good sample for longer than their timeout ([`STALE_US`]; bits of
     /// [`fresh`]): a sensor that stopped (or time that jumped), reported, not acted on.

@@ -98,8 +98,8 @@ pub use drift::LEARN_S as HEADING_DRIFT_LEARN_S;
 pub use ins::{HOLD_S as INS_HOLD_S, SETTLE_S as INS_SETTLE_S};
 pub use io::{
     fresh, DetectionState, FeedbackSource, Frame, Output, Sensor, ANOMALY_HEADING_DRIFT,
-    ANOMALY_INS, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
-    STALE_US,
+    ANOMALY_INS, FAULT_MOTORS, GROUPS, GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES,
+    GROUP_ROLL_PITCH, STALE_US,
 };
 
 use crate::recovery::{Feedback, RecoveryCore};
@@ -240,6 +240,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // diagnostics nobody can use; the statistics hold their last values.
         if !self.recovering {
             self.estimate(f, ok, out);
+            // The motor commands, as the estimator found them (it clamps and holds).
+            if out.report.flags & svsf_core::flags::MOTOR_CLAMPED != 0 {
+                out.faults |= FAULT_MOTORS;
+            }
         } else {
             out.report = StepReport::default();
         }
@@ -454,6 +458,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     fn feedback(&mut self, f: &Frame, ok: u8, out: &mut Output) {
         let pos = (ok & fresh::POSITION != 0).then_some((f.position_time_us, f.position));
         if self.recovering {
+            // (The estimator does not run: the commands checked here; NaN fails both.)
+            let n = self.svsf.model().mixer().count();
+            if !f.u_prev.iter().take(n).all(|u| (0.0..=1.0).contains(u)) {
+                out.faults |= FAULT_MOTORS;
+            }
             let hd = (ok & fresh::HEADING != 0).then_some(f.heading);
             let model = self.svsf.model();
             let vel = (ok & fresh::VELOCITY != 0).then_some(f.velocity);
