@@ -38,5 +38,30 @@ fn main() {
         .opt_level(2)
         .compile("imuguard_example");
     println!("cargo:rerun-if-changed={}", example.display());
+
+    // The reference integration (a 400 Hz PX4-style module), its floats without contraction
+    // so that the host build computes the same bits (CI compares their checksums).
+    let module = here.join("../examples/c/px4_module/imuguard_module.c");
+    cc::Build::new()
+        .compiler("arm-none-eabi-gcc")
+        .archiver("arm-none-eabi-ar")
+        .file(&module)
+        .include(here.join("../include"))
+        .include(here.join("../examples/c/px4_module"))
+        .flag("-std=c99")
+        .flag("-mcpu=cortex-m4")
+        .flag("-mthumb")
+        .flag("-mfloat-abi=hard")
+        .flag("-mfpu=fpv4-sp-d16")
+        .flag("-ffp-contract=off")
+        .flag("-Wall")
+        .flag("-Wextra")
+        .flag("-Wpedantic")
+        .flag("-Wconversion")
+        .flag("-Werror")
+        .opt_level(2)
+        .compile("imuguard_module");
+    println!("cargo:rerun-if-changed={}", module.display());
+    println!("cargo:rerun-if-changed=../examples/c/px4_module/imuguard_paper_400hz.h");
     println!("cargo:rerun-if-changed=../include/imuguard.h");
 }

@@ -4,9 +4,11 @@
  * Conventions: SI units; world frame NED (x north, y east, z down), body frame FRD (x
  * forward, y right, z down); ZYX Euler angles (roll, pitch, yaw) in rad with
  * R = Rz(yaw) Ry(pitch) Rx(roll) mapping body to world; body rates p, q, r in rad/s (FRD);
- * quaternions are not used at this interface (where the project uses them: Hamilton,
- * scalar first). All floats are 32-bit; times are wrapping uint32_t microseconds; motor
- * commands are normalised to [0, 1] in PX4 order (IMUGUARD_MAX_ROTORS slots; those past the
+ * the frame and the feedback are Euler angles (imuguard_euler_of_quaternion and
+ * imuguard_quaternion_of_euler convert the autopilots' Hamilton, scalar-first, body-to-NED
+ * quaternions). All floats are 32-bit; times are wrapping uint32_t microseconds; motor
+ * commands in PX4 order, the model's command in [0, 1] unless ImuguardConfig::motor_input
+ * says otherwise (IMUGUARD_MAX_ROTORS slots; those past the
  * vehicle's motor count are ignored).
  *
  * One call per 1 kHz tick (imuguard_step); state in caller-allocated ImuguardStorage; no
@@ -652,6 +654,24 @@ int32_t imuguard_events(struct ImuguardStorage *storage,
                         uint8_t *detected,
                         uint32_t *isolation_us,
                         uint8_t *isolated);
+
+// ZYX Euler angles `euler` = (roll, pitch, yaw), rad, of the unit quaternion `q` = (w, x, y,
+// z), body FRD to world NED (normalised here; pitch clamped at +-pi/2). Returns
+// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` for a non-finite or zero `q`
+// (`euler` untouched).
+//
+// # Safety
+// `q` must be NULL or valid for 4 reads, `euler` NULL or valid for 3 writes.
+int32_t imuguard_euler_of_quaternion(const float *q, float *euler);
+
+// The unit quaternion `q` = (w, x, y, z), body FRD to world NED, of ZYX Euler angles
+// `euler` = (roll, pitch, yaw), rad (the guard's feedback, for a controller that takes a
+// quaternion). Returns `IMUGUARD_OK`, `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_CONFIG` for a
+// non-finite angle (`q` untouched).
+//
+// # Safety
+// `euler` must be NULL or valid for 3 reads, `q` NULL or valid for 4 writes.
+int32_t imuguard_quaternion_of_euler(const float *euler, float *q);
 
 #ifdef __cplusplus
 }  // extern "C"

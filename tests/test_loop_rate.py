@@ -69,3 +69,17 @@ def test_at_400_and_250_hz_the_acceptance_attack_is_isolated_and_the_recovery_fl
     assert n["isolated"] is None and n["first_detection_time"] is None and not n["crashed"], n
     # The log's times are the loop's.
     assert math.isclose(res.t[1] - res.t[0], res.config.record_every / rate)
+
+
+def test_the_reference_integrations_header_is_the_export_at_400_hz():
+    """examples/c/px4_module/imuguard_paper_400hz.h is what `imuguard export-c paper
+    --loop-rate 400` writes now (regenerate it after a recalibration)."""
+    from pathlib import Path
+
+    from imuguard.c_export import c_header
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "c" / "px4_module" / "imuguard_paper_400hz.h"
+    if not path.is_file():
+        pytest.skip("not a source checkout")
+    assert path.read_text() == c_header(load_preset("paper"), "default", 400.0), (
+        "stale: imuguard export-c paper --loop-rate 400 --out examples/c/px4_module/imuguard_paper_400hz.h --force")

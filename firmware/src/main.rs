@@ -26,6 +26,7 @@ static mut STORAGE: ImuguardStorage = ImuguardStorage {
 
 extern "C" {
     fn imuguard_c_example() -> i32;
+    fn imuguard_module_example(checksum: *mut u32) -> i32;
 }
 
 /// Bytes below the stack pointer painted before a measured call (far more than any call uses).
@@ -76,6 +77,12 @@ fn main() -> ! {
     paint_stack();
     let c_example = unsafe { imuguard_c_example() };
     let stack_c_example = stack_used();
+    // The reference integration (examples/c/px4_module): its checksum is compared with the
+    // host build's by scripts/embedded-report.
+    let mut module_checksum = 0u32;
+    paint_stack();
+    let module = unsafe { imuguard_module_example(&mut module_checksum) };
+    let stack_module = stack_used();
 
     let mut cp = cortex_m::Peripherals::take().unwrap();
     cp.SYST.set_clock_source(SystClkSource::Core);
@@ -131,8 +138,8 @@ fn main() -> ! {
     let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
     let (mut sum, mut max, mut overhead) = (0u64, 0u32, u32::MAX);
     let mut max_at = (0u32, 0u8, 0u8); // tick, its fresh bits, its feedback source
-    // The deepest stack of any tick (the loop's other calls, the SysTick reads and `empty`,
-    // use less).
+                                       // The deepest stack of any tick (the loop's other calls, the SysTick reads and `empty`,
+                                       // use less).
     paint_stack();
     // Split by mode: monitoring (the IMU's feedback) and recovering.
     let (mut sum_mon, mut n_mon, mut max_mon) = (0u64, 0u32, 0u32);
@@ -203,9 +210,13 @@ fn main() -> ! {
     let rec_mean = rec_mean.saturating_sub((oh * INSTRUCTIONS_PER_COUNT) as u64);
     let mon_max = max_mon.saturating_sub(oh) * INSTRUCTIONS_PER_COUNT;
     // The error as an integer count of 1e-9 (no float formatting on the target).
-    let err_nano = if max_err.is_finite() { (max_err * 1.0e9) as u32 } else { u32::MAX };
+    let err_nano = if max_err.is_finite() {
+        (max_err * 1.0e9) as u32
+    } else {
+        u32::MAX
+    };
     hprintln!(
-        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}, \"max_tick\": {}, \"max_tick_fresh\": {}, \"max_tick_source\": {}, \"stack_bytes_init\": {}, \"stack_bytes_step\": {}, \"stack_bytes_c_example\": {}, \"stack_bytes_reset\": {}, \"reset\": {}}}",
+        "IMUGUARD_FW {{\"ticks\": {}, \"layout_ok\": {}, \"init\": {}, \"state_bytes\": {}, \"instructions_per_tick_mean\": {}, \"instructions_per_tick_max\": {}, \"overhead_instructions\": {}, \"parity_max_abs_err_nano\": {}, \"discrete_mismatches\": {}, \"status_not_ok\": {}, \"c_example\": {}, \"instructions_per_count_x100\": {}, \"monitoring_ticks\": {}, \"monitoring_mean\": {}, \"monitoring_max\": {}, \"recovering_mean\": {}, \"max_tick\": {}, \"max_tick_fresh\": {}, \"max_tick_source\": {}, \"stack_bytes_init\": {}, \"stack_bytes_step\": {}, \"stack_bytes_c_example\": {}, \"stack_bytes_reset\": {}, \"reset\": {}, \"module\": {}, \"module_checksum\": {}, \"stack_bytes_module\": {}}}",
         ticks,
         ok_layout,
         init,
@@ -229,10 +240,22 @@ fn main() -> ! {
         stack_step,
         stack_c_example,
         stack_reset,
-        reset
+        reset,
+        module,
+        module_checksum,
+        stack_module
     );
-    let pass = ok_layout && init == 0 && c_example == 0 && mismatches == 0 && max_err <= 1.0e-4;
-    debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    let pass = ok_layout
+        && init == 0
+        && c_example == 0
+        && module == 0
+        && mismatches == 0
+        && max_err <= 1.0e-4;
+    debug::exit(if pass {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
     loop {}
 }
 

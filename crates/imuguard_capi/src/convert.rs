@@ -112,7 +112,17 @@ pub(crate) fn write_guard_config(c: &ImuguardConfig, out: &mut MaybeUninit<Guard
         addr_of_mut!((*svsf).dt).write(c.dt);
         addr_of_mut!((*svsf).gamma).write([0.1; NX]);
         addr_of_mut!((*svsf).boundary).write([0.0; NX]);
-        addr_of_mut!((*svsf).residual_window).write(20);
+        // The paper's window, 20 ms, in ticks of `dt` (20 at 1 kHz, 8 at 400 Hz, 5 at 250 Hz;
+        // the window's capacity is 20 ticks): Python's `GuardConfig.at_rate`.
+        let window = 0.02 / c.dt + 0.5;
+        let window = if window >= 20.0 {
+            20
+        } else if window >= 1.0 {
+            window as usize
+        } else {
+            1
+        };
+        addr_of_mut!((*svsf).residual_window).write(window);
         addr_of_mut!((*svsf).chattering).write(ChatterConfig {
             forgetting: 0.998,
             initial_cov: 1.0,

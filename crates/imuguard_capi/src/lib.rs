@@ -40,8 +40,10 @@ use motors::MotorInput;
 mod codes;
 mod convert;
 mod motors;
+mod quat;
 pub use codes::*;
 pub use convert::to_core;
+pub use quat::{imuguard_euler_of_quaternion, imuguard_quaternion_of_euler};
 
 pub use imuguard_core::guard::{
     DetectionState, FeedbackSource, Frame as ImuguardFrame, Output as ImuguardOutput, Sensor,

@@ -360,6 +360,8 @@ fn expected(
         custom: Default::default(),
     };
     let mut svsf = svsf_core::SvsfConfig::paper(c.dt);
+    // The paper's 20 ms window in ticks of dt (20 at 1 kHz, 8 at 400 Hz).
+    svsf.residual_window = ((0.02 / c.dt).round() as usize).clamp(1, 20);
     svsf.chattering.enabled = c.chattering != 0;
     let cfg = imuguard_core::GuardConfig {
         svsf,

@@ -7,7 +7,7 @@ import argparse
 from ..c_export import c_header
 from ..guard import GUARD_PRESETS
 from ..vehicles import load_preset
-from .args import refuse_overwrite, vehicle
+from .args import loop_rate, refuse_overwrite, vehicle
 
 NAME = "export-c"
 HELP = "write a C header with a vehicle's ImuguardParams and ImuguardConfig for firmware"
@@ -23,6 +23,9 @@ def arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--preset", choices=[p for p in GUARD_PRESETS if p != "none"], default="default",
                    help="guard preset (default: default)")
     e.add_argument("--force", action="store_true", help="overwrite FILE.h")
+    e.add_argument("--loop-rate", type=loop_rate, default=1000.0, metavar="HZ",
+                   help="Hz: the guard for a loop at this rate, 250 to 1000 (default 1000; the vehicle's "
+                        "calibration at that rate)")
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -30,7 +33,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(f"--out must end in .h, got {args.out!r}")
     refuse_overwrite(parser, args.out, args.force)
     try:
-        text = c_header(load_preset(args.vehicle), args.preset)
+        text = c_header(load_preset(args.vehicle), args.preset, args.loop_rate)
     except ValueError as exc:
         parser.error(str(exc))
     with open(args.out, "w") as f:
