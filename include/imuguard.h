@@ -450,6 +450,22 @@ typedef struct ImuguardConfig {
   // `IMUGUARD_MOTOR_ARDUPILOT` and `_PWM`: the output fractions of zero and full thrust,
   // ArduPilot's `MOT_SPIN_MIN` and `MOT_SPIN_MAX` (`0 <= min < max <= 1`; default 0, 1).
   float motor_spin[2];
+  // The recovery's observer gains per recovered attitude: angle (1), rate (1/s), torque
+  // bias (1/s^2); each >= 0 (default 0.1, 1, 2: for 50 Hz fixes 25 ms late).
+  float recovery_gains[3];
+  // Its gains per compass sample: yaw (1), yaw rate (1/s); each >= 0 (default 0.2, 1).
+  float recovery_yaw_gains[2];
+  // The longest span of the position fit's window, s (in (0, 2]; default 0.5).
+  float recovery_max_span_s;
+  // The least specific force the recovered attitude is trusted at, m/s^2 (>= 0; default 2).
+  float recovery_min_specific_force;
+  // The least spacing of the attitude history's 56 entries, us (> 0; default 1,900): they
+  // must span the fit's lag, (window - 1) / 2 fixes, plus the position's delay, with a
+  // quarter to spare (docs/integration.md, "The envelope"). At 25 Hz with 25 ms of delay:
+  // 1.25 x 145 ms / 56 = 3,237 us.
+  uint32_t recovery_history_spacing_us;
+  // Position fixes in the fit (3 to 16; default 7).
+  uint16_t recovery_fit_window;
 } ImuguardConfig;
 
 // Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned
@@ -672,6 +688,34 @@ int32_t imuguard_euler_of_quaternion(const float *q, float *euler);
 // # Safety
 // `euler` must be NULL or valid for 3 reads, `q` NULL or valid for 4 writes.
 int32_t imuguard_quaternion_of_euler(const float *euler, float *q);
+
+// Check `params` and `config` as `imuguard_init` would, without a guard: returns
+// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_CONFIG`. On `IMUGUARD_ERR_CONFIG` the
+// name of the first bad field (the C struct's: "mass", "threshold", "motor_pwm_us", ...) is
+// copied into `field`, NUL-terminated and cut to `field_len - 1` bytes (`field` NULL or
+// `field_len` 0: not written). Uses more stack than `imuguard_init` (the settings converted
+// by value): a set-up or a ground-station call.
+//
+// # Safety
+// `params` and `config` NULL or valid; `field` NULL or valid for `field_len` bytes.
+int32_t imuguard_check(const struct ImuguardParams *params,
+                       const struct ImuguardConfig *config,
+                       char *field,
+                       size_t field_len);
+
+// Replace the detector's settings (`config`'s detector, nominal, threshold, chatter_band,
+// counts, heading-drift, cross-check and INS fields) and the `fdi` and `recover` switches
+// of a running guard, without clearing anything: the estimator, the statistics, a latched
+// isolation and the recovery go on, and the next tick uses the new settings. `config`'s
+// `dt`, recovery, estimator and motor settings are not read (they need `imuguard_init`).
+// Checked first: on `IMUGUARD_ERR_CONFIG` the guard is left as it was. Returns
+// `IMUGUARD_OK`, `IMUGUARD_ERR_CONFIG`, `IMUGUARD_ERR_NULL` or
+// `IMUGUARD_ERR_NOT_INITIALISED`.
+//
+// # Safety
+// As `imuguard_step`; `config` NULL or valid.
+int32_t imuguard_update_detector(struct ImuguardStorage *storage,
+                                 const struct ImuguardConfig *config);
 
 #ifdef __cplusplus
 }  // extern "C"

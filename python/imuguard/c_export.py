@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+
 from .guard import GuardConfig
 from .vehicles import Preset
 
@@ -53,6 +55,9 @@ def c_header(preset: Preset, guard_preset: str = "default", loop_rate: float = 1
     g = GuardConfig.preset(guard_preset, preset, loop_rate)
     m = preset.model_params()
     d = g.detector
+    r = g.recovery
+    # (As the binding rounds it: f32 seconds to whole microseconds.)
+    spacing_us = max(1, int(round(float(np.float32(r.history_spacing_s)) * 1e6)))
     chattering = g.chattering if g.chattering is not None else d.kind == "paper"
     tag = c_tag(preset)
     layout = _LAYOUT.get(str(m.layout), None)
@@ -114,6 +119,12 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .motor_expo = 1.0f,
     .motor_pwm_us = {{1000.0f, 2000.0f}},
     .motor_spin = {{0.0f, 1.0f}},
+    .recovery_gains = {_arr(r.gains)}, /* per recovered attitude: 1, 1/s, 1/s^2 */
+    .recovery_yaw_gains = {_arr(r.yaw_gains)}, /* per compass sample: 1, 1/s */
+    .recovery_max_span_s = {_f(r.max_span_s)}, /* s */
+    .recovery_min_specific_force = {_f(r.min_specific_force)}, /* m/s^2 */
+    .recovery_history_spacing_us = {spacing_us}, /* us: the history spans the fit's lag + the delay */
+    .recovery_fit_window = {r.window}, /* fixes */
 }};
 
 #endif

@@ -48,6 +48,17 @@ int imuguard_header_check(struct ImuguardStorage *s) {
     (void)IMUGUARD_LAYOUT_QUAD_PLUS; (void)IMUGUARD_LAYOUT_HEXA_X; (void)IMUGUARD_LAYOUT_HEXA_PLUS;
     (void)IMUGUARD_LAYOUT_OCTO_X; (void)IMUGUARD_LAYOUT_OCTO_PLUS; (void)IMUGUARD_LAYOUT_CUSTOM;
     (void)IMUGUARD_DETECTOR_PAPER; (void)IMUGUARD_DETECTOR_RESIDUAL_ONLY; (void)IMUGUARD_RECOVERY_PAPER;
+    c.recovery_history_spacing_us = 1900u;
+    c.recovery_fit_window = 7u;
+    {
+        char field[24];
+        ImuguardConfig bad = c;
+        bad.recovery_max_span_s = -1.0f;
+        if (imuguard_check(&p, &c, field, sizeof field) != IMUGUARD_OK
+            || imuguard_check(&p, &bad, field, sizeof field) != IMUGUARD_ERR_CONFIG || field[0] == '\0') {
+            return 11;
+        }
+    }
     if (imuguard_state_bytes() > (size_t)IMUGUARD_STORAGE_BYTES || imuguard_init(s, &p, &c) != IMUGUARD_OK) {
         return 3;
     }
@@ -101,6 +112,15 @@ int imuguard_header_check(struct ImuguardStorage *s) {
     {
         uint16_t skipped = o.recovery.skipped;
         (void)skipped;
+    }
+    if (imuguard_update_detector(s, &c) != IMUGUARD_OK) {
+        return 12;
+    }
+    {
+        float q[4], e[3] = {0.1f, -0.2f, 0.3f}, back[3];
+        if (imuguard_quaternion_of_euler(e, q) != IMUGUARD_OK || imuguard_euler_of_quaternion(q, back) != IMUGUARD_OK) {
+            return 13;
+        }
     }
     if (imuguard_events(s, &t_detect, &detected, &t_isolate, &isolated) != IMUGUARD_OK
         || imuguard_reset(s) != IMUGUARD_OK) {

@@ -165,7 +165,14 @@ pub(crate) fn write_guard_config(c: &ImuguardConfig, out: &mut MaybeUninit<Guard
         });
         addr_of_mut!((*g).recovery).write(RecoveryConfig {
             dt: c.dt,
-            ..RecoveryConfig::default()
+            gains: c.recovery_gains,
+            yaw_gains: c.recovery_yaw_gains,
+            fit: imuguard_core::recovery::FitConfig {
+                window: c.recovery_fit_window as usize,
+                max_span_s: c.recovery_max_span_s,
+            },
+            min_specific_force: c.recovery_min_specific_force,
+            history_spacing_us: c.recovery_history_spacing_us,
         });
         addr_of_mut!((*g).recovery_mode).write(recovery_mode);
         addr_of_mut!((*g).fdi).write(c.fdi == 1);

@@ -41,9 +41,11 @@ mod codes;
 mod convert;
 mod motors;
 mod quat;
+mod settings;
 pub use codes::*;
 pub use convert::to_core;
 pub use quat::{imuguard_euler_of_quaternion, imuguard_quaternion_of_euler};
+pub use settings::{imuguard_check, imuguard_update_detector};
 
 pub use imuguard_core::guard::{
     DetectionState, FeedbackSource, Frame as ImuguardFrame, Output as ImuguardOutput, Sensor,
@@ -191,6 +193,22 @@ pub struct ImuguardConfig {
     /// `IMUGUARD_MOTOR_ARDUPILOT` and `_PWM`: the output fractions of zero and full thrust,
     /// ArduPilot's `MOT_SPIN_MIN` and `MOT_SPIN_MAX` (`0 <= min < max <= 1`; default 0, 1).
     pub motor_spin: [f32; 2],
+    /// The recovery's observer gains per recovered attitude: angle (1), rate (1/s), torque
+    /// bias (1/s^2); each >= 0 (default 0.1, 1, 2: for 50 Hz fixes 25 ms late).
+    pub recovery_gains: [f32; 3],
+    /// Its gains per compass sample: yaw (1), yaw rate (1/s); each >= 0 (default 0.2, 1).
+    pub recovery_yaw_gains: [f32; 2],
+    /// The longest span of the position fit's window, s (in (0, 2]; default 0.5).
+    pub recovery_max_span_s: f32,
+    /// The least specific force the recovered attitude is trusted at, m/s^2 (>= 0; default 2).
+    pub recovery_min_specific_force: f32,
+    /// The least spacing of the attitude history's 56 entries, us (> 0; default 1,900): they
+    /// must span the fit's lag, (window - 1) / 2 fixes, plus the position's delay, with a
+    /// quarter to spare (docs/integration.md, "The envelope"). At 25 Hz with 25 ms of delay:
+    /// 1.25 x 145 ms / 56 = 3,237 us.
+    pub recovery_history_spacing_us: u32,
+    /// Position fixes in the fit (3 to 16; default 7).
+    pub recovery_fit_window: u16,
 }
 
 const MAGIC: u32 = 0x1A9_0A4D;
@@ -198,7 +216,7 @@ const MAGIC: u32 = 0x1A9_0A4D;
 const CANARY: u64 = 0xC4A7_17E5_0DD5_EED5;
 
 #[repr(C)]
-struct Handle {
+pub(crate) struct Handle {
     magic: u32,
     guard: DefaultGuard,
     /// The motor convention (`ImuguardConfig::motor_input`).
@@ -278,6 +296,7 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         return IMUGUARD_ERR_NULL;
     };
     let d = DetectorConfig::default();
+    let r = imuguard_core::RecoveryConfig::default();
     *o = ImuguardConfig {
         dt: 1.0e-3,
         detector: IMUGUARD_DETECTOR_INNOVATION,
@@ -307,6 +326,12 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         motor_expo: 1.0,
         motor_pwm_us: [1000.0, 2000.0],
         motor_spin: [0.0, 1.0],
+        recovery_gains: r.gains,
+        recovery_yaw_gains: r.yaw_gains,
+        recovery_max_span_s: r.fit.max_span_s,
+        recovery_min_specific_force: r.min_specific_force,
+        recovery_history_spacing_us: r.history_spacing_us,
+        recovery_fit_window: r.fit.window as u16,
     };
     IMUGUARD_OK
 }
@@ -428,7 +453,7 @@ fn step_converted(h: &mut Handle, f: &Frame, o: &mut Output) {
     h.guard.step_into(&g, o);
 }
 
-unsafe fn handle<'a>(storage: *mut ImuguardStorage) -> Result<&'a mut Handle, i32> {
+pub(crate) unsafe fn handle<'a>(storage: *mut ImuguardStorage) -> Result<&'a mut Handle, i32> {
     if storage.is_null() {
         return Err(IMUGUARD_ERR_NULL);
     }

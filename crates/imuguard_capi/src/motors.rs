@@ -35,6 +35,22 @@ impl MotorInput {
         spin_scale: 1.0,
     };
 
+    /// The name of the first motor setting of `c` out of range (None: all good).
+    pub(crate) fn bad_field(c: &ImuguardConfig) -> Option<&'static str> {
+        let [pwm_min, pwm_max] = c.motor_pwm_us;
+        if MotorInput::of(c).is_some() {
+            None
+        } else if c.motor_input > IMUGUARD_MOTOR_PWM {
+            Some("motor_input")
+        } else if !(0.0..=1.0).contains(&c.motor_expo) {
+            Some("motor_expo")
+        } else if !(pwm_min.is_finite() && pwm_max.is_finite() && pwm_min < pwm_max) {
+            Some("motor_pwm_us")
+        } else {
+            Some("motor_spin")
+        }
+    }
+
     /// The convention of `c`, or None for an unknown code or a setting out of range.
     pub(crate) fn of(c: &ImuguardConfig) -> Option<MotorInput> {
         let [pwm_min, pwm_max] = c.motor_pwm_us;

@@ -682,7 +682,14 @@ fn the_tick_counts_sit_together_before_warmup() {
     assert_eq!(offset_of!(ImuguardConfig, motor_expo), w + 52);
     assert_eq!(offset_of!(ImuguardConfig, motor_pwm_us), w + 56);
     assert_eq!(offset_of!(ImuguardConfig, motor_spin), w + 64);
-    assert_eq!(size_of::<ImuguardConfig>(), w + 72);
+    // Then the recovery's (appended: 36 bytes more, 2 of them padding).
+    assert_eq!(offset_of!(ImuguardConfig, recovery_gains), w + 72);
+    assert_eq!(
+        offset_of!(ImuguardConfig, recovery_history_spacing_us),
+        w + 100
+    );
+    assert_eq!(offset_of!(ImuguardConfig, recovery_fit_window), w + 104);
+    assert_eq!(size_of::<ImuguardConfig>(), w + 108);
     // Eight motor slots in the frame and in the custom table.
     assert_eq!(
         size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
@@ -777,7 +784,7 @@ fn the_abi_version_pins_the_layout() {
             size_of::<ImuguardOutput>(),
             IMUGUARD_STORAGE_BYTES,
         ),
-        (2, 208, 148, 108, 104, 4352)
+        (2, 208, 184, 108, 104, 4352)
     );
 }
 
@@ -849,4 +856,124 @@ fn the_autopilots_motor_conventions_are_the_models_command() {
         unsafe { imuguard_init(&mut *s, &p, &bad) },
         IMUGUARD_ERR_CONFIG
     );
+}
+
+/// `imuguard_check` names the first bad field as the C struct spells it; `imuguard_init`
+/// refuses the same settings.
+#[test]
+fn the_check_names_the_bad_field() {
+    let (mut s, p, c) = setup();
+    type Edit = fn(&mut ImuguardParams, &mut ImuguardConfig);
+    let cases: [(Edit, &str); 12] = [
+        (|p, _| p.mass = f32::NAN, "mass"),
+        (|p, _| p.layout = 9, "layout"),
+        (|p, _| p.motor_count = 6, "motor_count"),
+        (|_, c| c.detector = 7, "detector"),
+        (|_, c| c.fdi = 2, "fdi"),
+        (|_, c| c.threshold[4] = -1.0, "threshold"),
+        (|_, c| c.persist = 0, "persist"),
+        (|_, c| c.motor_input = 9, "motor_input"),
+        (|_, c| c.motor_pwm_us = [2000.0, 1000.0], "motor_pwm_us"),
+        (|_, c| c.recovery_gains[1] = -1.0, "gains"),
+        (|_, c| c.recovery_fit_window = 40, "fit"),
+        (|_, c| c.dt = 0.0, "dt"),
+    ];
+    let mut buf = [0x55 as core::ffi::c_char; 32];
+    unsafe {
+        assert_eq!(
+            imuguard_check(&p, &c, buf.as_mut_ptr(), buf.len()),
+            IMUGUARD_OK
+        );
+        for (edit, name) in cases {
+            let (mut p2, mut c2) = (p, c);
+            edit(&mut p2, &mut c2);
+            assert_eq!(
+                imuguard_check(&p2, &c2, buf.as_mut_ptr(), buf.len()),
+                IMUGUARD_ERR_CONFIG
+            );
+            let got = core::ffi::CStr::from_ptr(buf.as_ptr()).to_str().unwrap();
+            assert_eq!(got, name);
+            assert_eq!(
+                imuguard_init(&mut *s, &p2, &c2),
+                IMUGUARD_ERR_CONFIG,
+                "{name}"
+            );
+        }
+        // Cut to the buffer, NUL-terminated.
+        let mut small = [0x55 as core::ffi::c_char; 3];
+        let mut bad = c;
+        bad.motor_pwm_us = [1.0, 0.0];
+        assert_eq!(
+            imuguard_check(&p, &bad, small.as_mut_ptr(), 3),
+            IMUGUARD_ERR_CONFIG
+        );
+        assert_eq!(small, [b'm' as _, b'o' as _, 0]);
+        assert_eq!(
+            imuguard_check(&p, &bad, core::ptr::null_mut(), 0),
+            IMUGUARD_ERR_CONFIG
+        );
+        assert_eq!(
+            imuguard_check(core::ptr::null(), &c, core::ptr::null_mut(), 0),
+            IMUGUARD_ERR_NULL
+        );
+    }
+}
+
+/// The recovery's settings reach the recovery: a history spaced for 25 Hz position is
+/// ready where the default one is not (the envelope of docs/integration.md).
+#[test]
+fn the_recovery_settings_are_the_recoverys() {
+    let (_, _, c) = setup();
+    let (_, cfg) = to_core(&setup().1, &c).unwrap();
+    let r = imuguard_core::RecoveryConfig::default();
+    assert_eq!(
+        (cfg.recovery.gains, cfg.recovery.yaw_gains, cfg.recovery.fit),
+        (r.gains, r.yaw_gains, r.fit)
+    );
+    assert_eq!(cfg.recovery.history_spacing_us, r.history_spacing_us);
+    let mut c2 = c;
+    c2.recovery_history_spacing_us = 3237;
+    c2.recovery_gains = [0.05, 0.5, 1.0];
+    let (_, cfg) = to_core(&setup().1, &c2).unwrap();
+    assert_eq!(
+        (cfg.recovery.history_spacing_us, cfg.recovery.gains),
+        (3237, [0.05, 0.5, 1.0])
+    );
+}
+
+/// A live update of the detector keeps the running guard's state: a latched isolation stays,
+/// the recovery goes on; a bad update changes nothing.
+#[test]
+fn the_detector_is_updated_live() {
+    let (mut s, p, c) = setup();
+    let mut out = unsafe { core::mem::zeroed::<ImuguardOutput>() };
+    let hover = (p.mass * p.gravity / (4.0 * p.thrust_coeff)).sqrt();
+    unsafe {
+        assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+        for k in 1..=1600 {
+            let mut f = frame(k, hover);
+            if k > 1500 {
+                f.gyro[1] = 0.5;
+            }
+            imuguard_step(&mut *s, &f, &mut out);
+        }
+        assert_eq!(out.isolated, Sensor::Imu);
+        let mut bad = c;
+        bad.persist = 0;
+        assert_eq!(imuguard_update_detector(&mut *s, &bad), IMUGUARD_ERR_CONFIG);
+        let mut c2 = c;
+        c2.threshold = [1.0e6; IMUGUARD_GROUPS];
+        assert_eq!(imuguard_update_detector(&mut *s, &c2), IMUGUARD_OK);
+        let mut f = frame(1601, hover);
+        f.gyro[1] = 0.5;
+        imuguard_step(&mut *s, &f, &mut out);
+        assert_eq!(
+            (out.isolated, out.source),
+            (Sensor::Imu, FeedbackSource::Recovery)
+        );
+        assert_eq!(
+            imuguard_update_detector(core::ptr::null_mut(), &c2),
+            IMUGUARD_ERR_NULL
+        );
+    }
 }

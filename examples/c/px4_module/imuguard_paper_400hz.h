@@ -54,6 +54,12 @@ static const ImuguardConfig IMUGUARD_PAPER_CONFIG = {
     .motor_expo = 1.0f,
     .motor_pwm_us = {1000.0f, 2000.0f},
     .motor_spin = {0.0f, 1.0f},
+    .recovery_gains = {0.1f, 1.0f, 2.0f}, /* per recovered attitude: 1, 1/s, 1/s^2 */
+    .recovery_yaw_gains = {0.2f, 1.0f}, /* per compass sample: 1, 1/s */
+    .recovery_max_span_s = 0.5f, /* s */
+    .recovery_min_specific_force = 2.0f, /* m/s^2 */
+    .recovery_history_spacing_us = 1900, /* us: the history spans the fit's lag + the delay */
+    .recovery_fit_window = 7, /* fixes */
 };
 
 #endif

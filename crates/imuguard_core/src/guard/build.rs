@@ -12,7 +12,7 @@ use super::drift::HeadingDrift;
 use super::ins::InsStep;
 use super::stale::StaleMonitor;
 use super::trust::Trust;
-use super::{DetectorKind, Guard, GuardConfig, Sensor, GROUPS};
+use super::{DetectorConfig, DetectorKind, Guard, GuardConfig, Sensor, GROUPS};
 use crate::recovery::RecoveryCore;
 use svsf_core::residual::NO_VELOCITY;
 use svsf_core::{Error, Field, Svsf, VehicleParams};
@@ -109,5 +109,27 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             addr_of_mut!((*p).chattering).write(0);
             Ok(slot.assume_init_mut())
         }
+    }
+
+    /// Replace the detector's settings and the two switches while flying: nothing of the
+    /// state is cleared (the estimator, the statistics, a latched isolation and the recovery
+    /// go on). Checked first: on an error the guard is left as it was. The counts are in
+    /// ticks of the guard's tick, as at set-up; the paper's rule switches the chattering
+    /// estimator on.
+    #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // set-up, not the 1 kHz path
+    pub fn set_detector(
+        &mut self,
+        detector: &DetectorConfig,
+        fdi: bool,
+        recover: bool,
+    ) -> Result<(), Error> {
+        detector.validate()?;
+        if detector.kind == DetectorKind::Paper {
+            self.svsf.enable_chattering();
+        }
+        self.cfg.detector = *detector;
+        self.cfg.fdi = fdi;
+        self.cfg.recover = recover;
+        Ok(())
     }
 }

@@ -2021,3 +2021,37 @@ fn a_failed_init_in_place_leaves_the_slot_as_it_was() {
     }
     assert_eq!(DefaultGuard::validate(&params(), &good), Ok(()));
 }
+
+/// A live update of the thresholds keeps the state (a latched isolation, the recovery) and
+/// takes effect from the next tick; a bad one changes nothing.
+#[test]
+fn the_detector_is_updated_live_without_clearing_the_state() {
+    let mut g = guard(DetectorKind::Innovation);
+    for k in 0..40 {
+        let mut f = hover_frame(k);
+        gyro_attack(k, &mut f);
+        g.step(&f);
+    }
+    let before = std::format!("{g:?}");
+    let (ticks, isolated, recovering, ratio) = (g.ticks, g.isolated, g.recovering, g.ratio);
+    let mut bad = g.cfg.detector;
+    bad.persist = 0;
+    assert_eq!(
+        g.set_detector(&bad, true, true),
+        Err(Error::InvalidConfig(Field::Persist))
+    );
+    assert_eq!(std::format!("{g:?}"), before);
+    let mut d = g.cfg.detector;
+    d.threshold = [1.0e6; GROUPS];
+    assert_eq!(g.set_detector(&d, true, false), Ok(()));
+    assert_eq!(
+        (g.cfg.detector.threshold, g.cfg.recover),
+        ([1.0e6; GROUPS], false)
+    );
+    // The state is kept: the ticks, the isolation, the recovery and the statistics.
+    assert_eq!(
+        (g.ticks, g.isolated, g.recovering, g.ratio),
+        (ticks, isolated, recovering, ratio)
+    );
+    assert_eq!(ticks, 40);
+}

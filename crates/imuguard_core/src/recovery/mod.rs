@@ -32,6 +32,7 @@ mod observer;
 mod paper;
 mod standalone;
 
+pub use attitude_recover::AccelFitConfig as FitConfig;
 pub use health::{why, Health, MAX_CORRECTION_AGE_US};
 pub use history::HISTORY_SPACING_US;
 pub use standalone::Recovery;
