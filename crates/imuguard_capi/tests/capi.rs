@@ -730,12 +730,23 @@ fn misaligned_or_overlapping_arguments_are_rejected_and_nothing_is_written() {
             imuguard_init(&mut *s, params_inside, &c),
             IMUGUARD_ERR_ALIASING
         );
-        // Side by side is not overlap.
-        let o2 = buf
-            .as_mut_ptr()
-            .add(size_of::<ImuguardFrame>().div_ceil(8))
-            .cast();
+        // Side by side is not overlap, either way round; four bytes over is.
+        let bytes = buf.as_mut_ptr().cast::<u8>();
+        let o2 = bytes
+            .add(size_of::<ImuguardFrame>())
+            .cast::<ImuguardOutput>();
         assert_eq!(imuguard_step(&mut *s, f, o2), IMUGUARD_OK);
+        let o3 = buf.as_mut_ptr().cast::<ImuguardOutput>();
+        let f3 = bytes
+            .add(size_of::<ImuguardOutput>())
+            .cast::<ImuguardFrame>();
+        f3.write(frame(2, 0.6));
+        assert_eq!(imuguard_step(&mut *s, f3, o3), IMUGUARD_OK);
+        let f4 = bytes
+            .add(size_of::<ImuguardOutput>() - 4)
+            .cast::<ImuguardFrame>();
+        f4.write(frame(3, 0.6));
+        assert_eq!(imuguard_step(&mut *s, f4, o3), IMUGUARD_ERR_ALIASING);
     }
 }
 

@@ -2055,3 +2055,63 @@ fn the_detector_is_updated_live_without_clearing_the_state() {
     );
     assert_eq!(ticks, 40);
 }
+
+/// While recovering (the estimator does not run) the motor commands are still checked: a
+/// non-finite or out-of-range one sets `FAULT_MOTORS` beside the channel faults, good ones
+/// do not.
+#[test]
+fn while_recovering_a_bad_motor_command_is_still_a_fault() {
+    let mut g = DefaultGuard::new(params(), improved(DetectorKind::Innovation)).unwrap();
+    let mut k = 0;
+    while !g.recovering && k < 3000 {
+        let mut f = hover_frame(k);
+        gyro_attack(k, &mut f);
+        g.step(&f);
+        k += 1;
+    }
+    assert!(g.recovering);
+    let f = hover_frame(k);
+    assert_eq!(g.step(&f).faults, 0);
+    let mut f = hover_frame(k + 1);
+    f.u_prev[0] = f32::NAN;
+    f.gyro[0] = f32::NAN;
+    assert_eq!(g.step(&f).faults, fresh::GYRO | FAULT_MOTORS);
+    let mut f = hover_frame(k + 2);
+    f.u_prev[3] = 1.5;
+    assert_eq!(g.step(&f).faults, FAULT_MOTORS);
+}
+
+/// Idle, a fit is judged on the span the history will have once the recovery records every
+/// tick: its 55 gaps of the spacing, or of the tick where the tick is longer.
+#[test]
+fn an_idle_alignment_is_judged_on_the_recoverys_history_span() {
+    use crate::recovery::why;
+    let t = 1_000_000;
+    // 1 kHz, spacing 1,900 us: 55 x 1.9 ms = 104.5 ms. 400 Hz: the tick, 2.5 ms, is the
+    // entries' spacing: 137.5 ms. (A fresh guard each: one aligned fit keeps it ready.)
+    for (dt, age, ready) in [
+        (1.0e-3, 104_500u32, true),
+        (1.0e-3, 104_501, false),
+        (2.5e-3, 137_500, true),
+        (2.5e-3, 137_501, false),
+    ] {
+        let mut g = guard(DetectorKind::Innovation);
+        g.recovery.note_idle_alignment(t, t - age, dt);
+        let h = g.recovery.health(t, false);
+        assert_eq!(
+            (h.ready, h.reason == why::FIT_TOO_OLD),
+            (ready, !ready),
+            "{dt} {age}"
+        );
+    }
+}
+
+#[test]
+fn a_negative_least_specific_force_is_refused() {
+    let mut cfg = improved(DetectorKind::Innovation);
+    cfg.recovery.min_specific_force = -1.0;
+    assert_eq!(
+        DefaultGuard::validate(&params(), &cfg),
+        Err(Error::InvalidConfig(Field::MinSpecificForce))
+    );
+}
