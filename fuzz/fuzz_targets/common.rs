@@ -89,12 +89,14 @@ pub fn check(out: &Output, status: i32) {
             out.chatter
         );
     }
-    // Faults are channel bits (the frame's fresh bits, the velocity's included).
+    // Faults are channel bits (the frame's fresh bits, the velocity's included) and the
+    // motor commands' bit.
     let channels = fresh::GYRO
         | fresh::ACCEL
         | fresh::ATTITUDE
         | fresh::HEADING
         | fresh::POSITION
-        | fresh::VELOCITY;
+        | fresh::VELOCITY
+        | imuguard_core::guard::FAULT_MOTORS;
     assert!(out.faults & !channels == 0);
 }
