@@ -104,6 +104,24 @@
 // Position timeout, us.
 #define IMUGUARD_STALE_US_POSITION 500000
 
+// Number of estimator states (`ImuguardDiagnostics::innovation`): `[x, y, z, vx, vy, vz,
+// roll, pitch, yaw, p, q, r]`, the bit order of the `IMUGUARD_STATES_*` masks.
+#define IMUGUARD_STATES 12
+
+// `ImuguardDiagnostics::events` bit: `detection_us` holds the first anomaly's time.
+#define IMUGUARD_DIAG_DETECTED 1
+
+// `ImuguardDiagnostics::events` bit: `isolation_us` holds the isolation's time.
+#define IMUGUARD_DIAG_ISOLATED 2
+
+// `ImuguardDiagnostics::health` bit: the recovery feeds back and may be flown on
+// (`ImuguardRecoveryHealth::usable`).
+#define IMUGUARD_DIAG_USABLE 1
+
+// `ImuguardDiagnostics::health` bit: a recovery started now would be corrected
+// (`ImuguardRecoveryHealth::ready`).
+#define IMUGUARD_DIAG_READY 2
+
 // Bytes of `ImuguardStorage`: the guard's whole state (no other memory is used). 4.75 KiB
 // since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
 // actuators; `imuguard_state_bytes` gives the size actually used).
@@ -318,6 +336,57 @@ enum ImuguardSensor
 typedef enum ImuguardSensor ImuguardSensor;
 #else
 typedef uint8_t ImuguardSensor;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+// Which rule of the detector named the isolated sensor or motor (the diagnostics record's
+// `rule`; docs/fdi.md describes each).
+enum ImuguardRule
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint8_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // Nothing isolated.
+  IMUGUARD_RULE_NONE = 0,
+  // Innovation rule: the rates anomaly (the gyro against the model driven by the
+  // commands) -> IMU.
+  IMUGUARD_RULE_RATES = 1,
+  // Innovation rule: the position anomaly -> position sensor.
+  IMUGUARD_RULE_POSITION = 2,
+  // Innovation rule: the heading anomaly (short window) -> compass.
+  IMUGUARD_RULE_HEADING = 3,
+  // Innovation rule: the long-window heading test, held 0.5 s -> compass.
+  IMUGUARD_RULE_HEADING_DRIFT = 4,
+  // Innovation rule: a cross-check anomaly that led the roll/pitch one and cleared within
+  // `cross_impulse` ticks (a jump the vehicle did not make) -> position sensor.
+  IMUGUARD_RULE_CROSS_IMPULSE = 5,
+  // Innovation rule: the cross-check over its threshold for `cross_persist` ticks with no
+  // other anomaly (a slow drift bending the fused attitude) -> IMU.
+  IMUGUARD_RULE_CROSS_PERSIST = 6,
+  // Innovation rule: roll/pitch anomaly confirmed by the cross-check for `confirm` ticks
+  // -> IMU.
+  IMUGUARD_RULE_ATTITUDE_CROSS = 7,
+  // The INS step test's verdict (a velocity step in the position, or an acceleration step
+  // in the INS).
+  IMUGUARD_RULE_INS_STEP = 8,
+  // The actuator test: a rates anomaly explained by one weak motor -> actuator.
+  IMUGUARD_RULE_MOTOR = 9,
+  // The paper's rule: chattering of p, q or r beyond its band -> IMU.
+  IMUGUARD_RULE_PAPER_CHATTERING = 10,
+  // The paper's rule: no chattering within `confirm` ticks, heading anomaly only ->
+  // compass.
+  IMUGUARD_RULE_PAPER_HEADING = 11,
+  // The paper's rule: no chattering within `confirm` ticks -> position sensor.
+  IMUGUARD_RULE_PAPER_POSITION = 12,
+  // The residual-only baseline: the anomalous group with the largest ratio over its
+  // threshold names its sensor.
+  IMUGUARD_RULE_LARGEST_RATIO = 13,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum ImuguardRule ImuguardRule;
+#else
+typedef uint8_t ImuguardRule;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -594,6 +663,77 @@ typedef struct ImuguardOutput {
   struct ImuguardRecoveryHealth recovery;
 } ImuguardOutput;
 
+// The guard's diagnostics as of its last tick, for logging (one uORB topic; ArduPilot: the
+// messages of docs/integration.md). Units SI, times in the frame's wrapping microseconds;
+// the 4-byte fields first, then the 2-byte, then the 1-byte ones, so that the layout is the
+// same as PX4's generated message struct after its `timestamp`.
+typedef struct ImuguardDiagnostics {
+  // Time of the last tick, us (0 before the first).
+  uint32_t t_us;
+  // Ticks since set-up or reset (saturating).
+  uint32_t ticks;
+  // The estimator's a-priori innovation `z - x_{k|k-1}` per state `[x, y, z, vx, vy, vz,
+  // phi, theta, psi, p, q, r]` (m, m/s, rad, rad/s; angles wrapped), each from the state's
+  // last correction: this tick's where its bit of `corrected` is set. Velocities: the
+  // pseudo-measurement's from the position. Held while recovering (the estimator stops).
+  float innovation[IMUGUARD_STATES];
+  // Mean squared innovation over nominal per group (`GROUP_*`: position, roll/pitch,
+  // heading, rates, cross-check), as in the tick's output.
+  float ratio[IMUGUARD_GROUPS];
+  // The long-window heading test's statistic over its nominal.
+  float heading_drift;
+  // The INS step test's two GLRs over their thresholds (0 while off).
+  float ins[2];
+  // `CH_p, CH_q, CH_r` (eq. 6), rad/s per tick.
+  float chatter[3];
+  // The failing motor's estimated efficiency (1: none named).
+  float motor_efficiency;
+  // Time of the first anomaly, us (valid with the `events` bit DETECTED, 1).
+  uint32_t detection_us;
+  // Time of the isolation, us (valid with the `events` bit ISOLATED, 2).
+  uint32_t isolation_us;
+  // The recovery's time since its last aligned fit, us (`u32::MAX`: none yet).
+  uint32_t correction_age_us;
+  // States the estimator corrected on the last tick it ran (bit `j` for state `j`; the
+  // velocities from the position fix's pseudo-measurement). (None is rejected: a
+  // non-finite sample is a fault, in `faults`, and not passed to it.)
+  uint16_t corrected;
+  // Position fits the recovery could not align (since it started; idle: since set-up).
+  uint16_t skipped;
+  // Ticks of the current run of anomalous ticks (0 with no test over its threshold and no
+  // anomaly bit).
+  uint16_t run;
+  // The detection state.
+  ImuguardDetectionState state;
+  // Where the controller's feedback came from.
+  ImuguardFeedbackSource source;
+  // The isolated sensor (latched), or the actuator.
+  ImuguardSensor isolated;
+  // The failing motor, from 1 in PX4 order (0: none).
+  uint8_t isolated_motor;
+  // The rule that made the last isolation (none while nothing is isolated).
+  ImuguardRule rule;
+  // Anomaly bits (bit `GROUP_*`, `ANOMALY_HEADING_DRIFT`, `ANOMALY_INS`).
+  uint8_t anomaly;
+  // Chattering bits, p, q, r.
+  uint8_t chattering;
+  // The last frame's fault bits (bits of `fresh`, and `FAULT_MOTORS`).
+  uint8_t faults;
+  // Stale channels (bits of `fresh`).
+  uint8_t stale;
+  // The estimator's report flags of the last tick it ran (`svsf_core::flags`).
+  uint8_t report_flags;
+  // Which of the event times are valid: bit DETECTED (1), ISOLATED (2).
+  uint8_t events;
+  // The recovery's health: bit USABLE (1), READY (2).
+  uint8_t health;
+  // Why the recovery is not usable (feeding back) or not ready (idle), as the output's
+  // `recovery.reason`.
+  uint8_t health_reason;
+  // Zero (the struct's size a multiple of 4).
+  uint8_t reserved[1];
+} ImuguardDiagnostics;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -670,6 +810,19 @@ int32_t imuguard_events(struct ImuguardStorage *storage,
                         uint8_t *detected,
                         uint32_t *isolation_us,
                         uint8_t *isolated);
+
+// The diagnostics record as of the last `imuguard_step` (for logging: one uORB topic,
+// `examples/c/px4_module/ImuguardStatus.msg`, or the DataFlash messages of
+// docs/integration.md): the estimator's innovations, the statistics, the rule that made the
+// isolation, the recovery's health. Computed from the state on each call (none of its cost
+// is in the tick): call it at the logger's rate, between ticks. Returns `IMUGUARD_OK`,
+// `IMUGUARD_ERR_NULL`, `IMUGUARD_ERR_ALIGNMENT`, `IMUGUARD_ERR_ALIASING` (`out` overlaps the
+// storage) or `IMUGUARD_ERR_NOT_INITIALISED`, with `out` untouched on an error.
+//
+// # Safety
+// As `imuguard_step`; `out` must be NULL or valid for an `ImuguardDiagnostics`.
+int32_t imuguard_diagnostics(const struct ImuguardStorage *storage,
+                             struct ImuguardDiagnostics *out);
 
 // ZYX Euler angles `euler` = (roll, pitch, yaw), rad, of the unit quaternion `q` = (w, x, y,
 // z), body FRD to world NED (normalised here; pitch clamped at +-pi/2). Returns

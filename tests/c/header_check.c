@@ -113,6 +113,27 @@ int imuguard_header_check(struct ImuguardStorage *s) {
         uint16_t skipped = o.recovery.skipped;
         (void)skipped;
     }
+    {
+        /* The diagnostics record after the first tick. */
+        ImuguardDiagnostics d;
+        if (imuguard_diagnostics(s, &d) != IMUGUARD_OK || d.ticks != 1u || d.t_us != f.t_us
+            || d.state != o.state || d.rule != IMUGUARD_RULE_NONE
+            || (d.events & (IMUGUARD_DIAG_DETECTED | IMUGUARD_DIAG_ISOLATED)) != 0
+            || (d.health & (IMUGUARD_DIAG_USABLE | IMUGUARD_DIAG_READY)) != 0
+            || d.health_reason != o.recovery.reason || d.ratio[IMUGUARD_GROUP_RATES] != o.ratio[IMUGUARD_GROUP_RATES]
+            || d.innovation[IMUGUARD_STATES - 1] != 0.0f || (d.corrected & IMUGUARD_STATES_RATES) != IMUGUARD_STATES_RATES) {
+            return 14;
+        }
+        (void)IMUGUARD_RULE_RATES; (void)IMUGUARD_RULE_POSITION; (void)IMUGUARD_RULE_HEADING;
+        (void)IMUGUARD_RULE_HEADING_DRIFT; (void)IMUGUARD_RULE_CROSS_IMPULSE; (void)IMUGUARD_RULE_CROSS_PERSIST;
+        (void)IMUGUARD_RULE_ATTITUDE_CROSS; (void)IMUGUARD_RULE_INS_STEP; (void)IMUGUARD_RULE_MOTOR;
+        (void)IMUGUARD_RULE_PAPER_CHATTERING; (void)IMUGUARD_RULE_PAPER_HEADING;
+        (void)IMUGUARD_RULE_PAPER_POSITION; (void)IMUGUARD_RULE_LARGEST_RATIO;
+        /* Over the storage: refused. */
+        if (imuguard_diagnostics(s, (ImuguardDiagnostics *)(void *)s) != IMUGUARD_ERR_ALIASING) {
+            return 15;
+        }
+    }
     if (imuguard_update_detector(s, &c) != IMUGUARD_OK) {
         return 12;
     }

@@ -75,6 +75,27 @@ const _: () = {
     assert!(IMUGUARD_STALE_US_POSITION == s[4]);
 };
 
+/// Number of estimator states (`ImuguardDiagnostics::innovation`): `[x, y, z, vx, vy, vz,
+/// roll, pitch, yaw, p, q, r]`, the bit order of the `IMUGUARD_STATES_*` masks.
+pub const IMUGUARD_STATES: usize = 12;
+const _: () = assert!(IMUGUARD_STATES == svsf_core::NX);
+
+/// `ImuguardDiagnostics::events` bit: `detection_us` holds the first anomaly's time.
+pub const IMUGUARD_DIAG_DETECTED: u8 = 1;
+/// `ImuguardDiagnostics::events` bit: `isolation_us` holds the isolation's time.
+pub const IMUGUARD_DIAG_ISOLATED: u8 = 2;
+/// `ImuguardDiagnostics::health` bit: the recovery feeds back and may be flown on
+/// (`ImuguardRecoveryHealth::usable`).
+pub const IMUGUARD_DIAG_USABLE: u8 = 1;
+/// `ImuguardDiagnostics::health` bit: a recovery started now would be corrected
+/// (`ImuguardRecoveryHealth::ready`).
+pub const IMUGUARD_DIAG_READY: u8 = 2;
+const _: () = {
+    use imuguard_core::guard::{diagnostics_event as e, diagnostics_health as h};
+    assert!(IMUGUARD_DIAG_DETECTED == e::DETECTED && IMUGUARD_DIAG_ISOLATED == e::ISOLATED);
+    assert!(IMUGUARD_DIAG_USABLE == h::USABLE && IMUGUARD_DIAG_READY == h::READY);
+};
+
 /// Bytes of [`ImuguardStorage`]: the guard's whole state (no other memory is used). 4.75 KiB
 /// since the INS step test (4.25 KiB since the guard knew up to 8 motors and tested the
 /// actuators; `imuguard_state_bytes` gives the size actually used).

@@ -48,9 +48,10 @@ pub use quat::{imuguard_euler_of_quaternion, imuguard_quaternion_of_euler};
 pub use settings::{imuguard_check, imuguard_update_detector};
 
 pub use imuguard_core::guard::{
-    DetectionState, FeedbackSource, Frame as ImuguardFrame, Output as ImuguardOutput, Sensor,
+    DetectionState, Diagnostics as ImuguardDiagnostics, FeedbackSource, Frame as ImuguardFrame,
+    Output as ImuguardOutput, Rule, Sensor,
 };
-use imuguard_core::guard::{Frame, Output};
+use imuguard_core::guard::{Diagnostics, Frame, Output};
 pub use imuguard_core::recovery::Feedback;
 pub use svsf_core::{Rotor, StepReport};
 
@@ -552,6 +553,40 @@ pub unsafe extern "C" fn imuguard_events(
     *d = a.is_some() as u8;
     *iu = b.unwrap_or(0);
     *i = b.is_some() as u8;
+    IMUGUARD_OK
+}
+
+/// The diagnostics record as of the last `imuguard_step` (for logging: one uORB topic,
+/// `examples/c/px4_module/ImuguardStatus.msg`, or the DataFlash messages of
+/// docs/integration.md): the estimator's innovations, the statistics, the rule that made the
+/// isolation, the recovery's health. Computed from the state on each call (none of its cost
+/// is in the tick): call it at the logger's rate, between ticks. Returns `IMUGUARD_OK`,
+/// `IMUGUARD_ERR_NULL`, `IMUGUARD_ERR_ALIGNMENT`, `IMUGUARD_ERR_ALIASING` (`out` overlaps the
+/// storage) or `IMUGUARD_ERR_NOT_INITIALISED`, with `out` untouched on an error.
+///
+/// # Safety
+/// As `imuguard_step`; `out` must be NULL or valid for an `ImuguardDiagnostics`.
+#[no_mangle]
+#[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // logging, not the 1 kHz path
+pub unsafe extern "C" fn imuguard_diagnostics(
+    storage: *const ImuguardStorage,
+    out: *mut Diagnostics,
+) -> i32 {
+    if out.is_null() {
+        return IMUGUARD_ERR_NULL;
+    }
+    if !aligned(out) {
+        return IMUGUARD_ERR_ALIGNMENT;
+    }
+    if overlap(storage, out) {
+        return IMUGUARD_ERR_ALIASING;
+    }
+    // (Read only: the handle's checks read the magic word and the canary.)
+    let h = match handle(storage.cast_mut()) {
+        Ok(h) => h,
+        Err(e) => return e,
+    };
+    h.guard.diagnostics_into(&mut *out);
     IMUGUARD_OK
 }
 

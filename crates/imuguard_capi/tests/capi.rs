@@ -793,9 +793,10 @@ fn the_abi_version_pins_the_layout() {
             size_of::<ImuguardConfig>(),
             size_of::<ImuguardFrame>(),
             size_of::<ImuguardOutput>(),
+            size_of::<ImuguardDiagnostics>(),
             IMUGUARD_STORAGE_BYTES,
         ),
-        (2, 208, 184, 108, 104, 4352)
+        (2, 208, 184, 108, 104, 136, 4352)
     );
 }
 
@@ -987,4 +988,192 @@ fn the_detector_is_updated_live() {
             IMUGUARD_ERR_NULL
         );
     }
+}
+
+/// `imuguard_diagnostics`: the Rust guard's record, tick by tick; its argument checks.
+#[test]
+fn the_diagnostics_record_is_the_rust_guards() {
+    let (mut s, p, c) = setup();
+    let mut d = ImuguardDiagnostics::default();
+    unsafe {
+        assert_eq!(
+            imuguard_diagnostics(&*s, &mut d),
+            IMUGUARD_ERR_NOT_INITIALISED
+        );
+        assert_eq!(imuguard_init(&mut *s, &p, &c), IMUGUARD_OK);
+        assert_eq!(imuguard_diagnostics(null(), &mut d), IMUGUARD_ERR_NULL);
+        assert_eq!(imuguard_diagnostics(&*s, null_mut()), IMUGUARD_ERR_NULL);
+        let over = (&mut *s as *mut ImuguardStorage).cast::<ImuguardDiagnostics>();
+        assert_eq!(imuguard_diagnostics(&*s, over), IMUGUARD_ERR_ALIASING);
+        let mut buf = [0u32; 64];
+        let odd = (buf.as_mut_ptr() as *mut u8)
+            .add(1)
+            .cast::<ImuguardDiagnostics>();
+        assert_eq!(imuguard_diagnostics(&*s, odd), IMUGUARD_ERR_ALIGNMENT);
+    }
+    let (params, cfg) = to_core(&p, &c).unwrap();
+    let mut g = imuguard_core::DefaultGuard::new(params, cfg).unwrap();
+    let mut out = ImuguardOutput::default();
+    let hover = params.hover_command();
+    for k in 1..=3000u32 {
+        let mut f = frame(k, hover);
+        if k > 2000 {
+            f.gyro[1] = 0.5;
+        }
+        g.step(&f);
+        unsafe {
+            imuguard_step(&mut *s, &f, &mut out);
+            assert_eq!(imuguard_diagnostics(&*s, &mut d), IMUGUARD_OK);
+        }
+        assert_eq!(d, g.diagnostics(), "tick {k}");
+    }
+    assert_eq!((d.isolated, d.rule), (Sensor::Imu, Rule::Rates));
+    assert_eq!(d.events, IMUGUARD_DIAG_DETECTED | IMUGUARD_DIAG_ISOLATED);
+}
+
+/// examples/c/px4_module/ImuguardStatus.msg laid out as PX4's generator lays a message out
+/// (fields by element size, largest first, stable; `timestamp` first) is `timestamp` and then
+/// `ImuguardDiagnostics` byte for byte; its constants are the C enums'.
+#[test]
+fn the_diagnostics_record_is_one_uorb_topic() {
+    use core::mem::{offset_of, size_of};
+    let msg = include_str!("../../../examples/c/px4_module/ImuguardStatus.msg");
+    let mut fields = Vec::new();
+    let mut constants = std::collections::HashMap::new();
+    for line in msg.lines() {
+        let line = line.split('#').next().unwrap().trim();
+        if line.is_empty() {
+            continue;
+        }
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if words.len() == 4 && words[2] == "=" {
+            constants.insert(words[1].to_string(), words[3].parse::<u8>().unwrap());
+            continue;
+        }
+        let (ty, name) = (words[0], words[1]);
+        let (base, n) = match ty.split_once('[') {
+            Some((b, n)) => (b, n.trim_end_matches(']').parse::<usize>().unwrap()),
+            None => (ty, 1),
+        };
+        let size = match base {
+            "uint64" => 8,
+            "uint32" | "float32" => 4,
+            "uint16" => 2,
+            "uint8" => 1,
+            other => panic!("type {other}"),
+        };
+        fields.push((name.to_string(), size, n));
+    }
+    // The generator's order (a stable sort), and the offsets it gives.
+    fields.sort_by(|a, b| b.1.cmp(&a.1));
+    let mut at = 0usize;
+    let mut offsets = std::collections::HashMap::new();
+    for (name, size, n) in &fields {
+        assert_eq!(at % size, 0, "{name}: padding before it");
+        offsets.insert(name.clone(), at);
+        at += size * n;
+    }
+    assert_eq!(offsets["timestamp"], 0);
+    assert_eq!(
+        at,
+        8 + size_of::<ImuguardDiagnostics>(),
+        "the message's size"
+    );
+    assert_eq!(at % 8, 0, "no end padding");
+    macro_rules! same {
+        ($($f:ident),*) => {
+            let names = [$(stringify!($f)),*];
+            assert_eq!(names.len() + 1, fields.len(), "every field of the message is compared");
+            $(assert_eq!(offsets[stringify!($f)] - 8, offset_of!(ImuguardDiagnostics, $f), stringify!($f));)*
+        };
+    }
+    same!(
+        t_us,
+        ticks,
+        innovation,
+        ratio,
+        heading_drift,
+        ins,
+        chatter,
+        motor_efficiency,
+        detection_us,
+        isolation_us,
+        correction_age_us,
+        corrected,
+        skipped,
+        run,
+        state,
+        source,
+        isolated,
+        isolated_motor,
+        rule,
+        anomaly,
+        chattering,
+        faults,
+        stale,
+        report_flags,
+        events,
+        health,
+        health_reason,
+        reserved
+    );
+    // The constants.
+    let rules = [
+        ("NONE", Rule::None),
+        ("RATES", Rule::Rates),
+        ("POSITION", Rule::Position),
+        ("HEADING", Rule::Heading),
+        ("HEADING_DRIFT", Rule::HeadingDrift),
+        ("CROSS_IMPULSE", Rule::CrossImpulse),
+        ("CROSS_PERSIST", Rule::CrossPersist),
+        ("ATTITUDE_CROSS", Rule::AttitudeCross),
+        ("INS_STEP", Rule::InsStep),
+        ("MOTOR", Rule::Motor),
+        ("PAPER_CHATTERING", Rule::PaperChattering),
+        ("PAPER_HEADING", Rule::PaperHeading),
+        ("PAPER_POSITION", Rule::PaperPosition),
+        ("LARGEST_RATIO", Rule::LargestRatio),
+    ];
+    for (name, r) in rules {
+        assert_eq!(constants[&format!("RULE_{name}")], r as u8, "RULE_{name}");
+    }
+    let sensors = [
+        ("NONE", Sensor::None),
+        ("IMU", Sensor::Imu),
+        ("POSITION", Sensor::Position),
+        ("COMPASS", Sensor::Compass),
+        ("ACTUATOR", Sensor::Actuator),
+    ];
+    for (name, v) in sensors {
+        assert_eq!(
+            constants[&format!("SENSOR_{name}")],
+            v as u8,
+            "SENSOR_{name}"
+        );
+    }
+    let states = [
+        ("WARMUP", DetectionState::Warmup),
+        ("NOMINAL", DetectionState::Nominal),
+        ("ANOMALY", DetectionState::Anomaly),
+        ("ISOLATED", DetectionState::Isolated),
+    ];
+    for (name, v) in states {
+        assert_eq!(constants[&format!("STATE_{name}")], v as u8, "STATE_{name}");
+    }
+    let sources = [
+        ("IMU", FeedbackSource::Imu),
+        ("RECOVERY", FeedbackSource::Recovery),
+        ("HELD", FeedbackSource::Held),
+    ];
+    for (name, v) in sources {
+        assert_eq!(
+            constants[&format!("SOURCE_{name}")],
+            v as u8,
+            "SOURCE_{name}"
+        );
+    }
+    assert_eq!(
+        constants.len(),
+        rules.len() + sensors.len() + states.len() + sources.len()
+    );
 }

@@ -21,7 +21,7 @@ pub mod guard;
 pub mod recovery;
 
 pub use guard::{
-    DefaultGuard, DetectionState, DetectorConfig, DetectorKind, FeedbackSource, Frame, Guard,
-    GuardConfig, Output, Sensor,
+    DefaultGuard, DetectionState, DetectorConfig, DetectorKind, Diagnostics, FeedbackSource, Frame,
+    Guard, GuardConfig, Output, Rule, Sensor,
 };
 pub use recovery::{Feedback, Recovery, RecoveryConfig, RecoveryCore, RecoveryMode};

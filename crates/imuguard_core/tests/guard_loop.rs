@@ -9,7 +9,7 @@ use common::{params, sensors};
 use imuguard_core::guard::fresh;
 use imuguard_core::{
     DefaultGuard, DetectionState, DetectorConfig, DetectorKind, FeedbackSource, Frame, GuardConfig,
-    Sensor,
+    Rule, Sensor,
 };
 use quadsim::sim::{Gains, Loop, Override, Readings, Reference};
 use quadsim::{Vehicle, VehicleSpec};
@@ -52,6 +52,8 @@ fn detector(kind: DetectorKind) -> DetectorConfig {
 
 struct Flight {
     isolated: Sensor,
+    /// The rule of the isolation (the diagnostics record's).
+    rule: Rule,
     /// The failing motor the guard named (index) and its estimated efficiency.
     motor: Option<(usize, f32)>,
     isolation_s: Option<f64>,
@@ -214,6 +216,7 @@ fn fly_sensors(
         }
     }
     Flight {
+        rule: g.diagnostics().rule,
         motor: g.isolated_motor(),
         isolated: g.isolated(),
         isolation_s: g.isolation_us().map(|u| u as f64 * 1e-6),
@@ -648,6 +651,7 @@ fn a_weak_motor_is_an_actuator_fault_not_the_imu() {
             |_| {},
         );
         assert_eq!(f.isolated, Sensor::Actuator, "motor {m}");
+        assert_eq!(f.rule, Rule::Motor, "motor {m}");
         let (k, e) = f.motor.expect("a motor named");
         assert_eq!(k, m);
         assert!((e - 0.7).abs() < 0.05, "motor {m}: efficiency {e}");

@@ -12,7 +12,7 @@ use super::drift::HeadingDrift;
 use super::ins::InsStep;
 use super::stale::StaleMonitor;
 use super::trust::Trust;
-use super::{DetectorConfig, DetectorKind, Guard, GuardConfig, Sensor, GROUPS};
+use super::{DetectorConfig, DetectorKind, Guard, GuardConfig, Rule, Sensor, GROUPS};
 use crate::recovery::RecoveryCore;
 use svsf_core::residual::NO_VELOCITY;
 use svsf_core::{Error, Field, Svsf, VehicleParams};
@@ -107,6 +107,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             addr_of_mut!((*p).disturbed).write(false);
             addr_of_mut!((*p).chatter).write([0.0; 3]);
             addr_of_mut!((*p).chattering).write(0);
+            addr_of_mut!((*p).rule).write(Rule::None);
+            addr_of_mut!((*p).faults).write(0);
+            addr_of_mut!((*p).corrected).write(0);
+            addr_of_mut!((*p).report_flags).write(0);
+            addr_of_mut!((*p).t_us).write(0);
             Ok(slot.assume_init_mut())
         }
     }

@@ -2,8 +2,8 @@
 //! bits and the rule that names the isolated sensor (see the module docs of [`super`]).
 
 use super::{
-    DetectorConfig, DetectorKind, Sensor, Settings, ANOMALY_HEADING_DRIFT, GROUPS, GROUP_CROSS,
-    GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
+    DetectorConfig, DetectorKind, Rule, Sensor, Settings, ANOMALY_HEADING_DRIFT, GROUPS,
+    GROUP_CROSS, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
 };
 
 /// The tests with an anomaly bit: the groups, then the long-window heading test.
@@ -63,6 +63,9 @@ pub(super) struct Detector {
     /// position, heading or rates anomaly beside it (those isolate first), ended this tick:
     /// a jump of the position the vehicle did not make.
     cross_impulse: bool,
+    /// The rule of the last sensor [`Detector::isolate`] named (set with each name; stale
+    /// after a tick that named none).
+    pub(super) rule: Rule,
 }
 
 impl Detector {
@@ -82,6 +85,7 @@ impl Detector {
             cross_led: false,
             slow_off: false,
             cross_impulse: false,
+            rule: Rule::None,
         }
     }
 
@@ -217,6 +221,7 @@ impl Detector {
             self.deciding = 0;
             // (The cross-check impulse is named on the tick its anomaly cleared.)
             return if d.kind == DetectorKind::Innovation && self.cross_impulse && !self.slow_off {
+                self.rule = Rule::CrossImpulse;
                 Sensor::Position
             } else {
                 Sensor::None
@@ -235,8 +240,10 @@ impl Detector {
                 if waiting {
                     Sensor::None
                 } else if has(GROUP_RATES) {
+                    self.rule = Rule::Rates;
                     Sensor::Imu
                 } else if has(GROUP_POSITION) {
+                    self.rule = Rule::Position;
                     Sensor::Position
                 } else if has(GROUP_HEADING)
                     || (has(ANOMALY_HEADING_DRIFT)
@@ -247,16 +254,23 @@ impl Detector {
                     // (The heading drift, once it has stood DRIFT_HOLD_S: the compass
                     // denies a rotation the gyro saw. Beside a roll/pitch anomaly the gyro may
                     // be the one that is wrong: the rules below decide.)
+                    self.rule = if has(GROUP_HEADING) {
+                        Rule::Heading
+                    } else {
+                        Rule::HeadingDrift
+                    };
                     Sensor::Compass
                 } else if self.cross_impulse && !self.slow_off {
                     // The position-derived attitude jumped away from the fused attitude before
                     // the fused attitude moved, and came back: the position's acceleration
                     // had an impulse the vehicle did not make (a spoofed drift's onset).
+                    self.rule = Rule::CrossImpulse;
                     Sensor::Position
                 } else if d.cross_persist > 0 && self.cross_for >= d.cross_persist {
                     // The fused attitude has disagreed with the position-derived one, over the
                     // threshold, for `cross_persist` ticks with nothing else anomalous: a slow
                     // drift of the accelerometer or the gyro bending the fused attitude.
+                    self.rule = Rule::CrossPersist;
                     Sensor::Imu
                 } else if has(GROUP_ROLL_PITCH)
                     && has(GROUP_CROSS)
@@ -264,6 +278,7 @@ impl Detector {
                 {
                     self.deciding = self.deciding.saturating_add(1);
                     if self.deciding >= d.confirm {
+                        self.rule = Rule::AttitudeCross;
                         Sensor::Imu
                     } else {
                         Sensor::None
@@ -278,12 +293,15 @@ impl Detector {
                 // ticks from the anomaly on before deciding (IMU as soon as it shows).
                 self.deciding = self.deciding.saturating_add(1);
                 if chattering != 0 {
+                    self.rule = Rule::PaperChattering;
                     Sensor::Imu
                 } else if self.deciding < d.confirm {
                     Sensor::None
                 } else if has(GROUP_HEADING) && !has(GROUP_POSITION) {
+                    self.rule = Rule::PaperHeading;
                     Sensor::Compass
                 } else {
+                    self.rule = Rule::PaperPosition;
                     Sensor::Position
                 }
             }
@@ -303,6 +321,7 @@ impl Detector {
                         best = (score, s);
                     }
                 }
+                self.rule = Rule::LargestRatio;
                 best.1
             }
         }

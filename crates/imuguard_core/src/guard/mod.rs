@@ -81,6 +81,7 @@ mod build;
 mod config;
 mod cross;
 mod detector;
+mod diag;
 mod drift;
 #[cfg(not(imuguard_no_ins))]
 mod ins;
@@ -94,6 +95,7 @@ mod stats;
 mod trust;
 
 pub use config::{DetectorConfig, DetectorKind, GuardConfig};
+pub use diag::{event as diagnostics_event, health as diagnostics_health, Diagnostics, Rule};
 pub use drift::LEARN_S as HEADING_DRIFT_LEARN_S;
 pub use ins::{HOLD_S as INS_HOLD_S, SETTLE_S as INS_SETTLE_S};
 pub use io::{
@@ -177,6 +179,16 @@ pub struct Guard<const W: usize, const H: usize> {
     /// (held while recovering).
     chatter: [f32; 3],
     chattering: u8,
+    /// The rule of the last isolation (for [`Diagnostics`]).
+    rule: Rule,
+    /// The last frame's fault bits, and of the estimator's report of the last tick it ran the
+    /// corrected states and the flags (for [`Diagnostics`]; it rejects nothing: the guard
+    /// passes it the good channels only).
+    faults: u8,
+    corrected: u16,
+    report_flags: u8,
+    /// The last tick's time, us.
+    t_us: u32,
 }
 
 /// Bit of `Guard::events`: the first anomaly bit (its time in `event_us[0]`).
@@ -216,6 +228,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         self.disturbed = false;
         self.chatter = [0.0; 3];
         self.chattering = 0;
+        self.rule = Rule::None;
+        self.faults = 0;
+        self.corrected = 0;
+        self.report_flags = 0;
+        self.t_us = 0;
         self.recovery.set_motor_efficiency(None);
     }
 
@@ -244,6 +261,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             if out.report.flags & svsf_core::flags::MOTOR_CLAMPED != 0 {
                 out.faults |= FAULT_MOTORS;
             }
+            self.corrected = out.report.corrected;
+            self.report_flags = out.report.flags;
         } else {
             out.report = StepReport::default();
         }
@@ -317,6 +336,8 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.chatter = self.chatter;
         out.heading_drift = self.heading_drift;
         out.ins = self.ins.ratio();
+        self.faults = out.faults;
+        self.t_us = f.t_us;
     }
 
     /// Whether the INS step test runs: either of its thresholds set.
@@ -375,14 +396,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             self.disturbed = false;
         }
         self.detector.slow_off = self.disturbed;
-        let s = self.detector.isolate(&self.cfg, &self.ratio, chattering);
+        let named = self.detector.isolate(&self.cfg, &self.ratio, chattering);
         // The INS step test's verdict, after the other rules (its hold lets the fast tests
         // decide first); not in a motor fault's aftermath, nor after one was named.
         let innovation = self.cfg.detector.kind == DetectorKind::Innovation;
-        let s = if s == Sensor::None && innovation && !self.disturbed && self.motor == 0 {
+        let s = if named == Sensor::None && innovation && !self.disturbed && self.motor == 0 {
             self.ins.verdict()
         } else {
-            s
+            named
         };
         if s == Sensor::None {
             return;
@@ -427,6 +448,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                     self.svsf.set_motor_efficiency(k, e);
                     self.recovery.set_motor_efficiency(Some((k, e)));
                     self.isolated = Sensor::Actuator;
+                    self.rule = Rule::Motor;
                     self.event(EVENT_ISOLATION, f.t_us);
                     self.settling = self.settle_ticks();
                     self.disturbed = true;
@@ -436,6 +458,11 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             }
         }
         self.isolated = s;
+        self.rule = if named == Sensor::None {
+            Rule::InsStep
+        } else {
+            self.detector.rule
+        };
         self.event(EVENT_ISOLATION, f.t_us);
         if s == Sensor::Imu {
             let (att, rates) = self.trusted();

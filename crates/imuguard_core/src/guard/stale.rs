@@ -27,6 +27,11 @@ impl StaleMonitor {
         *self = StaleMonitor::default();
     }
 
+    /// The stale bits of the last tick.
+    pub(super) fn stale(&self) -> u8 {
+        self.stale
+    }
+
     /// One tick at `t_us` with the good channels `ok` (bits of [`fresh`]): the stale bits.
     #[inline]
     pub(super) fn update(&mut self, t_us: u32, ok: u8) -> u8 {

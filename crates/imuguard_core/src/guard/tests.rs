@@ -1838,6 +1838,7 @@ fn a_slow_drift_raises_the_ins_bit_then_the_position_is_isolated_and_detected_fi
         iso > first + 900_000 && iso < first + 1_200_000,
         "{first} {iso}"
     );
+    assert_eq!(r.guard.diagnostics().rule, Rule::InsStep);
     // (Only the INS bit: nothing else was anomalous.)
     assert!(r.outs[..(iso / 1000) as usize - 1]
         .iter()
@@ -1879,6 +1880,7 @@ fn the_ins_verdict_is_the_innovation_rules_only_and_never_overrides_another_rule
     );
     assert_eq!(r.guard.isolated(), Sensor::Position);
     assert!(r.guard.isolation_us().unwrap() < 22_100_000);
+    assert_eq!(r.guard.diagnostics().rule, Rule::Position);
 }
 
 #[test]
@@ -2113,5 +2115,220 @@ fn a_negative_least_specific_force_is_refused() {
     assert_eq!(
         DefaultGuard::validate(&params(), &cfg),
         Err(Error::InvalidConfig(Field::MinSpecificForce))
+    );
+}
+
+// ---------------------------------------------------------------- the diagnostics record
+
+#[test]
+fn each_rule_is_recorded_with_the_sensor_it_names() {
+    // The innovation rule, group by group (as in its own test above).
+    let cases: &[(&[usize], Sensor, Rule)] = &[
+        (&[RT], Sensor::Imu, Rule::Rates),
+        (&[RT, P, HD], Sensor::Imu, Rule::Rates),
+        (&[P], Sensor::Position, Rule::Position),
+        (&[P, HD], Sensor::Position, Rule::Position),
+        (&[HD], Sensor::Compass, Rule::Heading),
+        (&[HD, RP, CR], Sensor::Compass, Rule::Heading),
+    ];
+    for (groups, sensor, rule) in cases {
+        let mut g = guard(DetectorKind::Innovation);
+        assert_eq!(isolate_with(&mut g, groups, 0), *sensor, "{groups:?}");
+        assert_eq!(g.detector.rule, *rule, "{groups:?}");
+    }
+    // Roll/pitch confirmed by the cross-check.
+    let mut g = guard(DetectorKind::Innovation);
+    for _ in 1..g.cfg.detector.confirm {
+        isolate_with(&mut g, &[RP, CR], 0);
+    }
+    assert_eq!(g.detector.rule, Rule::None, "nothing named yet");
+    assert_eq!(isolate_with(&mut g, &[RP, CR], 0), Sensor::Imu);
+    assert_eq!(g.detector.rule, Rule::AttitudeCross);
+    // The long-window heading test, once held.
+    let d = detector(DetectorKind::Innovation);
+    let hold = (DRIFT_HOLD_S / 1e-3).round() as usize;
+    let mut g = guard(DetectorKind::Innovation);
+    let named: Vec<Sensor> = (0..d.persist as usize + hold)
+        .map(|_| tick_drift(&mut g, &[], 2.0))
+        .collect();
+    assert_eq!(named.last(), Some(&Sensor::Compass));
+    assert_eq!(g.detector.rule, Rule::HeadingDrift);
+    // The cross-check's lead rule (an impulse) and its persistence rule.
+    let with = |n: u16, m: u16| {
+        let mut cfg = GuardConfig::improved(1e-3, detector(DetectorKind::Innovation));
+        cfg.detector.cross_persist = n;
+        cfg.detector.cross_impulse = m;
+        DefaultGuard::new(params(), cfg).unwrap()
+    };
+    let mut g = with(40, 40);
+    for _ in 0..d.persist {
+        tick_with(&mut g, &[CR]);
+    }
+    let named: Vec<Sensor> = (0..d.release).map(|_| tick_with(&mut g, &[])).collect();
+    assert_eq!(named.last(), Some(&Sensor::Position));
+    assert_eq!(g.detector.rule, Rule::CrossImpulse);
+    let mut g = with(12, 1);
+    let named: Vec<Sensor> = (0..d.persist + 11)
+        .map(|_| tick_with(&mut g, &[CR]))
+        .collect();
+    assert_eq!(named.last(), Some(&Sensor::Imu));
+    assert_eq!(g.detector.rule, Rule::CrossPersist);
+    // The paper's rule: chattering, the heading alone, anything else.
+    let mut g = guard(DetectorKind::Paper);
+    assert_eq!(isolate_with(&mut g, &[P], 0b010), Sensor::Imu);
+    assert_eq!(g.detector.rule, Rule::PaperChattering);
+    for (groups, sensor, rule) in [
+        (&[HD][..], Sensor::Compass, Rule::PaperHeading),
+        (&[P, HD][..], Sensor::Position, Rule::PaperPosition),
+    ] {
+        let mut g = guard(DetectorKind::Paper);
+        let named: Vec<Sensor> = (0..g.cfg.detector.confirm)
+            .map(|_| isolate_with(&mut g, groups, 0))
+            .collect();
+        assert_eq!(named.last(), Some(&sensor), "{groups:?}");
+        assert_eq!(g.detector.rule, rule, "{groups:?}");
+    }
+    // The residual-only baseline.
+    let mut g = guard(DetectorKind::ResidualOnly);
+    g.ratio = [30.0, 0.0, 60.0, 0.0, 0.0];
+    assert_eq!(isolate_with(&mut g, &[P, HD], 0), Sensor::Position);
+    assert_eq!(g.detector.rule, Rule::LargestRatio);
+}
+
+/// Every field the record shares with the tick's output is the output's.
+fn assert_record_is_the_output(d: &Diagnostics, o: &Output, k: u32) {
+    assert_eq!(
+        (d.state, d.source, d.isolated, d.isolated_motor),
+        (o.state, o.source, o.isolated, o.isolated_motor),
+        "tick {k}"
+    );
+    assert_eq!(
+        (d.anomaly, d.chattering, d.faults, d.stale),
+        (o.anomaly, o.chattering, o.faults, o.stale),
+        "tick {k}"
+    );
+    assert_eq!(
+        (
+            d.ratio,
+            d.chatter,
+            d.heading_drift,
+            d.ins,
+            d.motor_efficiency
+        ),
+        (
+            o.ratio,
+            o.chatter,
+            o.heading_drift,
+            o.ins,
+            o.motor_efficiency
+        ),
+        "tick {k}"
+    );
+    let h = &o.recovery;
+    assert_eq!(
+        (
+            d.health & diagnostics_health::USABLE != 0,
+            d.health & diagnostics_health::READY != 0,
+            d.health_reason,
+            d.skipped,
+            d.correction_age_us
+        ),
+        (h.usable, h.ready, h.reason, h.skipped, h.correction_age_us),
+        "tick {k}"
+    );
+}
+
+#[test]
+fn the_diagnostics_record_is_the_last_tick_and_names_the_isolating_rule() {
+    // Before the first tick.
+    let g = guard(DetectorKind::Innovation);
+    let d = g.diagnostics();
+    assert_eq!((d.ticks, d.t_us, d.events, d.rule), (0, 0, 0, Rule::None));
+    assert_eq!((d.state, d.motor_efficiency), (DetectionState::Warmup, 1.0));
+    // A gyro attack, with a NaN gyro sample before it and the position stopping after it.
+    let mut g = DefaultGuard::new(params(), improved(DetectorKind::Innovation)).unwrap();
+    let mut last_report = StepReport::default();
+    for k in 1..=2500u32 {
+        let mut f = hover_frame(k);
+        gyro_attack(k, &mut f);
+        if k == 700 {
+            f.gyro[2] = f32::NAN;
+        }
+        if k > 1900 {
+            f.fresh &= !fresh::POSITION;
+        }
+        let o = g.step(&f);
+        let d = g.diagnostics();
+        assert_record_is_the_output(&d, &o, k);
+        assert_eq!((d.t_us, d.ticks), (f.t_us, k));
+        // The estimator's report and innovations: this tick's while it runs, held after.
+        if !g.recovering() || d.isolation_us == f.t_us {
+            last_report = o.report;
+        }
+        assert_eq!(
+            (d.corrected, d.report_flags),
+            (last_report.corrected, last_report.flags),
+            "tick {k}"
+        );
+        assert_eq!(
+            o.report.rejected, 0,
+            "tick {k}: the estimator gets good channels only"
+        );
+        assert_eq!(&d.innovation, g.svsf().e_prior(), "tick {k}");
+        if k == 700 {
+            assert_eq!(d.faults, fresh::GYRO);
+        }
+        if g.isolated() == Sensor::None {
+            assert_eq!(
+                (d.rule, d.events & diagnostics_event::ISOLATED),
+                (Rule::None, 0)
+            );
+        }
+    }
+    let d = g.diagnostics();
+    assert_eq!((d.isolated, d.rule), (Sensor::Imu, Rule::Rates));
+    assert_eq!(
+        d.events,
+        diagnostics_event::DETECTED | diagnostics_event::ISOLATED
+    );
+    assert_eq!(Some(d.isolation_us), g.isolation_us());
+    assert_eq!(Some(d.detection_us), g.first_detection_us());
+    // The fixes stopped 600 ms ago: not usable, and the record says why.
+    assert_eq!(d.health & diagnostics_health::USABLE, 0);
+    assert_eq!(d.health_reason, crate::recovery::why::NO_FIX);
+    // Reset forgets it.
+    g.reset();
+    let d = g.diagnostics();
+    assert_eq!((d.ticks, d.rule, d.events, d.faults), (0, Rule::None, 0, 0));
+    assert_eq!((d.corrected, d.t_us), (0, 0));
+
+    // Each rule through the guard's own tick, latched with its isolation.
+    let rule_of = |cfg: GuardConfig, ticks: u32, edit: fn(u32, &mut Frame)| {
+        let r = run(cfg, ticks, edit);
+        let d = r.guard.diagnostics();
+        assert_eq!(d.isolated, r.guard.isolated());
+        (d.isolated, d.rule)
+    };
+    assert_eq!(
+        rule_of(improved(DetectorKind::Innovation), 3000, tilt_attack),
+        (Sensor::Imu, Rule::AttitudeCross)
+    );
+    assert_eq!(
+        rule_of(improved(DetectorKind::ResidualOnly), 3000, tilt_attack),
+        (Sensor::Imu, Rule::LargestRatio)
+    );
+    let mut paper = GuardConfig::paper(1e-3, calibrated(DetectorKind::Paper));
+    paper.recover = false;
+    assert_eq!(
+        rule_of(paper, 3000, tilt_attack),
+        (Sensor::Position, Rule::PaperPosition)
+    );
+    assert_eq!(
+        rule_of(improved(DetectorKind::Innovation), 1600, |k, f| {
+            if k > 1500 {
+                f.position[0] += 0.5
+            }
+        }),
+        (Sensor::Position, Rule::Position)
     );
 }
