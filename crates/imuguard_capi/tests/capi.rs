@@ -1065,7 +1065,7 @@ fn the_diagnostics_record_is_one_uorb_topic() {
         fields.push((name.to_string(), size, n));
     }
     // The generator's order (a stable sort), and the offsets it gives.
-    fields.sort_by(|a, b| b.1.cmp(&a.1));
+    fields.sort_by_key(|f| std::cmp::Reverse(f.1));
     let mut at = 0usize;
     let mut offsets = std::collections::HashMap::new();
     for (name, size, n) in &fields {
