@@ -800,6 +800,24 @@ int32_t imuguard_step(struct ImuguardStorage *storage,
 // As `imuguard_step`.
 int32_t imuguard_reset(struct ImuguardStorage *storage);
 
+// ZYX Euler angles `euler` = (roll, pitch, yaw), rad, of the unit quaternion `q` = (w, x, y,
+// z), body FRD to world NED (normalised here; pitch clamped at +-pi/2). Returns
+// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` for a non-finite or zero `q`
+// (`euler` untouched).
+//
+// # Safety
+// `q` must be NULL or valid for 4 reads, `euler` NULL or valid for 3 writes.
+int32_t imuguard_euler_of_quaternion(const float *q, float *euler);
+
+// The unit quaternion `q` = (w, x, y, z), body FRD to world NED, of ZYX Euler angles
+// `euler` = (roll, pitch, yaw), rad (the guard's feedback, for a controller that takes a
+// quaternion). Returns `IMUGUARD_OK`, `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_CONFIG` for a
+// non-finite angle (`q` untouched).
+//
+// # Safety
+// `euler` must be NULL or valid for 3 reads, `q` NULL or valid for 4 writes.
+int32_t imuguard_quaternion_of_euler(const float *euler, float *q);
+
 // The times of the first anomaly and of the isolation (us, the frame's clock), each 0 with
 // its flag 0 when it has not happened. Returns as `imuguard_reset`.
 //
@@ -823,24 +841,6 @@ int32_t imuguard_events(struct ImuguardStorage *storage,
 // As `imuguard_step`; `out` must be NULL or valid for an `ImuguardDiagnostics`.
 int32_t imuguard_diagnostics(const struct ImuguardStorage *storage,
                              struct ImuguardDiagnostics *out);
-
-// ZYX Euler angles `euler` = (roll, pitch, yaw), rad, of the unit quaternion `q` = (w, x, y,
-// z), body FRD to world NED (normalised here; pitch clamped at +-pi/2). Returns
-// `IMUGUARD_OK`, `IMUGUARD_ERR_NULL`, or `IMUGUARD_ERR_CONFIG` for a non-finite or zero `q`
-// (`euler` untouched).
-//
-// # Safety
-// `q` must be NULL or valid for 4 reads, `euler` NULL or valid for 3 writes.
-int32_t imuguard_euler_of_quaternion(const float *q, float *euler);
-
-// The unit quaternion `q` = (w, x, y, z), body FRD to world NED, of ZYX Euler angles
-// `euler` = (roll, pitch, yaw), rad (the guard's feedback, for a controller that takes a
-// quaternion). Returns `IMUGUARD_OK`, `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_CONFIG` for a
-// non-finite angle (`q` untouched).
-//
-// # Safety
-// `euler` must be NULL or valid for 3 reads, `q` NULL or valid for 4 writes.
-int32_t imuguard_quaternion_of_euler(const float *euler, float *q);
 
 // Check `params` and `config` as `imuguard_init` would, without a guard: returns
 // `IMUGUARD_OK`, `IMUGUARD_ERR_NULL` or `IMUGUARD_ERR_CONFIG`. On `IMUGUARD_ERR_CONFIG` the

@@ -66,6 +66,12 @@ DIAG_COLUMNS = tuple(
 )
 #: Values of the ``source`` column: where the controller's feedback came from.
 SOURCES = ("imu", "recovery", "held")
+#: The detector's rules, by their codes (``_core.Guard.diagnostics``' ``rule``; the C ABI's
+#: ``IMUGUARD_RULE_*``): which one made the isolation (docs/fdi.md); from Rust.
+RULES = tuple(_core.RULES)
+#: Why the recovery is not usable (feeding back) or not ready (idle), by code
+#: (``IMUGUARD_HEALTH_*``); from Rust.
+HEALTH_REASONS = tuple(_core.HEALTH_REASONS)
 #: The paper's chattering band on CH_q for its vehicle (section III); its units and scaling
 #: are not given, so it is reported beside the calibrated band, not used as is.
 PAPER_CH_Q_BAND = 0.06

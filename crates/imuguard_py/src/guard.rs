@@ -4,6 +4,7 @@
 use numpy::ndarray::ArrayView2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadwriteArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use imuguard_core::guard::fresh;
 use imuguard_core::{DefaultGuard, FeedbackSource, Frame, GuardConfig};
@@ -13,6 +14,7 @@ use crate::convert::config::{parse_recovery_mode, per_vehicle, PyGuardConfig, Py
 use crate::convert::{
     check_positive, check_rows, field_f32, flag, out_rows, put, to_array2, to_us, write_feedback,
 };
+use crate::diagnostics;
 use crate::errors;
 use crate::layout::{self, bus, cols, control, diag, feedback, frame};
 
@@ -308,6 +310,28 @@ impl PyGuard {
     /// Per vehicle: time (s) from which the feedback came from the recovery, or None.
     fn recovery_active_from(&self) -> Vec<Option<f64>> {
         self.times.iter().map(|t| t.recovery).collect()
+    }
+
+    /// The diagnostics record of vehicle `i` as of its last tick (the C ABI's
+    /// `imuguard_diagnostics`, docs/integration.md): `t` (s), `ticks`, `innovation` (12, the
+    /// estimator's a-priori innovation per state, each from its last correction),
+    /// `ratio` (5), `heading_drift`, `ins` (2), `chatter` (3), `motor_efficiency`,
+    /// `detection_time` / `isolation_time` (s or None), `correction_age` (s since the
+    /// recovery's last aligned fit, or None), `corrected` (state bits of the estimator's last
+    /// tick), `skipped`, `run` (ticks of the current anomalous run), `state`, `source`,
+    /// `isolated` (a sensor name or None), `isolated_motor` (from 1, or None), `rule` (the
+    /// rule that made the isolation, `imuguard.guard.RULES`), the bits `anomaly`,
+    /// `chattering`, `faults`, `stale`, `report_flags`, and the recovery's `usable`, `ready`
+    /// and `health_reason` (`imuguard.guard.HEALTH_REASONS`).
+    #[pyo3(signature = (i = 0))]
+    fn diagnostics<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        let g = self.items.get(i).ok_or_else(|| {
+            errors::value(format!(
+                "i: vehicle {i} of a guard of {} vehicles",
+                self.items.len()
+            ))
+        })?;
+        diagnostics::to_dict(py, &g.diagnostics())
     }
 
     /// Forget everything (a new flight for every vehicle).

@@ -207,6 +207,26 @@ pub const FRESH: &[(&str, u8)] = &[
 /// diagnostic reports them.
 pub const SENSORS: [&str; 4] = ["imu", "position", "compass", "actuator"];
 
+/// The detector's rules by their codes (`imuguard_core::Rule`, from 0: none), as
+/// `Guard.diagnostics` names them.
+pub const RULES: [&str; 14] = [
+    "none",
+    "rates",
+    "position",
+    "heading",
+    "heading_drift",
+    "cross_impulse",
+    "cross_persist",
+    "attitude_cross",
+    "ins_step",
+    "motor",
+    "paper_chattering",
+    "paper_heading",
+    "paper_position",
+    "largest_ratio",
+];
+const _: () = assert!(imuguard_core::Rule::LargestRatio as usize == RULES.len() - 1);
+
 /// Every layout by name, as Python reads them.
 pub const LAYOUTS: &[(&str, &[Field], usize)] = &[
     ("bus", bus::FIELDS, bus::WIDTH),

@@ -14,6 +14,7 @@
 mod attitude;
 mod batch;
 mod convert;
+mod diagnostics;
 mod errors;
 mod fleet;
 mod guard;
@@ -52,6 +53,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         PyDict::from_sequence(&layout::FRESH.to_vec().into_pyobject(m.py())?)?,
     )?;
     m.add("SENSORS", layout::SENSORS.to_vec())?;
+    m.add("RULES", layout::RULES.to_vec())?;
+    m.add("HEALTH_REASONS", diagnostics::REASONS.to_vec())?;
     m.add(
         "RECOVERY_DEFAULTS",
         convert::config::recovery_defaults(m.py())?,

@@ -5,7 +5,8 @@
  * default). Each input arrives on its own topic at its own rate, as uORB delivers them; Run()
  * copies the ones that updated, builds one ImuguardFrame with their fresh bits, steps the guard
  * and publishes the attitude and the angular velocity the controllers are to use (the IMU's
- * own while it is trusted, the recovered ones once it is isolated), with the guard's status.
+ * own while it is trusted, the recovered ones once it is isolated), with the guard's status;
+ * every fourth Run() it also publishes the diagnostics record for the logger (ImuguardStatus).
  *
  *   topic (PX4 name)              rate    what the guard reads
  *   vehicle_angular_velocity      400 Hz  gyro, body FRD rad/s
@@ -19,7 +20,7 @@
  * run is the same bit for bit on the host and on the Cortex-M4F; at 3 s the gyro's pitch rate
  * is spoofed by +0.5 rad/s (and the fused attitude, driven by it, drifts). The checks: nominal
  * before, the IMU isolated within 50 ms after, the recovered attitude then published and its
- * health usable. imuguard_module_example() returns 0 when they hold (else the failed check's
+ * health usable, the log naming the rule. imuguard_module_example() returns 0 when they hold (else the failed check's
  * number) and a checksum of every published output, which CI compares between the host build
  * and the QEMU firmware (scripts/embedded-report).
  *
@@ -41,6 +42,10 @@ typedef struct { uint64_t timestamp; float control[12]; } actuator_motors_s;
 /* What the module publishes for the controllers. */
 typedef struct { uint64_t timestamp; float q[4]; float rates[3]; uint8_t valid, source, state, isolated, reason; }
     guarded_attitude_s;
+/* What it logs: the ImuguardStatus topic (ImuguardStatus.msg: PX4's generated struct is its
+ * timestamp followed by ImuguardDiagnostics byte for byte). */
+typedef struct { uint64_t timestamp; ImuguardDiagnostics d; } imuguard_status_s;
+#define STATUS_EVERY 4u /* 100 Hz: the logger's rate, not the loop's */
 
 /* A topic: its last message and a generation counter (orb_check / orb_copy). */
 #define TOPIC(T) struct { T msg; uint32_t generation; }
@@ -58,6 +63,8 @@ typedef struct {
     ImuguardFrame frame; /* the latest sample of every input */
     ImuguardOutput out;
     guarded_attitude_s published;
+    imuguard_status_s status;
+    uint32_t runs;
     uint32_t checksum;
 } ImuguardModule;
 
@@ -141,6 +148,12 @@ static int module_run(ImuguardModule *m, uint64_t now)
     m->checksum = fnv(m->checksum, p->q, sizeof p->q);
     m->checksum = fnv(m->checksum, p->rates, sizeof p->rates);
     m->checksum = fnv(m->checksum, &p->valid, 5);
+    /* The status topic, at the logger's rate: between ticks, none of its cost in the tick. */
+    if (++m->runs % STATUS_EVERY == 0u) {
+        if (imuguard_diagnostics(&m->guard, &m->status.d) != IMUGUARD_OK) return -102;
+        m->status.timestamp = now;
+        m->checksum = fnv(m->checksum, &m->status.d, sizeof m->status.d);
+    }
     return (int)st;
 }
 
@@ -221,6 +234,14 @@ int imuguard_module_example(uint32_t *checksum)
     if (isolated_at == 0 || isolated_at > 1200u + 20u) return 7; /* within 50 ms */
     if (module.published.source != IMUGUARD_FEEDBACK_SOURCE_RECOVERY) return 8;
     if (usable_at == 0 || usable_at > isolated_at + 200u) return 9; /* usable within 0.5 s */
+    /* The log says why: the rates rule (the gyro against the model), at the isolation's time,
+     * and the recovery usable. */
+    {
+        const ImuguardDiagnostics *d = &module.status.d;
+        if (d->rule != IMUGUARD_RULE_RATES || (d->events & IMUGUARD_DIAG_ISOLATED) == 0) return 11;
+        if (d->isolation_us != (uint32_t)(t0 + (uint64_t)isolated_at * 2500u)) return 12;
+        if ((d->health & IMUGUARD_DIAG_USABLE) == 0 || d->state != IMUGUARD_DETECTION_STATE_ISOLATED) return 13;
+    }
     /* The recovered attitude is level (the vehicle hovers), not the spoofed drift. */
     if (abs_f(module.out.feedback.attitude[1]) > 0.05f || fused_pitch < 1.0f) return 10;
     *checksum = module.checksum;

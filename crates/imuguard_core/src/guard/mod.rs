@@ -299,6 +299,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // The detector. Not while recovering either: its inputs hold their values, and the
         // isolation is latched; the anomaly and chattering bits hold theirs.
         let testing = self.ticks > self.cfg.detector.warmup;
+        let was_recovering = self.recovering;
         if !self.recovering {
             // (With the chattering estimator off, its state stays the zeroed one: the signals
             // are constant, and so are the bits from the first tick on. Computed once.)
@@ -316,7 +317,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 self.detect(f, self.chattering);
             }
         }
-        self.feedback(f, ok, out);
+        self.feedback(f, ok, out, self.recovering && !was_recovering);
 
         out.state = if !testing {
             DetectionState::Warmup
@@ -480,22 +481,30 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     }
 
     /// The controller's feedback of this tick: the recovery's, the held attitude, or the
-    /// IMU's own (then trusted for a later recovery).
+    /// IMU's own (then trusted for a later recovery). On the tick the recovery `started`, its
+    /// feedback is the trusted attitude and rates it starts from, and its first step is the
+    /// next tick's: the isolation tick already carries the estimator's and the detector's
+    /// work (with the recovery's step too, it was the Cortex-M4F's worst tick, 3,160
+    /// instructions against 3,000). The start's own state is a few ticks old already (the
+    /// trusted sample from before the anomalous run, `trusted`); one tick more is 1 ms.
     #[inline]
-    fn feedback(&mut self, f: &Frame, ok: u8, out: &mut Output) {
+    fn feedback(&mut self, f: &Frame, ok: u8, out: &mut Output, started: bool) {
         let pos = (ok & fresh::POSITION != 0).then_some((f.position_time_us, f.position));
-        if self.recovering {
-            // (The estimator does not run: the commands checked here; NaN fails both.)
-            let n = self.svsf.model().mixer().count();
-            if !f.u_prev.iter().take(n).all(|u| (0.0..=1.0).contains(u)) {
-                out.faults |= FAULT_MOTORS;
-            }
+        if started {
+            // (The estimator ran this tick: it checked the commands.)
+            out.feedback = self.recovery.feedback();
+            out.source = FeedbackSource::Recovery;
+        } else if self.recovering {
             let hd = (ok & fresh::HEADING != 0).then_some(f.heading);
             let model = self.svsf.model();
             let vel = (ok & fresh::VELOCITY != 0).then_some(f.velocity);
             out.feedback = self
                 .recovery
                 .step_fix(model, &f.u_prev, f.t_us, pos, vel, hd);
+            // (The estimator does not run: the recovery's step checked the commands.)
+            if self.recovery.commands_faulted() {
+                out.faults |= FAULT_MOTORS;
+            }
             out.source = FeedbackSource::Recovery;
         } else if self.isolated == Sensor::Imu {
             out.feedback = Feedback {

@@ -2332,3 +2332,37 @@ fn the_diagnostics_record_is_the_last_tick_and_names_the_isolating_rule() {
         (Sensor::Position, Rule::Position)
     );
 }
+
+#[test]
+fn on_the_isolation_tick_the_feedback_is_the_recoverys_start_and_it_steps_from_the_next() {
+    // A slow, consistent yaw (the gyro's r, the fused yaw and the compass agree): the trusted
+    // rates are not zero, so a step moves the attitude.
+    let yawing = |k: u32, f: &mut Frame| {
+        let yaw = 0.002 * k as f32 * 1e-3;
+        f.gyro[2] = 0.002;
+        f.attitude[2] = yaw;
+        f.heading = yaw;
+        gyro_attack(k, f);
+    };
+    let mut g = DefaultGuard::new(params(), improved(DetectorKind::Innovation)).unwrap();
+    let mut outs = Vec::new();
+    for k in 1..=1600u32 {
+        let mut f = hover_frame(k);
+        yawing(k, &mut f);
+        outs.push(g.step(&f));
+    }
+    let ti = (g.isolation_us().expect("isolated") / 1000) as usize;
+    let (iso, next) = (&outs[ti - 1], &outs[ti]);
+    assert_eq!(
+        (iso.source, outs[ti - 2].source),
+        (FeedbackSource::Recovery, FeedbackSource::Imu)
+    );
+    // The isolation tick: exactly the trusted attitude and rates the recovery started from.
+    let (att, rates) = g.trusted();
+    assert_eq!((iso.feedback.attitude, iso.feedback.rates), (att, rates));
+    assert!(!iso.feedback.valid);
+    assert!(rates[2] > 0.001, "{rates:?}");
+    // The next tick is the recovery's first step: the yaw moved on by its rate.
+    let step = next.feedback.attitude[2] - iso.feedback.attitude[2];
+    assert!((step - rates[2] * 1e-3).abs() < 1e-6, "{step}");
+}

@@ -147,6 +147,8 @@ pub struct RecoveryCore<const H: usize> {
     history: History<H>,
     /// A position fix arrived last tick: correct on this one.
     pending: bool,
+    /// The last step's motor commands had an entry non-finite or outside `[0, 1]`.
+    commands_faulted: bool,
     /// Fit -> thrust direction (with drag) -> roll and pitch.
     pipeline: AttitudeRecovery<16>,
     /// Corrected since it started.
@@ -237,6 +239,7 @@ impl<const H: usize> RecoveryCore<H> {
                 cfg.history_spacing_us,
             );
             addr_of_mut!((*p).pending).write(false);
+            addr_of_mut!((*p).commands_faulted).write(false);
             AttitudeRecovery::<16>::init_at(
                 &mut *addr_of_mut!((*p).pipeline).cast(),
                 &AttitudeRecoveryConfig {
@@ -256,11 +259,10 @@ impl<const H: usize> RecoveryCore<H> {
     /// Start recovering at `t_us` from the last trusted attitude (rad) and rates (rad/s), with
     /// the rotors at `rotor` (normalised); forgets everything else.
     pub fn start(&mut self, t_us: u32, attitude: [f32; 3], rates: [f32; 3], rotor: Motors) {
-        let ok = attitude
-            .iter()
-            .chain(rates.iter())
-            .chain(rotor.iter())
-            .all(|v| v.is_finite());
+        // (Branch-free per array: the chained iterator's test took 63 instructions of the
+        // isolation tick on the M4, the guard's worst.)
+        let ok =
+            fmath::all_finite(&attitude) && fmath::all_finite(&rates) && fmath::all_finite(&rotor);
         self.x = [0.0; 6];
         if ok {
             let [roll, pitch, yaw] = attitude;
@@ -274,6 +276,7 @@ impl<const H: usize> RecoveryCore<H> {
         }
         self.history.clear();
         self.pending = false;
+        self.commands_faulted = false;
         // The position fit is kept: fixes fed before the start (see `feed`) are still good,
         // and so is the readiness they gave.
         self.valid = false;
@@ -381,14 +384,24 @@ impl<const H: usize> RecoveryCore<H> {
         velocity: Option<[f32; 3]>,
         heading: Option<f32>,
     ) -> Feedback {
-        // Finite and within [0, 1]; a non-finite command holds its rotor state (past the
-        // rotor count the model reads nothing).
+        // Finite and within [0, 1]; a non-finite command holds its rotor state, one outside is
+        // clamped, and either is reported (`commands_faulted`); past the rotor count the model
+        // reads nothing. (The range test first, NaN failing it: two comparisons a motor in the
+        // usual case. The clamp of every entry, and the guard's own range test after it, took
+        // 187 instructions of a recovering tick on the M4.)
         let mut u = self.rotor;
+        let mut faulted = false;
         for (ui, &v) in u.iter_mut().zip(u_prev.iter()).take(model.mixer().count()) {
-            if v.is_finite() {
-                *ui = v.clamp(0.0, 1.0);
+            if (0.0..=1.0).contains(&v) {
+                *ui = v;
+            } else {
+                faulted = true;
+                if v.is_finite() {
+                    *ui = v.clamp(0.0, 1.0);
+                }
             }
         }
+        self.commands_faulted = faulted;
         if let Some((k, s)) = self.weak {
             if let Some(v) = u.get_mut(k as usize) {
                 *v *= s;
@@ -416,6 +429,13 @@ impl<const H: usize> RecoveryCore<H> {
                 Mode::Paper(p) => p.compass(&mut self.x, t_us, h),
             }
         }
+        self.feedback()
+    }
+
+    /// The feedback as of the last step (or of the start: the attitude and rates it started
+    /// from), no step.
+    #[inline]
+    pub fn feedback(&self) -> Feedback {
         let x = &self.x;
         Feedback {
             attitude: [x[at::ROLL], x[at::PITCH], x[at::YAW]],
@@ -427,6 +447,13 @@ impl<const H: usize> RecoveryCore<H> {
             // age of the last correction.)
             valid: self.valid,
         }
+    }
+
+    /// The last step's motor commands had an entry (of the vehicle's rotors) non-finite
+    /// (its rotor state held) or outside `[0, 1]` (clamped).
+    #[inline]
+    pub fn commands_faulted(&self) -> bool {
+        self.commands_faulted
     }
 
     /// The health at `t_us`, `active`: the recovery feeds back.
