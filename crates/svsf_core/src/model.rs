@@ -215,8 +215,23 @@ impl Model {
     /// Advance the rotor states `w` one step towards the commands `u` (both normalised).
     #[inline]
     pub fn motor_step(&self, w: &mut Motors, u: &Motors) {
+        self.motor_step_dt(w, u, self.dt);
+    }
+
+    /// [`Model::motor_step`] over a step of `dt` s (finite, > 0): the lag's factor
+    /// `dt / (tau_m + dt)`, the model's own at its step (no division then).
+    #[inline]
+    pub fn motor_step_dt(&self, w: &mut Motors, u: &Motors, dt: f32) {
+        let alpha = if dt == self.dt {
+            self.motor_alpha
+        } else {
+            // (The time constant from the step's factor, `tau = dt0 (1 - a0) / a0`: not
+            // stored, the guard's state is at its storage's size.)
+            let a0 = self.motor_alpha;
+            dt / (self.dt * (1.0 - a0) / a0 + dt)
+        };
         for (wi, ui) in w.iter_mut().zip(u.iter()).take(self.mixer.count()) {
-            *wi += self.motor_alpha * (*ui - *wi);
+            *wi += alpha * (*ui - *wi);
         }
     }
 
@@ -225,6 +240,12 @@ impl Model {
     /// trigonometry: `[phi, theta, psi, p, q, r]` one step on. For the recovery observer.
     #[inline]
     pub fn predict_attitude(&self, att: &[f32; 6], w: &Motors) -> [f32; 6] {
+        self.predict_attitude_dt(att, w, self.dt)
+    }
+
+    /// [`Model::predict_attitude`] over a step of `dt` s.
+    #[inline]
+    pub fn predict_attitude_dt(&self, att: &[f32; 6], w: &Motors, dt: f32) -> [f32; 6] {
         let (s_phi, c_phi) = fmath::sin_cos(att[0]);
         let (s_theta, c_theta) = fmath::sin_cos(att[1]);
         let c = fmath::max(c_theta.abs(), MIN_COS_PITCH).copysign(c_theta);
@@ -232,7 +253,6 @@ impl Model {
         let sums = self.mixer.sums(w);
         let g = &self.groups;
         let (p, q, r) = (att[3], att[4], att[5]);
-        let dt = self.dt;
         let a = s_phi * q + c_phi * r;
         let d = &self.rot_drag_over_j;
         [
@@ -248,13 +268,18 @@ impl Model {
     /// `F(x, w, dt)`: one forward-Euler step of the model with rotor states `w`.
     #[inline]
     pub fn predict(&self, x: &State, w: &Motors) -> Prediction {
+        self.predict_dt(x, w, self.dt)
+    }
+
+    /// [`Model::predict`] over a step of `dt` s (the tick the timestamps give).
+    #[inline]
+    pub fn predict_dt(&self, x: &State, w: &Motors, dt: f32) -> Prediction {
         let trig = Trig::of(x[6], x[7], x[8]);
         let sums = self.mixer.sums(w);
         let g = &self.groups;
         let (p, q, r) = (x[9], x[10], x[11]);
         let b3 = trig.body_z_in_world();
         let a_thrust = -g.cl_over_m * sums[0];
-        let dt = self.dt;
         let mut n = *x;
         // Position and velocity.
         let mut accel = [0.0f32; 3];
@@ -385,5 +410,37 @@ mod predict_attitude_tests {
                 assert_eq!(part[i].to_bits(), full[6 + i].to_bits(), "k {k} i {i}");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod step_tests {
+    use super::*;
+
+    /// At the model's step the `_dt` forms are the plain ones bit for bit; over another step
+    /// the motion scales with it (forward Euler: linear in the step), and the motor lag's
+    /// factor is `dt / (tau + dt)`.
+    #[test]
+    fn a_step_of_another_length_scales_the_motion_and_the_lag() {
+        let p = VehicleParams::example_125g();
+        let m = Model::new(p, 1e-3).unwrap();
+        let mut x = State::zeros();
+        x[3] = 1.0; // north at 1 m/s
+        x[9] = 0.3; // rolling
+        let w = [0.6; 8];
+        assert_eq!(m.predict_dt(&x, &w, 1e-3), m.predict(&x, &w));
+        let (one, two) = (m.predict_dt(&x, &w, 1e-3).x, m.predict_dt(&x, &w, 2e-3).x);
+        assert!(((two[0] - x[0]) - 2.0 * (one[0] - x[0])).abs() < 1e-7);
+        assert!(((two[6] - x[6]) - 2.0 * (one[6] - x[6])).abs() < 1e-7);
+        let (mut a, mut b) = ([0.0f32; 8], [0.0f32; 8]);
+        m.motor_step(&mut a, &[1.0; 8]);
+        m.motor_step_dt(&mut b, &[1.0; 8], 1e-3);
+        assert_eq!(a, b);
+        m.motor_step_dt(&mut b, &[1.0; 8], 1e-3);
+        let mut c = [0.0f32; 8];
+        m.motor_step_dt(&mut c, &[1.0; 8], 4e-3);
+        let tau = p.motor_time_constant;
+        assert!((c[0] - 4e-3 / (tau + 4e-3)).abs() < 1e-6, "{}", c[0]);
+        assert!(c[0] > b[0], "four ticks' lag is further on than two");
     }
 }

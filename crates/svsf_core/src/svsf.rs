@@ -353,7 +353,16 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
     /// One tick: predict with the motor commands `u_prev` sent last tick (normalised, `[0, 1]`,
     /// PX4 order; entries past the vehicle's rotor count are ignored), correct with the fresh
     /// measurements in `m`.
+    #[inline]
     pub fn step(&mut self, u_prev: &Motors, m: &Measurement) -> StepReport {
+        self.step_dt(u_prev, m, self.model.dt())
+    }
+
+    /// [`Svsf::step`] over a tick of `dt` s (finite, > 0; the caller's measured tick: the
+    /// guard's from the frames' times): the prediction, the motor lag and the position's
+    /// pseudo-velocity take it; the chattering estimator keeps the model's tick (its signal
+    /// is per tick, eq. 6).
+    pub fn step_dt(&mut self, u_prev: &Motors, m: &Measurement, dt: f32) -> StepReport {
         let mut report = StepReport::default();
         // Motor commands: finite and within [0, 1]; a non-finite one holds its rotor state.
         let mut u = self.rotor;
@@ -374,7 +383,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         if clamped {
             report.flags |= flags::MOTOR_CLAMPED;
         }
-        self.model.motor_step(&mut self.rotor, &u);
+        self.model.motor_step_dt(&mut self.rotor, &u, dt);
 
         // Prediction.
         // (One call site: the prediction stays inlined in the tick.)
@@ -384,7 +393,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
                 *v *= s;
             }
         }
-        let pred = self.model.predict(&self.x_post, &w);
+        let pred = self.model.predict_dt(&self.x_post, &w, dt);
         self.thrust_accel = self.model.groups().cl_over_m * pred.sums[0];
         if pred.trig.gimbal_clamped {
             report.flags |= flags::GIMBAL_CLAMPED;
@@ -401,7 +410,7 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
         }
         self.x_prior = pred.x;
         self.last_trig = pred.trig;
-        self.since_position += self.model.dt();
+        self.since_position += dt;
 
         // Which measurements are usable.
         // Branch-free finiteness mask of the samples; a fresh non-finite one is a sensor fault.

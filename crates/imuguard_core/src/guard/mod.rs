@@ -250,13 +250,14 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     pub fn step_into(&mut self, f: &Frame, out: &mut Output) {
         let ok = self.check(f, out);
         out.stale = self.stale.update(f.t_us, ok);
+        let dt = self.tick_dt(f.t_us);
         self.ticks = self.ticks.saturating_add(1);
 
         // The estimator and its statistics. Not while recovering: the estimator's IMU inputs
         // are then the compromised ones and the isolation is latched, so it would only produce
         // diagnostics nobody can use; the statistics hold their last values.
         if !self.recovering {
-            self.estimate(f, ok, out);
+            self.estimate(f, ok, out, dt);
             // The motor commands, as the estimator found them (it clamps and holds).
             if out.report.flags & svsf_core::flags::MOTOR_CLAMPED != 0 {
                 out.faults |= FAULT_MOTORS;
@@ -284,15 +285,12 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             // through the body rates, reads as a heading drift. The short-window heading test
             // still sees a step. Before a motor is named: while disturbed.)
             let anchor = self.disturbed || self.motor != 0;
-            if let Some(h) = self
-                .heading
-                .update(f, ok, trig, self.svsf.dt(), learning, anchor)
-            {
+            if let Some(h) = self.heading.update(f, ok, trig, dt, learning, anchor) {
                 self.heading_drift = h / self.cfg.detector.heading_drift_nominal;
             }
             // The INS step test (off, and free, with its thresholds off).
             if self.ins_on() {
-                self.ins.update(f, ok, self.svsf.dt(), &self.cfg.detector);
+                self.ins.update(f, ok, dt, &self.cfg.detector);
             }
         }
 
@@ -317,7 +315,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
                 self.detect(f, self.chattering);
             }
         }
-        self.feedback(f, ok, out, self.recovering && !was_recovering);
+        self.feedback(f, ok, out, self.recovering && !was_recovering, dt);
 
         out.state = if !testing {
             DetectionState::Warmup
@@ -339,6 +337,26 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         out.ins = self.ins.ratio();
         self.faults = out.faults;
         self.t_us = f.t_us;
+    }
+
+    /// This tick's step, s, from the frames' times: the configured tick when the frame comes
+    /// one tick (in whole microseconds) after the last, and on the first tick; otherwise the
+    /// time since the last frame, within a quarter and four times the configured tick (a loop
+    /// that jitters or drops a cycle is predicted over the time that passed; a clock that
+    /// jumps, over at most four ticks: the next measurements correct the rest).
+    #[inline]
+    fn tick_dt(&self, t_us: u32) -> f32 {
+        let dt = self.svsf.dt();
+        let gap = fmath::time::since_us(t_us, self.t_us);
+        // (The configured tick in whole microseconds, rounded: computed, not kept, the
+        // guard's state is at its storage's size.)
+        let tick_us = (dt * 1.0e6 + 0.5) as u32;
+        if gap == tick_us || self.ticks == 0 {
+            dt
+        } else {
+            // (Compare and select, not `clamp`, whose check of its bounds is a panic path.)
+            fmath::max(fmath::min(gap as f32 * 1.0e-6, 4.0 * dt), 0.25 * dt)
+        }
     }
 
     /// Whether the INS step test runs: either of its thresholds set.
@@ -488,7 +506,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// instructions against 3,000). The start's own state is a few ticks old already (the
     /// trusted sample from before the anomalous run, `trusted`); one tick more is 1 ms.
     #[inline]
-    fn feedback(&mut self, f: &Frame, ok: u8, out: &mut Output, started: bool) {
+    fn feedback(&mut self, f: &Frame, ok: u8, out: &mut Output, started: bool, dt: f32) {
         let pos = (ok & fresh::POSITION != 0).then_some((f.position_time_us, f.position));
         if started {
             // (The estimator ran this tick: it checked the commands.)
@@ -500,7 +518,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             let vel = (ok & fresh::VELOCITY != 0).then_some(f.velocity);
             out.feedback = self
                 .recovery
-                .step_fix(model, &f.u_prev, f.t_us, pos, vel, hd);
+                .step_fix_dt(model, &f.u_prev, f.t_us, pos, vel, hd, dt);
             // (The estimator does not run: the recovery's step checked the commands.)
             if self.recovery.commands_faulted() {
                 out.faults |= FAULT_MOTORS;

@@ -7,8 +7,8 @@ use super::{fresh, Frame, Guard, Output, GROUP_RATES};
 use svsf_core::{idx, mask, Measurement};
 
 impl<const W: usize, const H: usize> Guard<W, H> {
-    /// The estimator step and the per-group statistics of one tick.
-    pub(super) fn estimate(&mut self, f: &Frame, ok: u8, out: &mut Output) {
+    /// The estimator step over `dt` s and the per-group statistics of one tick.
+    pub(super) fn estimate(&mut self, f: &Frame, ok: u8, out: &mut Output, dt: f32) {
         // The estimator.
         let mut m = Measurement::default();
         if ok & fresh::POSITION != 0 {
@@ -30,7 +30,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         }
         let before = self.svsf.x_post();
         let rates_before = [before[idx::P], before[idx::Q], before[idx::R]];
-        out.report = self.svsf.step(&f.u_prev, &m);
+        out.report = self.svsf.step_dt(&f.u_prev, &m, dt);
 
         // Statistics: per group, the windowed squared innovations per measured tick, over the
         // nominal (written out per group: constant indices, no bounds checks).

@@ -2366,3 +2366,56 @@ fn on_the_isolation_tick_the_feedback_is_the_recoverys_start_and_it_steps_from_t
     let step = next.feedback.attitude[2] - iso.feedback.attitude[2];
     assert!((step - rates[2] * 1e-3).abs() < 1e-6, "{step}");
 }
+
+#[test]
+fn the_tick_is_the_configured_one_at_its_rate_and_the_time_that_passed_otherwise() {
+    let mut g = guard(DetectorKind::Innovation);
+    let dt = g.svsf.dt();
+    // The first tick: the configured one, whatever the clock says.
+    assert_eq!(g.tick_dt(123_456).to_bits(), dt.to_bits());
+    g.ticks = 5;
+    g.t_us = u32::MAX - 400; // (the clock wraps within the next tick)
+    let at = |g: &DefaultGuard, us: u32| g.tick_dt(g.t_us.wrapping_add(us));
+    // One configured tick later: exactly the configured tick.
+    assert_eq!(at(&g, 1000).to_bits(), dt.to_bits());
+    // A jitter, a dropped cycle: the time that passed.
+    assert_eq!(at(&g, 1250), 1250.0 * 1e-6);
+    assert_eq!(at(&g, 2000), 2000.0 * 1e-6);
+    // Within a quarter and four ticks: a duplicate time, a clock that jumps on or back.
+    assert_eq!((at(&g, 0), at(&g, 100)), (0.25 * dt, 0.25 * dt));
+    assert_eq!((at(&g, 4000), at(&g, 1_000_000)), (4.0 * dt, 4.0 * dt));
+    assert_eq!(g.tick_dt(g.t_us.wrapping_sub(10)), 4.0 * dt);
+    // At 400 Hz, 2,500 us is its tick.
+    let cfg = GuardConfig::improved(2.5e-3, detector(DetectorKind::Innovation));
+    let mut g = DefaultGuard::new(params(), cfg).unwrap();
+    g.ticks = 1;
+    assert_eq!(at(&g, 2500).to_bits(), 2.5e-3f32.to_bits());
+}
+
+#[test]
+fn a_dropped_cycle_is_predicted_over_the_time_that_passed() {
+    // A slow, consistent yaw; the frame of tick 1200 never comes (the loop dropped a cycle).
+    let rate = 0.2f32;
+    let yawing = |k: u32, f: &mut Frame| {
+        f.gyro[2] = rate;
+        f.attitude[2] = rate * k as f32 * 1e-3;
+        f.heading = f.attitude[2];
+    };
+    let mut g = DefaultGuard::new(params(), improved(DetectorKind::Innovation)).unwrap();
+    let mut before = 0.0;
+    for k in (1..=1201u32).filter(|&k| k != 1200) {
+        let mut f = hover_frame(k);
+        yawing(k, &mut f);
+        if k == 1201 {
+            before = g.svsf().x_post()[idx::YAW];
+        }
+        g.step(&f);
+    }
+    // The prior of tick 1201 is two ticks of yaw on from tick 1199's estimate: the
+    // innovation of its fused yaw is as small as any other tick's, not one tick of yaw.
+    let advanced = g.svsf().x_prior()[idx::YAW] - before;
+    assert!((advanced - 2.0 * rate * 1e-3).abs() < 2e-5, "{advanced}");
+    let e = g.diagnostics().innovation[idx::YAW];
+    assert!(e.abs() < 2e-5, "{e}");
+    assert_eq!(g.isolated(), Sensor::None);
+}

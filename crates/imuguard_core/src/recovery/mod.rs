@@ -375,6 +375,7 @@ impl<const H: usize> RecoveryCore<H> {
 
     /// [`RecoveryCore::step`] with the position sensor's velocity (NED m/s, measured with the
     /// fix), when it reports one.
+    #[inline]
     pub fn step_fix(
         &mut self,
         model: &Model,
@@ -383,6 +384,22 @@ impl<const H: usize> RecoveryCore<H> {
         position: Option<(u32, [f32; 3])>,
         velocity: Option<[f32; 3]>,
         heading: Option<f32>,
+    ) -> Feedback {
+        self.step_fix_dt(model, u_prev, t_us, position, velocity, heading, model.dt())
+    }
+
+    /// [`RecoveryCore::step_fix`] over a tick of `dt` s (finite, > 0: the guard's, from the
+    /// frames' times): the observer's prediction takes it.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_fix_dt(
+        &mut self,
+        model: &Model,
+        u_prev: &Motors,
+        t_us: u32,
+        position: Option<(u32, [f32; 3])>,
+        velocity: Option<[f32; 3]>,
+        heading: Option<f32>,
+        dt: f32,
     ) -> Feedback {
         // Finite and within [0, 1]; a non-finite command holds its rotor state, one outside is
         // clamped, and either is reported (`commands_faulted`); past the rotor count the model
@@ -408,7 +425,7 @@ impl<const H: usize> RecoveryCore<H> {
             }
         }
         if let Mode::Observer(o) = self.mode {
-            o.predict(model, &mut self.rotor, &u, &mut self.x, model.dt());
+            o.predict(model, &mut self.rotor, &u, &mut self.x, dt);
             self.push_hist(t_us);
         }
         // A fix is used on the tick after it arrives (the correction is carried forward to

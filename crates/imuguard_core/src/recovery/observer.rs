@@ -32,8 +32,8 @@ impl Observer {
         self.bias
     }
 
-    /// One tick of the model: the rotors follow the commands `u` through the motor lag, the
-    /// attitude and rates of `x` are propagated with them and the bias (a non-finite
+    /// One tick of `dt` s of the model: the rotors follow the commands `u` through the motor
+    /// lag, the attitude and rates of `x` are propagated with them and the bias (a non-finite
     /// prediction leaves `x` as it was).
     #[inline]
     pub(super) fn predict(
@@ -44,9 +44,9 @@ impl Observer {
         x: &mut Attitude,
         dt: f32,
     ) {
-        model.motor_step(rotor, u);
+        model.motor_step_dt(rotor, u, dt);
         // (The attitude is in the model's order.)
-        let mut n = model.predict_attitude(x, rotor);
+        let mut n = model.predict_attitude_dt(x, rotor, dt);
         n[at::P] += dt * self.bias[0];
         n[at::Q] += dt * self.bias[1];
         if fmath::all_finite(&n) {
