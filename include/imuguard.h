@@ -104,6 +104,9 @@
 // Position timeout, us.
 #define IMUGUARD_STALE_US_POSITION 500000
 
+// Ticks the estimator's residual window holds at most (`ImuguardConfig::svsf_window_s`).
+#define IMUGUARD_WINDOW_CAPACITY 20
+
 // Number of estimator states (`ImuguardDiagnostics::innovation`): `[x, y, z, vx, vy, vz,
 // roll, pitch, yaw, p, q, r]`, the bit order of the `IMUGUARD_STATES_*` masks.
 #define IMUGUARD_STATES 12
@@ -535,6 +538,19 @@ typedef struct ImuguardConfig {
   uint32_t recovery_history_spacing_us;
   // Position fixes in the fit (3 to 16; default 7).
   uint16_t recovery_fit_window;
+  // The estimator's (SVSF) convergence rate per state `[x, y, z, vx, vy, vz, roll, pitch,
+  // yaw, p, q, r]`, each in `[0, 1)` (default 0.1 each, the paper's). The thresholds are
+  // calibrated with these: change them, calibrate again.
+  float svsf_gamma[IMUGUARD_STATES];
+  // Its smoothing boundary layer per state, in the state's unit (`>= 0`; 0: the paper's
+  // sign form, the default for every state).
+  float svsf_boundary[IMUGUARD_STATES];
+  // Its residual window, s (default 0.02, the paper's 20 ticks at 1 kHz): rounded to ticks
+  // of `dt`, 1 to 20 (`IMUGUARD_WINDOW_CAPACITY`).
+  float svsf_window_s;
+  // The chattering estimator's forgetting factor, in `(0, 1]` (default 0.998: a memory of
+  // about `dt / (1 - 0.998)`, 0.5 s at 1 kHz).
+  float chatter_forgetting;
 } ImuguardConfig;
 
 // Caller-allocated storage for one guard: `IMUGUARD_STORAGE_BYTES` bytes, 8-byte aligned

@@ -125,6 +125,10 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .recovery_min_specific_force = {_f(r.min_specific_force)}, /* m/s^2 */
     .recovery_history_spacing_us = {spacing_us}, /* us: the history spans the fit's lag + the delay */
     .recovery_fit_window = {r.window}, /* fixes */
+    .svsf_gamma = {_arr(g.svsf.gamma)}, /* per state: x y z vx vy vz roll pitch yaw p q r */
+    .svsf_boundary = {_arr(g.svsf.boundary)}, /* per state, its unit; 0: sign form */
+    .svsf_window_s = {_f(g.svsf.residual_window * g.svsf.dt)}, /* s: {g.svsf.residual_window} ticks */
+    .chatter_forgetting = {_f(g.svsf.forgetting)},
 }};
 
 #endif

@@ -75,6 +75,10 @@ const _: () = {
     assert!(IMUGUARD_STALE_US_POSITION == s[4]);
 };
 
+/// Ticks the estimator's residual window holds at most (`ImuguardConfig::svsf_window_s`).
+pub const IMUGUARD_WINDOW_CAPACITY: usize = 20;
+const _: () = assert!(IMUGUARD_WINDOW_CAPACITY == imuguard_core::guard::GUARD_WINDOW_CAPACITY);
+
 /// Number of estimator states (`ImuguardDiagnostics::innovation`): `[x, y, z, vx, vy, vz,
 /// roll, pitch, yaw, p, q, r]`, the bit order of the `IMUGUARD_STATES_*` masks.
 pub const IMUGUARD_STATES: usize = 12;

@@ -5,9 +5,9 @@ use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
 use imuguard_core::{DetectorConfig, DetectorKind, GuardConfig, RecoveryConfig, RecoveryMode};
-use svsf_core::{ChatterConfig, MotorLayout, VehicleParams, NX};
+use svsf_core::{ChatterConfig, MotorLayout, VehicleParams};
 
-use crate::{ImuguardConfig, ImuguardParams, IMUGUARD_MAX_ROTORS};
+use crate::{ImuguardConfig, ImuguardParams, IMUGUARD_MAX_ROTORS, IMUGUARD_WINDOW_CAPACITY};
 use crate::{
     IMUGUARD_DETECTOR_INNOVATION, IMUGUARD_DETECTOR_PAPER, IMUGUARD_DETECTOR_RESIDUAL_ONLY,
 };
@@ -87,6 +87,18 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
     Some((p.to_vehicle_params()?, cfg))
 }
 
+/// The residual window of `seconds` in ticks of `dt`, rounded (the paper's 20 ms: 20 at
+/// 1 kHz, 8 at 400 Hz, 5 at 250 Hz; Python's `GuardConfig.at_rate`); 0 (refused by the
+/// estimator's check, named `svsf_window_s`) when it is not 1 to 20 ticks or not finite.
+pub(crate) fn window_ticks(seconds: f32, dt: f32) -> usize {
+    let n = seconds / dt + 0.5;
+    if n >= 1.0 && n < (IMUGUARD_WINDOW_CAPACITY + 1) as f32 {
+        n as usize
+    } else {
+        0
+    }
+}
+
 /// The core's guard settings of a C configuration (not validated here) written into `out` in
 /// place (`imuguard_init`'s stack); false (and `out` not fully written) for an unknown code.
 pub(crate) fn write_guard_config(c: &ImuguardConfig, out: &mut MaybeUninit<GuardConfig>) -> bool {
@@ -110,21 +122,11 @@ pub(crate) fn write_guard_config(c: &ImuguardConfig, out: &mut MaybeUninit<Guard
         // (`SvsfConfig::paper(c.dt)` field by field: no copy of it on the stack.)
         let svsf = addr_of_mut!((*g).svsf);
         addr_of_mut!((*svsf).dt).write(c.dt);
-        addr_of_mut!((*svsf).gamma).write([0.1; NX]);
-        addr_of_mut!((*svsf).boundary).write([0.0; NX]);
-        // The paper's window, 20 ms, in ticks of `dt` (20 at 1 kHz, 8 at 400 Hz, 5 at 250 Hz;
-        // the window's capacity is 20 ticks): Python's `GuardConfig.at_rate`.
-        let window = 0.02 / c.dt + 0.5;
-        let window = if window >= 20.0 {
-            20
-        } else if window >= 1.0 {
-            window as usize
-        } else {
-            1
-        };
-        addr_of_mut!((*svsf).residual_window).write(window);
+        addr_of_mut!((*svsf).gamma).write(c.svsf_gamma);
+        addr_of_mut!((*svsf).boundary).write(c.svsf_boundary);
+        addr_of_mut!((*svsf).residual_window).write(window_ticks(c.svsf_window_s, c.dt));
         addr_of_mut!((*svsf).chattering).write(ChatterConfig {
-            forgetting: 0.998,
+            forgetting: c.chatter_forgetting,
             initial_cov: 1.0,
             max_cov_trace: 100.0,
             enabled: c.chattering == 1,

@@ -212,6 +212,19 @@ pub struct ImuguardConfig {
     pub recovery_history_spacing_us: u32,
     /// Position fixes in the fit (3 to 16; default 7).
     pub recovery_fit_window: u16,
+    /// The estimator's (SVSF) convergence rate per state `[x, y, z, vx, vy, vz, roll, pitch,
+    /// yaw, p, q, r]`, each in `[0, 1)` (default 0.1 each, the paper's). The thresholds are
+    /// calibrated with these: change them, calibrate again.
+    pub svsf_gamma: [f32; IMUGUARD_STATES],
+    /// Its smoothing boundary layer per state, in the state's unit (`>= 0`; 0: the paper's
+    /// sign form, the default for every state).
+    pub svsf_boundary: [f32; IMUGUARD_STATES],
+    /// Its residual window, s (default 0.02, the paper's 20 ticks at 1 kHz): rounded to ticks
+    /// of `dt`, 1 to 20 (`IMUGUARD_WINDOW_CAPACITY`).
+    pub svsf_window_s: f32,
+    /// The chattering estimator's forgetting factor, in `(0, 1]` (default 0.998: a memory of
+    /// about `dt / (1 - 0.998)`, 0.5 s at 1 kHz).
+    pub chatter_forgetting: f32,
 }
 
 const MAGIC: u32 = 0x1A9_0A4D;
@@ -300,6 +313,7 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
     };
     let d = DetectorConfig::default();
     let r = imuguard_core::RecoveryConfig::default();
+    let sv = svsf_core::SvsfConfig::paper(1.0e-3);
     *o = ImuguardConfig {
         dt: 1.0e-3,
         detector: IMUGUARD_DETECTOR_INNOVATION,
@@ -335,6 +349,10 @@ pub unsafe extern "C" fn imuguard_config_default(out: *mut ImuguardConfig) -> i3
         recovery_min_specific_force: r.min_specific_force,
         recovery_history_spacing_us: r.history_spacing_us,
         recovery_fit_window: r.fit.window as u16,
+        svsf_gamma: sv.gamma,
+        svsf_boundary: sv.boundary,
+        svsf_window_s: 0.02,
+        chatter_forgetting: sv.chattering.forgetting,
     };
     IMUGUARD_OK
 }

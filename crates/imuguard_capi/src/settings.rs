@@ -38,7 +38,26 @@ fn bad_field(p: &ImuguardParams, c: &ImuguardConfig) -> Option<&'static str> {
     let (_, cfg) = to_core(p, c)?;
     DefaultGuard::validate(&params, &cfg)
         .err()
-        .map(|e| e.field())
+        .map(|e| c_name(c, e.field()))
+}
+
+/// The C struct's name of the core's field `core` (where they differ; the two fields one
+/// core check covers told apart by `c`).
+fn c_name(c: &ImuguardConfig, core: &'static str) -> &'static str {
+    let non_negative = |v: &[f32]| v.iter().all(|g| g.is_finite() && *g >= 0.0);
+    match core {
+        "gamma" => "svsf_gamma",
+        "boundary" => "svsf_boundary",
+        "residual_window" => "svsf_window_s",
+        "chattering.forgetting" => "chatter_forgetting",
+        "gains" if non_negative(&c.recovery_gains) => "recovery_yaw_gains",
+        "gains" => "recovery_gains",
+        "fit" if (3..=16).contains(&c.recovery_fit_window) => "recovery_max_span_s",
+        "fit" => "recovery_fit_window",
+        "min_specific_force" => "recovery_min_specific_force",
+        "history capacity" => "recovery_history_spacing_us",
+        other => other,
+    }
 }
 
 /// Check `params` and `config` as `imuguard_init` would, without a guard: returns

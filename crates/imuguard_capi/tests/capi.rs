@@ -360,8 +360,11 @@ fn expected(
         custom: Default::default(),
     };
     let mut svsf = svsf_core::SvsfConfig::paper(c.dt);
-    // The paper's 20 ms window in ticks of dt (20 at 1 kHz, 8 at 400 Hz).
-    svsf.residual_window = ((0.02 / c.dt).round() as usize).clamp(1, 20);
+    svsf.gamma = c.svsf_gamma;
+    svsf.boundary = c.svsf_boundary;
+    // The window in ticks of dt (the paper's 20 ms: 20 at 1 kHz, 8 at 400 Hz).
+    svsf.residual_window = (c.svsf_window_s / c.dt).round() as usize;
+    svsf.chattering.forgetting = c.chatter_forgetting;
     svsf.chattering.enabled = c.chattering != 0;
     let cfg = imuguard_core::GuardConfig {
         svsf,
@@ -424,6 +427,16 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
         ),
         (3, 200, 50, 0, 20, 1000)
     );
+    // The estimator's settings are the paper's.
+    assert_eq!(
+        (
+            c0.svsf_gamma,
+            c0.svsf_boundary,
+            c0.svsf_window_s,
+            c0.chatter_forgetting
+        ),
+        ([0.1; 12], [0.0; 12], 0.02, 0.998)
+    );
     // The INS step test is off by default (the core's defaults).
     let d = imuguard_core::DetectorConfig::default();
     assert_eq!(
@@ -455,7 +468,12 @@ fn each_c_setting_maps_to_the_core_setting_it_names() {
                 c.ins_innovation_var = 0.25;
                 c.ins_fix_dt = 0.04;
                 c.ins_threshold = [30.0, 40.0];
+                c.svsf_gamma = core::array::from_fn(|j| 0.05 + 0.01 * j as f32);
+                c.svsf_boundary = core::array::from_fn(|j| 0.001 * j as f32);
+                c.svsf_window_s = 0.01; // 4 ticks at 400 Hz
+                c.chatter_forgetting = 0.99;
                 let got = to_core(&p, &c);
+                assert_eq!(got.unwrap().1.svsf.residual_window, 4);
                 assert_eq!(
                     got,
                     Some(expected(&c, kind, mode)),
@@ -689,7 +707,12 @@ fn the_tick_counts_sit_together_before_warmup() {
         w + 100
     );
     assert_eq!(offset_of!(ImuguardConfig, recovery_fit_window), w + 104);
-    assert_eq!(size_of::<ImuguardConfig>(), w + 108);
+    // Then the estimator's (appended: 104 bytes more, after 2 of padding).
+    assert_eq!(offset_of!(ImuguardConfig, svsf_gamma), w + 108);
+    assert_eq!(offset_of!(ImuguardConfig, svsf_boundary), w + 156);
+    assert_eq!(offset_of!(ImuguardConfig, svsf_window_s), w + 204);
+    assert_eq!(offset_of!(ImuguardConfig, chatter_forgetting), w + 208);
+    assert_eq!(size_of::<ImuguardConfig>(), w + 212);
     // Eight motor slots in the frame and in the custom table.
     assert_eq!(
         size_of::<ImuguardFrame>() - offset_of!(ImuguardFrame, u_prev),
@@ -796,7 +819,7 @@ fn the_abi_version_pins_the_layout() {
             size_of::<ImuguardDiagnostics>(),
             IMUGUARD_STORAGE_BYTES,
         ),
-        (2, 208, 184, 108, 104, 136, 4352)
+        (2, 208, 288, 108, 104, 136, 4352)
     );
 }
 
@@ -876,7 +899,7 @@ fn the_autopilots_motor_conventions_are_the_models_command() {
 fn the_check_names_the_bad_field() {
     let (mut s, p, c) = setup();
     type Edit = fn(&mut ImuguardParams, &mut ImuguardConfig);
-    let cases: [(Edit, &str); 12] = [
+    let cases: [(Edit, &str); 20] = [
         (|p, _| p.mass = f32::NAN, "mass"),
         (|p, _| p.layout = 9, "layout"),
         (|p, _| p.motor_count = 6, "motor_count"),
@@ -886,9 +909,23 @@ fn the_check_names_the_bad_field() {
         (|_, c| c.persist = 0, "persist"),
         (|_, c| c.motor_input = 9, "motor_input"),
         (|_, c| c.motor_pwm_us = [2000.0, 1000.0], "motor_pwm_us"),
-        (|_, c| c.recovery_gains[1] = -1.0, "gains"),
-        (|_, c| c.recovery_fit_window = 40, "fit"),
+        (|_, c| c.recovery_gains[1] = -1.0, "recovery_gains"),
+        (|_, c| c.recovery_yaw_gains[0] = -1.0, "recovery_yaw_gains"),
+        (|_, c| c.recovery_fit_window = 40, "recovery_fit_window"),
+        (|_, c| c.recovery_max_span_s = -1.0, "recovery_max_span_s"),
+        (
+            |_, c| c.recovery_min_specific_force = f32::NAN,
+            "recovery_min_specific_force",
+        ),
+        (
+            |_, c| c.recovery_history_spacing_us = 0,
+            "recovery_history_spacing_us",
+        ),
         (|_, c| c.dt = 0.0, "dt"),
+        (|_, c| c.svsf_gamma[9] = 1.0, "svsf_gamma"),
+        (|_, c| c.svsf_boundary[2] = -0.1, "svsf_boundary"),
+        (|_, c| c.svsf_window_s = 0.05, "svsf_window_s"),
+        (|_, c| c.chatter_forgetting = 0.0, "chatter_forgetting"),
     ];
     let mut buf = [0x55 as core::ffi::c_char; 32];
     unsafe {

@@ -60,6 +60,10 @@ static const ImuguardConfig IMUGUARD_PAPER_CONFIG = {
     .recovery_min_specific_force = 2.0f, /* m/s^2 */
     .recovery_history_spacing_us = 1900, /* us: the history spans the fit's lag + the delay */
     .recovery_fit_window = 7, /* fixes */
+    .svsf_gamma = {0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f, 0.1f}, /* per state: x y z vx vy vz roll pitch yaw p q r */
+    .svsf_boundary = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f}, /* per state, its unit; 0: sign form */
+    .svsf_window_s = 0.02f, /* s: 8 ticks */
+    .chatter_forgetting = 0.998f,
 };
 
 #endif
