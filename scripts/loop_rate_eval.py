@@ -6,6 +6,7 @@ when an acceptance fails.
 
     PYTHONPATH=python python3 scripts/loop_rate_eval.py                  # 400 and 250 Hz, ~4 min
     PYTHONPATH=python python3 scripts/loop_rate_eval.py --rates 1000,400,250 --nominal 4
+    PYTHONPATH=python python3 scripts/loop_rate_eval.py --vehicle hexa    # another preset
 
 Per rate the guard is the preset's (``GuardConfig.preset(name, vehicle, loop_rate)``): its
 thresholds the vehicle's calibration at that rate (``imuguard calibrate paper --loop-rate HZ
@@ -30,9 +31,10 @@ from imuguard.sim import SimConfig, simulate
 from imuguard.vehicles import load_preset
 
 
-def nominal(rate: float, flights: int, seed: int) -> dict:
-    """``flights`` nominal 60 s flights at ``rate`` Hz with the default guard: the isolations."""
-    preset = load_preset("paper")
+def nominal(rate: float, flights: int, seed: int, vehicle: str = "paper") -> dict:
+    """``flights`` nominal 60 s flights of ``vehicle`` at ``rate`` Hz with the default guard:
+    the isolations."""
+    preset = load_preset(vehicle)
     guard = GuardConfig.preset("default", preset, rate)
     rng = np.random.default_rng(seed)
     isolated, seconds = [], 0.0
@@ -85,6 +87,7 @@ def main(argv=None) -> int:
     ap.add_argument("--nominal", type=int, default=20, help="nominal 60 s flights per rate (default 20)")
     ap.add_argument("--presets", default="default,paper", help="guard presets of the cases (default default,paper)")
     ap.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the cases (default 0)")
+    ap.add_argument("--vehicle", default="paper", help="vehicle preset flying the cases (default paper)")
     ap.add_argument("--json", action="store_true", help="print JSON")
     a = ap.parse_args(argv)
     try:
@@ -94,8 +97,12 @@ def main(argv=None) -> int:
     presets = tuple(p for p in a.presets.split(",") if p)
     out, ok = {}, True
     for rate in rates:
-        rows = table_rows(a.seed, rate, presets)
-        nom = nominal(rate, a.nominal, 7000)
+        try:
+            rows = table_rows(a.seed, rate, presets, a.vehicle)
+        except (KeyError, ValueError, FileNotFoundError) as e:
+            print(f"loop_rate_eval: {e}", file=sys.stderr)
+            return 2
+        nom = nominal(rate, a.nominal, 7000, a.vehicle)
         bad = check(rows, nom)
         ok &= not bad
         out[f"{rate:g}"] = {"rows": rows, "nominal": nom, "failed": bad}
@@ -103,7 +110,7 @@ def main(argv=None) -> int:
         print(json.dumps(out, indent=2))
     else:
         for rate, o in out.items():
-            print(f"\n## {rate} Hz loop\n")
+            print(f"\n## {a.vehicle}, {rate} Hz loop\n")
             print("| case | guard | isolated | after onset | crashed | recovery error max |\n|---|---|---|---|---|---|")
             for r in o["rows"]:
                 err = r["recovery_position_error_max_m"]

@@ -103,10 +103,12 @@ def _batch(vehicle, preset_name, cases, seed, record_every=10, loop_rate: float 
                               loop_rate=loop_rate))
 
 
-def table_rows(seed: int = 0, loop_rate: float = 1000.0, presets=GUARD_PRESETS) -> List[dict]:
+def table_rows(seed: int = 0, loop_rate: float = 1000.0, presets=GUARD_PRESETS,
+               vehicle: str = "paper") -> List[dict]:
     """The table of :func:`reproduce` (every case under every guard preset of ``presets``) at
-    a loop of ``loop_rate`` Hz, without the figures."""
-    vehicle = load_preset("paper")
+    a loop of ``loop_rate`` Hz, without the figures; the paper's vehicle, or the preset
+    ``vehicle`` flying the same cases (its own calibration at that rate)."""
+    vehicle = load_preset(vehicle)
     long_cases = [c for c in CASES if c[2] > 20]
     short_cases = [c for c in CASES if c[2] <= 20]
     rows: List[dict] = []
