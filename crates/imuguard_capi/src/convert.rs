@@ -7,7 +7,7 @@ use core::ptr::addr_of_mut;
 use imuguard_core::{DetectorConfig, DetectorKind, GuardConfig, RecoveryConfig, RecoveryMode};
 use svsf_core::{ChatterConfig, MotorLayout, VehicleParams};
 
-use crate::{ImuguardConfig, ImuguardParams, IMUGUARD_MAX_ROTORS, IMUGUARD_WINDOW_CAPACITY};
+use crate::{ImuguardConfig, ImuguardParams, IMUGUARD_MAX_ROTORS};
 use crate::{
     IMUGUARD_DETECTOR_INNOVATION, IMUGUARD_DETECTOR_PAPER, IMUGUARD_DETECTOR_RESIDUAL_ONLY,
 };
@@ -88,15 +88,11 @@ pub fn to_core(p: &ImuguardParams, c: &ImuguardConfig) -> Option<(VehicleParams,
 }
 
 /// The residual window of `seconds` in ticks of `dt`, rounded (the paper's 20 ms: 20 at
-/// 1 kHz, 8 at 400 Hz, 5 at 250 Hz; Python's `GuardConfig.at_rate`); 0 (refused by the
-/// estimator's check, named `svsf_window_s`) when it is not 1 to 20 ticks or not finite.
+/// 1 kHz, 8 at 400 Hz, 5 at 250 Hz; Python's `GuardConfig.at_rate`). Out of range it is
+/// refused by the estimator's check (named `svsf_window_s`): under half a tick and NaN give 0
+/// (the cast saturates), over `IMUGUARD_WINDOW_CAPACITY` ticks more than the capacity.
 pub(crate) fn window_ticks(seconds: f32, dt: f32) -> usize {
-    let n = seconds / dt + 0.5;
-    if n >= 1.0 && n < (IMUGUARD_WINDOW_CAPACITY + 1) as f32 {
-        n as usize
-    } else {
-        0
-    }
+    (seconds / dt + 0.5) as usize
 }
 
 /// The core's guard settings of a C configuration (not validated here) written into `out` in

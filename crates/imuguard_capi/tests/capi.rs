@@ -899,7 +899,7 @@ fn the_autopilots_motor_conventions_are_the_models_command() {
 fn the_check_names_the_bad_field() {
     let (mut s, p, c) = setup();
     type Edit = fn(&mut ImuguardParams, &mut ImuguardConfig);
-    let cases: [(Edit, &str); 20] = [
+    let cases: [(Edit, &str); 23] = [
         (|p, _| p.mass = f32::NAN, "mass"),
         (|p, _| p.layout = 9, "layout"),
         (|p, _| p.motor_count = 6, "motor_count"),
@@ -925,6 +925,9 @@ fn the_check_names_the_bad_field() {
         (|_, c| c.svsf_gamma[9] = 1.0, "svsf_gamma"),
         (|_, c| c.svsf_boundary[2] = -0.1, "svsf_boundary"),
         (|_, c| c.svsf_window_s = 0.05, "svsf_window_s"),
+        (|_, c| c.svsf_window_s = 0.0206, "svsf_window_s"), // 21 ticks: one over
+        (|_, c| c.svsf_window_s = 0.0004, "svsf_window_s"),
+        (|_, c| c.svsf_window_s = f32::NAN, "svsf_window_s"),
         (|_, c| c.chatter_forgetting = 0.0, "chatter_forgetting"),
     ];
     let mut buf = [0x55 as core::ffi::c_char; 32];
@@ -946,6 +949,16 @@ fn the_check_names_the_bad_field() {
                 imuguard_init(&mut *s, &p2, &c2),
                 IMUGUARD_ERR_CONFIG,
                 "{name}"
+            );
+        }
+        // The window rounds to ticks: 20.4 and 0.5 ticks are 20 and 1, within the capacity.
+        for w in [0.0204, 0.0005] {
+            let mut ok = c;
+            ok.svsf_window_s = w;
+            assert_eq!(
+                imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
+                IMUGUARD_OK,
+                "{w}"
             );
         }
         // Cut to the buffer, NUL-terminated.

@@ -201,8 +201,10 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             faults: self.faults,
             stale: self.stale.stale(),
             report_flags: self.report_flags,
-            events: self.events & (EVENT_DETECTION | EVENT_ISOLATION),
-            health: (h.usable as u8 * health::USABLE) | (h.ready as u8 * health::READY),
+            // (The guard's event bits are these two only.)
+            events: self.events,
+            health: (if h.usable { health::USABLE } else { 0 })
+                | (if h.ready { health::READY } else { 0 }),
             health_reason: h.reason,
             reserved: [0; 1],
         };

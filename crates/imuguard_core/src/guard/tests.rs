@@ -2385,11 +2385,17 @@ fn the_tick_is_the_configured_one_at_its_rate_and_the_time_that_passed_otherwise
     assert_eq!((at(&g, 0), at(&g, 100)), (0.25 * dt, 0.25 * dt));
     assert_eq!((at(&g, 4000), at(&g, 1_000_000)), (4.0 * dt, 4.0 * dt));
     assert_eq!(g.tick_dt(g.t_us.wrapping_sub(10)), 4.0 * dt);
-    // At 400 Hz, 2,500 us is its tick.
-    let cfg = GuardConfig::improved(2.5e-3, detector(DetectorKind::Innovation));
-    let mut g = DefaultGuard::new(params(), cfg).unwrap();
-    g.ticks = 1;
-    assert_eq!(at(&g, 2500).to_bits(), 2.5e-3f32.to_bits());
+    // At 400 Hz, 2,500 us is its tick. At 300 Hz the tick, 3,333.33 us, is 3,333 us rounded:
+    // a frame that much later is predicted over the configured tick exactly, not over
+    // 3,333 us (another f32), and one a microsecond later over the time that passed.
+    for (dt, us) in [(2.5e-3f32, 2500u32), (1.0 / 300.0, 3333)] {
+        let cfg = GuardConfig::improved(dt, detector(DetectorKind::Innovation));
+        let mut g = DefaultGuard::new(params(), cfg).unwrap();
+        g.ticks = 1;
+        assert_eq!(at(&g, us).to_bits(), dt.to_bits(), "{dt}");
+        assert_eq!(at(&g, us + 1), (us + 1) as f32 * 1e-6, "{dt}");
+    }
+    assert_ne!((3333.0f32 * 1e-6).to_bits(), (1.0f32 / 300.0).to_bits());
 }
 
 #[test]
