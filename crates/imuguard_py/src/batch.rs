@@ -32,29 +32,49 @@ pub fn par_zip<T: Send, R: Send, F>(
     par_rows(&mut both, |i, (item, row)| f(i, item, row));
 }
 
-/// Run `f(i, &mut rows[i])` for every row, in contiguous chunks on the available cores when
+/// The pool of the batch calls: [`thread_count`] threads, started once and kept (spawning
+/// threads per call, twice a simulated tick, cost more than the second core gave: on this
+/// machine's two cores, `benches/sim_throughput.py` with `OPENBLAS_NUM_THREADS=1`, 1,000
+/// vehicles, 608 vehicle-s per wall s with two threads spawned per call, 724 with one, 741
+/// with this pool). None: one thread, or the pool could not be built (the calls then run
+/// on the caller's thread).
+fn pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        let threads = thread_count();
+        (threads >= 2)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .ok()
+            })
+            .flatten()
+    })
+    .as_ref()
+}
+
+/// Run `f(i, &mut rows[i])` for every row, in contiguous chunks on the pool's threads when
 /// the batch is large (each chunk owns its rows: no shared mutable state).
 fn par_rows<B: Send, F>(rows: &mut [B], f: F)
 where
     F: Fn(usize, &mut B) + Sync,
 {
+    use rayon::prelude::*;
     let n = rows.len();
-    let threads = thread_count();
-    if n < 2 * CHUNK || threads < 2 {
+    let pool = if n < 2 * CHUNK { None } else { pool() };
+    let Some(pool) = pool else {
         for (i, r) in rows.iter_mut().enumerate() {
             f(i, r);
         }
         return;
-    }
-    let per = n.div_ceil(threads);
-    std::thread::scope(|s| {
-        for (c, chunk) in rows.chunks_mut(per).enumerate() {
-            let f = &f;
-            s.spawn(move || {
-                for (k, r) in chunk.iter_mut().enumerate() {
-                    f(c * per + k, r);
-                }
-            });
-        }
+    };
+    let per = n.div_ceil(pool.current_num_threads());
+    pool.install(|| {
+        rows.par_chunks_mut(per).enumerate().for_each(|(c, chunk)| {
+            for (k, r) in chunk.iter_mut().enumerate() {
+                f(c * per + k, r);
+            }
+        });
     });
 }
