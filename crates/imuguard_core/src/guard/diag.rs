@@ -159,7 +159,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// [`Guard::diagnostics`] written into `d` in place (every field).
     #[cfg_attr(all(target_os = "none", imuguard_size_setup), optimize(size))] // logging, not the 1 kHz path
     pub fn diagnostics_into(&self, d: &mut Diagnostics) {
-        let testing = self.ticks > self.cfg.detector.warmup;
         let h = self.recovery.health(self.t_us, self.recovering);
         let anomaly = self.anomaly();
         *d = Diagnostics {
@@ -177,15 +176,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             corrected: self.corrected,
             skipped: h.skipped,
             run: self.detector.run,
-            state: if !testing {
-                DetectionState::Warmup
-            } else if self.isolated != Sensor::None {
-                DetectionState::Isolated
-            } else if anomaly != 0 {
-                DetectionState::Anomaly
-            } else {
-                DetectionState::Nominal
-            },
+            state: self.detection_state(),
             source: if self.recovering {
                 FeedbackSource::Recovery
             } else if self.isolated == Sensor::Imu {

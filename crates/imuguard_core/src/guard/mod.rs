@@ -317,15 +317,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         }
         self.feedback(f, ok, out, self.recovering && !was_recovering, dt);
 
-        out.state = if !testing {
-            DetectionState::Warmup
-        } else if self.isolated != Sensor::None {
-            DetectionState::Isolated
-        } else if self.anomaly() != 0 {
-            DetectionState::Anomaly
-        } else {
-            DetectionState::Nominal
-        };
+        out.state = self.detection_state();
         out.isolated = self.isolated;
         out.isolated_motor = self.motor;
         out.motor_efficiency = self.isolated_motor().map_or(1.0, |(_, e)| e);
@@ -356,6 +348,20 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         } else {
             // (Compare and select, not `clamp`, whose check of its bounds is a panic path.)
             fmath::max(fmath::min(gap as f32 * 1.0e-6, 4.0 * dt), 0.25 * dt)
+        }
+    }
+
+    /// Where the guard stands after its last tick (the output's and the record's `state`).
+    #[inline]
+    fn detection_state(&self) -> DetectionState {
+        if self.ticks <= self.cfg.detector.warmup {
+            DetectionState::Warmup
+        } else if self.isolated != Sensor::None {
+            DetectionState::Isolated
+        } else if self.anomaly() != 0 {
+            DetectionState::Anomaly
+        } else {
+            DetectionState::Nominal
         }
     }
 
