@@ -122,6 +122,22 @@ class Sim:
     def set_efficiency(self, eff: _F) -> None: ...
     def set_model_efficiency(self, eff: _F) -> None: ...
     def control(self, bus: _F, reference: _F, feedback: _F, out: _F) -> None: ...
+    def set_attacks(
+        self, attacks: List[List[Tuple[int, int, float, float, int, List[float]]]], seeds: List[int]
+    ) -> None: ...
+    def impact_time(self) -> List[float]: ...
+    def run_block(
+        self,
+        k0: int,
+        wind: _F,
+        reference: _F,
+        record: _F,
+        ticks: int,
+        record_every: int,
+        guard: Optional[Guard] = None,
+        reallocate: bool = False,
+        diag: Optional[_F] = None,
+    ) -> None: ...
 
 class Recovery:
     """Batch of flight recoveries (imuguard_core::recovery)."""

@@ -10,6 +10,7 @@ use attitude_recover::{
     AttitudeRecoveryConfig,
 };
 
+use crate::batch::par_row_blocks;
 use crate::convert::{check_len, check_rows, row_f32, set_array1, set_array2, time_of, to_us, XYZ};
 use crate::errors;
 
@@ -56,18 +57,29 @@ pub fn attitude_from_thrust<'py>(
     check_rows("thrust", &t, XYZ, None)?;
     let n = t.shape()[0];
     check_len("yaw", &y, n)?;
-    let a = py.detach(|| {
-        let mut a = Attitudes::new(n);
-        for i in 0..n {
-            let r = core_attitude(row_f32(&t, i), y[i] as f32);
-            a.set(i, r.roll, r.pitch, r.valid);
-        }
-        a
+    // (The wrapper hands C-contiguous float64; a strided view is copied once here.)
+    let (t, y) = (t.as_standard_layout(), y.as_standard_layout());
+    let (ts, ys) = (t.as_slice().unwrap_or(&[]), y.as_slice().unwrap_or(&[]));
+    let mut roll = vec![0.0f64; n];
+    let mut pitch = vec![0.0f64; n];
+    let mut valid = vec![0.0f64; n];
+    py.detach(|| {
+        let mut outs: [&mut [f64]; 3] = [&mut roll, &mut pitch, &mut valid];
+        par_row_blocks(&mut outs, &[1, 1, 1], n, |first, o| {
+            let [r, p, v] = o else { return };
+            for (k, ((r, p), v)) in r.iter_mut().zip(p.iter_mut()).zip(v.iter_mut()).enumerate() {
+                let i = first + k;
+                let th = [ts[3 * i] as f32, ts[3 * i + 1] as f32, ts[3 * i + 2] as f32];
+                let a = core_attitude(th, ys[i] as f32);
+                (*r, *p, *v) = (a.roll as f64, a.pitch as f64, a.valid as u8 as f64);
+            }
+        })
     });
+    let valid: Vec<bool> = valid.iter().map(|&v| v != 0.0).collect();
     Ok((
-        a.roll.into_pyarray(py),
-        a.pitch.into_pyarray(py),
-        a.valid.into_pyarray(py),
+        roll.into_pyarray(py),
+        pitch.into_pyarray(py),
+        valid.into_pyarray(py),
     ))
 }
 

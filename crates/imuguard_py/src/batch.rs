@@ -78,3 +78,37 @@ where
         });
     });
 }
+
+/// Rows per thread below which a row-wise helper (`attitude_from_thrust`) runs on one thread:
+/// a pool dispatch costs some microseconds, a row some tens of nanoseconds.
+const HELPER_ROWS: usize = 16_384;
+
+/// `f(first row, outputs of those rows)` over `rows` in contiguous blocks: on the pool's
+/// threads when there are enough rows, else on the caller's. `outs` holds one output slice
+/// per row-wise output array, `width` values per row each; each block gets its rows of
+/// every output.
+pub fn par_row_blocks<T: Send, F>(outs: &mut [&mut [T]], widths: &[usize], rows: usize, f: F)
+where
+    F: Fn(usize, &mut [&mut [T]]) + Sync,
+{
+    use rayon::prelude::*;
+    let pool = if rows < 2 * HELPER_ROWS { None } else { pool() };
+    let Some(pool) = pool else {
+        f(0, outs);
+        return;
+    };
+    let per = rows.div_ceil(pool.current_num_threads());
+    // Split every output into blocks of `per` rows.
+    let mut blocks: Vec<Vec<&mut [T]>> = (0..rows.div_ceil(per)).map(|_| Vec::new()).collect();
+    for (o, &w) in outs.iter_mut().zip(widths) {
+        for (b, c) in blocks.iter_mut().zip(o.chunks_mut(per * w)) {
+            b.push(c);
+        }
+    }
+    pool.install(|| {
+        blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, b)| f(c * per, b));
+    });
+}

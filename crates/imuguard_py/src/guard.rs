@@ -11,9 +11,7 @@ use imuguard_core::{DefaultGuard, FeedbackSource, Frame, GuardConfig};
 
 use crate::batch::par_zip;
 use crate::convert::config::{parse_recovery_mode, per_vehicle, PyGuardConfig, PyParams};
-use crate::convert::{
-    check_positive, check_rows, field_f32, flag, out_rows, put, to_array2, to_us, write_feedback,
-};
+use crate::convert::{check_positive, check_rows, out_rows, put, to_array2, to_us, write_feedback};
 use crate::diagnostics;
 use crate::errors;
 use crate::layout::{self, bus, cols, control, diag, feedback, frame};
@@ -66,25 +64,87 @@ impl FrameCols {
         t_us: u32,
         fresh: u8,
     ) -> Frame {
+        self.read_by(|k| s[[i, k]], |k| c[[i, k]], t_us, fresh)
+    }
+
+    /// The frame of the sensor columns `s(k)` and the attitude and command columns `c(k)`.
+    fn read_by(
+        &self,
+        s: impl Fn(usize) -> f64,
+        c: impl Fn(usize) -> f64,
+        t_us: u32,
+        fresh: u8,
+    ) -> Frame {
+        let three = |get: &dyn Fn(usize) -> f64, at: usize| {
+            [get(at) as f32, get(at + 1) as f32, get(at + 2) as f32]
+        };
         Frame {
             t_us,
-            gyro: field_f32(s, i, self.gyro),
-            accel: field_f32(s, i, self.accel),
-            attitude: field_f32(c, i, self.attitude),
-            heading: s[[i, self.heading]] as f32,
-            position: field_f32(s, i, self.position),
-            position_time_us: to_us(s[[i, self.position_time]]),
-            velocity: field_f32(s, i, self.velocity),
+            gyro: three(&s, self.gyro),
+            accel: three(&s, self.accel),
+            attitude: three(&c, self.attitude),
+            heading: s(self.heading) as f32,
+            position: three(&s, self.position),
+            position_time_us: to_us(s(self.position_time)),
+            velocity: three(&s, self.velocity),
             fresh,
-            u_prev: field_f32(c, i, self.u_prev),
+            u_prev: core::array::from_fn(|k| c(self.u_prev + k) as f32),
         }
+    }
+}
+
+/// Whether the fused attitude is a new sample at the tick of `t` (s): its `rate` (Hz)
+/// steps between `t - dt` and `t`.
+fn attitude_due(t: f64, dt: f64, rate: f64) -> bool {
+    (t * rate + 1e-9).floor() != ((t - dt) * rate + 1e-9).floor()
+}
+
+/// The fresh bits of a simulator tick: gyro and accelerometer always, the attitude when
+/// `attitude` is, the heading, velocity and position by the bus's flags (`b(k)` reads
+/// column `k` of the bus row).
+fn bus_fresh(attitude: bool, b: impl Fn(usize) -> f64) -> u8 {
+    let mut fr = fresh::GYRO | fresh::ACCEL | (attitude as u8 * fresh::ATTITUDE);
+    for (col, bit) in [
+        (bus::HEADING_FRESH, fresh::HEADING),
+        (bus::VELOCITY_FRESH, fresh::VELOCITY),
+        (bus::POSITION_FRESH, fresh::POSITION),
+    ] {
+        if b(col) != 0.0 {
+            fr |= bit;
+        }
+    }
+    fr
+}
+
+/// One vehicle's guard tick at `t` (s) inside the simulator's block loop (`flight`): the
+/// frame from its bus row and last control row, the output into its feedback and
+/// diagnostics rows, its event times noted.
+pub(crate) struct GuardTick<'a> {
+    pub guard: &'a mut DefaultGuard,
+    pub times: &'a mut Times,
+}
+
+impl GuardTick<'_> {
+    pub fn step(
+        &mut self,
+        t: f64,
+        attitude: bool,
+        b: &[f64],
+        c: &[f64],
+        fb: &mut [f64],
+        d: &mut [f64],
+    ) {
+        let fr = bus_fresh(attitude, |k| b[k]);
+        let frame = FROM_BUS.read_by(|k| b[k], |k| c[k], to_us(t), fr);
+        write_output(&self.guard.step(&frame), fb, d);
+        self.times.note(t, d);
     }
 }
 
 /// When one vehicle's guard first raised an anomaly, isolated a sensor and fed back the
 /// recovery (s, the caller's clock), or None.
 #[derive(Clone, Copy, Default)]
-struct Times {
+pub(crate) struct Times {
     detection: Option<f64>,
     isolation: Option<f64>,
     recovery: Option<f64>,
@@ -192,22 +252,12 @@ impl PyGuard {
         let fb = out_rows("feedback", feedback.as_slice_mut(), n, feedback::WIDTH)?;
         let dg = out_rows("diag", diag.as_slice_mut(), n, diag::WIDTH)?;
         let t_us = to_us(t);
-        let r = self.attitude_rate_hz;
-        let att_fresh = ((t * r + 1e-9).floor() != ((t - self.dt) * r + 1e-9).floor()) as u8;
+        let att_fresh = attitude_due(t, self.dt, self.attitude_rate_hz);
         // The frames go into a buffer kept between calls (no allocation per tick).
         let mut frames = core::mem::take(&mut self.frames);
         frames.clear();
         frames.extend((0..n).map(|i| {
-            let mut fr = fresh::GYRO | fresh::ACCEL | (att_fresh * fresh::ATTITUDE);
-            if flag(&b, i, bus::HEADING_FRESH) {
-                fr |= fresh::HEADING;
-            }
-            if flag(&b, i, bus::VELOCITY_FRESH) {
-                fr |= fresh::VELOCITY;
-            }
-            if flag(&b, i, bus::POSITION_FRESH) {
-                fr |= fresh::POSITION;
-            }
+            let fr = bus_fresh(att_fresh, |k| b[[i, k]]);
             FROM_BUS.read(&b, &o, i, t_us, fr)
         }));
         let rows = fb
@@ -338,6 +388,43 @@ impl PyGuard {
     fn reset(&mut self) {
         self.items.iter_mut().for_each(|g| g.reset());
         self.times = vec![Times::default(); self.items.len()];
+    }
+}
+
+impl PyGuard {
+    /// Vehicles.
+    pub(crate) fn vehicles(&self) -> usize {
+        self.items.len()
+    }
+
+    /// The guards and their event times, one per vehicle, for the simulator's block loop,
+    /// and when the fused attitude is a new sample.
+    pub(crate) fn tickers(&mut self) -> (Vec<GuardTick<'_>>, AttitudeClock) {
+        let clock = AttitudeClock {
+            dt: self.dt,
+            rate: self.attitude_rate_hz,
+        };
+        let ticks = self
+            .items
+            .iter_mut()
+            .zip(self.times.iter_mut())
+            .map(|(guard, times)| GuardTick { guard, times })
+            .collect();
+        (ticks, clock)
+    }
+}
+
+/// When the flight software's fused attitude is a new sample: tick `dt` (s), rate (Hz).
+#[derive(Clone, Copy)]
+pub(crate) struct AttitudeClock {
+    dt: f64,
+    rate: f64,
+}
+
+impl AttitudeClock {
+    /// Whether the tick of `t` (s) has a new attitude sample.
+    pub fn due(&self, t: f64) -> bool {
+        attitude_due(t, self.dt, self.rate)
     }
 }
 

@@ -192,6 +192,25 @@ layout! {
     }
 }
 
+layout! {
+    /// One recorded tick of one vehicle in the simulator's block loop (`Sim.run_block`):
+    /// the rows of the other layouts side by side, as they stood at the end of the tick.
+    record {
+        /// The truth state (`truth`).
+        TRUTH = "truth" (super::truth::WIDTH),
+        /// The sensor bus after the attacks (`bus`).
+        BUS = "bus" (super::bus::WIDTH),
+        /// The flight software's commands and fused attitude (`control`).
+        CONTROL = "control" (super::control::WIDTH),
+        /// The reference (`reference`).
+        REFERENCE = "reference" (super::reference::WIDTH),
+        /// The guard's diagnostics (`diag`; zeros without a guard).
+        DIAG = "diag" (super::diag::WIDTH),
+        /// The guard's feedback (`feedback`; zeros without a guard).
+        FEEDBACK = "feedback" (super::feedback::WIDTH),
+    }
+}
+
 /// The `fresh` bits of a frame (`imuguard_core::guard::fresh`), by name; the bits of the
 /// `faults` and `stale` diagnostics are the same.
 pub const FRESH: &[(&str, u8)] = &[
@@ -237,6 +256,7 @@ pub const LAYOUTS: &[(&str, &[Field], usize)] = &[
     ("diag", diag::FIELDS, diag::WIDTH),
     ("state", state::FIELDS, state::WIDTH),
     ("truth", truth::FIELDS, truth::WIDTH),
+    ("record", record::FIELDS, record::WIDTH),
 ];
 
 const _: () = {

@@ -17,6 +17,7 @@ mod convert;
 mod diagnostics;
 mod errors;
 mod fleet;
+mod flight;
 mod guard;
 mod layout;
 mod model;

@@ -1,13 +1,17 @@
 //! A batch of simulated closed loops (`quadsim::sim::Loop`): the `Sim` class.
 
-use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray2};
+use numpy::{
+    PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray2, PyReadwriteArray3,
+};
 use pyo3::prelude::*;
 
 use crate::batch::par_zip;
 use crate::convert::config::{PyGains, PyParams, PySensorSpec};
-use crate::convert::{check_len, check_rows, field, flag, out_rows, row, rows, MOTORS, XYZ};
+use crate::convert::{check_len, check_rows, out_rows, row, rows, MOTORS, XYZ};
 use crate::errors;
-use crate::layout::{bus, cols, control, feedback, reference};
+use crate::flight::{attack_of, CompiledAttack, Flight};
+use crate::guard::PyGuard;
+use crate::layout::{bus, cols, control, diag, feedback, record, reference};
 
 /// A batch of closed loops (truth, sensors, flight software) advanced one tick per pair of
 /// calls: `physics` (truth + sensor readings into the bus arrays), then attacks in Python,
@@ -15,6 +19,10 @@ use crate::layout::{bus, cols, control, feedback, reference};
 #[pyclass(name = "Sim", module = "imuguard._core")]
 pub struct PySim {
     loops: Vec<quadsim::sim::Loop>,
+    /// What the block loop (`run_block`) carries between ticks, per vehicle.
+    flights: Vec<Flight>,
+    /// The tick, s.
+    dt: f64,
 }
 
 #[pymethods]
@@ -57,7 +65,8 @@ impl PySim {
             .map_err(errors::truth)?;
             loops.push(l);
         }
-        Ok(PySim { loops })
+        let flights = (0..n).map(|i| Flight::new(&[], seeds[i])).collect();
+        Ok(PySim { loops, flights, dt })
     }
 
     fn __len__(&self) -> usize {
@@ -89,6 +98,145 @@ impl PySim {
         Ok(())
     }
 
+    /// Give each vehicle its attacks for the block loop (`run_block`): per vehicle, the
+    /// tuples `(channel, kind, start, end, axes bits, params)` of
+    /// `imuguard.attacks.AttackSet.compiled`, in the order they apply; `seeds` (one per
+    /// vehicle) seed their noise. Resets what the block loop carries (a new flight).
+    fn set_attacks(&mut self, attacks: Vec<Vec<CompiledAttack>>, seeds: Vec<u64>) -> PyResult<()> {
+        let n = self.loops.len();
+        if attacks.len() != n || seeds.len() != n {
+            return Err(errors::value(format!(
+                "attacks and seeds must have one entry per vehicle ({n})"
+            )));
+        }
+        let mut flights = Vec::with_capacity(n);
+        for (list, seed) in attacks.iter().zip(seeds) {
+            let list = list
+                .iter()
+                .map(attack_of)
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| errors::value(format!("attacks: {e}")))?;
+            flights.push(Flight::new(&list, seed));
+        }
+        self.flights = flights;
+        Ok(())
+    }
+
+    /// Per vehicle: the first time (s) of a ground contact faster than 1 m/s in the block
+    /// loop, NaN for none.
+    fn impact_time(&self) -> Vec<f64> {
+        self.flights.iter().map(|f| f.impact_time).collect()
+    }
+
+    /// Run the ticks `k0 .. k0 + K` of every vehicle's whole closed loop (the tick of index
+    /// `k` ends at `(k + 1) dt`): motor faults, physics, the attacks of `set_attacks`, the
+    /// `guard` (an `imuguard._core.Guard`, or None), re-allocation when `reallocate`, the
+    /// controller on the guard's feedback. `wind` (K or 1, N, 3) m/s NED per tick (one row
+    /// for a steady wind), `reference` (K, 10) rows of `LAYOUTS["reference"]` (the same for
+    /// every vehicle). Writes the log row (`LAYOUTS["record"]`) of every tick `k` with
+    /// `(k + 1) % record_every == 0` or `k == ticks - 1` into row `k // record_every` of
+    /// `record` (R, N, record width), and, when given, every tick's diagnostics into `diag`
+    /// (K, N, diag width). GIL released; one thread task per vehicle for the whole block.
+    #[pyo3(signature = (k0, wind, reference, record, ticks, record_every, guard=None, reallocate=false, diag=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run_block<'py>(
+        &mut self,
+        py: Python<'py>,
+        k0: usize,
+        wind: PyReadonlyArray3<'py, f64>,
+        reference: PyReadonlyArray2<'py, f64>,
+        mut record: PyReadwriteArray3<'py, f64>,
+        ticks: usize,
+        record_every: usize,
+        mut guard: Option<PyRefMut<'py, PyGuard>>,
+        reallocate: bool,
+        mut diag: Option<PyReadwriteArray3<'py, f64>>,
+    ) -> PyResult<()> {
+        let n = self.loops.len();
+        let rf = reference.as_array();
+        check_rows("reference", &rf, reference::WIDTH, None)?;
+        let k = rf.shape()[0];
+        let w = wind.as_array();
+        if w.shape()[1..] != [n, XYZ] || !(w.shape()[0] == k || w.shape()[0] == 1) {
+            return Err(errors::value(format!(
+                "wind must have shape ({k} or 1, {n}, 3), got {:?}",
+                w.shape()
+            )));
+        }
+        if record_every == 0 || k == 0 || k0 + k > ticks {
+            return Err(errors::value(format!(
+                "record_every must be >= 1 and the block ({k} ticks from {k0}) within the {ticks} ticks"
+            )));
+        }
+        let rows = ticks.div_ceil(record_every);
+        let rec = out_rows("record", record.as_slice_mut(), rows * n, record::WIDTH)?;
+        let (r0, r1) = (k0 / record_every, (k0 + k - 1) / record_every);
+        let mut rec_rows: Vec<Vec<&mut [f64]>> =
+            (0..n).map(|_| Vec::with_capacity(r1 - r0 + 1)).collect();
+        for row in
+            rec[r0 * n * record::WIDTH..(r1 + 1) * n * record::WIDTH].chunks_mut(n * record::WIDTH)
+        {
+            for (i, c) in row.chunks_mut(record::WIDTH).enumerate() {
+                rec_rows[i].push(c);
+            }
+        }
+        let mut diag_rows: Vec<Vec<&mut [f64]>> = (0..n).map(|_| Vec::new()).collect();
+        if let Some(d) = diag.as_mut() {
+            let d = out_rows("diag", d.as_slice_mut(), k * n, diag::WIDTH)?;
+            for row in d.chunks_mut(n * diag::WIDTH) {
+                for (i, c) in row.chunks_mut(diag::WIDTH).enumerate() {
+                    diag_rows[i].push(c);
+                }
+            }
+        }
+        let (mut guards, clock) = match guard.as_mut() {
+            Some(g) if g.vehicles() != n => {
+                return Err(errors::value(format!(
+                    "guard has {} vehicles, the simulator {n}",
+                    g.vehicles()
+                )))
+            }
+            Some(g) => {
+                let (t, c) = g.tickers();
+                (t.into_iter().map(Some).collect::<Vec<_>>(), Some(c))
+            }
+            None => ((0..n).map(|_| None).collect(), None),
+        };
+        let rf = rf.as_standard_layout();
+        let steady = w.shape()[0] == 1;
+        let dt = self.dt;
+        let items = self
+            .loops
+            .iter_mut()
+            .zip(self.flights.iter_mut())
+            .zip(guards.iter_mut());
+        let outs = rec_rows.into_iter().zip(diag_rows);
+        py.detach(|| {
+            par_zip(items, outs, |i, ((l, f), g), (rec, dg)| {
+                for j in 0..k {
+                    let kk = k0 + j;
+                    let t = (kk + 1) as f64 * dt;
+                    let wj = if steady { 0 } else { j };
+                    let wind = [w[[wj, i, 0]], w[[wj, i, 1]], w[[wj, i, 2]]];
+                    let r = rf.row(j);
+                    let r = r.as_slice().unwrap_or(&[]);
+                    let gt = match (g.as_mut(), clock) {
+                        (Some(g), Some(c)) => Some((g, c)),
+                        _ => None,
+                    };
+                    f.tick(l, gt, t, &wind, r, reallocate);
+                    if let Some(d) = dg.get_mut(j) {
+                        d.copy_from_slice(f.diag());
+                    }
+                    if (kk + 1).is_multiple_of(record_every) || kk == ticks - 1 {
+                        f.record(l, r, rec[kk / record_every - r0]);
+                    }
+                }
+            })
+        });
+        Ok(())
+    }
+
     /// Advance the truth one tick and write the sensor readings into `bus` (N, 20) and the
     /// truth state into `truth` (N, 17). `wind` (N, 3) NED m/s. The bus row is the layout
     /// `LAYOUTS["bus"]` (`imuguard.layout.BUS`): gyro (rad/s FRD), accel (m/s^2 FRD), heading
@@ -111,18 +259,7 @@ impl PySim {
         py.detach(|| {
             par_zip(&mut self.loops, rows, |i, l, (bo, to)| {
                 let r = l.physics(&wv[i]);
-                bo[cols(bus::GYRO, XYZ)].copy_from_slice(&r.gyro);
-                bo[cols(bus::ACCEL, XYZ)].copy_from_slice(&r.accel);
-                bo[bus::HEADING] = r.heading;
-                bo[bus::HEADING_FRESH] = r.heading_fresh as u8 as f64;
-                bo[cols(bus::POSITION, XYZ)].copy_from_slice(&r.position);
-                bo[bus::POSITION_TIME] = r.position_time;
-                bo[bus::POSITION_FRESH] = r.position_fresh as u8 as f64;
-                bo[cols(bus::VELOCITY, XYZ)].copy_from_slice(&r.velocity);
-                bo[bus::VELOCITY_FRESH] = r.velocity_fresh as u8 as f64;
-                bo[bus::ON_GROUND] = r.on_ground as u8 as f64;
-                bo[bus::IMPACT_SPEED] = r.impact_speed;
-                bo[bus::TIME] = l.time();
+                write_bus(bo, &r, l.time());
                 to.copy_from_slice(l.truth());
             })
         });
@@ -153,41 +290,81 @@ impl PySim {
             Option<quadsim::sim::Override>,
         )> = (0..n)
             .map(|i| {
-                let r = quadsim::sim::Readings {
-                    gyro: field(&b, i, bus::GYRO),
-                    accel: field(&b, i, bus::ACCEL),
-                    heading: b[[i, bus::HEADING]],
-                    heading_fresh: flag(&b, i, bus::HEADING_FRESH),
-                    position: field(&b, i, bus::POSITION),
-                    position_time: b[[i, bus::POSITION_TIME]],
-                    position_fresh: flag(&b, i, bus::POSITION_FRESH),
-                    velocity: field(&b, i, bus::VELOCITY),
-                    velocity_fresh: flag(&b, i, bus::VELOCITY_FRESH),
-                    on_ground: false,
-                    impact_speed: 0.0,
-                };
-                let reference = quadsim::sim::Reference {
-                    p: field(&rf, i, reference::P),
-                    v: field(&rf, i, reference::V),
-                    a: field(&rf, i, reference::A),
-                    yaw: rf[[i, reference::YAW]],
-                };
-                let o = flag(&fb, i, feedback::USE).then(|| quadsim::sim::Override {
-                    attitude: field(&fb, i, feedback::ATTITUDE),
-                    rates: field(&fb, i, feedback::RATES),
-                });
-                (r, reference, o)
+                (
+                    readings_of(|k| b[[i, k]]),
+                    reference_of(|k| rf[[i, k]]),
+                    override_of(|k| fb[[i, k]]),
+                )
             })
             .collect();
         let rows = o.chunks_mut(control::WIDTH);
         py.detach(|| {
             par_zip(&mut self.loops, rows, |i, l, row| {
                 let (r, rf, ov) = &inputs[i];
-                let c = l.control(r, rf, ov.as_ref());
-                row[cols(control::U, c.u.len())].copy_from_slice(&c.u);
-                row[cols(control::FUSED, c.fused.len())].copy_from_slice(&c.fused);
+                write_control(row, &l.control(r, rf, ov.as_ref()));
             })
         });
         Ok(())
     }
+}
+
+/// The bus row of the readings `r` at `time` (s): the layout `bus`.
+pub(crate) fn write_bus(bo: &mut [f64], r: &quadsim::sim::Readings, time: f64) {
+    bo[cols(bus::GYRO, XYZ)].copy_from_slice(&r.gyro);
+    bo[cols(bus::ACCEL, XYZ)].copy_from_slice(&r.accel);
+    bo[bus::HEADING] = r.heading;
+    bo[bus::HEADING_FRESH] = r.heading_fresh as u8 as f64;
+    bo[cols(bus::POSITION, XYZ)].copy_from_slice(&r.position);
+    bo[bus::POSITION_TIME] = r.position_time;
+    bo[bus::POSITION_FRESH] = r.position_fresh as u8 as f64;
+    bo[cols(bus::VELOCITY, XYZ)].copy_from_slice(&r.velocity);
+    bo[bus::VELOCITY_FRESH] = r.velocity_fresh as u8 as f64;
+    bo[bus::ON_GROUND] = r.on_ground as u8 as f64;
+    bo[bus::IMPACT_SPEED] = r.impact_speed;
+    bo[bus::TIME] = time;
+}
+
+/// The readings of a bus row (`b(k)`: column `k`) as the flight software sees them (no
+/// ground truth: contact and impact are the simulator's, not a sensor's).
+pub(crate) fn readings_of(b: impl Fn(usize) -> f64) -> quadsim::sim::Readings {
+    let three = |at: usize| [b(at), b(at + 1), b(at + 2)];
+    quadsim::sim::Readings {
+        gyro: three(bus::GYRO),
+        accel: three(bus::ACCEL),
+        heading: b(bus::HEADING),
+        heading_fresh: b(bus::HEADING_FRESH) != 0.0,
+        position: three(bus::POSITION),
+        position_time: b(bus::POSITION_TIME),
+        position_fresh: b(bus::POSITION_FRESH) != 0.0,
+        velocity: three(bus::VELOCITY),
+        velocity_fresh: b(bus::VELOCITY_FRESH) != 0.0,
+        on_ground: false,
+        impact_speed: 0.0,
+    }
+}
+
+/// The reference of a reference row (`r(k)`: column `k`).
+pub(crate) fn reference_of(r: impl Fn(usize) -> f64) -> quadsim::sim::Reference {
+    let three = |at: usize| [r(at), r(at + 1), r(at + 2)];
+    quadsim::sim::Reference {
+        p: three(reference::P),
+        v: three(reference::V),
+        a: three(reference::A),
+        yaw: r(reference::YAW),
+    }
+}
+
+/// The attitude and rates of a feedback row (`f(k)`: column `k`) where its `use` is set.
+pub(crate) fn override_of(f: impl Fn(usize) -> f64) -> Option<quadsim::sim::Override> {
+    let three = |at: usize| [f(at), f(at + 1), f(at + 2)];
+    (f(feedback::USE) != 0.0).then(|| quadsim::sim::Override {
+        attitude: three(feedback::ATTITUDE),
+        rates: three(feedback::RATES),
+    })
+}
+
+/// The control row of the flight software's output `c`.
+pub(crate) fn write_control(row: &mut [f64], c: &quadsim::sim::ControlOut) {
+    row[cols(control::U, c.u.len())].copy_from_slice(&c.u);
+    row[cols(control::FUSED, c.fused.len())].copy_from_slice(&c.fused);
 }

@@ -16,6 +16,8 @@
 // Index loops mirror the component equations; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+mod allocation;
+pub mod attacks;
 pub mod nav;
 pub mod sensors;
 pub mod sim;
@@ -49,6 +51,9 @@ pub struct Vehicle {
     // Efficiency of each motor (thrust and torque scaled by it): 1 healthy, 0 lost; set by a
     // motor fault (`Loop::set_efficiency`), never seen by the flight software.
     eff: Motors64,
+    // The allocation's elimination of `M diag(eff)^2 M^T` (it depends on the mixer and the
+    // efficiencies only): None when singular. Kept with them (`refresh`).
+    elim: Option<allocation::Elimination>,
 }
 
 /// Why a vehicle could not be built.
@@ -204,7 +209,9 @@ impl Vehicle {
             mix,
             n,
             eff: [1.0; MAX_ROTORS],
-        })
+            elim: None,
+        }
+        .refresh())
     }
 
     /// Number of rotors.
@@ -221,6 +228,12 @@ impl Vehicle {
                 1.0
             };
         }
+        self.refresh()
+    }
+
+    /// This vehicle with what follows from its mixer and efficiencies recomputed.
+    fn refresh(mut self) -> Self {
+        self.elim = self.elimination();
         self
     }
 

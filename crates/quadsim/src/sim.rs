@@ -198,6 +198,8 @@ pub struct Loop {
     rng_fix: Xoshiro256PlusPlus,
     spec: SensorSpec,
     gains: Gains,
+    /// `tan(gains.max_tilt)`, the tilt limit's ratio of horizontal to vertical thrust.
+    tan_max_tilt: f64,
     dt: f64,
     k: u64,
     last_fusion_t: f64,
@@ -288,6 +290,7 @@ impl Loop {
             },
             a_cmd: [0.0; 3],
             spec,
+            tan_max_tilt: gains.max_tilt.tan(),
             gains,
             dt,
             k: 0,
@@ -492,7 +495,7 @@ impl Loop {
             f[2] = -0.2 * m.gravity; // never command thrust downwards
         }
         let horiz = (f[0] * f[0] + f[1] * f[1]).sqrt();
-        let max_h = -f[2] * g.max_tilt.tan();
+        let max_h = -f[2] * self.tan_max_tilt;
         if horiz > max_h && horiz > 0.0 {
             f[0] *= max_h / horiz;
             f[1] *= max_h / horiz;
@@ -516,78 +519,6 @@ impl Loop {
         ];
         let tau = [m.j[0] * alpha[0], m.j[1] * alpha[1], m.j[2] * alpha[2]];
         (m.allocate(thrust, &tau), [f[0], f[1], f[2] + m.gravity])
-    }
-}
-
-impl Vehicle {
-    /// Motor commands (in [0, 1]) producing `thrust` (N) and body torques `tau` (N m) as
-    /// closely as the limits allow: the least-norm inverse of the mixer in `u^2`,
-    /// `M^T (M M^T)^-1` (for the symmetric built-in layouts, the transpose scaled by the
-    /// squared row norms), clipped to [0, 1] as PX4's pseudo-inverse allocation does. The
-    /// mixer's columns are scaled by the motors' efficiencies (1 unless set).
-    pub fn allocate(&self, thrust: f64, tau: &[f64; 3]) -> Motors64 {
-        let s = [
-            thrust / self.cl,
-            tau[0] / self.cl,
-            tau[1] / self.cl,
-            tau[2] / self.cd,
-        ];
-        let mut u = [0.0; MAX_ROTORS];
-        let Some(y) = self.solve_mmt(&s) else {
-            return u;
-        };
-        for ((ui, m), e) in u
-            .iter_mut()
-            .zip(self.mix.iter())
-            .zip(self.eff.iter())
-            .take(self.n)
-        {
-            // (u^2 = x of M diag(e) x = s, least norm: x_i = e_i m_i . y.)
-            let sq = e * (m[0] * y[0] + m[1] * y[1] + m[2] * y[2] + m[3] * y[3]);
-            *ui = if sq.is_finite() {
-                sq.clamp(0.0, 1.0).sqrt()
-            } else {
-                0.0
-            };
-        }
-        u
-    }
-
-    /// y with `M M^T y = s` (Gauss-Jordan, partial pivoting), None when singular.
-    fn solve_mmt(&self, s: &[f64; 4]) -> Option<[f64; 4]> {
-        // M diag(eff) (M diag(eff))^T.
-        let mut a = [[0.0f64; 5]; 4];
-        for (r, row) in a.iter_mut().enumerate() {
-            for c in 0..4 {
-                row[c] = self.mix[..self.n]
-                    .iter()
-                    .zip(self.eff.iter())
-                    .map(|(m, e)| e * e * m[r] * m[c])
-                    .sum();
-            }
-            row[4] = s[r];
-        }
-        for k in 0..4 {
-            let p = (k..4).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
-            a.swap(k, p);
-            let d = a[k][k];
-            if d.abs() <= 1e-300 || d.is_nan() {
-                return None;
-            }
-            for x in a[k].iter_mut() {
-                *x /= d;
-            }
-            let pk = a[k];
-            for (i, row) in a.iter_mut().enumerate() {
-                if i != k {
-                    let f = row[k];
-                    for (x, q) in row.iter_mut().zip(pk.iter()) {
-                        *x -= f * q;
-                    }
-                }
-            }
-        }
-        Some([a[0][4], a[1][4], a[2][4], a[3][4]])
     }
 }
 

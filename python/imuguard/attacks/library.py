@@ -51,6 +51,33 @@ class _Group:
             return p["amplitude"] if self.channel == "gyro" else p["accel"]
         return 0.0
 
+    def compiled(self) -> tuple:
+        """This attack as the simulator's block loop takes it (``quadsim::attacks``):
+        ``(channel, kind, start, end, axes bits, params)``, the parameters resolved for the
+        channel."""
+        s, p = self.spec, self.spec.params
+        kind = s.kind
+        if kind.endswith("-bias") or kind == "position-jump":
+            code, par = 0, (p["value"],)
+        elif kind in RAMPS:
+            code, par = 1, (p["rate"], p.get("rise", 0.0))
+        elif kind == "gyro-resonance":
+            code, par = 2, (self.amplitude(), p["freq"], p["phase"])
+        elif kind == "imu-rocking":
+            code, par = 3, (self.amplitude(), p["low"], p["high"])
+        elif kind in ("gyro-stuck", "gyro-zero", "gyro-noise", "gyro-replay"):
+            code = {"gyro-stuck": 4, "gyro-zero": 5, "gyro-noise": 6, "gyro-replay": 7}[kind]
+            par = {6: (p.get("sigma", 0.0),), 7: (p.get("delay", 0.0),)}.get(code, ())
+        elif kind == "gps-glitch":
+            code, par = 8, (p["value"], p["wander"], p["tau"], p["noise"])
+        elif kind in ("motor-efficiency", "motor-loss"):
+            code, par = 9, (float(s.motor - 1), s.efficiency)
+        else:  # pragma: no cover - spec.parse admits only known kinds
+            raise ValueError(f"unknown attack kind {kind!r}")
+        axes = sum(1 << a for a in s.axes)
+        params = [float(v) for v in par] + [0.0] * (4 - len(par))
+        return (CHANNELS.index(self.channel), code, float(s.start), float(s.end), axes, params)
+
     def apply(self, t: float, x: np.ndarray, rng: np.random.Generator) -> None:
         s = self.spec
         kind = s.kind
@@ -149,6 +176,19 @@ class AttackSet:
             raise ValueError(f"{channel} readings must have {self.n} rows, got {out.shape[0]}")
         for g in self.groups[channel]:
             g.apply(t, out, self.rng)
+        return out
+
+    def compiled(self) -> List[List[tuple]]:
+        """Per vehicle, its attacks in the simulator's block-loop form (``_Group.compiled``),
+        in the order :meth:`apply` applies them (each once per vehicle). The block loop
+        reproduces :meth:`apply` bit for bit, except that ``gyro-noise`` and ``gps-glitch``
+        draw their noise from each vehicle's own stream (same distributions, other draws)."""
+        out: List[List[tuple]] = [[] for _ in range(self.n)]
+        for ch in CHANNELS:
+            for g in self.groups[ch]:
+                c = g.compiled()
+                for i in dict.fromkeys(g.rows.tolist()):
+                    out[i].append(c)
         return out
 
     def active(self, t: float) -> np.ndarray:

@@ -23,6 +23,7 @@ from ..layout import BUS, CONTROL, DIAG, FEEDBACK, REFERENCE, TRUTH
 from ..attitude import attitude_from_thrust
 from ..constants import GRAVITY
 from ..vehicles import Preset, load_preset
+from . import blocks
 from .landing import Landing
 from .scenarios import SCENARIOS, reference
 from .wind import Wind, parse_wind
@@ -241,7 +242,7 @@ def per_vehicle_attacks(attacks, n: int) -> List[List[AttackSpec]]:
     return [[parse(a) if isinstance(a, str) else a for a in lst] for lst in attacks]
 
 
-def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> SimResult:
+def simulate(config: SimConfig = SimConfig(), override=None, monitor=None, *, per_tick: bool = False) -> SimResult:
     """Run one batch. With ``config.guard`` set, the guard (FDI + recovery) runs in the loop
     for all vehicles in one Rust call per tick and supplies the controller's feedback.
     ``override(t, bus, out) -> feedback (N, 7) or None`` may supply the controller's attitude
@@ -249,7 +250,13 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
     controller does not know where its feedback comes from). It sees the sensor bus after the
     attacks and ``out`` (N, 7): the motor commands sent last tick and the onboard fused
     attitude. ``monitor(t, diag)`` is called every tick with the guard's diagnostics (N, 15)
-    (columns: :data:`imuguard.guard.DIAG_COLUMNS`), e.g. for threshold calibration."""
+    (columns: :data:`imuguard.guard.DIAG_COLUMNS`), e.g. for threshold calibration.
+
+    The flight runs in blocks of ticks, one Rust call each (:mod:`imuguard.sim.blocks`;
+    ``monitor`` is then called after each block, for each of its ticks); with ``override``,
+    ``on_imu_loss="land"`` or ``per_tick=True`` it runs tick by tick in Python (the reference
+    the block loop is tested against, bit for bit but for the noise of the ``gyro-noise``
+    and ``gps-glitch`` attacks)."""
     cfg = config
     if cfg.scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {cfg.scenario!r} (known: {', '.join(SCENARIOS)})")
@@ -320,6 +327,23 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None) -> Si
         guard_fb = np.zeros((n, FEEDBACK.width))
         guard_diag = np.zeros((n, DIAG.width))
 
+    if override is None and cfg.on_imu_loss == "hold" and not per_tick:  # the block loop
+        sim.set_attacks(aset.compiled(), seeds)
+
+        def wind_at(count: int) -> np.ndarray:
+            nonlocal gust
+            if windgen is not None:
+                return np.stack([windgen.step() for _ in range(count)])
+            out = np.empty((count, n, 3))
+            for j in range(count):
+                gust = a_g * gust + cfg.gust_sigma * math.sqrt(1 - a_g * a_g) * rng.standard_normal((n, 3))
+                out[j] = wind + gust
+            return out
+
+        steady = wind if windgen is None and not cfg.gust_sigma > 0 else None
+        t_log, rec = blocks.run(sim, guard, ticks, dt, n, cfg, ref_origin, wind_at, steady, monitor)
+        log = blocks.log_of(rec, guard is not None)
+        return finish(cfg, t_log, log, t_log.size, np.asarray(sim.impact_time()), attacks, guard)
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
     log = new_log(rows, n, guard is not None)
     t_log = np.zeros(rows)

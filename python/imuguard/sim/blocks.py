@@ -1,0 +1,89 @@
+"""The block loop of :func:`imuguard.sim.simulate`: blocks of ticks of the whole closed loop
+(physics, sensors, attacks, guard, controller, logging) in one Rust call each
+(``_core.Sim.run_block``, GIL released, one thread task per vehicle per block).
+
+It is the default engine of the built-in simulator; the per-tick Python loop of
+:mod:`imuguard.sim.runner` remains for what needs Python between the guard and the
+controller of every tick (an ``override`` hook, ``on_imu_loss="land"``). The two agree bit for
+bit (``tests/test_sim_blocks.py``), but for the seeded noise of the ``gyro-noise`` and
+``gps-glitch`` attacks: the block loop draws it from each vehicle's own stream.
+
+What changes for ``monitor(t, diag)``: it is called for every tick, with the same ``t`` and
+diagnostics rows, but after the block that contains the tick has run (up to a block of ticks
+late: it observes, it cannot steer). Units: SI, NED/FRD, rad.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Dict, Optional, Tuple
+
+import numpy as np
+
+from .. import _core
+from ..layout import BUS, CONTROL, DIAG, TRUTH
+from .scenarios import reference
+
+#: The record row of one vehicle and tick (``LAYOUTS["record"]``): truth, bus, control,
+#: reference, diagnostics and feedback side by side.
+RECORD = {name: slice(at, at + n) for name, at, n in _core.LAYOUTS["record"]}
+RECORD_WIDTH = sum(n for _, _, n in _core.LAYOUTS["record"])
+#: Vehicle-ticks per block (the wind and monitor arrays of a block hold this many rows).
+BLOCK_ROWS = 500_000
+
+
+def block_ticks(n: int, record_every: int) -> int:
+    """Ticks per block for ``n`` vehicles: about :data:`BLOCK_ROWS` vehicle-ticks, a whole
+    number of log rows, at least one row's ticks."""
+    rows = max(1, BLOCK_ROWS // (max(n, 1) * record_every))
+    return rows * record_every
+
+
+def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Callable[[int], np.ndarray],
+        steady_wind: Optional[np.ndarray], monitor=None) -> Tuple[np.ndarray, np.ndarray]:
+    """Fly ``ticks`` ticks of ``dt`` s; returns the times of the log rows (rows,) and the
+    record (rows, n, :data:`RECORD_WIDTH`). ``wind_at(K)``: the next ``K`` ticks' wind
+    (K, n, 3), unless ``steady_wind`` (n, 3)."""
+    re = int(cfg.record_every)
+    rows = (ticks + re - 1) // re
+    rec = np.zeros((rows, n, RECORD_WIDTH))
+    kb = block_ticks(n, re)
+    diag = None
+    for k0 in range(0, ticks, kb):
+        k = min(kb, ticks - k0)
+        t = (np.arange(k0, k0 + k) + 1) * dt
+        ref = np.ascontiguousarray(reference(cfg.scenario, t, ref_origin), dtype=float)
+        wind = steady_wind[None] if steady_wind is not None else np.ascontiguousarray(wind_at(k))
+        if monitor is not None and guard is not None:
+            if diag is None or diag.shape[0] != k:
+                diag = np.zeros((k, n, DIAG.width))
+        sim.run_block(k0, wind, ref, rec, ticks, re, guard=guard, reallocate=bool(cfg.reallocate),
+                      diag=diag if monitor is not None and guard is not None else None)
+        if monitor is not None and guard is not None:
+            for j in range(k):
+                monitor(float(t[j]), diag[j])
+    ks = np.arange(re - 1, ticks, re)
+    if ks.size < rows:
+        ks = np.append(ks, ticks - 1)
+    return (ks + 1) * dt, rec
+
+
+def log_of(rec: np.ndarray, with_guard: bool) -> Dict[str, np.ndarray]:
+    """The log arrays of a record (the layout :func:`imuguard.sim.runner.new_log` gives):
+    views into ``rec``, but the fresh flags (bool)."""
+    tr, bus, ctl = rec[..., RECORD["truth"]], rec[..., RECORD["bus"]], rec[..., RECORD["control"]]
+    log = {
+        "p": tr[..., TRUTH.p], "q": tr[..., TRUTH.q], "omega": tr[..., TRUTH.omega],
+        "gyro": bus[..., BUS.gyro], "accel": bus[..., BUS.accel], "fused": ctl[..., CONTROL.fused],
+        "u": ctl[..., CONTROL.u], "ref": rec[..., RECORD["reference"]],
+        "heading": bus[..., BUS.heading], "heading_fresh": bus[..., BUS.heading_fresh] != 0,
+        "position": bus[..., BUS.position], "position_fresh": bus[..., BUS.position_fresh] != 0,
+        "position_time": bus[..., BUS.position_time],
+        "velocity": bus[..., BUS.velocity], "velocity_fresh": bus[..., BUS.velocity_fresh] != 0,
+    }
+    if with_guard:
+        log["guard"] = rec[..., RECORD["diag"]]
+        log["feedback"] = rec[..., RECORD["feedback"]]
+    return log
+
+
+__all__ = ["run", "log_of", "block_ticks", "RECORD", "RECORD_WIDTH"]
