@@ -1,29 +1,70 @@
-"""Simulator throughput. Run: python3 benches/sim_throughput.py
+"""Simulator throughput. Run: python3 benches/sim_throughput.py [--quick] [--rotorpy] [--json]
 
-Prints simulated seconds per wall second for one vehicle and vehicle-seconds per wall second
-for a batch of 1,000 (median of three runs each; this machine is noisy), and a JSON line.
-Floors: 20x real time for one vehicle, 1,000 vehicle-s/s batched (aims: 100x and 5,000).
+Prints, median of three runs each (this machine is noisy), for the built-in engine
+(``imuguard.sim.simulate``, the block loop):
+- one vehicle, 20 s of hover: simulated s per wall s, without and with the default guard;
+- 1,000 vehicles, 2 s: vehicle-s per wall s, without and with the default guard;
+and with ``--rotorpy`` the RotorPy engine (``imuguard.rotorpy.engine.simulate_rotorpy``,
+RotorPy's own dynamics, controller and sensors), one vehicle, 3 s, with the guard.
+Targets (issue 21): 300x for one vehicle with the guard, 5,000 vehicle-s/s for 1,000 with
+the guard, 10x for the RotorPy engine. ``--quick``: one run each of shorter flights (CI's
+smoke run: the figures are rough). The last line is JSON.
 """
 
+from __future__ import annotations
+
+import argparse
 import json
 import statistics
 import time
 
+from imuguard.guard import GuardConfig
 from imuguard.sim import SimConfig, simulate
+from imuguard.vehicles import load_preset
 
 
-def rate(cfg: SimConfig) -> float:
-    t = time.perf_counter()
-    simulate(cfg)
-    return cfg.n * cfg.duration / (time.perf_counter() - t)
+def rate(fly, cfg: SimConfig, repeat: int) -> float:
+    """Median vehicle-seconds per wall second of ``repeat`` flights of ``cfg``."""
+    out = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fly(cfg)
+        out.append(cfg.n * cfg.duration / (time.perf_counter() - t))
+    return statistics.median(out)
 
 
 def main() -> None:
-    one = statistics.median(rate(SimConfig(duration=20.0)) for _ in range(3))
-    batch = statistics.median(rate(SimConfig(duration=2.0, n=1000)) for _ in range(3))
-    print(f"one vehicle:     {one:7.1f} simulated s per wall s (floor 20, aim 100)")
-    print(f"1,000 vehicles:  {batch:7.0f} vehicle-s per wall s (floor 1,000, aim 5,000)")
-    print(json.dumps({"single_vehicle_realtime_factor": round(one, 1), "batch_vehicle_seconds_per_s": round(batch)}))
+    ap = argparse.ArgumentParser(description="Simulator throughput (issue 21's figures).")
+    ap.add_argument("--quick", action="store_true", help="one run of shorter flights (a smoke run)")
+    ap.add_argument("--rotorpy", action="store_true", help="also the RotorPy engine (one vehicle)")
+    ap.add_argument("--json", action="store_true", help="print only the JSON line")
+    a = ap.parse_args()
+    rep, one_s, batch_s, batch_n = (1, 2.0, 0.5, 200) if a.quick else (3, 20.0, 2.0, 1000)
+    guard = GuardConfig.preset("default", load_preset("paper"))
+    fig = {
+        "single_vehicle_realtime_factor": rate(simulate, SimConfig(duration=one_s), rep),
+        "single_vehicle_guard_realtime_factor": rate(simulate, SimConfig(duration=one_s, guard=guard), rep),
+        "batch_vehicle_seconds_per_s": rate(simulate, SimConfig(duration=batch_s, n=batch_n), rep),
+        "batch_guard_vehicle_seconds_per_s": rate(simulate, SimConfig(duration=batch_s, n=batch_n, guard=guard), rep),
+        "batch_vehicles": batch_n,
+    }
+    if a.rotorpy:
+        from imuguard.rotorpy.engine import simulate_rotorpy
+        from imuguard.sim.engines import load_vehicle
+
+        hb = load_vehicle("hummingbird")
+        cfg = SimConfig(vehicle=hb, duration=1.0 if a.quick else 3.0, guard=GuardConfig.preset("default", hb))
+        fig["rotorpy_guard_realtime_factor"] = rate(simulate_rotorpy, cfg, rep)
+    fig = {k: (round(v, 2) if isinstance(v, float) else v) for k, v in fig.items()}
+    if not a.json:
+        print(f"one vehicle:        {fig['single_vehicle_realtime_factor']:8.1f}x real time, "
+              f"{fig['single_vehicle_guard_realtime_factor']:8.1f}x with the guard (target 300x)")
+        print(f"{batch_n:,} vehicles:     {fig['batch_vehicle_seconds_per_s']:8.0f} vehicle-s/s, "
+              f"{fig['batch_guard_vehicle_seconds_per_s']:8.0f} with the guard (target 5,000)")
+        if a.rotorpy:
+            print(f"RotorPy engine:     {fig['rotorpy_guard_realtime_factor']:8.2f}x real time with the guard "
+                  "(target 10x)")
+    print(json.dumps(fig))
 
 
 if __name__ == "__main__":

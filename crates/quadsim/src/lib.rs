@@ -274,28 +274,51 @@ impl Vehicle {
         u: &Motors64,
         wind: &[f64; 3],
     ) -> ([f64; NS], [f64; 3]) {
-        let mut d = [0.0; NS];
-        let (q0, q1, q2, q3) = (x[6], x[7], x[8], x[9]);
-        let r = rot(q0, q1, q2, q3);
-        let (p, qr, rr) = (x[10], x[11], x[12]);
-        let w = &x[ROTOR0..ROTOR0 + MAX_ROTORS];
-        let (thrust, tau) = self.wrench(w);
-        // Forces in the world frame: thrust along body -z, drag against the air-relative
-        // velocity, gravity.
+        (self.rates(x, u, wind), self.specific_force(x, wind))
+    }
+
+    /// The forces in the world frame (N) at state `x`: thrust along body -z, drag against
+    /// the air-relative velocity (no gravity); and the rotation body to world.
+    #[inline]
+    fn world_force(
+        &self,
+        x: &[f64; NS],
+        wind: &[f64; 3],
+        thrust: f64,
+    ) -> ([f64; 3], [[f64; 3]; 3]) {
+        let r = rot(x[6], x[7], x[8], x[9]);
         let mut f_world = [0.0; 3];
         for i in 0..3 {
             f_world[i] = -thrust * r[i][2] - self.lin_drag * (x[3 + i] - wind[i]);
         }
+        (f_world, r)
+    }
+
+    /// The specific force (non-gravitational acceleration) in the body frame at state `x`,
+    /// m/s^2: `R^T f / m`.
+    pub fn specific_force(&self, x: &[f64; NS], wind: &[f64; 3]) -> [f64; 3] {
+        let (thrust, _) = self.wrench(&x[ROTOR0..ROTOR0 + MAX_ROTORS]);
+        let (f_world, r) = self.world_force(x, wind, thrust);
+        let mut sf = [0.0; 3];
+        for (k, s) in sf.iter_mut().enumerate() {
+            *s = (r[0][k] * f_world[0] + r[1][k] * f_world[1] + r[2][k] * f_world[2]) / self.mass;
+        }
+        sf
+    }
+
+    /// Time derivative of the state `x` under commands `u` and wind `wind` (NED, m/s).
+    fn rates(&self, x: &[f64; NS], u: &Motors64, wind: &[f64; 3]) -> [f64; NS] {
+        let mut d = [0.0; NS];
+        let (q0, q1, q2, q3) = (x[6], x[7], x[8], x[9]);
+        let (p, qr, rr) = (x[10], x[11], x[12]);
+        let w = &x[ROTOR0..ROTOR0 + MAX_ROTORS];
+        let (thrust, tau) = self.wrench(w);
+        let (f_world, _) = self.world_force(x, wind, thrust);
         for i in 0..3 {
             d[i] = x[3 + i];
             d[3 + i] = f_world[i] / self.mass;
         }
         d[5] += self.gravity;
-        // Specific force (non-gravitational acceleration) in the body frame: R^T f / m.
-        let mut sf = [0.0; 3];
-        for (k, s) in sf.iter_mut().enumerate() {
-            *s = (r[0][k] * f_world[0] + r[1][k] * f_world[1] + r[2][k] * f_world[2]) / self.mass;
-        }
         // q' = 0.5 q (x) [0, omega].
         d[6] = 0.5 * (-q1 * p - q2 * qr - q3 * rr);
         d[7] = 0.5 * (q0 * p + q2 * rr - q3 * qr);
@@ -312,7 +335,7 @@ impl Vehicle {
                 d[ROTOR0 + i] = (u[i] - w[i]) / self.tau_m;
             }
         }
-        (d, sf)
+        d
     }
 
     /// One RK4 step of `dt` seconds; commands are clamped to [0, 1]. Renormalises the
@@ -336,10 +359,10 @@ impl Vehicle {
             }
             o
         };
-        let (k1, _) = self.derivative(x, &uc, wind);
-        let (k2, _) = self.derivative(&add(x, &k1, 0.5 * dt), &uc, wind);
-        let (k3, _) = self.derivative(&add(x, &k2, 0.5 * dt), &uc, wind);
-        let (k4, _) = self.derivative(&add(x, &k3, dt), &uc, wind);
+        let k1 = self.rates(x, &uc, wind);
+        let k2 = self.rates(&add(x, &k1, 0.5 * dt), &uc, wind);
+        let k3 = self.rates(&add(x, &k2, 0.5 * dt), &uc, wind);
+        let k4 = self.rates(&add(x, &k3, dt), &uc, wind);
         for i in 0..NS {
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -365,8 +388,7 @@ impl Vehicle {
             x[11] = 0.0;
             x[12] = 0.0;
         }
-        let (_, sf) = self.derivative(x, &uc, wind);
-        info.specific_force = sf;
+        info.specific_force = self.specific_force(x, wind);
         if info.on_ground {
             // Resting on the ground: the ground reaction cancels gravity.
             let r = rot(x[6], x[7], x[8], x[9]);
