@@ -1,9 +1,10 @@
 """The quadrotor flight simulator: truth physics, the paper's sensor suite, the cascade PD
 controller and the attack library, batched over N vehicles.
 
-Data flow per 1 kHz tick (one Rust call each for the batch, GIL released):
-``physics`` (truth RK4 + sensor sampling) -> attacks on the readings (numpy,
-:mod:`imuguard.attacks`) -> ``control`` (attitude fusion + position filter + cascade PD).
+Data flow per tick: ``physics`` (truth RK4 + sensor sampling) -> attacks on the readings ->
+the guard, if any -> ``control`` (attitude fusion + position filter + cascade PD). A block of
+ticks of all of it runs in one Rust call (:mod:`imuguard.sim.blocks`, GIL released); with an
+``override`` hook or a landing, tick by tick from Python (:mod:`imuguard.sim.runner`).
 Units: SI, NED/FRD, rad; quaternions Hamilton scalar-first.
 """
 
