@@ -52,12 +52,12 @@ def test_the_block_loop_flies_the_per_tick_loop_bit_for_bit(vehicle, attacks, kw
 def test_a_log_that_ends_off_the_record_grid_and_blocks_of_one_row_agree(monkeypatch):
     import imuguard.sim.blocks as blocks
 
-    monkeypatch.setattr(blocks, "BLOCK_ROWS", 1)  # a block of one log row: many blocks
-    assert block_ticks(3, 7) == 7
+    monkeypatch.setattr(blocks, "BLOCK_ROWS", 12)  # blocks of 4 ticks: log rows span blocks
+    assert block_ticks(3) == 4
     cfg = SimConfig(duration=0.9555, n=3, record_every=7, guard=GUARD["paper"],
                     attacks=["gyro-bias:value=0.3,start=0.5"])
     a, b = simulate(cfg), simulate(cfg, per_tick=True)
-    assert a.t[-1] == b.t[-1] == pytest.approx(0.956)
+    assert a.t[-1] == b.t[-1] == pytest.approx(0.956) and a.t.size == 137
     for k in a.log:
         assert np.array_equal(a.log[k], b.log[k]), k
 
@@ -106,3 +106,7 @@ def test_the_truth_flies_the_reference_in_the_block_loop():
     assert np.ptp(r.log["p"][:, :, 0]) > 0.5
     assert np.allclose(np.linalg.norm(r.log["q"], axis=-1), 1.0)
     assert (r.position_error_max < 0.3).all() and not r.crashed.any()
+
+
+def test_a_block_is_at_most_ten_seconds_and_holds_about_half_a_million_vehicle_ticks():
+    assert block_ticks(1) == 10_000 and block_ticks(1000) == 500 and block_ticks(10**7) == 1

@@ -27,15 +27,17 @@ from .scenarios import reference
 #: reference, diagnostics and feedback side by side.
 RECORD = {name: slice(at, at + n) for name, at, n in _core.LAYOUTS["record"]}
 RECORD_WIDTH = sum(n for _, _, n in _core.LAYOUTS["record"])
-#: Vehicle-ticks per block (the wind and monitor arrays of a block hold this many rows).
+#: Vehicle-ticks per block (the wind, reference and monitor arrays of a block hold this many
+#: rows), and ticks per block at most (10 s at 1 kHz: the arrays of a long flight of a few
+#: vehicles stay small).
 BLOCK_ROWS = 500_000
+BLOCK_TICKS = 10_000
 
 
-def block_ticks(n: int, record_every: int) -> int:
-    """Ticks per block for ``n`` vehicles: about :data:`BLOCK_ROWS` vehicle-ticks, a whole
-    number of log rows, at least one row's ticks."""
-    rows = max(1, BLOCK_ROWS // (max(n, 1) * record_every))
-    return rows * record_every
+def block_ticks(n: int) -> int:
+    """Ticks per block for ``n`` vehicles: about :data:`BLOCK_ROWS` vehicle-ticks, at most
+    :data:`BLOCK_TICKS`, at least one (a log row may span blocks)."""
+    return max(1, min(BLOCK_TICKS, BLOCK_ROWS // max(n, 1)))
 
 
 def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Callable[[int], np.ndarray],
@@ -46,7 +48,7 @@ def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Cal
     re = int(cfg.record_every)
     rows = (ticks + re - 1) // re
     rec = np.zeros((rows, n, RECORD_WIDTH))
-    kb = block_ticks(n, re)
+    kb = block_ticks(n)
     diag = None
     for k0 in range(0, ticks, kb):
         k = min(kb, ticks - k0)
