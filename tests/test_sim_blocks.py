@@ -110,3 +110,31 @@ def test_the_truth_flies_the_reference_in_the_block_loop():
 
 def test_a_block_is_at_most_ten_seconds_and_holds_about_half_a_million_vehicle_ticks():
     assert block_ticks(1) == 10_000 and block_ticks(1000) == 500 and block_ticks(10**7) == 1
+
+
+def test_the_peak_monitor_gives_the_same_peaks_per_block_as_per_tick():
+    from imuguard.campaigns.stealth import PeakMonitor
+    from imuguard.layout import DIAG
+
+    det = GUARD["paper"].detector
+    rng = np.random.default_rng(3)
+    n, ticks = 4, 257
+    diag = np.zeros((ticks, n, DIAG.width))
+    diag[..., DIAG.ratio] = rng.exponential(1.0, (ticks, n, 5))
+    diag[..., DIAG.heading_drift] = rng.exponential(1.0, (ticks, n))
+    diag[..., DIAG.ins] = rng.exponential(0.5, (ticks, n, 2))
+    w = (det.warmup + 0.5) / 1000.0
+    t = (np.arange(ticks) + 1) * 1e-3 + w - 0.05  # across the warm-up's end
+    starts = [w + 0.05, w + 0.1, np.inf, w + 0.15]
+    a = PeakMonitor(det, starts)
+    for j in range(ticks):
+        a(float(t[j]), diag[j])
+    for cuts in ([ticks], [1, 2, 3, 100, 151], [det.persist - 1, 1, 60, ticks - det.persist - 60]):
+        b = PeakMonitor(det, starts)
+        k = 0
+        for c in cuts:
+            b.block(t[k:k + c], diag[k:k + c])
+            k += c
+        assert k == ticks
+        assert np.array_equal(a.pre, b.pre) and np.array_equal(a.post, b.post), cuts
+    assert (a.post[[0, 1, 3]] > 0).all() and a.post[2] == 0 and (a.pre > 0).all()  # (not vacuous)

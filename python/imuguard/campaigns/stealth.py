@@ -89,6 +89,30 @@ class PeakMonitor:
         np.maximum(self.pre, np.where(pre, held, 0.0), out=self.pre)
         np.maximum(self.post, np.where(pre, 0.0, held), out=self.post)
 
+    def block(self, t: np.ndarray, diag: np.ndarray) -> None:
+        """``K`` ticks at once (``t`` (K,), ``diag`` (K, N, width)): the same peaks as ``K``
+        calls (the simulator's block loop calls this when a monitor has it)."""
+        ratio = np.concatenate([diag[..., DIAG.ratio], diag[..., DIAG.heading_drift, None], diag[..., DIAG.ins]],
+                               axis=2) / self.thr
+        p, k0 = self.persist, self._k
+        # The ring in time order (its oldest entry first), then the block: each tick's held
+        # value is the least of its last `persist` rows.
+        order = [(k0 + j) % p for j in range(p)] if k0 >= p else list(range(k0))
+        rows = np.concatenate([self._ring[order], ratio], axis=0)
+        start = rows.shape[0] - ratio.shape[0]
+        self._k += ratio.shape[0]
+        for j in range(min(p, ratio.shape[0])):  # the ring keeps the newest `persist` rows
+            self._ring[(self._k - 1 - j) % p] = ratio[-1 - j]
+        first = max(0, p - 1 - start)  # (the block's ticks before the ring has filled)
+        use = (np.arange(ratio.shape[0]) >= first) & (np.asarray(t) > self.warmup_s)
+        if not use.any():
+            return
+        win = np.lib.stride_tricks.sliding_window_view(rows, p, axis=0)  # (rows - p + 1, N, tests, p)
+        held = win[start - (p - 1) + np.flatnonzero(use)].min(axis=-1).max(axis=-1)  # (K', N)
+        pre = np.asarray(t)[use, None] < self.starts[None, :]
+        np.maximum(self.pre, np.where(pre, held, 0.0).max(axis=0), out=self.pre)
+        np.maximum(self.post, np.where(pre, 0.0, held).max(axis=0), out=self.post)
+
 
 def _design(case, cfg, runs: int):
     key = zlib.crc32(("stealth:" + case.name).encode())

@@ -10,7 +10,9 @@ bit (``tests/test_sim_blocks.py``), but for the seeded noise of the ``gyro-noise
 
 What changes for ``monitor(t, diag)``: it is called for every tick, with the same ``t`` and
 diagnostics rows, but after the block that contains the tick has run (up to a block of ticks
-late: it observes, it cannot steer). Units: SI, NED/FRD, rad.
+late: it observes, it cannot steer). A monitor with a ``block(t, diag)`` method gets each
+block in one call instead, ``t`` (K,) and ``diag`` (K, N, width) (the campaigns' ROC monitor,
+:class:`imuguard.campaigns.stealth.PeakMonitor`, vectorised). Units: SI, NED/FRD, rad.
 """
 
 from __future__ import annotations
@@ -61,8 +63,11 @@ def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Cal
         sim.run_block(k0, wind, ref, rec, ticks, re, guard=guard, reallocate=bool(cfg.reallocate),
                       diag=diag if monitor is not None and guard is not None else None)
         if monitor is not None and guard is not None:
-            for j in range(k):
-                monitor(float(t[j]), diag[j])
+            if hasattr(monitor, "block"):  # the whole block at once: (K,), (K, N, width)
+                monitor.block(t, diag)
+            else:
+                for j in range(k):
+                    monitor(float(t[j]), diag[j])
     ks = np.arange(re - 1, ticks, re)
     if ks.size < rows:
         ks = np.append(ks, ticks - 1)
