@@ -138,3 +138,31 @@ def test_the_peak_monitor_gives_the_same_peaks_per_block_as_per_tick():
         assert k == ticks
         assert np.array_equal(a.pre, b.pre) and np.array_equal(a.post, b.post), cuts
     assert (a.post[[0, 1, 3]] > 0).all() and a.post[2] == 0 and (a.pre > 0).all()  # (not vacuous)
+
+
+def test_the_calibration_monitor_accumulates_the_same_per_block_as_per_tick():
+    from imuguard.layout import DIAG
+    from imuguard.sim import calibration
+
+    rng = np.random.default_rng(5)
+    n, ticks = 3, 6000
+    d = np.zeros((ticks, n, DIAG.width))
+    d[..., DIAG.ratio] = rng.exponential(1, (ticks, n, 5))
+    d[..., DIAG.heading_drift] = rng.exponential(1, (ticks, n))
+    d[..., DIAG.ch] = rng.normal(0, 1, (ticks, n, 3))
+    d[..., DIAG.ins] = rng.exponential(1, (ticks, n, 2))
+    # Across the warm-up's end, the heading test's learning and the INS test's settling.
+    t = (np.arange(ticks) + 1) * 1e-3 + calibration.HEADING_DRIFT_LEARN_S - 2.0
+    mon, a = calibration._monitor(1000, 3)
+    for j in range(ticks):
+        mon(float(t[j]), d[j])
+    for cuts in ([ticks], [1, 2, 997, 1500, 3500]):
+        mon, b = calibration._monitor(1000, 3)
+        k = 0
+        for c in cuts:
+            mon.block(t[k:k + c], d[k:k + c])
+            k += c
+        assert len(a["rows_r"]) == len(b["rows_r"]) == 6
+        for key in a:
+            assert np.array_equal(np.asarray(a[key]), np.asarray(b[key]), equal_nan=True), (key, cuts)
+    assert np.isnan(a["rows_r"][0][:, -1]).all() and np.isfinite(a["rows_r"][-1]).all()  # (not vacuous)

@@ -18,6 +18,9 @@ namespace: a field one column wide is that column's index, a wider one a ``slice
   ``velocity``, ``attitude`` ZYX Euler, ``rates``);
 - :data:`TRUTH`: the simulator's truth state (``p``, ``v``, ``q`` Hamilton scalar-first body
   to world, ``omega``, ``rotors``);
+- :data:`RECORD`: one logged tick of one vehicle in the simulator's block loop, the rows of
+  the others side by side (``truth``, ``bus``, ``control``, ``reference``, ``diag``,
+  ``feedback``);
 - :data:`FRESH`: the bits of a frame's ``fresh`` column (``gyro``, ``accel``, ``attitude``,
   ``heading``, ``position``), which the ``faults`` and ``stale`` diagnostics share.
 
@@ -44,6 +47,7 @@ FRAME = _layout(_core.LAYOUTS["frame"])
 DIAG = _layout(_core.LAYOUTS["diag"])
 STATE = _layout(_core.LAYOUTS["state"])
 TRUTH = _layout(_core.LAYOUTS["truth"])
+RECORD = _layout(_core.LAYOUTS["record"])
 FRESH = SimpleNamespace(**_core.FRESH)
 
 
@@ -55,4 +59,4 @@ def first(field: slice, n: int) -> slice:
     return slice(field.start, field.start + n)
 
 
-__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH", "FRESH", "first"]
+__all__ = ["BUS", "CONTROL", "FEEDBACK", "REFERENCE", "FRAME", "DIAG", "STATE", "TRUTH", "RECORD", "FRESH", "first"]

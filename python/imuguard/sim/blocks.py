@@ -21,14 +21,9 @@ from typing import Callable, Dict, Optional, Tuple
 
 import numpy as np
 
-from .. import _core
-from ..layout import BUS, CONTROL, DIAG, TRUTH
+from ..layout import BUS, CONTROL, DIAG, RECORD, TRUTH
 from .scenarios import reference
 
-#: The record row of one vehicle and tick (``LAYOUTS["record"]``): truth, bus, control,
-#: reference, diagnostics and feedback side by side.
-RECORD = {name: slice(at, at + n) for name, at, n in _core.LAYOUTS["record"]}
-RECORD_WIDTH = sum(n for _, _, n in _core.LAYOUTS["record"])
 #: Vehicle-ticks per block (the wind, reference and monitor arrays of a block hold this many
 #: rows), and ticks per block at most (10 s at 1 kHz: the arrays of a long flight of a few
 #: vehicles stay small).
@@ -45,11 +40,11 @@ def block_ticks(n: int) -> int:
 def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Callable[[int], np.ndarray],
         steady_wind: Optional[np.ndarray], monitor=None) -> Tuple[np.ndarray, np.ndarray]:
     """Fly ``ticks`` ticks of ``dt`` s; returns the times of the log rows (rows,) and the
-    record (rows, n, :data:`RECORD_WIDTH`). ``wind_at(K)``: the next ``K`` ticks' wind
+    record (rows, n, ``RECORD.width``). ``wind_at(K)``: the next ``K`` ticks' wind
     (K, n, 3), unless ``steady_wind`` (n, 3)."""
     re = int(cfg.record_every)
     rows = (ticks + re - 1) // re
-    rec = np.zeros((rows, n, RECORD_WIDTH))
+    rec = np.zeros((rows, n, RECORD.width))
     kb = block_ticks(n)
     diag = None
     for k0 in range(0, ticks, kb):
@@ -77,20 +72,20 @@ def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Cal
 def log_of(rec: np.ndarray, with_guard: bool) -> Dict[str, np.ndarray]:
     """The log arrays of a record (the layout :func:`imuguard.sim.runner.new_log` gives):
     views into ``rec``, but the fresh flags (bool)."""
-    tr, bus, ctl = rec[..., RECORD["truth"]], rec[..., RECORD["bus"]], rec[..., RECORD["control"]]
+    tr, bus, ctl = rec[..., RECORD.truth], rec[..., RECORD.bus], rec[..., RECORD.control]
     log = {
         "p": tr[..., TRUTH.p], "q": tr[..., TRUTH.q], "omega": tr[..., TRUTH.omega],
         "gyro": bus[..., BUS.gyro], "accel": bus[..., BUS.accel], "fused": ctl[..., CONTROL.fused],
-        "u": ctl[..., CONTROL.u], "ref": rec[..., RECORD["reference"]],
+        "u": ctl[..., CONTROL.u], "ref": rec[..., RECORD.reference],
         "heading": bus[..., BUS.heading], "heading_fresh": bus[..., BUS.heading_fresh] != 0,
         "position": bus[..., BUS.position], "position_fresh": bus[..., BUS.position_fresh] != 0,
         "position_time": bus[..., BUS.position_time],
         "velocity": bus[..., BUS.velocity], "velocity_fresh": bus[..., BUS.velocity_fresh] != 0,
     }
     if with_guard:
-        log["guard"] = rec[..., RECORD["diag"]]
-        log["feedback"] = rec[..., RECORD["feedback"]]
+        log["guard"] = rec[..., RECORD.diag]
+        log["feedback"] = rec[..., RECORD.feedback]
     return log
 
 
-__all__ = ["run", "log_of", "block_ticks", "RECORD", "RECORD_WIDTH"]
+__all__ = ["run", "log_of", "block_ticks"]

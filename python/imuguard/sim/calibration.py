@@ -143,43 +143,91 @@ def _monitor(warmup: int, persist: int, loop_rate: float = 1000.0):
     long-window heading test counts only once it has learned the gyro's bias
     (``HEADING_DRIFT_LEARN_S`` after the first compass sample; until then it reads 0): NaN
     before, and a second without it has NaN in its column."""
-    acc = {"sums": np.zeros(TESTS), "count": np.zeros(TESTS), "rows_r": [], "rows_c": [], "rows_i": []}
-    ring: List[np.ndarray] = []
-    sec = {"r": None, "c": None, "i": None, "k": 0}
-    # (The compass's first sample is within its first period; a little margin past it.)
-    learnt = HEADING_DRIFT_LEARN_S + 0.05
-    # (`warmup` in ms; `persist` in ticks of the loop; a second is `loop_rate` ticks.)
-    per_second = int(round(loop_rate))
+    m = _Monitor(warmup, persist, loop_rate)
+    return m, m.acc
 
-    def mon(t, d):
-        if t * 1000.0 <= warmup + 0.5:
-            return
-        r = np.concatenate([d[:, DIAG.ratio], d[:, DIAG.heading_drift, None]], axis=1)
-        if t < learnt:
-            r[:, -1] = np.nan
-        ring.append(r.copy())
-        if len(ring) > persist:
-            ring.pop(0)
-        held = np.min(ring, axis=0) if len(ring) == persist else np.full_like(r, np.nan)
-        c = np.abs(d[:, DIAG.ch])
+
+class _Monitor:
+    """:func:`_monitor`'s callback: tick by tick (``__call__``) or a block of ticks at once
+    (``block``, which the simulator's block loop prefers), the same sums in the same order."""
+
+    def __init__(self, warmup: int, persist: int, loop_rate: float) -> None:
+        self.acc = {"sums": np.zeros(TESTS), "count": np.zeros(TESTS), "rows_r": [], "rows_c": [], "rows_i": []}
+        self.ring: List[np.ndarray] = []
+        self.sec = {"r": None, "c": None, "i": None, "k": 0}
+        # (The compass's first sample is within its first period; a little margin past it.)
+        self.learnt = HEADING_DRIFT_LEARN_S + 0.05
+        # (`warmup` in ms; `persist` in ticks of the loop; a second is `loop_rate` ticks.)
+        self.warmup, self.persist = warmup, persist
+        self.per_second = int(round(loop_rate))
+
+    def _inputs(self, t, d):
+        """The raw ratios (with the heading NaN before it learnt), |CH| and the INS GLRs
+        (NaN while it settles) of diagnostics ``d`` (..., N, width) at times ``t``."""
+        t = np.asarray(t, float)
+        r = np.concatenate([d[..., DIAG.ratio], d[..., DIAG.heading_drift, None]], axis=-1)
+        r[..., -1] = np.where((t < self.learnt)[..., None], np.nan, r[..., -1])
+        c = np.abs(d[..., DIAG.ch])
         # (The INS step test reads 0 while it settles, from its first fix: NaN until then.)
-        ins = d[:, DIAG.ins] if t >= INS_SETTLE_S + 0.5 else np.full((d.shape[0], len(INS_TESTS)), np.nan)
-        acc["sums"] += np.nansum(r, axis=0)
-        acc["count"] += np.isfinite(r).sum(axis=0)
-        if sec["r"] is None:
-            sec["r"], sec["c"], sec["i"] = held.copy(), c.copy(), ins.copy()
-        else:
-            np.fmax(sec["r"], held, out=sec["r"])
-            np.maximum(sec["c"], c, out=sec["c"])
-            np.fmax(sec["i"], ins, out=sec["i"])
-        sec["k"] += 1
-        if sec["k"] == per_second:
-            acc["rows_r"].append(sec["r"])
-            acc["rows_c"].append(sec["c"])
-            acc["rows_i"].append(sec["i"])
-            sec["r"], sec["k"] = None, 0
+        ins = np.where((t >= INS_SETTLE_S + 0.5)[..., None, None], d[..., DIAG.ins], np.nan)
+        return r, c, ins
 
-    return mon, acc
+    def __call__(self, t, d) -> None:
+        if t * 1000.0 <= self.warmup + 0.5:
+            return
+        r, c, ins = self._inputs(t, d)
+        ring = self.ring
+        ring.append(r.copy())
+        if len(ring) > self.persist:
+            ring.pop(0)
+        held = np.min(ring, axis=0) if len(ring) == self.persist else np.full_like(r, np.nan)
+        self.acc["sums"] += np.nansum(r, axis=0)
+        self.acc["count"] += np.isfinite(r).sum(axis=0)
+        self._second(held[None], c[None], ins[None])
+
+    def block(self, t, d) -> None:
+        """``K`` ticks at once: ``t`` (K,), ``d`` (K, N, width)."""
+        t = np.asarray(t, float)
+        keep = t * 1000.0 > self.warmup + 0.5
+        if not keep.any():
+            return
+        r, c, ins = self._inputs(t[keep], d[keep])
+        k, p = r.shape[0], self.persist
+        rows = np.concatenate([np.asarray(self.ring).reshape((-1,) + r.shape[1:]), r], axis=0)
+        start = rows.shape[0] - k
+        held = np.full_like(r, np.nan)
+        first = max(0, p - 1 - start)  # (ticks before the ring is full hold NaN)
+        if first < k:
+            win = np.lib.stride_tricks.sliding_window_view(rows, p, axis=0)
+            held[first:] = win[start - (p - 1) + first:start - (p - 1) + k].min(axis=-1)
+        self.ring = [x.copy() for x in rows[-p:]]
+        sums = np.nansum(r, axis=1)
+        for j in range(k):  # (in the tick order: the same rounding as tick by tick)
+            self.acc["sums"] += sums[j]
+        self.acc["count"] += np.isfinite(r).sum(axis=(0, 1))
+        self._second(held, c, ins)
+
+    def _second(self, held, c, ins) -> None:
+        """Fold ``K`` ticks' held ratios, |CH| and GLRs into the per-second maxima."""
+        sec, j, k = self.sec, 0, held.shape[0]
+        while j < k:
+            n = min(k - j, self.per_second - sec["k"])
+            hr = np.fmax.reduce(held[j:j + n], axis=0)
+            hc = np.maximum.reduce(c[j:j + n], axis=0)
+            hi = np.fmax.reduce(ins[j:j + n], axis=0)
+            if sec["r"] is None:
+                sec["r"], sec["c"], sec["i"] = hr, hc, hi
+            else:
+                np.fmax(sec["r"], hr, out=sec["r"])
+                np.maximum(sec["c"], hc, out=sec["c"])
+                np.fmax(sec["i"], hi, out=sec["i"])
+            sec["k"] += n
+            j += n
+            if sec["k"] == self.per_second:
+                self.acc["rows_r"].append(sec["r"])
+                self.acc["rows_c"].append(sec["c"])
+                self.acc["rows_i"].append(sec["i"])
+                sec["r"], sec["k"] = None, 0
 
 
 def _worst_case(maxima: List[np.ndarray], k: int, rate: float, names: List[str]):
