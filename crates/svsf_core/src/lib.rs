@@ -32,6 +32,7 @@
 
 pub mod calibration;
 pub mod chattering;
+pub mod commands;
 mod error;
 pub mod model;
 pub mod params;

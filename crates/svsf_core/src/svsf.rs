@@ -364,22 +364,8 @@ impl<const W: usize, const C: usize> Svsf<W, C> {
     /// is per tick, eq. 6).
     pub fn step_dt(&mut self, u_prev: &Motors, m: &Measurement, dt: f32) -> StepReport {
         let mut report = StepReport::default();
-        // Motor commands: finite and within [0, 1]; a non-finite one holds its rotor state.
-        let mut u = self.rotor;
-        let mut clamped = false;
-        // (Entries past the rotor count keep their last value: never read.)
-        for (ui, &v) in u
-            .iter_mut()
-            .zip(u_prev.iter())
-            .take(self.model.mixer().count())
-        {
-            let ok = v.is_finite();
-            let c = v.clamp(0.0, 1.0);
-            clamped |= !ok | (c != v);
-            if ok {
-                *ui = c;
-            }
-        }
+        // Motor commands: within [0, 1]; a non-finite one holds its rotor state.
+        let (u, clamped) = crate::commands::accept(&self.rotor, u_prev, self.model.mixer().count());
         if clamped {
             report.flags |= flags::MOTOR_CLAMPED;
         }

@@ -401,23 +401,10 @@ impl<const H: usize> RecoveryCore<H> {
         heading: Option<f32>,
         dt: f32,
     ) -> Feedback {
-        // Finite and within [0, 1]; a non-finite command holds its rotor state, one outside is
-        // clamped, and either is reported (`commands_faulted`); past the rotor count the model
-        // reads nothing. (The range test first, NaN failing it: two comparisons a motor in the
-        // usual case. The clamp of every entry, and the guard's own range test after it, took
-        // 187 instructions of a recovering tick on the M4.)
-        let mut u = self.rotor;
-        let mut faulted = false;
-        for (ui, &v) in u.iter_mut().zip(u_prev.iter()).take(model.mixer().count()) {
-            if (0.0..=1.0).contains(&v) {
-                *ui = v;
-            } else {
-                faulted = true;
-                if v.is_finite() {
-                    *ui = v.clamp(0.0, 1.0);
-                }
-            }
-        }
+        // The model's commands (`svsf_core::commands`: clamped, a non-finite one holding its
+        // rotor state), and whether any was faulted (`commands_faulted`).
+        let (mut u, faulted) =
+            svsf_core::commands::accept(&self.rotor, u_prev, model.mixer().count());
         self.commands_faulted = faulted;
         if let Some((k, s)) = self.weak {
             if let Some(v) = u.get_mut(k as usize) {
