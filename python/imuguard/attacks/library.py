@@ -60,20 +60,25 @@ class _Group:
         if kind.endswith("-bias") or kind == "position-jump":
             code, par = 0, (p["value"],)
         elif kind in RAMPS:
-            code, par = 1, (p["rate"], p.get("rise", 0.0))
+            code, par = 1, (p["rate"], p["rise"])
         elif kind == "gyro-resonance":
             code, par = 2, (self.amplitude(), p["freq"], p["phase"])
         elif kind == "imu-rocking":
             code, par = 3, (self.amplitude(), p["low"], p["high"])
-        elif kind in ("gyro-stuck", "gyro-zero", "gyro-noise", "gyro-replay"):
-            code = {"gyro-stuck": 4, "gyro-zero": 5, "gyro-noise": 6, "gyro-replay": 7}[kind]
-            par = {6: (p.get("sigma", 0.0),), 7: (p.get("delay", 0.0),)}.get(code, ())
+        elif kind == "gyro-stuck":
+            code, par = 4, ()
+        elif kind == "gyro-zero":
+            code, par = 5, ()
+        elif kind == "gyro-noise":
+            code, par = 6, (p["sigma"],)
+        elif kind == "gyro-replay":
+            code, par = 7, (p["delay"],)
         elif kind == "gps-glitch":
             code, par = 8, (p["value"], p["wander"], p["tau"], p["noise"])
         elif kind in ("motor-efficiency", "motor-loss"):
             code, par = 9, (float(s.motor - 1), s.efficiency)
         else:  # pragma: no cover - spec.parse admits only known kinds
-            raise ValueError(f"unknown attack kind {kind!r}")
+            raise ValueError(f"unknown attack kind {kind!r}")  # pragma: no mutate
         axes = sum(1 << a for a in s.axes)
         params = [float(v) for v in par] + [0.0] * (4 - len(par))
         return (CHANNELS.index(self.channel), code, float(s.start), float(s.end), axes, params)
