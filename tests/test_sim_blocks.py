@@ -166,3 +166,26 @@ def test_the_calibration_monitor_accumulates_the_same_per_block_as_per_tick():
         for key in a:
             assert np.array_equal(np.asarray(a[key]), np.asarray(b[key]), equal_nan=True), (key, cuts)
     assert np.isnan(a["rows_r"][0][:, -1]).all() and np.isfinite(a["rows_r"][-1]).all()  # (not vacuous)
+
+
+def test_run_block_names_a_bad_argument():
+    from imuguard import _core
+    from imuguard.layout import RECORD, REFERENCE
+    from imuguard.sim import runner
+
+    p = load_preset("paper")
+    suite = runner._sensor_suite(p, 1.0)
+    sim = _core.Sim([p.truth_spec()] * 2, [p.truth_spec()] * 2, [suite] * 2, runner.Gains(), 1e-3,
+                    np.zeros((2, 3)), np.zeros(2), [0, 1])
+    ref = np.zeros((5, REFERENCE.width))
+    rec = np.zeros((1, 2, RECORD.width))
+    with pytest.raises(ValueError, match="wind"):
+        sim.run_block(0, np.zeros((5, 3, 3)), ref, rec, 5, 10)
+    with pytest.raises(ValueError, match="record"):
+        sim.run_block(0, np.zeros((1, 2, 3)), ref, np.zeros((2, 2, RECORD.width)), 5, 10)
+    with pytest.raises(ValueError, match="within"):
+        sim.run_block(3, np.zeros((1, 2, 3)), ref, rec, 5, 10)
+    with pytest.raises(ValueError, match="attacks"):
+        sim.set_attacks([[(0, 42, 0.0, 1.0, 7, [0.0] * 4)], []], [0, 1])
+    sim.run_block(0, np.zeros((1, 2, 3)), ref, rec, 5, 10)  # and a good call runs
+    assert rec[0, :, RECORD.bus][:, -1].tolist() == [0.005, 0.005]  # (the bus's time at the last tick)
