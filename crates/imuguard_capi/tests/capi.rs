@@ -899,8 +899,22 @@ fn the_autopilots_motor_conventions_are_the_models_command() {
 fn the_check_names_the_bad_field() {
     let (mut s, p, c) = setup();
     type Edit = fn(&mut ImuguardParams, &mut ImuguardConfig);
-    let cases: [(Edit, &str); 23] = [
+    let cases: [(Edit, &str); 28] = [
         (|p, _| p.mass = f32::NAN, "mass"),
+        (
+            |p, _| {
+                p.layout = IMUGUARD_LAYOUT_CUSTOM;
+                p.motor_count = 2;
+            },
+            "motor_count",
+        ),
+        (
+            |_, c| c.detector = IMUGUARD_DETECTOR_RESIDUAL_ONLY + 1,
+            "detector",
+        ),
+        (|_, c| c.recovery_mode = 9, "recovery_mode"),
+        (|_, c| c.recover = 2, "recover"),
+        (|_, c| c.chattering = 2, "chattering"),
         (|p, _| p.layout = 9, "layout"),
         (|p, _| p.motor_count = 6, "motor_count"),
         (|_, c| c.detector = 7, "detector"),
@@ -950,6 +964,43 @@ fn the_check_names_the_bad_field() {
                 IMUGUARD_ERR_CONFIG,
                 "{name}"
             );
+        }
+        // Every detector and recovery code is accepted, and every code of the switches (0 off,
+        // 1 on).
+        for d in 0..=IMUGUARD_DETECTOR_RESIDUAL_ONLY {
+            let mut ok = c;
+            ok.detector = d;
+            assert_eq!(
+                imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
+                IMUGUARD_OK,
+                "detector {d}"
+            );
+        }
+        for m in 0..=IMUGUARD_RECOVERY_OBSERVER {
+            let mut ok = c;
+            ok.recovery_mode = m;
+            assert_eq!(
+                imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
+                IMUGUARD_OK,
+                "recovery {m}"
+            );
+        }
+        type Switch = fn(&mut ImuguardConfig, u8);
+        let switches: [Switch; 3] = [
+            |c, v| c.fdi = v,
+            |c, v| c.recover = v,
+            |c, v| c.chattering = v,
+        ];
+        for (k, set) in switches.iter().enumerate() {
+            for v in [0, 1] {
+                let mut ok = c;
+                set(&mut ok, v);
+                assert_eq!(
+                    imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
+                    IMUGUARD_OK,
+                    "switch {k} = {v}"
+                );
+            }
         }
         // The window rounds to ticks: 20.4 and 0.5 ticks are 20 and 1, within the capacity.
         for w in [0.0204, 0.0005] {
