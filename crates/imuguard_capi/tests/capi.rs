@@ -965,40 +965,32 @@ fn the_check_names_the_bad_field() {
                 "{name}"
             );
         }
-        // Every detector and recovery code is accepted, and every code of the switches (0 off,
-        // 1 on).
-        for d in 0..=IMUGUARD_DETECTOR_RESIDUAL_ONLY {
-            let mut ok = c;
-            ok.detector = d;
-            assert_eq!(
-                imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
-                IMUGUARD_OK,
-                "detector {d}"
-            );
-        }
-        for m in 0..=IMUGUARD_RECOVERY_OBSERVER {
-            let mut ok = c;
-            ok.recovery_mode = m;
-            assert_eq!(
-                imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
-                IMUGUARD_OK,
-                "recovery {m}"
-            );
-        }
-        type Switch = fn(&mut ImuguardConfig, u8);
-        let switches: [Switch; 3] = [
-            |c, v| c.fdi = v,
-            |c, v| c.recover = v,
-            |c, v| c.chattering = v,
+        // Every code of the detector, the recovery and the switches is accepted (up to its
+        // last: the switches 0 off, 1 on).
+        type Code = fn(&mut ImuguardConfig, u8);
+        let codes: [(Code, u8, &str); 5] = [
+            (
+                |c, v| c.detector = v,
+                IMUGUARD_DETECTOR_RESIDUAL_ONLY,
+                "detector",
+            ),
+            (
+                |c, v| c.recovery_mode = v,
+                IMUGUARD_RECOVERY_OBSERVER,
+                "recovery_mode",
+            ),
+            (|c, v| c.fdi = v, 1, "fdi"),
+            (|c, v| c.recover = v, 1, "recover"),
+            (|c, v| c.chattering = v, 1, "chattering"),
         ];
-        for (k, set) in switches.iter().enumerate() {
-            for v in [0, 1] {
+        for (set, last, name) in codes {
+            for v in 0..=last {
                 let mut ok = c;
                 set(&mut ok, v);
                 assert_eq!(
                     imuguard_check(&p, &ok, buf.as_mut_ptr(), buf.len()),
                     IMUGUARD_OK,
-                    "switch {k} = {v}"
+                    "{name} = {v}"
                 );
             }
         }

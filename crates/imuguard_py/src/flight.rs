@@ -9,12 +9,12 @@
 //! the log row, every `record_every` ticks and at the flight's last tick.
 
 use quadsim::attacks::{Attack, Attacks, Channel, Kind};
-use quadsim::sim::Loop;
+use quadsim::sim::{Loop, Readings};
 use quadsim::Motors64;
 
 use crate::guard::{AttitudeClock, GuardTick};
 use crate::layout::{bus, cols, control, diag, feedback, record};
-use crate::sim::{override_of, readings_of, reference_of, write_bus, write_control};
+use crate::sim::{override_of, reference_of, write_bus, write_control};
 
 /// An attack as Python compiles it (`imuguard.attacks.AttackSet.compiled`): `(channel, kind,
 /// start s, end s, axes bits, params)`.
@@ -85,23 +85,22 @@ impl Flight {
                 l.set_efficiency(&e);
             }
         }
-        let r = l.physics(wind);
+        // The readings, attacked in place, then the bus row once (the guard's frame and the
+        // log read it; the controller takes the readings themselves).
+        let mut r = l.physics(wind);
+        let a = &mut self.attacks;
+        a.apply(Channel::Gyro, t, &mut r.gyro);
+        a.apply(Channel::Accel, t, &mut r.accel);
+        if r.heading_fresh && a.has(Channel::Heading) {
+            let mut h = [r.heading, 0.0, 0.0];
+            a.apply(Channel::Heading, t, &mut h);
+            r.heading = h[0];
+        }
+        if r.position_fresh {
+            a.apply(Channel::Position, t, &mut r.position);
+        }
         let b = &mut self.bus;
         write_bus(b, &r, l.time());
-        for (ch, at, fresh) in [
-            (Channel::Gyro, bus::GYRO, true),
-            (Channel::Accel, bus::ACCEL, true),
-            (Channel::Heading, bus::HEADING, r.heading_fresh),
-            (Channel::Position, bus::POSITION, r.position_fresh),
-        ] {
-            if fresh && self.attacks.has(ch) {
-                let w = if ch == Channel::Heading { 1 } else { 3 };
-                let mut x = [0.0; 3];
-                x[..w].copy_from_slice(&b[cols(at, w)]);
-                self.attacks.apply(ch, t, &mut x);
-                b[cols(at, w)].copy_from_slice(&x[..w]);
-            }
-        }
         if r.on_ground && r.impact_speed > CRASH_IMPACT && self.impact_time.is_nan() {
             self.impact_time = t;
         }
@@ -126,11 +125,14 @@ impl Flight {
             }
             None => None,
         };
-        let c = l.control(
-            &readings_of(|k| b[k]),
-            &reference_of(|k| reference[k]),
-            over.as_ref(),
-        );
+        // (Contact and impact are the simulator's, not a sensor's: the flight software does
+        // not see them.)
+        let seen = Readings {
+            on_ground: false,
+            impact_speed: 0.0,
+            ..r
+        };
+        let c = l.control(&seen, &reference_of(|k| reference[k]), over.as_ref());
         write_control(&mut self.out, &c);
     }
 

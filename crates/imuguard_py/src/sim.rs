@@ -324,10 +324,15 @@ pub(crate) fn write_bus(bo: &mut [f64], r: &quadsim::sim::Readings, time: f64) {
     bo[bus::TIME] = time;
 }
 
+/// The three columns from `at` of a row read by `get(k)` (column `k`).
+fn three(get: &impl Fn(usize) -> f64, at: usize) -> [f64; 3] {
+    [get(at), get(at + 1), get(at + 2)]
+}
+
 /// The readings of a bus row (`b(k)`: column `k`) as the flight software sees them (no
 /// ground truth: contact and impact are the simulator's, not a sensor's).
 pub(crate) fn readings_of(b: impl Fn(usize) -> f64) -> quadsim::sim::Readings {
-    let three = |at: usize| [b(at), b(at + 1), b(at + 2)];
+    let three = |at| three(&b, at);
     quadsim::sim::Readings {
         gyro: three(bus::GYRO),
         accel: three(bus::ACCEL),
@@ -345,7 +350,7 @@ pub(crate) fn readings_of(b: impl Fn(usize) -> f64) -> quadsim::sim::Readings {
 
 /// The reference of a reference row (`r(k)`: column `k`).
 pub(crate) fn reference_of(r: impl Fn(usize) -> f64) -> quadsim::sim::Reference {
-    let three = |at: usize| [r(at), r(at + 1), r(at + 2)];
+    let three = |at| three(&r, at);
     quadsim::sim::Reference {
         p: three(reference::P),
         v: three(reference::V),
@@ -356,7 +361,7 @@ pub(crate) fn reference_of(r: impl Fn(usize) -> f64) -> quadsim::sim::Reference 
 
 /// The attitude and rates of a feedback row (`f(k)`: column `k`) where its `use` is set.
 pub(crate) fn override_of(f: impl Fn(usize) -> f64) -> Option<quadsim::sim::Override> {
-    let three = |at: usize| [f(at), f(at + 1), f(at + 2)];
+    let three = |at| three(&f, at);
     (f(feedback::USE) != 0.0).then(|| quadsim::sim::Override {
         attitude: three(feedback::ATTITUDE),
         rates: three(feedback::RATES),
