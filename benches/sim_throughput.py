@@ -5,7 +5,9 @@ Prints, median of three runs each (this machine is noisy), for the built-in engi
 - one vehicle, 20 s of hover: simulated s per wall s, without and with the default guard;
 - 1,000 vehicles, 2 s: vehicle-s per wall s, without and with the default guard;
 and with ``--rotorpy`` the RotorPy engine (``imuguard.rotorpy.engine.simulate_rotorpy``,
-RotorPy's own dynamics, controller and sensors), one vehicle, 3 s, with the guard.
+RotorPy's own dynamics, controller and sensors), one vehicle with the guard: compiled (the
+default, 20 s) and RotorPy's own Python objects every tick (``compiled=False``, the
+reference, 3 s).
 Targets (issue 21): 300x for one vehicle with the guard, 5,000 vehicle-s/s for 1,000 with
 the guard, 10x for the RotorPy engine. ``--quick``: one run each of shorter flights (CI's
 smoke run: the figures are rough). The last line is JSON.
@@ -53,8 +55,12 @@ def main() -> None:
         from imuguard.sim.engines import load_vehicle
 
         hb = load_vehicle("hummingbird")
-        cfg = SimConfig(vehicle=hb, duration=1.0 if a.quick else 3.0, guard=GuardConfig.preset("default", hb))
+        hb_guard = GuardConfig.preset("default", hb)
+        cfg = SimConfig(vehicle=hb, duration=2.0 if a.quick else 20.0, guard=hb_guard)
         fig["rotorpy_guard_realtime_factor"] = rate(simulate_rotorpy, cfg, rep)
+        cfg = SimConfig(vehicle=hb, duration=1.0 if a.quick else 3.0, guard=hb_guard)
+        fig["rotorpy_python_guard_realtime_factor"] = rate(
+            lambda c: simulate_rotorpy(c, compiled=False), cfg, rep)
     fig = {k: (round(v, 2) if isinstance(v, float) else v) for k, v in fig.items()}
     if not a.json:
         print(f"one vehicle:        {fig['single_vehicle_realtime_factor']:8.1f}x real time, "
@@ -62,8 +68,8 @@ def main() -> None:
         print(f"{batch_n:,} vehicles:     {fig['batch_vehicle_seconds_per_s']:8.0f} vehicle-s/s, "
               f"{fig['batch_guard_vehicle_seconds_per_s']:8.0f} with the guard (target 5,000)")
         if a.rotorpy:
-            print(f"RotorPy engine:     {fig['rotorpy_guard_realtime_factor']:8.2f}x real time with the guard "
-                  "(target 10x)")
+            print(f"RotorPy engine:     {fig['rotorpy_guard_realtime_factor']:8.1f}x real time with the guard "
+                  f"(target 10x; RotorPy's Python every tick: {fig['rotorpy_python_guard_realtime_factor']:.2f}x)")
     print(json.dumps(fig))
 
 

@@ -139,6 +139,36 @@ class Sim:
         diag: Optional[_F] = None,
     ) -> None: ...
 
+class RotorpySim:
+    """RotorPy's closed loop with the guard, compiled (quadsim::rotorpy); see
+    imuguard.rotorpy.engine."""
+
+    def __init__(
+        self,
+        vehicle: Dict[str, Any],
+        controller: Dict[str, Any],
+        imu: Dict[str, Any],
+        mocap: Dict[str, Any],
+        engine: Dict[str, Any],
+        attacks: List[Tuple[int, int, float, float, int, List[float]]],
+        seed: int,
+    ) -> None: ...
+    def normals_needed(self, k0: int, k: int) -> int: ...
+    def impact_time(self) -> float: ...
+    def run_block(
+        self,
+        k0: int,
+        wind: _F,
+        reference: _F,
+        normals: _F,
+        record: _F,
+        ticks: int,
+        record_every: int,
+        guard: Optional[Guard] = None,
+        diag: Optional[_F] = None,
+        stop_at_crash: bool = True,
+    ) -> Tuple[int, int, bool]: ...
+
 class Recovery:
     """Batch of flight recoveries (imuguard_core::recovery)."""
 

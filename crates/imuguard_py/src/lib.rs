@@ -22,6 +22,7 @@ mod guard;
 mod layout;
 mod model;
 mod recovery;
+mod rotorpy;
 mod sim;
 mod svsf;
 
@@ -40,6 +41,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<svsf::PySvsf>()?;
     m.add_class::<fleet::PyFleet>()?;
     m.add_class::<sim::PySim>()?;
+    m.add_class::<rotorpy::PyRotorpySim>()?;
     m.add_class::<recovery::PyRecovery>()?;
     m.add_class::<guard::PyGuard>()?;
     // The row layouts: {name: [(field, first column, width), ...]} (see `layout`).

@@ -19,6 +19,7 @@
 mod allocation;
 pub mod attacks;
 pub mod nav;
+pub mod rotorpy;
 pub mod sensors;
 pub mod sim;
 

@@ -32,9 +32,11 @@ from typing import Optional
 
 import numpy as np
 
+from .. import _core
 from ..attacks import AttackSet
 from ..guard import make_guard
-from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, REFERENCE, first
+from ..layout import BUS, CONTROL, DIAG, FEEDBACK, FRAME, FRESH, RECORD, REFERENCE, first
+from ..sim import blocks
 from ..sim.runner import (CRASH_TILT, DT, GEOFENCE, SimConfig, SimResult, check_motor_faults, euler_of, finish,
                           new_log, per_vehicle_attacks, record_readings)
 from ..sim.scenarios import reference
@@ -99,6 +101,72 @@ class _Fusion:
         return self.e
 
 
+def _numbers(x) -> list:
+    return [float(v) for v in np.asarray(x, dtype=float).ravel()]
+
+
+def _compiled_settings(mr, ctrl, imu, mocap, order, pos_every: int, att_every: int, delay: float) -> tuple:
+    """The numbers of RotorPy's own objects (``Multirotor``, ``SE3Control``, ``Imu``,
+    ``MotionCapture``) and the engine's, as ``_core.RotorpySim`` takes them. The state starts
+    at ``mr.initial_state``."""
+    vehicle = {"mass": mr.mass, "inertia": _numbers(mr.inertia), "inv_inertia": _numbers(mr.inv_inertia),
+               "drag": _numbers(np.diag(mr.drag_matrix)), "rotor_geometry": _numbers(mr.rotor_geometry),
+               "rotor_dir": _numbers(mr.rotor_dir), "k_eta": mr.k_eta, "k_m": mr.k_m, "k_d": mr.k_d,
+               "k_z": mr.k_z, "k_h": mr.k_h, "k_flap": mr.k_flap, "tau_m": mr.tau_m,
+               "rotor_speed_min": mr.rotor_speed_min, "rotor_speed_max": mr.rotor_speed_max, "g": mr.g}
+    if not mr.aero or mr._enable_ground or np.any(mr.motor_noise):
+        raise ValueError("the compiled RotorPy loop ports Multirotor with aero on, ground off, no motor noise")
+    controller = {"mass": ctrl.mass, "inertia": _numbers(ctrl.inertia), "g": ctrl.g,
+                  "kp_pos": _numbers(ctrl.kp_pos), "kd_pos": _numbers(ctrl.kd_pos), "kp_att": ctrl.kp_att,
+                  "kd_att": ctrl.kd_att, "TM_to_f": _numbers(ctrl.TM_to_f), "k_eta": ctrl.k_eta}
+    sensors = {k: _numbers(getattr(imu, k)) for k in ("R_BS", "p_BS", "gravity_vector", "accel_variance",
+                                                       "gyro_variance", "accel_random_walk", "gyro_random_walk",
+                                                       "accel_bias", "gyro_bias")}
+    sensors["rate_scale"] = float(imu.rate_scale)
+    fixes = {k: _numbers(np.broadcast_to(getattr(mocap, k), 3))
+             for k in ("pos_density", "vel_density", "att_density", "rate_density")}
+    fixes["rate_scale"] = float(mocap.rate_scale)
+    engine = {"s0": _numbers(mr._pack_state(mr.initial_state)), "order": [int(i) for i in order],
+              "pos_every": int(pos_every), "att_every": int(att_every), "delay_s": float(delay), "dt": DT,
+              "cos_crash_tilt": math.cos(CRASH_TILT), "geofence": GEOFENCE}
+    return vehicle, controller, sensors, fixes, engine
+
+
+def _fly_compiled(cfg: SimConfig, sim, guard, wind: Wind, ticks: int, rows: int, monitor, stop_at_crash: bool,
+                  attacks) -> SimResult:
+    """The flight on ``_core.RotorpySim``, a block of ticks per call: the reference, the
+    wind and the sensors' normals (numpy's legacy global generator, RotorPy's) drawn per
+    block in Python."""
+    rec = np.zeros((rows, 1, RECORD.width))
+    kb = blocks.block_ticks(1)
+    steady = wind.step()[:1] if wind.steady else None
+    written, diag = 0, None
+    for k0 in range(0, ticks, kb):
+        k = min(kb, ticks - k0)
+        t = (np.arange(k0, k0 + k) + 1) * DT
+        ref = np.ascontiguousarray(reference(cfg.scenario, t), dtype=float)
+        w = steady if steady is not None else np.stack([wind.step()[0] for _ in range(k)])
+        z = np.random.standard_normal(sim.normals_needed(k0, k))
+        if monitor is not None and guard is not None and (diag is None or diag.shape[0] != k):
+            diag = np.zeros((k, 1, DIAG.width))
+        ran, written, crashed = sim.run_block(k0, w, ref, z, rec, ticks, cfg.record_every, guard=guard,
+                                              diag=diag if monitor is not None and guard is not None else None,
+                                              stop_at_crash=stop_at_crash)
+        if monitor is not None and guard is not None:
+            if hasattr(monitor, "block"):
+                monitor.block(t[:ran], diag[:ran])
+            else:
+                for j in range(ran):
+                    monitor(float(t[j]), diag[j])
+        if crashed:
+            break
+    ks = np.arange(cfg.record_every - 1, ticks, cfg.record_every)
+    if ks.size < rows:
+        ks = np.append(ks, ticks - 1)
+    log = blocks.log_of(rec, guard is not None)
+    return finish(cfg, (ks + 1) * DT, log, written, np.array([sim.impact_time()]), attacks, guard)
+
+
 def _crashed(log, r: int, impact_time: float) -> bool:
     """Whether log row ``r`` trips a crash rule of :mod:`imuguard.sim.runner`."""
     q = log["q"][r, 0]
@@ -107,7 +175,7 @@ def _crashed(log, r: int, impact_time: float) -> bool:
 
 
 def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list] = None,
-                     stop_at_crash: bool = True) -> SimResult:
+                     stop_at_crash: bool = True, compiled: Optional[bool] = None) -> SimResult:
     """Fly one vehicle on RotorPy under ``cfg``. ``cfg.vehicle`` is its vehicle file (written
     by ``imuguard vehicle from-rotorpy``; its ``rotorpy_vehicle`` names RotorPy's vehicle, and
     it gives the sensor rates and the guard's model). ``monitor(t, diag)``, if given, sees the
@@ -117,7 +185,18 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
 
     ``stop_at_crash``: end the flight at the first log row where a crash rule trips. No
     metric reads the time after a crash (the built-in engine, batched, flies on), so the
-    result is the same, except that the guard's events after the crash are not seen."""
+    result is the same, except that the guard's events after the crash are not seen.
+
+    ``compiled`` (default: unless ``record_frames`` is given): fly the ticks in blocks in
+    Rust (``_core.RotorpySim``: RotorPy's dynamics, sensors and controller ported operation
+    for operation, :mod:`quadsim::rotorpy`), hundreds of times faster than RotorPy's Python.
+    Its numbers are read from RotorPy's own objects, and its sensor noise is drawn from the
+    same generator in the same order, so the two paths fly the same flight (to rounding:
+    ``tests/test_rotorpy_compiled.py``); the compiled attacks' seeded noise (``gyro-noise``,
+    ``gps-glitch``) is the built-in block loop's. ``monitor`` then sees each block's ticks
+    after the block (or its ``block(t, diag)`` gets them at once), as in
+    :func:`imuguard.sim.simulate`. ``compiled=False``: RotorPy's own Python objects every
+    tick (the reference)."""
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.sensors.external_mocap import MotionCapture
     from rotorpy.sensors.imu import Imu
@@ -161,6 +240,14 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
 
     ticks = int(round(cfg.duration / DT))
     rows = (ticks + cfg.record_every - 1) // cfg.record_every
+    if compiled is None:
+        compiled = record_frames is None
+    if compiled:
+        if record_frames is not None:
+            raise ValueError("record_frames: the compiled RotorPy loop does not record frames (compiled=False does)")
+        settings = _compiled_settings(mr, ctrl, imu, mocap, order, pos_every, att_every, delay)
+        sim = _core.RotorpySim(*settings, aset.compiled()[0], cfg.seed)
+        return _fly_compiled(cfg, sim, guard, wind, ticks, rows, monitor, stop_at_crash, attacks)
     log = new_log(rows, 1, guard is not None)
     bus = np.zeros((1, BUS.width))
     out = np.zeros((1, CONTROL.width))

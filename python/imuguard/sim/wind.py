@@ -130,6 +130,12 @@ class Wind:
         # Each axis's state (n, states), drawn from its stationary distribution.
         self._x = [rng.multivariate_normal(np.zeros(P.shape[0]), P, size=self.n) for (_, _, _, P) in self._axes]
 
+    @property
+    def steady(self) -> bool:
+        """Whether the wind is its mean at every tick (no gusts, no turbulence: :meth:`step`
+        draws nothing)."""
+        return not self._axes
+
     def step(self) -> np.ndarray:
         """The wind at the next tick, (n, 3) NED m/s."""
         if not self._axes:
