@@ -29,6 +29,7 @@ use crate::errors;
 use crate::flight::{attack_of, CompiledAttack};
 use crate::guard::{AttitudeClock, GuardTick, PyGuard};
 use crate::layout::{bus, cols, control, diag, feedback, record, reference, truth};
+use crate::sim::{check_block, logged};
 
 /// Standard normals a tick draws: the IMU's 12 (bias walks, then noise), and on a fix tick
 /// the motion capture's 12 (position, velocity, rates, attitude).
@@ -492,11 +493,7 @@ impl PyRotorpySim {
                 w.shape()[0]
             )));
         }
-        if record_every == 0 || k == 0 || k0 + k > ticks {
-            return Err(errors::value(format!(
-                "record_every must be >= 1 and the block ({k} ticks from {k0}) within the {ticks} ticks"
-            )));
-        }
+        check_block(k0, k, ticks, record_every)?;
         let need = self.normals_needed(k0, k);
         let z = normals.as_array();
         let z = z
@@ -547,7 +544,7 @@ impl PyRotorpySim {
                 if let Some(d) = dg.as_deref_mut() {
                     d[cols(j * diag::WIDTH, diag::WIDTH)].copy_from_slice(&f.diag);
                 }
-                if (kk + 1).is_multiple_of(record_every) || kk == ticks - 1 {
+                if logged(kk, ticks, record_every) {
                     let row = kk / record_every;
                     let crashed = f.record(r, &mut rec[cols(row * record::WIDTH, record::WIDTH)]);
                     if crashed && stop_at_crash {

@@ -163,11 +163,7 @@ impl PySim {
                 w.shape()
             )));
         }
-        if record_every == 0 || k == 0 || k0 + k > ticks {
-            return Err(errors::value(format!(
-                "record_every must be >= 1 and the block ({k} ticks from {k0}) within the {ticks} ticks"
-            )));
-        }
+        check_block(k0, k, ticks, record_every)?;
         let rows = ticks.div_ceil(record_every);
         let rec = out_rows("record", record.as_slice_mut(), rows * n, record::WIDTH)?;
         let (r0, r1) = (k0 / record_every, (k0 + k - 1) / record_every);
@@ -228,7 +224,7 @@ impl PySim {
                     if let Some(d) = dg.get_mut(j) {
                         d.copy_from_slice(f.diag());
                     }
-                    if (kk + 1).is_multiple_of(record_every) || kk == ticks - 1 {
+                    if logged(kk, ticks, record_every) {
                         f.record(l, r, rec[kk / record_every - r0]);
                     }
                 }
@@ -306,6 +302,23 @@ impl PySim {
         });
         Ok(())
     }
+}
+
+/// A block of `k` ticks from tick `k0` of a flight of `ticks`, logged every `record_every`
+/// ticks: a `ValueError` unless it is within the flight and `record_every` >= 1.
+pub(crate) fn check_block(k0: usize, k: usize, ticks: usize, record_every: usize) -> PyResult<()> {
+    if record_every == 0 || k == 0 || k0 + k > ticks {
+        return Err(errors::value(format!(
+            "record_every must be >= 1 and the block ({k} ticks from {k0}) within the {ticks} ticks"
+        )));
+    }
+    Ok(())
+}
+
+/// Whether tick `k` of a flight of `ticks` has a log row: every `record_every` ticks, and the
+/// flight's last (its row `k / record_every`).
+pub(crate) fn logged(k: usize, ticks: usize, record_every: usize) -> bool {
+    (k + 1).is_multiple_of(record_every) || k + 1 == ticks
 }
 
 /// The bus row of the readings `r` at `time` (s): the layout `bus`.

@@ -114,8 +114,10 @@ def _compiled_settings(mr, ctrl, imu, mocap, order, pos_every: int, att_every: i
                "rotor_dir": _numbers(mr.rotor_dir), "k_eta": mr.k_eta, "k_m": mr.k_m, "k_d": mr.k_d,
                "k_z": mr.k_z, "k_h": mr.k_h, "k_flap": mr.k_flap, "tau_m": mr.tau_m,
                "rotor_speed_min": mr.rotor_speed_min, "rotor_speed_max": mr.rotor_speed_max, "g": mr.g}
-    if not mr.aero or mr._enable_ground or np.any(mr.motor_noise):
-        raise ValueError("the compiled RotorPy loop ports Multirotor with aero on, ground off, no motor noise")
+    # (The engine integrates `_s_dot_fn` itself, as the compiled loop does: RotorPy's motor
+    # noise, which only its `step` adds, is in neither.)
+    if not mr.aero or mr._enable_ground:
+        raise ValueError("the compiled RotorPy loop ports Multirotor with aero on and ground contact off")
     controller = {"mass": ctrl.mass, "inertia": _numbers(ctrl.inertia), "g": ctrl.g,
                   "kp_pos": _numbers(ctrl.kp_pos), "kd_pos": _numbers(ctrl.kd_pos), "kp_att": ctrl.kp_att,
                   "kd_att": ctrl.kd_att, "TM_to_f": _numbers(ctrl.TM_to_f), "k_eta": ctrl.k_eta}
@@ -153,18 +155,12 @@ def _fly_compiled(cfg: SimConfig, sim, guard, wind: Wind, ticks: int, rows: int,
                                               diag=diag if monitor is not None and guard is not None else None,
                                               stop_at_crash=stop_at_crash)
         if monitor is not None and guard is not None:
-            if hasattr(monitor, "block"):
-                monitor.block(t[:ran], diag[:ran])
-            else:
-                for j in range(ran):
-                    monitor(float(t[j]), diag[j])
+            blocks.feed(monitor, t[:ran], diag[:ran])
         if crashed:
             break
-    ks = np.arange(cfg.record_every - 1, ticks, cfg.record_every)
-    if ks.size < rows:
-        ks = np.append(ks, ticks - 1)
     log = blocks.log_of(rec, guard is not None)
-    return finish(cfg, (ks + 1) * DT, log, written, np.array([sim.impact_time()]), attacks, guard)
+    return finish(cfg, blocks.log_times(ticks, cfg.record_every, DT), log, written, np.array([sim.impact_time()]),
+                  attacks, guard)
 
 
 def _crashed(log, r: int, impact_time: float) -> bool:

@@ -58,15 +58,26 @@ def run(sim, guard, ticks: int, dt: float, n: int, cfg, ref_origin, wind_at: Cal
         sim.run_block(k0, wind, ref, rec, ticks, re, guard=guard, reallocate=bool(cfg.reallocate),
                       diag=diag if monitor is not None and guard is not None else None)
         if monitor is not None and guard is not None:
-            if hasattr(monitor, "block"):  # the whole block at once: (K,), (K, N, width)
-                monitor.block(t, diag)
-            else:
-                for j in range(k):
-                    monitor(float(t[j]), diag[j])
-    ks = np.arange(re - 1, ticks, re)
-    if ks.size < rows:
+            feed(monitor, t, diag)
+    return log_times(ticks, re, dt), rec
+
+
+def feed(monitor, t: np.ndarray, diag: np.ndarray) -> None:
+    """A block's ticks to ``monitor``: its ``block(t, diag)`` if it has one (``t`` (K,),
+    ``diag`` (K, N, width)), else ``monitor(t, diag)`` tick by tick."""
+    if hasattr(monitor, "block"):
+        monitor.block(t, diag)
+    else:
+        for j in range(t.size):
+            monitor(float(t[j]), diag[j])
+
+
+def log_times(ticks: int, record_every: int, dt: float) -> np.ndarray:
+    """The times (s) of a flight's log rows: every ``record_every`` ticks, and its last tick."""
+    ks = np.arange(record_every - 1, ticks, record_every)
+    if ks.size < (ticks + record_every - 1) // record_every:
         ks = np.append(ks, ticks - 1)
-    return (ks + 1) * dt, rec
+    return (ks + 1) * dt
 
 
 def log_of(rec: np.ndarray, with_guard: bool) -> Dict[str, np.ndarray]:
@@ -88,4 +99,4 @@ def log_of(rec: np.ndarray, with_guard: bool) -> Dict[str, np.ndarray]:
     return log
 
 
-__all__ = ["run", "log_of", "block_ticks"]
+__all__ = ["run", "log_of", "block_ticks", "feed", "log_times"]
