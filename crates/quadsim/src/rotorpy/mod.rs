@@ -30,6 +30,8 @@ pub mod multirotor;
 pub mod onboard;
 pub mod se3;
 pub mod sensors;
+#[cfg(test)]
+mod tests;
 
 /// A 3-vector, f64.
 pub type V3 = [f64; 3];
