@@ -19,6 +19,7 @@ import argparse
 import json
 import statistics
 import time
+from dataclasses import replace
 
 from imuguard.guard import GuardConfig
 from imuguard.sim import SimConfig, simulate
@@ -26,7 +27,10 @@ from imuguard.vehicles import load_preset
 
 
 def rate(fly, cfg: SimConfig, repeat: int) -> float:
-    """Median vehicle-seconds per wall second of ``repeat`` flights of ``cfg``."""
+    """Median vehicle-seconds per wall second of ``repeat`` flights of ``cfg``, after one
+    untimed 10 ms flight (imports and first-call costs, e.g. RotorPy's and SciPy's, are not
+    the engine's speed)."""
+    fly(replace(cfg, duration=0.01))
     out = []
     for _ in range(repeat):
         t = time.perf_counter()
