@@ -22,7 +22,7 @@ use quadsim::rotorpy::multirotor::{self, Params};
 use quadsim::rotorpy::onboard::{self, Delay, Fusion};
 use quadsim::rotorpy::se3::{self, Estimate, Flat, Gains};
 use quadsim::rotorpy::sensors::{Imu, Mocap};
-use quadsim::rotorpy::{State, M3, NSTATE, Q, ROTOR, ROTORS, V3, W, WIND};
+use quadsim::rotorpy::{quat, rotors, three, State, M3, NSTATE, ROTORS, V3, W, WIND};
 
 use crate::convert::{check_rows, out_rows, XYZ};
 use crate::errors;
@@ -86,6 +86,13 @@ struct Engine {
     /// after an impact ends the flight (`imuguard.sim.runner`'s crash rules).
     cos_crash_tilt: f64,
     geofence: f64,
+}
+
+impl Engine {
+    /// Rotor speeds (rad/s, RotorPy's rotor order) as our commands: `w / w_max`, PX4 order.
+    fn commands(&self, speeds: &[f64; ROTORS]) -> [f64; ROTORS] {
+        self.order.map(|r| speeds[r] / self.w_max)
+    }
 }
 
 /// One RotorPy flight: the world, the flight software's state, the attacks.
@@ -159,64 +166,53 @@ impl Flight {
             b[bus::HEADING_FRESH] = 1.0;
         }
         b[bus::TIME] = t;
-        // 3. The attacks, on the bus.
-        let a = &mut self.attacks;
-        for (ch, at) in [(Channel::Gyro, bus::GYRO), (Channel::Accel, bus::ACCEL)] {
-            let mut v = [b[at], b[at + 1], b[at + 2]];
-            a.apply(ch, t, &mut v);
-            b[cols(at, XYZ)].copy_from_slice(&v);
-        }
+        // 3. The attacks, on the bus: gyro and accelerometer, a fresh heading and fix.
         let fresh = b[bus::HEADING_FRESH] != 0.0;
-        if fresh && a.has(Channel::Heading) {
-            let mut h = [b[bus::HEADING], 0.0, 0.0];
-            a.apply(Channel::Heading, t, &mut h);
-            b[bus::HEADING] = h[0];
-        }
-        if b[bus::POSITION_FRESH] != 0.0 {
-            let at = bus::POSITION;
-            let mut v = [b[at], b[at + 1], b[at + 2]];
-            a.apply(Channel::Position, t, &mut v);
-            b[cols(at, XYZ)].copy_from_slice(&v);
+        for (ch, at, on) in [
+            (Channel::Gyro, bus::GYRO, true),
+            (Channel::Accel, bus::ACCEL, true),
+            (
+                Channel::Heading,
+                bus::HEADING,
+                fresh && self.attacks.has(Channel::Heading),
+            ),
+            (
+                Channel::Position,
+                bus::POSITION,
+                b[bus::POSITION_FRESH] != 0.0,
+            ),
+        ] {
+            if on {
+                // (The heading is one column: its attack reads and writes the first of three.)
+                let n = if ch == Channel::Heading { 1 } else { XYZ };
+                let mut v = [0.0; XYZ];
+                v[..n].copy_from_slice(&b[cols(at, n)]);
+                self.attacks.apply(ch, t, &mut v);
+                b[cols(at, n)].copy_from_slice(&v[..n]);
+            }
         }
         // 4. The onboard fusion, published at its rate.
-        let three = |at: usize| [b[at], b[at + 1], b[at + 2]];
         let heading = fresh.then_some(b[bus::HEADING]);
         let fused = self
             .fusion
-            .step(three(bus::GYRO), three(bus::ACCEL), heading, e.dt);
+            .step(three(b, bus::GYRO), three(b, bus::ACCEL), heading, e.dt);
         if k.is_multiple_of(e.att_every) {
             self.out[cols(control::FUSED, XYZ)].copy_from_slice(&fused);
         }
         // 5. The guard.
         let fb = &mut self.feedback;
         let o = &self.out;
-        let (mut att, mut rates) = (
-            [
-                o[control::FUSED],
-                o[control::FUSED + 1],
-                o[control::FUSED + 2],
-            ],
-            three(bus::GYRO),
-        );
+        let (mut att, mut rates) = (three(o, control::FUSED), three(b, bus::GYRO));
         if let Some((g, clock)) = guard {
             g.step(t, clock.due(t), b, o, fb, &mut self.diag);
             if fb[feedback::USE] > 0.0 {
-                att = [
-                    fb[feedback::ATTITUDE],
-                    fb[feedback::ATTITUDE + 1],
-                    fb[feedback::ATTITUDE + 2],
-                ];
-                rates = [
-                    fb[feedback::RATES],
-                    fb[feedback::RATES + 1],
-                    fb[feedback::RATES + 2],
-                ];
+                (att, rates) = (three(fb, feedback::ATTITUDE), three(fb, feedback::RATES));
             }
         }
         // 6. RotorPy's controller on what the flight software knows: the delivered fix as it
         // reads it (attacked, held between fixes), the fix's velocity.
         let (x, v) = match &self.held {
-            Some(f) => (three(bus::POSITION), f.velocity),
+            Some(f) => (three(b, bus::POSITION), f.velocity),
             None => ([0.0, 0.0, -1.0], [0.0; 3]),
         };
         let est = Estimate {
@@ -225,7 +221,7 @@ impl Flight {
             q: quat_from_ned(quat_of_euler(att)),
             w: flip(rates),
         };
-        let r3 = |at: usize| flip([rf[at], rf[at + 1], rf[at + 2]]);
+        let r3 = |at: usize| flip(three(rf, at));
         let flat = Flat {
             x: r3(reference::P),
             x_dot: r3(reference::V),
@@ -234,9 +230,7 @@ impl Flight {
             yaw_dot: 0.0,
         };
         self.cmd = se3::update(&self.gains, &est, &flat).map(|c| c.clamp(p.speed_min, e.w_max));
-        for (m, &r) in e.order.iter().enumerate() {
-            self.out[control::U + m] = self.cmd[r] / e.w_max;
-        }
+        self.out[cols(control::U, ROTORS)].copy_from_slice(&e.commands(&self.cmd));
         if self.s[2] < 0.0 && self.impact_time.is_nan() {
             self.impact_time = t;
         }
@@ -248,15 +242,13 @@ impl Flight {
     fn record(&self, rf: &[f64], row: &mut [f64]) -> bool {
         let s = &self.s;
         let tr = &mut row[cols(record::TRUTH, truth::WIDTH)];
-        let pos = flip([s[0], s[1], s[2]]);
+        let pos = flip(three(s, 0));
         tr[cols(truth::P, XYZ)].copy_from_slice(&pos);
-        tr[cols(truth::V, XYZ)].copy_from_slice(&flip([s[3], s[4], s[5]]));
-        let q = quat_to_ned([s[Q], s[Q + 1], s[Q + 2], s[Q + 3]]);
+        tr[cols(truth::V, XYZ)].copy_from_slice(&flip(three(s, 3)));
+        let q = quat_to_ned(quat(s));
         tr[cols(truth::Q, 4)].copy_from_slice(&q);
-        tr[cols(truth::OMEGA, XYZ)].copy_from_slice(&flip([s[W], s[W + 1], s[W + 2]]));
-        for (m, &r) in self.e.order.iter().enumerate() {
-            tr[truth::ROTORS + m] = s[ROTOR + r] / self.e.w_max;
-        }
+        tr[cols(truth::OMEGA, XYZ)].copy_from_slice(&flip(three(s, W)));
+        tr[cols(truth::ROTORS, ROTORS)].copy_from_slice(&self.e.commands(&rotors(s)));
         row[cols(record::BUS, bus::WIDTH)].copy_from_slice(&self.bus);
         row[cols(record::CONTROL, control::WIDTH)].copy_from_slice(&self.out);
         row[cols(record::REFERENCE, rf.len())].copy_from_slice(rf);
@@ -415,16 +407,14 @@ impl PyRotorpySim {
             ));
         }
         let s: State = numbers::<NSTATE>(en, "s0")?;
-        let cmd = [s[ROTOR], s[ROTOR + 1], s[ROTOR + 2], s[ROTOR + 3]];
+        let cmd = rotors(&s);
         let list = attacks
             .iter()
             .map(attack_of)
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| errors::value(format!("attacks: {e}")))?;
         let mut out = [0.0; control::WIDTH];
-        for (m, &r) in order.iter().enumerate() {
-            out[control::U + m] = cmd[r] / e.w_max;
-        }
+        out[cols(control::U, ROTORS)].copy_from_slice(&e.commands(&cmd));
         let flight = Flight {
             p,
             gains,

@@ -118,3 +118,8 @@ pub fn quat(s: &State) -> [f64; 4] {
 pub fn three(s: &[f64], at: usize) -> V3 {
     [s[at], s[at + 1], s[at + 2]]
 }
+
+/// The rotor speeds (rad/s) of a state.
+pub fn rotors(s: &State) -> [f64; ROTORS] {
+    [s[ROTOR], s[ROTOR + 1], s[ROTOR + 2], s[ROTOR + 3]]
+}

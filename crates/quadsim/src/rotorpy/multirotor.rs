@@ -3,7 +3,7 @@
 //! `statedot`, and the engine's fixed-step RK4 (`imuguard.rotorpy.engine._rk4`). RotorPy's
 //! frames (see the module above); SI.
 
-use super::{add, cross, matrix_of_quat, mul, mul_t, norm, quat, sub, three, State, V3};
+use super::{add, cross, matrix_of_quat, mul, mul_t, norm, quat, rotors, sub, three, State, V3};
 use super::{M3, NSTATE, Q, ROTOR, ROTORS, W, WIND};
 
 /// The parameters of one RotorPy vehicle, as its `Multirotor` holds them.
@@ -79,7 +79,7 @@ pub fn s_dot(p: &Params, s: &State, cmd: &[f64; ROTORS]) -> State {
     let q = quat(s);
     let r = matrix_of_quat(q);
     let (v, w) = (three(s, 3), three(s, W));
-    let speeds = [s[ROTOR], s[ROTOR + 1], s[ROTOR + 2], s[ROTOR + 3]];
+    let speeds = rotors(s);
     let air = mul_t(&r, sub(v, three(s, WIND)));
     let (f_body, m_body) = body_wrench(p, w, &speeds, air);
     let f = mul(&r, f_body);

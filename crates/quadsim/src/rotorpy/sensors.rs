@@ -7,8 +7,8 @@
 //! `rate_scale` (`sqrt(sampling_rate / 2)`). Here `normal()` gives the `z`s, one per call, in
 //! RotorPy's order (per measurement below).
 
-use super::{add, cross, matrix_of_quat, mul, mul_t, State, V3};
-use super::{M3, Q, W};
+use super::{add, cross, matrix_of_quat, mul, mul_t, quat, three, State, V3};
+use super::{M3, W};
 
 /// One `Imu`'s settings and its bias state.
 #[derive(Clone, Debug, PartialEq)]
@@ -51,8 +51,8 @@ impl Imu {
         wdot: V3,
         normal: &mut impl FnMut() -> f64,
     ) -> (V3, V3) {
-        let r_wb = matrix_of_quat([s[Q], s[Q + 1], s[Q + 2], s[Q + 3]]);
-        let w = [s[W], s[W + 1], s[W + 2]];
+        let r_wb = matrix_of_quat(quat(s));
+        let w = three(s, W);
         let p = mul(&r_wb, self.p_bs);
         let a = add(add(vdot, cross(wdot, p)), cross(w, cross(w, p)));
         // R_SW = R_BS^T R_WB^T, applied to (a - g).
@@ -105,26 +105,11 @@ impl Mocap {
     /// of the non-orthogonal matrix (its orthogonal polar factor: the rotation by
     /// `atan(|dphi|)` about `dphi`).
     pub fn measurement(&self, s: &State, normal: &mut impl FnMut() -> f64) -> Fix {
-        let x = noisy(
-            [s[0], s[1], s[2]],
-            self.rate_scale,
-            self.pos_density,
-            normal,
-        );
-        let v = noisy(
-            [s[3], s[4], s[5]],
-            self.rate_scale,
-            self.vel_density,
-            normal,
-        );
-        let w = noisy(
-            [s[W], s[W + 1], s[W + 2]],
-            self.rate_scale,
-            self.rate_density,
-            normal,
-        );
+        let x = noisy(three(s, 0), self.rate_scale, self.pos_density, normal);
+        let v = noisy(three(s, 3), self.rate_scale, self.vel_density, normal);
+        let w = noisy(three(s, W), self.rate_scale, self.rate_density, normal);
         let dphi = noisy([0.0; 3], self.rate_scale, self.att_density, normal);
-        let q = [s[Q], s[Q + 1], s[Q + 2], s[Q + 3]];
+        let q = quat(s);
         let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         let q = q.map(|c| c / n);
         let th = (dphi[0] * dphi[0] + dphi[1] * dphi[1] + dphi[2] * dphi[2]).sqrt();
