@@ -11,25 +11,36 @@
 //! rounding from accumulating, a second sum restarted at each wrap of the ring replaces the
 //! running sum every `N` ticks. (Not `fmath::Ring`: the window is a run-time length inside
 //! the capacity, and each push edits the slot it evicts in place.)
+//!
+//! Two layouts, by the number of columns `C`: one column per state (`C = NX`, the default:
+//! eq. 5 as written), or one per sensor group (`C = `[`SENSOR_GROUPS`], the guard's: its
+//! statistics are group sums, so the window stores a tick's group sum, not its states).
 
-use crate::{mask, Bits, Error, Field, NX};
+use crate::{idx, mask, Bits, Error, Field, NX};
 
-/// Largest squared error one tick contributes (a finite but absurd sample saturates here, so
-/// the sums stay finite: at most 65535 x 1e30).
+/// Largest squared error one state's tick contributes (a finite but absurd sample saturates
+/// here, so the sums stay finite: at most 3 x 65535 x 1e30 in a column).
 pub const MAX_SQUARE: f32 = 1.0e30;
 
-/// Number of columns of a residual over every state but the velocity (which no sensor of the
-/// guard measures): `Residual<W, NO_VELOCITY>`.
-pub const NO_VELOCITY: usize = NX - 3;
+/// Number of columns of a residual by sensor group (`Residual<W, SENSOR_GROUPS>`): one per
+/// group of [`GROUP_STATES`]. The velocity, which no sensor of the guard measures, is in
+/// none.
+pub const SENSOR_GROUPS: usize = 4;
 
-/// Sliding-window residual over `N <= W` ticks, of `C` states: all 12 (`C = NX`, the
-/// default) or all but the velocity (`C = `[`NO_VELOCITY`]: the window then does not store
-/// the velocity states, whose measurements are ignored).
+/// The states of each column of a residual by sensor group: the position (x, y, z), the roll
+/// and pitch, the yaw, the rates (p, q, r).
+pub const GROUP_STATES: [u16; SENSOR_GROUPS] =
+    [mask::POSITION, mask::ROLL_PITCH, mask::YAW, mask::RATES];
+
+/// Sliding-window residual over `N <= W` ticks, in `C` columns: one per state (`C = NX`, the
+/// default) or one per sensor group (`C = `[`SENSOR_GROUPS`]; the velocity's measurements
+/// are then ignored).
 ///
-/// The sums and counts are kept per column: column `c` is state `c` for `C = NX`; for
-/// [`NO_VELOCITY`] the positions are columns 0-2 and the states from the roll on follow
-/// (state `j` in column `j - 3`). [`Residual::sum`] and [`Residual::count`] take a state.
-/// The values are those of the full residual, state by state (each state's sum is its own).
+/// A column's sum is the sum of its states' squared a-priori errors over the window, its
+/// count the number of (tick, state) measurements in the window: per state, that state's
+/// `r_j` and measured ticks; per group, the sums and counts of its states added (the same
+/// values up to f32 rounding: each tick's group sum is formed first). [`Residual::sum`] and
+/// [`Residual::count`] take a state and give its column's.
 #[derive(Clone, Debug)]
 pub struct Residual<const W: usize, const C: usize = NX> {
     buf: [[f32; C]; W],
@@ -43,19 +54,14 @@ pub struct Residual<const W: usize, const C: usize = NX> {
     filled: u16,
 }
 
-/// Six states from a part's first (the positions and the velocity; the roll and after).
-const LOW: u16 = mask::POSITION | mask::VELOCITY;
-/// The first of the states whose column is the state less the ones not stored.
-const ROLL: usize = crate::idx::ROLL;
-
 impl<const W: usize, const C: usize> Residual<W, C> {
-    /// States not stored, from [`crate::idx::VX`] on (0 or 3); checks `C` at compile time.
-    const SKIP: usize = {
+    /// Whether the columns are the sensor groups; checks `C` at compile time.
+    const GROUPED: bool = {
         assert!(
-            C == NX || C == NO_VELOCITY,
-            "a residual stores 12 or 9 states"
+            C == NX || C == SENSOR_GROUPS,
+            "a residual has a column per state (12) or per sensor group (4)"
         );
-        NX - C
+        C == SENSOR_GROUPS
     };
 
     /// The states stored (bit mask of [`mask`]).
@@ -69,12 +75,19 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     #[inline]
     pub const fn column(j: usize) -> Option<usize> {
         if j >= NX || Self::STATES & (1 << j) == 0 {
-            None
-        } else if j < ROLL {
-            Some(j)
-        } else {
-            Some(j - Self::SKIP)
+            return None;
         }
+        if !Self::GROUPED {
+            return Some(j);
+        }
+        let mut c = 0;
+        while c < SENSOR_GROUPS {
+            if GROUP_STATES[c] & (1 << j) != 0 {
+                return Some(c);
+            }
+            c += 1;
+        }
+        None
     }
 
     /// A residual over `n` ticks; `1 <= n <= W` and `W <= 65535`.
@@ -94,7 +107,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     /// the estimator's bytes: no copy of it on the stack).
     #[allow(unsafe_code)]
     pub(crate) fn empty_at(slot: &mut core::mem::MaybeUninit<Self>, n: usize) -> &mut Self {
-        let _ = Self::SKIP;
+        let _ = Self::GROUPED;
         let p = slot.as_mut_ptr();
         // SAFETY: every field is written before the reference is formed; the two windows
         // (arrays of f32 and u16, for which all-zero bytes are 0.0 and 0) as bytes.
@@ -132,9 +145,9 @@ impl<const W: usize, const C: usize> Residual<W, C> {
 
     /// Add one tick: `e` the a-priori errors, `mask` bit `j` set when state `j` was measured.
     /// Unmeasured entries of `e` are ignored, and so are the states not stored.
-    // (Out of line: inlined in the guard's tick, the two-part push changed the register
-    // allocation of the whole tick, +37 instructions on the M4's monitoring mean; out of line,
-    // +17 there and -7 while recovering, where the push does not run.)
+    // (Out of line: inlined in the guard's tick it changes the register allocation of the
+    // whole tick; with the groups written out, inlined is -3 instructions on the M4's
+    // monitoring mean, +3 while recovering, where the push does not run, and +12 B.)
     #[inline(never)]
     pub fn push(&mut self, e: &[f32; NX], mask: u16) {
         let mask = mask & Self::STATES;
@@ -143,28 +156,31 @@ impl<const W: usize, const C: usize> Residual<W, C> {
             return;
         };
         let full = self.filled >= self.n;
-        // Only states measured now or in the slot being overwritten change anything: an entry
-        // whose bit is clear in both is 0 and stays 0.
+        // Only columns measured now or in the slot being overwritten change anything: an
+        // entry whose bits are clear in both is 0 and stays 0.
         let old_bits = if full { *old_mask } else { 0 };
-        let bits = mask | old_bits;
         let (sum, fresh_sum, count) = (&mut self.sum, &mut self.fresh_sum, &mut self.count);
-        if Self::SKIP == 0 {
-            part(slot, sum, fresh_sum, count, e, mask, old_bits, bits);
+        if Self::GROUPED {
+            // (Each group written out, its states constants: no loop over the groups or the
+            // states on the 1 kHz path.)
+            let cols = (&mut *slot, &mut *sum, &mut *fresh_sum, &mut *count);
+            group::<C, 0, { idx::X }, 3>(cols, e, mask, old_bits);
+            let cols = (&mut *slot, &mut *sum, &mut *fresh_sum, &mut *count);
+            group::<C, 1, { idx::ROLL }, 2>(cols, e, mask, old_bits);
+            let cols = (&mut *slot, &mut *sum, &mut *fresh_sum, &mut *count);
+            group::<C, 2, { idx::YAW }, 1>(cols, e, mask, old_bits);
+            let cols = (&mut *slot, &mut *sum, &mut *fresh_sum, &mut *count);
+            group::<C, 3, { idx::P }, 3>(cols, e, mask, old_bits);
         } else {
-            // (In two parts, each indexed from its first state and first column, so that a
-            // state's column costs nothing: the positions (velocity bits clear), then the
-            // states from the roll on.)
-            part(slot, sum, fresh_sum, count, e, mask, old_bits, bits & LOW);
-            let c = ROLL - Self::SKIP;
             part(
-                &mut slot[c..],
-                &mut sum[c..],
-                &mut fresh_sum[c..],
-                &mut count[c..],
-                &e[ROLL..],
-                mask >> ROLL,
-                old_bits >> ROLL,
-                (bits >> ROLL) & LOW,
+                slot,
+                sum,
+                fresh_sum,
+                count,
+                e,
+                mask,
+                old_bits,
+                mask | old_bits,
             );
         }
         *old_mask = mask;
@@ -184,17 +200,18 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     }
 
     /// `r` per column: sums of squared a-priori errors over the window (units of each state,
-    /// squared). With `C = NX` the column is the state.
+    /// squared). With `C = NX` the column is the state; with [`SENSOR_GROUPS`] the group of
+    /// [`GROUP_STATES`].
     pub fn sums(&self) -> &[f32; C] {
         &self.sum
     }
 
-    /// Number of measured ticks inside the window, per column.
+    /// Number of measurements inside the window, per column (per state: its measured ticks).
     pub fn counts(&self) -> &[u16; C] {
         &self.count
     }
 
-    /// The sum of state `j` ([`Residual::sums`]); 0 for a state not stored.
+    /// The sum of state `j`'s column ([`Residual::sums`]); 0 for a state not stored.
     #[inline]
     pub fn sum(&self, j: usize) -> f32 {
         match Self::column(j) {
@@ -203,7 +220,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
         }
     }
 
-    /// The count of state `j` ([`Residual::counts`]); 0 for a state not stored.
+    /// The count of state `j`'s column ([`Residual::counts`]); 0 for a state not stored.
     #[inline]
     pub fn count(&self, j: usize) -> u16 {
         match Self::column(j) {
@@ -216,6 +233,75 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     pub fn is_full(&self) -> bool {
         self.filled >= self.n
     }
+}
+
+/// A squared error, saturated so that a wild (finite) sample cannot overflow the sums.
+/// (Compare-and-select, not f32::min/max: the same values, NaN included, in half the
+/// instructions on the Cortex-M4F, which has no vmaxnm.)
+#[inline(always)]
+fn square(e: f32) -> f32 {
+    let sq = e * e;
+    if sq < MAX_SQUARE {
+        sq
+    } else {
+        MAX_SQUARE // (also a NaN)
+    }
+}
+
+/// The window's sum after the slot holding `old` takes `v`, clamped at 0 (which also clears a
+/// NaN).
+#[inline(always)]
+fn slide(sum: f32, old: f32, v: f32) -> f32 {
+    let t = sum - old + v;
+    if t > 0.0 {
+        t
+    } else {
+        0.0
+    }
+}
+
+/// The columns of one slot of the window and the sums: the slot, the running and fresh
+/// sums, the counts.
+type Columns<'a, const C: usize> = (
+    &'a mut [f32; C],
+    &'a mut [f32; C],
+    &'a mut [f32; C],
+    &'a mut [u16; C],
+);
+
+/// The column `COL` of a push, the group of the `LEN` states from `FIRST`: `mask` the states
+/// measured now, `old` those of the slot evicted.
+#[inline(always)]
+fn group<const C: usize, const COL: usize, const FIRST: usize, const LEN: usize>(
+    (slot, sum, fresh_sum, count): Columns<'_, C>,
+    e: &[f32; NX],
+    mask: u16,
+    old: u16,
+) {
+    let states = const {
+        let states = ((1u16 << LEN) - 1) << FIRST;
+        assert!(LEN <= 3 && COL < SENSOR_GROUPS && GROUP_STATES[COL] == states);
+        states
+    };
+    // (Set bits of at most three: no population count on the Cortex-M4F.)
+    const POP3: [i32; 8] = [0, 1, 1, 2, 1, 2, 2, 3];
+    let (now, old) = (mask & states, old & states);
+    if now | old == 0 {
+        return;
+    }
+    let mut v = 0.0;
+    #[allow(clippy::needless_range_loop)] // k is the state, tested in `now` and read in `e`
+    for k in FIRST..FIRST + LEN {
+        if now & (1 << k) != 0 {
+            v += square(e[k]);
+        }
+    }
+    sum[COL] = slide(sum[COL], slot[COL], v);
+    fresh_sum[COL] += v;
+    slot[COL] = v;
+    let n = count[COL] as i32 + POP3[((now >> FIRST) & 7) as usize]
+        - POP3[((old >> FIRST) & 7) as usize];
+    count[COL] = n.clamp(0, u16::MAX as i32) as u16;
 }
 
 /// The part of a push over the states of `bits` (bit `k`: entry `k` of every slice): `e` the
@@ -235,20 +321,8 @@ fn part(
     for k in Bits(bits) {
         let bit = 1u16 << k;
         let now = mask & bit != 0;
-        // Saturated so that a wild (finite) sample cannot overflow the sums.
-        // (Compare-and-select, not f32::min/max: the same values, NaN included, in half
-        // the instructions on the Cortex-M4F, which has no vmaxnm.)
-        let sq = e[k] * e[k];
-        let v = if !now {
-            0.0
-        } else if sq < MAX_SQUARE {
-            sq
-        } else {
-            MAX_SQUARE // (also a NaN)
-        };
-        // Clamped at 0, which also clears a NaN.
-        let t = sum[k] - slot[k] + v;
-        sum[k] = if t > 0.0 { t } else { 0.0 };
+        let v = if now { square(e[k]) } else { 0.0 };
+        sum[k] = slide(sum[k], slot[k], v);
         fresh_sum[k] += v;
         slot[k] = v;
         let n = count[k] as i32 + now as i32 - (old_bits & bit != 0) as i32;

@@ -192,8 +192,9 @@ fn sat(v: f32) -> f32 {
     v.clamp(-1.0, 1.0)
 }
 
-/// The SVSF with a residual window of capacity `W` ticks, over `C` states (all 12, or
-/// [`crate::residual::NO_VELOCITY`]: see [`Residual`]; the filter itself is the same).
+/// The SVSF with a residual window of capacity `W` ticks in `C` columns (one per state, or
+/// one per sensor group, [`crate::residual::SENSOR_GROUPS`]: see [`Residual`]; the filter
+/// itself is the same).
 #[derive(Clone, Debug)]
 pub struct Svsf<const W: usize, const C: usize = NX> {
     model: Model,

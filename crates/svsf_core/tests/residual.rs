@@ -77,29 +77,35 @@ fn wild_samples_saturate_and_the_sum_is_exact_again_within_a_window() {
 }
 
 #[test]
-fn a_residual_without_the_velocity_sums_the_other_states_as_the_full_one() {
-    use svsf_core::residual::NO_VELOCITY;
+fn a_residual_by_sensor_group_sums_its_states_as_the_full_one() {
+    use svsf_core::residual::{GROUP_STATES, SENSOR_GROUPS};
     use svsf_core::{idx, mask};
-    type Slim = Residual<20, NO_VELOCITY>;
-    // The columns: the positions, then the states from the roll on; no velocity.
-    assert_eq!(Slim::STATES, mask::ALL & !mask::VELOCITY);
+    type Grouped = Residual<20, SENSOR_GROUPS>;
+    // The columns: the position, roll and pitch, yaw, the rates; no velocity.
+    assert_eq!(Grouped::STATES, mask::ALL & !mask::VELOCITY);
     assert_eq!(Residual::<20>::STATES, mask::ALL);
     for j in 0..NX {
         let want = match j {
-            0..=2 => Some(j),
+            0..=2 => Some(0),
             3..=5 => None,
-            _ => Some(j - 3),
+            6 | 7 => Some(1),
+            8 => Some(2),
+            _ => Some(3),
         };
-        assert_eq!(Slim::column(j), want, "state {j}");
+        assert_eq!(Grouped::column(j), want, "state {j}");
         assert_eq!(Residual::<20>::column(j), Some(j));
+        if let Some(c) = want {
+            assert_ne!(GROUP_STATES[c] & (1 << j), 0);
+        }
     }
-    assert_eq!(Slim::column(NX), None);
+    assert_eq!(Grouped::column(NX), None);
     assert_eq!(Residual::<20>::column(NX), None);
-    assert_eq!(Slim::column(idx::R), Some(NO_VELOCITY - 1));
+    assert_eq!(Grouped::column(idx::R), Some(SENSOR_GROUPS - 1));
 
     let mut full = Residual::<20>::new(7).unwrap();
-    let mut slim = Slim::new(7).unwrap();
+    let mut grouped = Grouped::new(7).unwrap();
     let mut s = 99u32;
+    let mut saturated = 0;
     for k in 0..300u32 {
         let mut err = [0.0f32; NX];
         for v in err.iter_mut() {
@@ -108,39 +114,52 @@ fn a_residual_without_the_velocity_sums_the_other_states_as_the_full_one() {
             s ^= s << 5;
             *v = (s % 2001) as f32 / 137.0 - 7.0;
         }
-        // Every pattern of fresh bits, velocity included (it is ignored by the slim one).
+        // Every pattern of fresh bits, partial groups and the velocity included (it is
+        // ignored by the grouped one).
         let m = (s >> 7) as u16 & mask::ALL;
         if k == 150 {
             err[idx::P] = f32::NAN;
             err[idx::X] = 1.0e20;
         }
         full.push(&err, m);
-        slim.push(&err, m);
-        for j in 0..NX {
-            let (want_s, want_c) = match Slim::column(j) {
-                Some(_) => (full.sums()[j], full.counts()[j]),
-                None => (0.0, 0),
-            };
-            assert_eq!(
-                slim.sum(j).to_bits(),
-                want_s.to_bits(),
-                "tick {k} state {j}"
-            );
-            assert_eq!(slim.count(j), want_c, "tick {k} state {j}");
-            assert_eq!(full.sum(j).to_bits(), full.sums()[j].to_bits());
-            assert_eq!(full.count(j), full.counts()[j]);
-            if let Some(c) = Slim::column(j) {
-                assert_eq!(slim.sums()[c].to_bits(), want_s.to_bits());
-                assert_eq!(slim.counts()[c], want_c);
+        grouped.push(&err, m);
+        for (c, states) in GROUP_STATES.iter().enumerate() {
+            let (mut want_s, mut want_c) = (0.0f32, 0u16);
+            for j in 0..NX {
+                if states & (1 << j) != 0 {
+                    want_s += full.sums()[j];
+                    want_c += full.counts()[j];
+                    assert_eq!(grouped.sum(j).to_bits(), grouped.sums()[c].to_bits());
+                    assert_eq!(grouped.count(j), grouped.counts()[c]);
+                }
             }
+            let got = grouped.sums()[c];
+            assert!(got.is_finite() && got >= 0.0, "tick {k} group {c}: {got}");
+            // (Once a saturated sample leaves the window, a running sum it was in holds only
+            // what f32 kept beside 1e30 until the next wrap of the ring restarts it: for
+            // both layouts, so not compared then.)
+            if !(157..150 + 2 * 7).contains(&k) {
+                assert!(
+                    (got - want_s).abs() <= 1e-5 * want_s,
+                    "tick {k} group {c}: {got} vs {want_s}"
+                );
+            }
+            saturated += (got >= 1.0e30) as u32;
+            assert_eq!(grouped.counts()[c], want_c, "tick {k} group {c}");
         }
-        assert_eq!(slim.is_full(), full.is_full());
+        for j in idx::VX..idx::VX + 3 {
+            assert_eq!((grouped.sum(j), grouped.count(j)), (0.0, 0));
+        }
+        assert_eq!(grouped.is_full(), full.is_full());
         if k == 200 {
             full.reset();
-            slim.reset();
-            assert_eq!(slim.sums(), &[0.0; NO_VELOCITY]);
+            grouped.reset();
+            assert_eq!(grouped.sums(), &[0.0; SENSOR_GROUPS]);
+            assert_eq!(grouped.counts(), &[0; SENSOR_GROUPS]);
         }
     }
+    // The NaN and the absurd sample saturated their groups' sums for a window.
+    assert!(saturated > 0);
     assert_eq!(full.sum(NX), 0.0);
-    assert_eq!(slim.count(NX), 0);
+    assert_eq!(grouped.count(NX), 0);
 }

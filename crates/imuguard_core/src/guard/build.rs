@@ -14,7 +14,7 @@ use super::stale::StaleMonitor;
 use super::trust::Trust;
 use super::{DetectorConfig, DetectorKind, Guard, GuardConfig, Rule, Sensor, GROUPS};
 use crate::recovery::RecoveryCore;
-use svsf_core::residual::NO_VELOCITY;
+use svsf_core::residual::SENSOR_GROUPS;
 use svsf_core::{Error, Field, Svsf, VehicleParams};
 
 impl<const W: usize, const H: usize> Guard<W, H> {
@@ -36,7 +36,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
             return Err(Error::InvalidConfig(Field::RecoveryDt));
         }
         // (Whether the chattering estimator runs is not checked.)
-        Svsf::<W, NO_VELOCITY>::validate(params, &cfg.svsf)?;
+        Svsf::<W, SENSOR_GROUPS>::validate(params, &cfg.svsf)?;
         RecoveryCore::<H>::validate(params, &cfg.recovery)
     }
 
@@ -62,7 +62,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // fails). A field added to the struct must be added here: a test builds the guard
         // over two byte patterns and compares the two.
         unsafe {
-            let svsf = Svsf::<W, NO_VELOCITY>::init_at(
+            let svsf = Svsf::<W, SENSOR_GROUPS>::init_at(
                 &mut *addr_of_mut!((*p).svsf).cast(),
                 params,
                 &cfg.svsf,

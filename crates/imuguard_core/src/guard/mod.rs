@@ -111,7 +111,7 @@ use detector::Detector;
 use drift::HeadingDrift;
 use ins::InsStep;
 use stale::StaleMonitor;
-use svsf_core::residual::NO_VELOCITY;
+use svsf_core::residual::SENSOR_GROUPS;
 use svsf_core::{idx, StepReport, Svsf, NX};
 use trust::Trust;
 
@@ -135,8 +135,10 @@ struct Settings {
 /// the ring of trusted feedback it starts from, `trust.rs`).
 #[derive(Clone, Debug)]
 pub struct Guard<const W: usize, const H: usize> {
-    /// (Its residual does not store the velocity, which no sensor of the guard measures.)
-    svsf: Svsf<W, NO_VELOCITY>,
+    /// (Its residual's columns are the sensor groups, `GROUP_POSITION` to `GROUP_RATES`:
+    /// the statistics are group sums, so its window stores a tick's group sums, 4 a tick,
+    /// not the 9 states the sensors measure.)
+    svsf: Svsf<W, SENSOR_GROUPS>,
     /// The recovery, flying on the estimator's model (the same vehicle and tick).
     recovery: RecoveryCore<H>,
     cfg: Settings,

@@ -1,7 +1,7 @@
 //! What the guard tells its caller between ticks: the event times, the isolated sensor or
 //! motor, its parts and its settings (read-only).
 
-use super::{DetectorConfig, Guard, Sensor, EVENT_DETECTION, EVENT_ISOLATION, NO_VELOCITY};
+use super::{DetectorConfig, Guard, Sensor, EVENT_DETECTION, EVENT_ISOLATION, SENSOR_GROUPS};
 use crate::recovery::RecoveryCore;
 use svsf_core::Svsf;
 
@@ -44,7 +44,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     }
 
     /// The estimator.
-    pub fn svsf(&self) -> &Svsf<W, NO_VELOCITY> {
+    pub fn svsf(&self) -> &Svsf<W, SENSOR_GROUPS> {
         &self.svsf
     }
 

@@ -3,8 +3,20 @@
 //! the group's nominal, is the group's ratio; and while the actuator test can still decide,
 //! it gathers its evidence from the same tick.
 
-use super::{fresh, Frame, Guard, Output, GROUP_RATES};
+use super::{
+    fresh, Frame, Guard, Output, GROUP_HEADING, GROUP_POSITION, GROUP_RATES, GROUP_ROLL_PITCH,
+};
+use svsf_core::residual::{GROUP_STATES, SENSOR_GROUPS};
 use svsf_core::{idx, mask, Measurement};
+
+// The estimator's residual columns are the guard's first groups, in order.
+const _: () = {
+    assert!(SENSOR_GROUPS == GROUP_RATES + 1);
+    assert!(GROUP_STATES[GROUP_POSITION] == mask::POSITION);
+    assert!(GROUP_STATES[GROUP_ROLL_PITCH] == mask::ROLL_PITCH);
+    assert!(GROUP_STATES[GROUP_HEADING] == mask::YAW);
+    assert!(GROUP_STATES[GROUP_RATES] == mask::RATES);
+};
 
 impl<const W: usize, const H: usize> Guard<W, H> {
     /// The estimator step over `dt` s and the per-group statistics of one tick.
@@ -32,26 +44,18 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         let rates_before = [before[idx::P], before[idx::Q], before[idx::R]];
         out.report = self.svsf.step_dt(&f.u_prev, &m, dt);
 
-        // Statistics: per group, the windowed squared innovations per measured tick, over the
-        // nominal (written out per group: constant indices, no bounds checks).
-        // (By state: constant columns, no bounds checks.)
+        // Statistics: per group, the windowed squared innovations per measurement, over the
+        // nominal (the residual's columns are the groups, `GROUP_POSITION` to `GROUP_RATES`).
         let r = self.svsf.residual();
-        let (s, n) = (|j| r.sum(j), |j| r.count(j) as u32);
-        let (x, y, z) = (idx::X, idx::X + 1, idx::X + 2);
-        let group = [
-            (s(x) + s(y) + s(z), n(x) + n(y) + n(z)),
-            (s(idx::ROLL) + s(idx::PITCH), n(idx::ROLL) + n(idx::PITCH)),
-            (s(idx::YAW), n(idx::YAW)),
-            (
-                s(idx::P) + s(idx::Q) + s(idx::R),
-                n(idx::P) + n(idx::Q) + n(idx::R),
-            ),
-        ];
-        for (g, (s, c)) in group.iter().enumerate() {
+        for (g, (s, c)) in r.sums().iter().zip(r.counts()).enumerate() {
             if *c > 0 {
-                let r = s / (*c as f32 * self.cfg.detector.nominal[g]);
-                // (NaN cannot come out of the residual's sums; keep the ratio finite anyway.)
-                self.ratio[g] = if fmath::finite(r) { r } else { 1.0e30 };
+                if let (Some(ratio), Some(nominal)) =
+                    (self.ratio.get_mut(g), self.cfg.detector.nominal.get(g))
+                {
+                    let v = s / (*c as f32 * nominal);
+                    // (NaN cannot come out of the residual's sums; keep the ratio finite.)
+                    *ratio = if fmath::finite(v) { v } else { 1.0e30 };
+                }
             }
         }
 

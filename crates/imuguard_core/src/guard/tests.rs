@@ -1306,11 +1306,15 @@ impl Noise {
 #[test]
 fn each_ratio_is_its_groups_windowed_innovation_over_its_nominal() {
     // Distinct nominals per group, so a group summed over the wrong states or divided by
-    // another group's nominal shows.
+    // another group's nominal shows. The reference: eq. 5 per state, from a stand-alone
+    // estimator with a residual column per state, fed the same measurements; the guard's
+    // window stores a tick's group sums instead, so the two agree to f32 rounding.
+    use svsf_core::{mask, Measurement, Svsf};
     let mut cfg = improved(DetectorKind::Innovation);
     cfg.detector.nominal = [1.0e-6, 2.0e-8, 3.0e-4, 4.0e-5, 5.0e-3];
     cfg.detector.warmup = 100_000; // statistics only
     let mut g = DefaultGuard::new(params(), cfg).unwrap();
+    let mut per_state = Svsf::<20>::new(params(), cfg.svsf).unwrap();
     let mut n = Noise(12345);
     let mut checked = 0;
     for k in 1..=600 {
@@ -1319,11 +1323,28 @@ fn each_ratio_is_its_groups_windowed_innovation_over_its_nominal() {
         f.attitude = [n.next() * 0.01, n.next() * 0.012, n.next() * 0.014];
         f.heading = n.next() * 0.05;
         f.position = [n.next() * 0.01, n.next() * 0.02, -1.0 + n.next() * 0.03];
+        // (A velocity sample too: the guard's estimator takes none, nor does its residual.)
+        f.velocity = [n.next(), n.next(), n.next()];
+        f.fresh |= fresh::VELOCITY;
         let o = g.step(&f);
+        let mut m = Measurement::default();
+        m.z[0..3].copy_from_slice(&f.position);
+        m.z[6] = f.attitude[0];
+        m.z[7] = f.attitude[1];
+        m.z[8] = f.heading;
+        m.z[9..12].copy_from_slice(&f.gyro);
+        m.fresh = mask::ROLL_PITCH | mask::RATES;
+        if f.fresh & fresh::HEADING != 0 {
+            m.fresh |= mask::YAW;
+        }
+        if f.fresh & fresh::POSITION != 0 {
+            m.fresh |= mask::POSITION;
+        }
+        per_state.step(&f.u_prev, &m);
         if k < 100 {
             continue;
         }
-        let r = g.svsf().residual();
+        let r = per_state.residual();
         let s = |i: usize| r.sum(i);
         let c = |i: usize| r.count(i) as f32;
         let nom = cfg.detector.nominal;
@@ -1338,6 +1359,12 @@ fn each_ratio_is_its_groups_windowed_innovation_over_its_nominal() {
             assert!(rel < 1e-5, "tick {k} group {grp}: {got} vs {want}");
             assert!(want > 0.0);
         }
+        // The guard's own window: a column per group, its count the group's measurements.
+        let own = g.svsf().residual();
+        assert_eq!(own.counts()[0] as f32, c(0) + c(1) + c(2), "tick {k}");
+        assert_eq!(own.counts()[3] as f32, c(9) + c(10) + c(11), "tick {k}");
+        assert_eq!(own.count(10), own.counts()[3]);
+        assert_eq!(own.count(4), 0, "no velocity column");
         checked += 1;
     }
     assert_eq!(checked, 501);
