@@ -272,11 +272,14 @@ impl<const CAP: usize> AccelFit<CAP> {
         if span_us == 0 || span_us > self.max_span_us {
             return None;
         }
-        // Mean lag behind the newest sample, exact in integers (each lag <= span <= 2^31).
+        // Mean lag behind the newest sample, exact in integers (each lag <= span <= 2^31);
+        // and whether every sample has a velocity (a sample without one holds NaN).
         let mut sum_lag: u64 = 0;
-        for back in 0..n {
-            let (t, _) = self.sample_back(back)?;
+        let mut all_v = true;
+        let window = || self.samples.newest_first().take(n);
+        for &(t, _, v) in window() {
             sum_lag += u64::from(since_us(t0, t));
+            all_v &= v[0].is_finite();
         }
         // Rounded mean; 32-bit hardware division in the usual case (sum < 2^32 us).
         let mean_lag_us = match (u32::try_from(sum_lag), u32::try_from(n)) {
@@ -291,15 +294,33 @@ impl<const CAP: usize> AccelFit<CAP> {
         let t_ref_us = t0.wrapping_sub(mean_lag_us);
         let mean_lag_i = i32::try_from(mean_lag_us).ok()?;
         let inv_span = 1.0 / (span_us as f32);
+        let s0 = n as f32;
+        let span_s = (span_us as f32) * 1e-6;
+        let inv_span_s = 1.0 / span_s;
         // Normalised time s = (t - t_ref) / span in about [-1, 1]; positions relative to p0.
-        let (mut s1, mut s2, mut s3, mut s4) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
-        let mut b = [[0.0f32; 3]; 3]; // b[axis] = [sum y, sum s y, sum s^2 y]
-        let mut bv = [[0.0f32; 2]; 3]; // bv[axis] = [sum v, sum s v]
-        let mut all_v = true;
-        for back in 0..n {
-            let &(t, p, v) = self.samples.back(back)?;
+        // (One fit or the other: the sums only it reads.)
+        let norm = |t: u32| -> Option<f32> {
             let lag = i32::try_from(since_us(t0, t)).ok()?;
-            let s = (mean_lag_i.wrapping_sub(lag) as f32) * inv_span;
+            Some((mean_lag_i.wrapping_sub(lag) as f32) * inv_span)
+        };
+        let (mut s1, mut s2) = (0.0f32, 0.0f32);
+        if all_v {
+            let mut bv = [[0.0f32; 2]; 3]; // bv[axis] = [sum v, sum s v]
+            for &(t, _, v) in window() {
+                let s = norm(t)?;
+                s1 += s;
+                s2 += s * s;
+                for (bk, vk) in bv.iter_mut().zip(v.iter()) {
+                    bk[0] += vk;
+                    bk[1] += s * vk;
+                }
+            }
+            return Self::line(s0, s1, s2, &bv, inv_span_s, t_ref_us);
+        }
+        let (mut s3, mut s4) = (0.0f32, 0.0f32);
+        let mut b = [[0.0f32; 3]; 3]; // b[axis] = [sum y, sum s y, sum s^2 y]
+        for &(t, p, _) in window() {
+            let s = norm(t)?;
             let ss = s * s;
             s1 += s;
             s2 += ss;
@@ -311,18 +332,6 @@ impl<const CAP: usize> AccelFit<CAP> {
                 bk[1] += s * y;
                 bk[2] += ss * y;
             }
-            // (A sample without velocity holds NaN: `all_v` then falls to false.)
-            all_v &= v[0].is_finite();
-            for (bk, vk) in bv.iter_mut().zip(v.iter()) {
-                bk[0] += vk;
-                bk[1] += s * vk;
-            }
-        }
-        let s0 = n as f32;
-        let span_s = (span_us as f32) * 1e-6;
-        let inv_span_s = 1.0 / span_s;
-        if all_v {
-            return Self::line(s0, s1, s2, &bv, inv_span_s, t_ref_us);
         }
         // Normal matrix [[s0, s1, s2], [s1, s2, s3], [s2, s3, s4]]: cofactors.
         let a01 = s2 * s3 - s1 * s4;

@@ -125,10 +125,48 @@ impl<T: Copy, const N: usize> Ring<T, N> {
         self.buf.get(i)
     }
 
+    /// The values, newest first ([`Ring::back`] of 0, 1, ... `len - 1`), without an index
+    /// computed per value.
+    #[inline]
+    pub fn newest_first(&self) -> NewestFirst<'_, T, N> {
+        NewestFirst {
+            buf: &self.buf,
+            next: self.next as usize,
+            left: self.len as usize,
+        }
+    }
+
     /// The newest value, or None when empty.
     #[inline]
     pub fn newest(&self) -> Option<&T> {
         self.back(0)
+    }
+}
+
+/// The values of a [`Ring`], newest first ([`Ring::newest_first`]).
+pub struct NewestFirst<'a, T, const N: usize> {
+    buf: &'a [T; N],
+    /// The slot after the next value's.
+    next: usize,
+    /// Values left.
+    left: usize,
+}
+
+impl<'a, T, const N: usize> Iterator for NewestFirst<'a, T, N> {
+    type Item = &'a T;
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a T> {
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        self.next = if self.next == 0 {
+            N.saturating_sub(1)
+        } else {
+            self.next - 1
+        };
+        self.buf.get(self.next)
     }
 }
 
@@ -185,6 +223,28 @@ mod tests {
     }
 
     #[test]
+    fn newest_first_is_back_of_0_1_2_at_every_fill_and_after_a_clear() {
+        let mut r = Ring::<u32, 5>::new(99);
+        for k in 1..=23u32 {
+            if k == 13 {
+                r.clear();
+                assert_eq!(r.newest_first().count(), 0);
+            }
+            r.push(k);
+            let want: [Option<&u32>; 5] = core::array::from_fn(|i| r.back(i));
+            let mut got = [None; 5];
+            let mut n = 0;
+            for (slot, v) in got.iter_mut().zip(r.newest_first()) {
+                *slot = Some(v);
+                n += 1;
+            }
+            assert_eq!(n, r.len(), "push {k}");
+            assert_eq!(got, want, "push {k}");
+            assert_eq!(r.newest_first().count(), r.len());
+        }
+    }
+
+    #[test]
     fn push_in_place_sees_the_evicted_slot_once_full() {
         let mut r = Ring::<u32, 3>::new(7);
         let mut seen = [(0u32, false); 5];
@@ -210,5 +270,6 @@ mod tests {
         assert_eq!(z.push_in_place(|_, _| ()), None);
         assert!(z.is_empty() && z.is_full());
         assert_eq!((z.len(), z.newest(), z.capacity()), (0, None, 0));
+        assert_eq!(z.newest_first().count(), 0);
     }
 }

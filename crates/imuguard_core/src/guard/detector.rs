@@ -117,37 +117,46 @@ impl Detector {
         chattering
     }
 
+    /// Test `G`'s tick (a group, or the long-window heading test): its statistic `r` over
+    /// `thr` for `persist` consecutive ticks raises its bit, below half of it for `release`
+    /// clears it. Returns whether `r` is over.
+    #[inline(always)]
+    fn test<const G: usize>(&mut self, r: f32, thr: f32, d: &DetectorConfig) -> bool {
+        const { assert!(G < TESTS) };
+        let bit = 1u8 << G;
+        if r > thr {
+            self.over[G] = self.over[G].saturating_add(1);
+            self.under[G] = 0;
+            if self.over[G] >= d.persist {
+                self.anomaly |= bit;
+            }
+            true
+        } else {
+            self.over[G] = 0;
+            if r < 0.5 * thr {
+                self.under[G] = self.under[G].saturating_add(1);
+                if self.under[G] >= d.release {
+                    self.anomaly &= !bit;
+                }
+            } else {
+                self.under[G] = 0;
+            }
+            false
+        }
+    }
+
     /// One tick of the anomaly bits from the group ratios and the heading drift's.
     #[inline]
-    #[allow(clippy::needless_range_loop)] // g indexes five arrays of the test
     pub(super) fn update(&mut self, ratio: &[f32; GROUPS], drift: f32, d: &DetectorConfig) {
-        let mut any_over = false;
-        for g in 0..TESTS {
-            let (r, thr) = if g < GROUPS {
-                (ratio[g], d.threshold[g])
-            } else {
-                (drift, d.heading_drift_threshold)
-            };
-            let bit = 1u8 << g;
-            if r > thr {
-                any_over = true;
-                self.over[g] = self.over[g].saturating_add(1);
-                self.under[g] = 0;
-                if self.over[g] >= d.persist {
-                    self.anomaly |= bit;
-                }
-            } else {
-                self.over[g] = 0;
-                if r < 0.5 * thr {
-                    self.under[g] = self.under[g].saturating_add(1);
-                    if self.under[g] >= d.release {
-                        self.anomaly &= !bit;
-                    }
-                } else {
-                    self.under[g] = 0;
-                }
-            }
-        }
+        // (Each test written out, its index a constant: no loop on the 1 kHz path.)
+        let th = &d.threshold;
+        let mut any_over =
+            self.test::<GROUP_POSITION>(ratio[GROUP_POSITION], th[GROUP_POSITION], d);
+        any_over |= self.test::<GROUP_ROLL_PITCH>(ratio[GROUP_ROLL_PITCH], th[GROUP_ROLL_PITCH], d);
+        any_over |= self.test::<GROUP_HEADING>(ratio[GROUP_HEADING], th[GROUP_HEADING], d);
+        any_over |= self.test::<GROUP_RATES>(ratio[GROUP_RATES], th[GROUP_RATES], d);
+        any_over |= self.test::<GROUP_CROSS>(ratio[GROUP_CROSS], th[GROUP_CROSS], d);
+        any_over |= self.test::<ANOMALY_HEADING_DRIFT>(drift, d.heading_drift_threshold, d);
         self.drift_for = if self.anomaly & (1 << ANOMALY_HEADING_DRIFT) != 0 {
             self.drift_for.saturating_add(1)
         } else {

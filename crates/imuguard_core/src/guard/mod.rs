@@ -385,15 +385,20 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// non-finite ones are written to `out.faults`.
     #[inline]
     fn check(&self, f: &Frame, out: &mut Output) -> u8 {
-        let fin3 = |v: &[f32; 3]| fmath::all_finite(v);
-        let bad = |bit: u8, good: bool| if good { 0 } else { bit };
-        let faults = (bad(fresh::GYRO, fin3(&f.gyro))
-            | bad(fresh::ACCEL, fin3(&f.accel))
-            | bad(fresh::ATTITUDE, fin3(&f.attitude))
-            | bad(fresh::HEADING, fmath::finite(f.heading))
-            | bad(fresh::POSITION, fin3(&f.position))
-            | bad(fresh::VELOCITY, fin3(&f.velocity)))
-            & f.fresh;
+        // (Only the fresh channels are read: most ticks carry the IMU's alone.)
+        let bad = |bit: u8, v: &[f32]| {
+            if f.fresh & bit != 0 && !fmath::all_finite(v) {
+                bit
+            } else {
+                0
+            }
+        };
+        let faults = bad(fresh::GYRO, &f.gyro)
+            | bad(fresh::ACCEL, &f.accel)
+            | bad(fresh::ATTITUDE, &f.attitude)
+            | bad(fresh::HEADING, core::slice::from_ref(&f.heading))
+            | bad(fresh::POSITION, &f.position)
+            | bad(fresh::VELOCITY, &f.velocity);
         out.faults = faults;
         f.fresh & !faults
     }
