@@ -127,6 +127,9 @@ pub struct AccelFit<const CAP: usize> {
     samples: Ring<(u32, [f32; 3], [f32; 3]), CAP>,
     cfg: AccelFitConfig,
     max_span_us: u32,
+    /// How many of the newest `window` samples have no velocity (kept at each push: the fit
+    /// reads whether it is 0 without a pass over the window).
+    without_v: u16,
 }
 
 impl<const CAP: usize> AccelFit<CAP> {
@@ -142,6 +145,7 @@ impl<const CAP: usize> AccelFit<CAP> {
             samples: Ring::new((0, [0.0; 3], [f32::NAN; 3])),
             cfg,
             max_span_us,
+            without_v: 0,
         })
     }
 
@@ -161,6 +165,7 @@ impl<const CAP: usize> AccelFit<CAP> {
             );
             core::ptr::addr_of_mut!((*p).cfg).write(cfg);
             core::ptr::addr_of_mut!((*p).max_span_us).write(max_span_us);
+            core::ptr::addr_of_mut!((*p).without_v).write(0);
         }
     }
 
@@ -203,6 +208,7 @@ impl<const CAP: usize> AccelFit<CAP> {
     #[inline]
     pub fn reset(&mut self) {
         self.samples.clear();
+        self.without_v = 0;
     }
 
     #[inline]
@@ -252,6 +258,11 @@ impl<const CAP: usize> AccelFit<CAP> {
                 status = PushStatus::Restarted;
             }
         }
+        // The sample leaving the newest `window` (none before there are that many).
+        if let Some(&(_, _, gone)) = self.samples.back(self.cfg.window.wrapping_sub(1)) {
+            self.without_v = self.without_v.saturating_sub((!gone[0].is_finite()) as u16);
+        }
+        self.without_v = self.without_v.saturating_add((!v[0].is_finite()) as u16);
         self.samples.push((t_us, p_ned, v));
         status
     }
@@ -272,15 +283,13 @@ impl<const CAP: usize> AccelFit<CAP> {
         if span_us == 0 || span_us > self.max_span_us {
             return None;
         }
-        // Mean lag behind the newest sample, exact in integers (each lag <= span <= 2^31);
-        // and whether every sample has a velocity (a sample without one holds NaN).
+        // Mean lag behind the newest sample, exact in integers (each lag <= span <= 2^31).
         let mut sum_lag: u64 = 0;
-        let mut all_v = true;
         let window = || self.samples.newest_first().take(n);
-        for &(t, _, v) in window() {
+        for &(t, _, _) in window() {
             sum_lag += u64::from(since_us(t0, t));
-            all_v &= v[0].is_finite();
         }
+        let all_v = self.without_v == 0;
         // Rounded mean; 32-bit hardware division in the usual case (sum < 2^32 us).
         let mean_lag_us = match (u32::try_from(sum_lag), u32::try_from(n)) {
             (Ok(sum32), Ok(n32)) if sum32 <= u32::MAX - n32 / 2 => {
@@ -422,6 +431,55 @@ mod tests {
         AccelFitConfig {
             window,
             max_span_s: 0.5,
+        }
+    }
+
+    /// The kept count of the newest `window` samples without velocity is the count a pass
+    /// over them gives, through velocity dropping in and out, rejected samples, gaps that
+    /// restart the window and resets; and the fit takes the velocity line exactly when it is
+    /// 0.
+    #[test]
+    fn the_kept_count_of_samples_without_velocity_is_the_windows() {
+        for window in [3usize, 5, 7, 16] {
+            let mut f = AccelFit::<16>::new(cfg(window)).unwrap();
+            let mut seed = 0x1234_5678u32;
+            let mut t = 7u32;
+            let (mut lines, mut quadratics) = (0, 0);
+            for k in 0..3000u32 {
+                seed ^= seed << 13;
+                seed ^= seed >> 17;
+                seed ^= seed << 5;
+                // Mostly 20 ms; now and then a repeat (rejected), a long gap (a restart).
+                t = t.wrapping_add(match seed % 50 {
+                    0 => 0,
+                    1 => 600_000,
+                    _ => 20_000,
+                });
+                let x = k as f32 * 1e-3;
+                // Velocity in long runs, with single samples without it.
+                let with_v = (k / 40).is_multiple_of(2) && !seed.is_multiple_of(13);
+                let v = with_v.then_some([0.1, 0.0, -0.2]);
+                let bad = seed.is_multiple_of(97);
+                let p = if bad { [f32::NAN; 3] } else { [x, 0.0, -1.0] };
+                f.push_fix(t, p, v);
+                if seed.is_multiple_of(500) {
+                    f.reset();
+                }
+                let direct = f
+                    .samples
+                    .newest_first()
+                    .take(window)
+                    .filter(|(_, _, v)| !v[0].is_finite())
+                    .count();
+                assert_eq!(f.without_v as usize, direct, "window {window} push {k}");
+                let e = f.fit();
+                if e.valid {
+                    assert_eq!(e.from_velocity, direct == 0, "push {k}");
+                    lines += e.from_velocity as u32;
+                    quadratics += !e.from_velocity as u32;
+                }
+            }
+            assert!(lines > 100 && quadratics > 100, "{lines} {quadratics}");
         }
     }
 

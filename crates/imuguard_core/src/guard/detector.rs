@@ -38,6 +38,10 @@ pub(super) struct Detector {
     over: [u16; TESTS],
     under: [u16; TESTS],
     pub(super) anomaly: u8,
+    /// Bit per test: settled, its anomaly bit clear and its over-count 0. A settled test's
+    /// tick not over its threshold changes neither: it is skipped (its under-count, read
+    /// only to clear a set bit, is not kept then).
+    settled: u8,
     deciding: u16,
     /// Ticks since the current run of over-threshold ticks began (for the trusted start).
     pub(super) run: u16,
@@ -74,6 +78,7 @@ impl Detector {
             over: [0; TESTS],
             under: [0; TESTS],
             anomaly: 0,
+            settled: 0,
             deciding: 0,
             run: 0,
             chatter_age: [u16::MAX; 3],
@@ -117,6 +122,17 @@ impl Detector {
         chattering
     }
 
+    /// [`Detector::test`], but for a settled test not over its threshold (NaN is not), whose
+    /// tick changes none of its bits or over-count: skipped. Returns whether `r` is over.
+    #[inline(always)]
+    fn tick<const G: usize>(&mut self, r: f32, thr: f32, d: &DetectorConfig) -> bool {
+        let over = r > thr;
+        if self.settled & (1 << G) != 0 && !over {
+            return false;
+        }
+        self.test::<G>(r, thr, d)
+    }
+
     /// Test `G`'s tick (a group, or the long-window heading test): its statistic `r` over
     /// `thr` for `persist` consecutive ticks raises its bit, below half of it for `release`
     /// clears it. Returns whether `r` is over.
@@ -127,6 +143,7 @@ impl Detector {
         if r > thr {
             self.over[G] = self.over[G].saturating_add(1);
             self.under[G] = 0;
+            self.settled &= !bit;
             if self.over[G] >= d.persist {
                 self.anomaly |= bit;
             }
@@ -141,6 +158,9 @@ impl Detector {
             } else {
                 self.under[G] = 0;
             }
+            if self.anomaly & bit == 0 {
+                self.settled |= bit;
+            }
             false
         }
     }
@@ -151,12 +171,12 @@ impl Detector {
         // (Each test written out, its index a constant: no loop on the 1 kHz path.)
         let th = &d.threshold;
         let mut any_over =
-            self.test::<GROUP_POSITION>(ratio[GROUP_POSITION], th[GROUP_POSITION], d);
-        any_over |= self.test::<GROUP_ROLL_PITCH>(ratio[GROUP_ROLL_PITCH], th[GROUP_ROLL_PITCH], d);
-        any_over |= self.test::<GROUP_HEADING>(ratio[GROUP_HEADING], th[GROUP_HEADING], d);
-        any_over |= self.test::<GROUP_RATES>(ratio[GROUP_RATES], th[GROUP_RATES], d);
-        any_over |= self.test::<GROUP_CROSS>(ratio[GROUP_CROSS], th[GROUP_CROSS], d);
-        any_over |= self.test::<ANOMALY_HEADING_DRIFT>(drift, d.heading_drift_threshold, d);
+            self.tick::<GROUP_POSITION>(ratio[GROUP_POSITION], th[GROUP_POSITION], d);
+        any_over |= self.tick::<GROUP_ROLL_PITCH>(ratio[GROUP_ROLL_PITCH], th[GROUP_ROLL_PITCH], d);
+        any_over |= self.tick::<GROUP_HEADING>(ratio[GROUP_HEADING], th[GROUP_HEADING], d);
+        any_over |= self.tick::<GROUP_RATES>(ratio[GROUP_RATES], th[GROUP_RATES], d);
+        any_over |= self.tick::<GROUP_CROSS>(ratio[GROUP_CROSS], th[GROUP_CROSS], d);
+        any_over |= self.tick::<ANOMALY_HEADING_DRIFT>(drift, d.heading_drift_threshold, d);
         self.drift_for = if self.anomaly & (1 << ANOMALY_HEADING_DRIFT) != 0 {
             self.drift_for.saturating_add(1)
         } else {
@@ -350,5 +370,120 @@ mod tests {
         // Rounded, at least one tick, saturated.
         assert_eq!((ticks_of(0.0026, 1e-3), ticks_of(1e-6, 4e-3)), (3, 1));
         assert_eq!(ticks_of(1e9, 1e-3), u16::MAX);
+    }
+
+    /// The counts as written before settled tests were skipped: per test, consecutive ticks
+    /// over and under half the threshold, a bit each.
+    struct Reference {
+        over: [u16; TESTS],
+        under: [u16; TESTS],
+        anomaly: u8,
+        run: u16,
+    }
+
+    impl Reference {
+        #[allow(clippy::needless_range_loop)] // g indexes the counts, the bits and r
+        fn update(&mut self, r: &[f32; TESTS], d: &DetectorConfig) {
+            let mut any_over = false;
+            for g in 0..TESTS {
+                let thr = if g < GROUPS {
+                    d.threshold[g]
+                } else {
+                    d.heading_drift_threshold
+                };
+                if r[g] > thr {
+                    any_over = true;
+                    self.over[g] = self.over[g].saturating_add(1);
+                    self.under[g] = 0;
+                    if self.over[g] >= d.persist {
+                        self.anomaly |= 1 << g;
+                    }
+                } else {
+                    self.over[g] = 0;
+                    if r[g] < 0.5 * thr {
+                        self.under[g] = self.under[g].saturating_add(1);
+                        if self.under[g] >= d.release {
+                            self.anomaly &= !(1 << g);
+                        }
+                    } else {
+                        self.under[g] = 0;
+                    }
+                }
+            }
+            self.run = if any_over || self.anomaly != 0 {
+                self.run.saturating_add(1)
+            } else {
+                0
+            };
+        }
+    }
+
+    /// Skipping the settled tests' quiet ticks changes no bit: against the plain counts, over random
+    /// runs of quiet, middling, over-threshold and NaN statistics, at several persistence and
+    /// release counts (0 included), and with the release changed in flight.
+    #[test]
+    fn skipping_settled_quiet_tests_gives_the_plain_counts_bits() {
+        let mut seed = 0x2545_f491u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        let (mut shortcuts, mut skipped) = (0, 0);
+        for (persist, release) in [(3, 20), (1, 0), (1, 1), (5, 3), (2, 60)] {
+            let mut d = DetectorConfig {
+                persist,
+                release,
+                ..DetectorConfig::default()
+            };
+            let mut det = Detector::new();
+            let mut reference = Reference {
+                over: [0; TESTS],
+                under: [0; TESTS],
+                anomaly: 0,
+                run: 0,
+            };
+            // Long quiet stretches (so the tests settle), with bursts.
+            let mut level = 0.1f32;
+            for k in 0..20_000u32 {
+                if next() % 97 == 0 {
+                    level = [0.1, 0.3, 0.55, 0.9, 1.5, f32::NAN][(next() % 6) as usize];
+                }
+                if k == 10_000 {
+                    d.release = d.release.saturating_mul(2).saturating_add(1);
+                }
+                let mut r = [0.0f32; TESTS];
+                for (g, v) in r.iter_mut().enumerate() {
+                    let thr = if g < GROUPS {
+                        d.threshold[g]
+                    } else {
+                        d.heading_drift_threshold
+                    };
+                    // One test at the level, the others mostly quiet (0.55 and 0.9: between half the
+                    // threshold and it, where a clear bit stays clear).
+                    let own = if next() % TESTS as u32 == g as u32 {
+                        level
+                    } else {
+                        0.1
+                    };
+                    *v = own * thr * (0.9 + 0.2 * (next() % 1000) as f32 / 1000.0);
+                }
+                let ratio = [r[0], r[1], r[2], r[3], r[4]];
+                let all_settled = det.settled == (1 << TESTS) - 1;
+                skipped += (0..TESTS).filter(|g| det.settled & (1 << g) != 0).count();
+                det.update(&ratio, r[GROUPS], &d);
+                reference.update(&r, &d);
+                shortcuts += all_settled as u32;
+                assert_eq!(det.anomaly, reference.anomaly, "tick {k}");
+                assert_eq!(det.run, reference.run, "tick {k}");
+                assert_eq!(det.over, reference.over, "tick {k}");
+            }
+        }
+        // Tests were skipped, and often all of them.
+        assert!(
+            shortcuts > 10_000 && skipped > 6 * 10_000,
+            "{shortcuts} {skipped}"
+        );
     }
 }

@@ -59,6 +59,27 @@ pub struct Frame {
     pub u_prev: Motors,
 }
 
+impl Frame {
+    /// The fresh channels holding a non-finite value (bits of [`fresh`]): sensor faults.
+    #[inline]
+    pub(super) fn faults(&self) -> u8 {
+        // (Only the fresh channels are read: most ticks carry the IMU's alone.)
+        let bad = |bit: u8, v: &[f32]| {
+            if self.fresh & bit != 0 && !fmath::all_finite(v) {
+                bit
+            } else {
+                0
+            }
+        };
+        bad(fresh::GYRO, &self.gyro)
+            | bad(fresh::ACCEL, &self.accel)
+            | bad(fresh::ATTITUDE, &self.attitude)
+            | bad(fresh::HEADING, core::slice::from_ref(&self.heading))
+            | bad(fresh::POSITION, &self.position)
+            | bad(fresh::VELOCITY, &self.velocity)
+    }
+}
+
 /// How long each channel may go without a good (fresh, finite) sample before it is reported
 /// in [`Output::stale`] (within 4 ticks more), us: gyro, accelerometer, fused attitude,
 /// heading, position (the bit order of [`fresh`]). Generous for logs at 50 Hz IMU and 10 Hz

@@ -250,7 +250,9 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     /// The data flow: the frame's checks and timeouts -> the estimator and its statistics ->
     /// the cross-check -> the detector (anomaly bits, isolation) -> the feedback.
     pub fn step_into(&mut self, f: &Frame, out: &mut Output) {
-        let ok = self.check(f, out);
+        // The frame's good channels: fresh and finite (the fresh non-finite ones are faults).
+        out.faults = f.faults();
+        let ok = f.fresh & !out.faults;
         out.stale = self.stale.update(f.t_us, ok);
         let dt = self.tick_dt(f.t_us);
         self.ticks = self.ticks.saturating_add(1);
@@ -379,28 +381,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     #[inline]
     fn anomaly(&self) -> u8 {
         self.detector.anomaly | (((self.ins.ratio()[0] > 1.0) as u8) << ANOMALY_INS)
-    }
-
-    /// The frame's good channels (fresh and finite; bits of [`fresh`]); the fresh but
-    /// non-finite ones are written to `out.faults`.
-    #[inline]
-    fn check(&self, f: &Frame, out: &mut Output) -> u8 {
-        // (Only the fresh channels are read: most ticks carry the IMU's alone.)
-        let bad = |bit: u8, v: &[f32]| {
-            if f.fresh & bit != 0 && !fmath::all_finite(v) {
-                bit
-            } else {
-                0
-            }
-        };
-        let faults = bad(fresh::GYRO, &f.gyro)
-            | bad(fresh::ACCEL, &f.accel)
-            | bad(fresh::ATTITUDE, &f.attitude)
-            | bad(fresh::HEADING, core::slice::from_ref(&f.heading))
-            | bad(fresh::POSITION, &f.position)
-            | bad(fresh::VELOCITY, &f.velocity);
-        out.faults = faults;
-        f.fresh & !faults
     }
 
     /// The detector's tick after the warm-up: the anomaly bits, the time of the first, and
