@@ -74,12 +74,13 @@ impl<const W: usize, const C: usize> Residual<W, C> {
     /// The column of state `j`, or None for a state not stored (or past [`NX`]).
     #[inline]
     pub const fn column(j: usize) -> Option<usize> {
-        if j >= NX || Self::STATES & (1 << j) == 0 {
+        if j >= NX {
             return None;
         }
         if !Self::GROUPED {
             return Some(j);
         }
+        // (The velocity is in no group.)
         let mut c = 0;
         while c < SENSOR_GROUPS {
             if GROUP_STATES[c] & (1 << j) != 0 {

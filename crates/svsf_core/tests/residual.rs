@@ -98,8 +98,17 @@ fn a_residual_by_sensor_group_sums_its_states_as_the_full_one() {
             assert_ne!(GROUP_STATES[c] & (1 << j), 0);
         }
     }
-    assert_eq!(Grouped::column(NX), None);
-    assert_eq!(Residual::<20>::column(NX), None);
+    for j in [NX, 15, 16, 40, usize::MAX] {
+        assert_eq!(Grouped::column(j), None);
+        assert_eq!(Residual::<20>::column(j), None);
+        assert_eq!(
+            (
+                Grouped::new(3).unwrap().sum(j),
+                Residual::<20>::new(3).unwrap().count(j)
+            ),
+            (0.0, 0)
+        );
+    }
     assert_eq!(Grouped::column(idx::R), Some(SENSOR_GROUPS - 1));
 
     let mut full = Residual::<20>::new(7).unwrap();

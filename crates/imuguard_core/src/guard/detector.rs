@@ -486,4 +486,48 @@ mod tests {
             "{shortcuts} {skipped}"
         );
     }
+
+    /// The shortcut is taken: a settled test's tick not over its threshold leaves its counts
+    /// as they were (its under-count too); an over tick of one test counts it alone.
+    #[test]
+    fn a_settled_tests_tick_not_over_is_skipped() {
+        let d = DetectorConfig::default();
+        let thr = |g: usize| {
+            if g < GROUPS {
+                d.threshold[g]
+            } else {
+                d.heading_drift_threshold
+            }
+        };
+        let mut det = Detector::new();
+        let at = |f: f32| -> [f32; TESTS] { core::array::from_fn(|g| f * thr(g)) };
+        let step = |det: &mut Detector, r: [f32; TESTS]| {
+            det.update(&[r[0], r[1], r[2], r[3], r[4]], r[GROUPS], &d);
+        };
+        step(&mut det, at(0.1));
+        assert_eq!(det.settled, (1 << TESTS) - 1);
+        for g in 0..TESTS {
+            let under = det.under;
+            // Quiet, then between half the threshold and it, then exactly at it: skipped.
+            for f in [0.1, 0.9, 1.0] {
+                let mut r = at(0.1);
+                r[g] = f * thr(g);
+                step(&mut det, r);
+                assert_eq!(det.under, under, "test {g} at {f}");
+            }
+            // Over: counted, unsettled, and only that test.
+            let mut r = at(0.1);
+            r[g] = 1.5 * thr(g);
+            step(&mut det, r);
+            assert_eq!(det.over[g], 1, "test {g}");
+            assert_eq!(det.settled, ((1 << TESTS) - 1) & !(1 << g), "test {g}");
+            assert_eq!(det.under[g], 0);
+            for h in (0..TESTS).filter(|&h| h != g) {
+                assert_eq!(det.under[h], under[h], "test {h} beside {g}");
+            }
+            // Back under: settled again (its bit never rose: persist is 3).
+            step(&mut det, at(0.1));
+            assert_eq!(det.settled, (1 << TESTS) - 1);
+        }
+    }
 }
