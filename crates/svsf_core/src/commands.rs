@@ -16,7 +16,7 @@ pub fn accept(held: &Motors, u_prev: &Motors, count: usize) -> (Motors, bool) {
     let mut u = *held;
     let mut faulted = false;
     for (ui, &v) in u.iter_mut().zip(u_prev.iter()).take(count) {
-        if (0.0..=1.0).contains(&v) {
+        if in_unit_range(v) {
             *ui = v;
         } else {
             faulted = true;
@@ -28,9 +28,50 @@ pub fn accept(held: &Motors, u_prev: &Motors, count: usize) -> (Motors, bool) {
     (u, faulted)
 }
 
+/// `0 <= v <= 1` (NaN is not), on the bits: a positive float's bits order as its value
+/// (+0.0 is 0, 1.0 is `0x3F80_0000`), and of the negative ones only -0.0 is in the range.
+/// (Integer compares: no float compare and status move per motor on the Cortex-M4F.)
+#[inline(always)]
+fn in_unit_range(v: f32) -> bool {
+    let b = v.to_bits();
+    b <= 0x3F80_0000 || b == 0x8000_0000
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_range_test_on_the_bits_is_the_float_comparison() {
+        let edges = [
+            0.0f32,
+            -0.0,
+            1.0,
+            f32::from_bits(0x3F80_0001),
+            f32::from_bits(0x3F7F_FFFF),
+            f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            -f32::from_bits(1),
+            -1.0,
+            2.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            f32::MAX,
+            f32::MIN,
+        ];
+        for v in edges {
+            assert_eq!(in_unit_range(v), (0.0..=1.0).contains(&v), "{v:e}");
+        }
+        // And over a sweep of bit patterns of every sign and exponent.
+        let mut b = 0u32;
+        for _ in 0..200_000 {
+            b = b.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let v = f32::from_bits(b);
+            assert_eq!(in_unit_range(v), (0.0..=1.0).contains(&v), "{b:#x}");
+        }
+    }
 
     #[test]
     fn commands_are_clamped_held_when_not_finite_and_reported() {
