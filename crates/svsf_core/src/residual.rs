@@ -173,16 +173,7 @@ impl<const W: usize, const C: usize> Residual<W, C> {
             let cols = (&mut *slot, &mut *sum, &mut *fresh_sum, &mut *count);
             group::<C, 3, { idx::P }, 3>(cols, e, mask, old_bits);
         } else {
-            part(
-                slot,
-                sum,
-                fresh_sum,
-                count,
-                e,
-                mask,
-                old_bits,
-                mask | old_bits,
-            );
+            part(slot, sum, fresh_sum, count, e, mask, old_bits);
         }
         *old_mask = mask;
         if self.filled < self.n {
@@ -305,10 +296,10 @@ fn group<const C: usize, const COL: usize, const FIRST: usize, const LEN: usize>
     count[COL] = n.clamp(0, u16::MAX as i32) as u16;
 }
 
-/// The part of a push over the states of `bits` (bit `k`: entry `k` of every slice): `e` the
-/// a-priori errors, `mask` the states measured now, `old_bits` those of the slot evicted.
+/// A push of the residual with a column per state (bit `k`: entry `k` of every slice), over
+/// the states measured now or in the slot evicted: `e` the a-priori errors, `mask` the
+/// states measured now, `old_bits` those of the slot evicted.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn part(
     slot: &mut [f32],
     sum: &mut [f32],
@@ -317,9 +308,8 @@ fn part(
     e: &[f32],
     mask: u16,
     old_bits: u16,
-    bits: u16,
 ) {
-    for k in Bits(bits) {
+    for k in Bits(mask | old_bits) {
         let bit = 1u16 << k;
         let now = mask & bit != 0;
         let v = if now { square(e[k]) } else { 0.0 };

@@ -124,6 +124,7 @@ impl Detector {
 
     /// [`Detector::test`], but for a settled test not over its threshold (NaN is not), whose
     /// tick changes none of its bits or over-count: skipped. Returns whether `r` is over.
+    // (Apart from `test`: merged into it, the M4's worst tick rose from 2,440 to 2,480.)
     #[inline(always)]
     fn tick<const G: usize>(&mut self, r: f32, thr: f32, d: &DetectorConfig) -> bool {
         let over = r > thr;
@@ -418,9 +419,9 @@ mod tests {
         }
     }
 
-    /// Skipping the settled tests' quiet ticks changes no bit: against the plain counts, over random
-    /// runs of quiet, middling, over-threshold and NaN statistics, at several persistence and
-    /// release counts (0 included), and with the release changed in flight.
+    /// Skipping the settled tests' quiet ticks changes no bit: against the plain counts,
+    /// over random runs of quiet, middling, over-threshold and NaN statistics, at several
+    /// persistence and release counts (0 included), and with the release changed in flight.
     #[test]
     fn skipping_settled_quiet_tests_gives_the_plain_counts_bits() {
         let mut seed = 0x2545_f491u32;
