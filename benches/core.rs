@@ -8,6 +8,7 @@ use std::hint::black_box;
 
 use attitude_recover::{attitude_from_thrust, DefaultAttitudeRecovery};
 use criterion::{criterion_group, Criterion};
+use imuguard_benches::{guard_frame, guard_measurement};
 use svsf_core::chattering::Chattering;
 use svsf_core::{mask, DefaultSvsf, Measurement, SvsfConfig, VehicleParams};
 
@@ -119,34 +120,6 @@ fn bench_observer(c: &mut Criterion) {
     });
 }
 
-fn guard_frame(k: u32, h: f32) -> imuguard_core::Frame {
-    use imuguard_core::guard::fresh;
-    let t = k.wrapping_mul(1000);
-    let s = (k as f32 * 7e-3).sin();
-    let mut f = fresh::GYRO | fresh::ACCEL;
-    if !k.is_multiple_of(5) && k % 5 != 2 {
-        f |= fresh::ATTITUDE; // ~400 Hz pattern (2 of every 5 ticks skipped)
-    }
-    if k.is_multiple_of(10) {
-        f |= fresh::HEADING;
-    }
-    if k.is_multiple_of(20) {
-        f |= fresh::POSITION;
-    }
-    imuguard_core::Frame {
-        t_us: t,
-        gyro: [0.3 * s, -0.2 * s, 0.05],
-        accel: [0.0, 0.0, -9.8],
-        attitude: [0.05 * s, -0.04 * s, 0.3],
-        heading: 0.3,
-        position: [0.0, 0.0, -1.0 + 0.01 * s],
-        position_time_us: t.wrapping_sub(25_000),
-        velocity: [0.0; 3],
-        fresh: f,
-        u_prev: [h + 0.01 * s, h - 0.01 * s, h, h, 0.0, 0.0, 0.0, 0.0],
-    }
-}
-
 fn bench_guard(c: &mut Criterion) {
     use imuguard_core::{DefaultGuard, DetectorConfig, GuardConfig};
     let p = VehicleParams::example_125g();
@@ -159,6 +132,21 @@ fn bench_guard(c: &mut Criterion) {
         b.iter(|| {
             k = k.wrapping_add(1);
             black_box(g.step(black_box(&guard_frame(k, h))))
+        })
+    });
+    // The guard's estimator alone (its settings and grouped window), fed what the guard
+    // feeds it on the same frames: the floor under `guard_tick`.
+    let mut est = svsf_core::Svsf::<
+        { imuguard_core::guard::GUARD_WINDOW_CAPACITY },
+        { svsf_core::residual::SENSOR_GROUPS },
+    >::new(p, cfg.svsf)
+    .unwrap();
+    let mut k = 0u32;
+    c.bench_function("guard_estimator_tick", |b| {
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            let (m, u) = guard_measurement(&guard_frame(k, h));
+            black_box(est.step(black_box(&u), black_box(&m)))
         })
     });
     // Recovering (IMU isolated: the above plus the observer).
@@ -217,6 +205,10 @@ fn main() {
             "every tick while recovering (fix 50 Hz, compass 100 Hz)",
         ),
         ("guard_tick", "the whole guard, every tick, monitoring"),
+        (
+            "guard_estimator_tick",
+            "the guard's estimator alone, every tick (part of guard_tick)",
+        ),
         (
             "guard_tick_recovering",
             "the whole guard, every tick, IMU isolated",

@@ -89,6 +89,7 @@ mod ins;
 #[path = "ins_off.rs"]
 mod ins;
 mod io;
+mod motor_rules;
 mod query;
 mod stale;
 mod stats;
@@ -423,13 +424,12 @@ impl<const W: usize, const H: usize> Guard<W, H> {
         // A rates anomaly under the innovation rule: a failing motor, or the IMU? (Decided
         // within a few windows: a run the test cannot gather evidence on is the IMU's.)
         let rates = self.detector.anomaly & (1 << GROUP_RATES) != 0;
-        if s == Sensor::Imu && !rates && self.disturbed {
+        if self.imu_waits_out_fault(s, rates) {
             return;
         }
         // After a motor was named, its held rates bit is not new evidence: only the statistic
         // over its threshold again is (a gyro attack, or the motor weaker still).
-        let over = self.ratio[GROUP_RATES] > self.cfg.detector.threshold[GROUP_RATES];
-        if rates && self.disturbed && !over {
+        if rates && self.disturbed && !self.rates_over() {
             return;
         }
         let deciding = self.actuator.deciding(self.cfg.detector.actuator_window);
@@ -561,14 +561,6 @@ impl<const W: usize, const H: usize> Guard<W, H> {
     #[inline]
     fn settle_ticks(&self) -> u16 {
         self.cfg.detector.release.saturating_mul(2)
-    }
-
-    /// The actuator test runs: the innovation rule with a window (also after a motor is
-    /// named: a later rates anomaly may be the same motor, weaker).
-    #[inline]
-    fn actuator_testing(&self) -> bool {
-        let d = &self.cfg.detector;
-        d.kind == DetectorKind::Innovation && d.actuator_window > 0 && self.cfg.fdi
     }
 
     /// The newest trusted (attitude, rates) from before the run of anomalous ticks, with a

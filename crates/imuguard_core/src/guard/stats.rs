@@ -61,11 +61,7 @@ impl<const W: usize, const H: usize> Guard<W, H> {
 
         // The actuator test's evidence, while it can still decide.
         if self.actuator_testing() {
-            let d = &self.cfg.detector;
-            // (After a motor was named, a run starts with the statistic over its threshold
-            // again, not with the bit its fault left held.)
-            let run = self.ratio[GROUP_RATES] > d.threshold[GROUP_RATES]
-                || (self.detector.anomaly & (1 << GROUP_RATES) != 0 && !self.disturbed);
+            let run = self.actuator_run();
             if !run {
                 self.actuator.clear();
             }
