@@ -365,14 +365,22 @@ pub fn finite(x: f32) -> bool {
     x.to_bits() & EXPONENT != EXPONENT
 }
 
+/// Bit 31 set exactly when `x` is not finite: its exponent field plus one exponent step
+/// carries into the sign bit only from the all-ones exponent (no compare, no flag: an AND
+/// and an ADD, which an OR can gather over many values).
+#[inline(always)]
+const fn nonfinite_bit31(x: f32) -> u32 {
+    (x.to_bits() & EXPONENT) + (1 << 23)
+}
+
 /// `true` if every element of `v` is finite (branch-free over the slice).
 #[inline(always)]
 pub fn all_finite(v: &[f32]) -> bool {
     let mut bad = 0u32;
     for x in v {
-        bad |= (x.to_bits() & EXPONENT == EXPONENT) as u32;
+        bad |= nonfinite_bit31(*x);
     }
-    bad == 0
+    bad >> 31 == 0
 }
 
 /// Bit `j` set where `v[j]` is finite (`v.len() <= 16`; later elements are ignored).
@@ -419,6 +427,52 @@ mod tests {
         assert!(all_finite(&[1.0, 2.0, -3.0]));
         assert!(!all_finite(&[1.0, f32::NAN, -3.0]));
         assert_eq!(finite_mask(&[1.0, f32::INFINITY, 2.0]), 0b101);
+    }
+
+    #[test]
+    fn all_finite_by_the_carry_is_every_is_finite() {
+        // The carry of the exponent field into bit 31 against `is_finite`, one value at a
+        // time over the specials, every exponent at both signs and a sweep of the bit
+        // patterns, then over slices that mix them (the OR of many carries).
+        let mut xs: std::vec::Vec<f32> = [
+            0.0f32,
+            -0.0,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE / 2.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::from_bits(0x7f80_0001),
+            f32::from_bits(0xffff_ffff),
+            f32::from_bits(0x7f7f_ffff),
+            f32::from_bits(0xff7f_ffff),
+        ]
+        .into();
+        for e in 0..=255u32 {
+            for sign in [0, 1u32 << 31] {
+                xs.push(f32::from_bits(sign | (e << 23) | 0x0040_0001));
+                xs.push(f32::from_bits(sign | (e << 23)));
+            }
+        }
+        xs.extend((0..=u32::MAX).step_by(4_099_997).map(f32::from_bits));
+        for &x in &xs {
+            assert_eq!(all_finite(&[x]), x.is_finite(), "{:#x}", x.to_bits());
+        }
+        let mut state = 0x9E37_79B9u32;
+        for n in 0..=16 {
+            for _ in 0..2_000 {
+                let v: std::vec::Vec<f32> = (0..n)
+                    .map(|_| {
+                        state ^= state << 13;
+                        state ^= state >> 17;
+                        state ^= state << 5;
+                        xs[state as usize % xs.len()]
+                    })
+                    .collect();
+                assert_eq!(all_finite(&v), v.iter().all(|x| x.is_finite()), "{v:?}");
+            }
+        }
     }
 
     /// Max abs error of `f` against `g` over `n + 1` evenly spaced f32 points in [lo, hi].

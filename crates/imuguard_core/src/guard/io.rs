@@ -63,7 +63,10 @@ impl Frame {
     /// The fresh channels holding a non-finite value (bits of [`fresh`]): sensor faults.
     #[inline]
     pub(super) fn faults(&self) -> u8 {
-        // (Only the fresh channels are read: most ticks carry the IMU's alone.)
+        // The IMU's two channels without a branch (fresh on most ticks), the others read only
+        // when fresh (most ticks carry the IMU's alone).
+        let nonfinite = |v: &[f32]| !fmath::all_finite(v) as u8;
+        let imu = (nonfinite(&self.gyro) * fresh::GYRO) | (nonfinite(&self.accel) * fresh::ACCEL);
         let bad = |bit: u8, v: &[f32]| {
             if self.fresh & bit != 0 && !fmath::all_finite(v) {
                 bit
@@ -71,8 +74,7 @@ impl Frame {
                 0
             }
         };
-        bad(fresh::GYRO, &self.gyro)
-            | bad(fresh::ACCEL, &self.accel)
+        (imu & self.fresh)
             | bad(fresh::ATTITUDE, &self.attitude)
             | bad(fresh::HEADING, core::slice::from_ref(&self.heading))
             | bad(fresh::POSITION, &self.position)
@@ -201,4 +203,72 @@ pub struct Output {
     /// Whether the recovery can be flown on, and why not (every tick: while the IMU is
     /// trusted it says whether the fallback would work).
     pub recovery: Health,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain form of [`Frame::faults`]: each fresh channel with a non-finite value.
+    fn plain_faults(f: &Frame) -> u8 {
+        let chans: [(u8, &[f32]); 6] = [
+            (fresh::GYRO, &f.gyro),
+            (fresh::ACCEL, &f.accel),
+            (fresh::ATTITUDE, &f.attitude),
+            (fresh::HEADING, core::slice::from_ref(&f.heading)),
+            (fresh::POSITION, &f.position),
+            (fresh::VELOCITY, &f.velocity),
+        ];
+        chans
+            .iter()
+            .filter(|(bit, v)| f.fresh & bit != 0 && v.iter().any(|x| !x.is_finite()))
+            .fold(0, |a, (bit, _)| a | bit)
+    }
+
+    #[test]
+    fn faults_are_the_fresh_channels_holding_a_non_finite_value() {
+        // Every set of faulty channels under every fresh pattern (the unused bits too): a
+        // non-finite value (NaN, +inf, -inf) at a pseudo-random place of each faulty
+        // channel, large finite values elsewhere.
+        let bad = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -f32::NAN];
+        let mut state = 0x2545_F491u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as usize
+        };
+        for faulty in 0..64u8 {
+            for fresh_bits in 0..=255u8 {
+                for _ in 0..4 {
+                    let mut f = Frame {
+                        fresh: fresh_bits,
+                        gyro: [f32::MAX, -f32::MAX, 1e-40],
+                        accel: [0.0, -0.0, 9.81],
+                        attitude: [1.0, f32::MIN_POSITIVE, -3.0],
+                        heading: f32::MAX,
+                        position: [1e30, -1e30, 0.0],
+                        velocity: [-f32::MAX, 2.0, 1e-45],
+                        ..Frame::default()
+                    };
+                    let chans: [&mut [f32]; 6] = [
+                        &mut f.gyro,
+                        &mut f.accel,
+                        &mut f.attitude,
+                        core::slice::from_mut(&mut f.heading),
+                        &mut f.position,
+                        &mut f.velocity,
+                    ];
+                    for (c, v) in chans.into_iter().enumerate() {
+                        if faulty & (1 << c) != 0 {
+                            let n = v.len();
+                            v[next() % n] = bad[next() % bad.len()];
+                        }
+                    }
+                    assert_eq!(f.faults(), faulty & fresh_bits, "{f:?}");
+                    assert_eq!(f.faults(), plain_faults(&f), "{f:?}");
+                }
+            }
+        }
+    }
 }
