@@ -65,7 +65,7 @@ impl Frame {
     pub(super) fn faults(&self) -> u8 {
         // The IMU's two channels without a branch (fresh on most ticks), the others read only
         // when fresh (most ticks carry the IMU's alone).
-        let nonfinite = |v: &[f32]| !fmath::all_finite(v) as u8;
+        let nonfinite = |v: &[f32]| u8::from(!fmath::all_finite(v));
         let imu = (nonfinite(&self.gyro) * fresh::GYRO) | (nonfinite(&self.accel) * fresh::ACCEL);
         let bad = |bit: u8, v: &[f32]| {
             if self.fresh & bit != 0 && !fmath::all_finite(v) {
