@@ -103,3 +103,93 @@ def test_calibration_flies_the_winds_it_is_given():
         calibrate_detector("paper", winds=("tornado",), **kw)
     with pytest.raises(ValueError, match="at least one wind"):
         calibrate_detector("paper", winds=(), **kw)
+
+
+def test_a_block_is_its_ticks_one_at_a_time():
+    """``Wind.block(k)`` is ``k`` calls of ``step`` to the bit, whatever the block sizes
+    (the noise drawn in the same order: tick, axis, vehicle)."""
+    for spec in ("dryden:sigma=0.3,y=-1", "gust:sigma=0.5,tau=0.4", "steady:z=0.5", "none"):
+        for n in (1, 5):
+            a = Wind(parse_wind(spec), n, 1e-3, np.random.default_rng(3))
+            b = Wind(parse_wind(spec), n, 1e-3, np.random.default_rng(3))
+            one = np.stack([a.step() for _ in range(700)])
+            blocks = np.concatenate([b.block(k) for k in (1, 0, 2, 97, 600)])
+            assert blocks.shape == (700, n, 3)
+            assert np.array_equal(one, blocks), (spec, n)
+
+
+def test_the_filters_ticks_are_the_same_on_every_machine():
+    """The filters' ticks have fixed operations (``quadsim::wind``, not numpy's products, whose
+    last bits depend on the OpenBLAS kernel and on the number of vehicles): a golden digest of
+    the compiled filter on seeded inputs, which any change of its arithmetic changes. (The
+    set-up, the stationary covariance and the first state's draw, is numpy's linear algebra
+    still.) And one vehicle's wind does not depend on how many fly beside it."""
+    import hashlib
+
+    from imuguard import _core
+
+    r = np.random.default_rng(2026)
+    a2 = np.array([[0.999, 0.0], [0.001, 0.999]])
+    c2 = np.array([1.7320508075688772, -0.7320508075688772])
+    x, z = r.standard_normal((3, 2)), r.standard_normal((2000, 3))
+    y = _core.wind_filter_block(a2, np.array([1.0, 0.0]), c2, x, z)
+    assert hashlib.sha256(y.tobytes() + x.tobytes()).hexdigest()[:16] == "cc20fd71be2d3386"
+    x1 = r.standard_normal((3, 1))
+    y1 = _core.wind_filter_block(np.array([[0.99]]), np.array([1.0]), np.array([0.5]), x1, z)
+    assert hashlib.sha256(y1.tobytes() + x1.tobytes()).hexdigest()[:16] == "634e37fc6dfc9cf6"
+
+    one = Wind(parse_wind("dryden:sigma=0.3"), 1, 1e-3, np.random.default_rng(8))
+    many = Wind(parse_wind("dryden:sigma=0.3"), 4, 1e-3, np.random.default_rng(8))
+    many._x = [np.repeat(x, 4, axis=0) for x in one._x]  # the same start for all four
+    one.rng = np.random.default_rng(9)
+    z = np.random.default_rng(9).standard_normal((50, 3, 1))
+    many.rng = _Repeat(z, 4)
+    assert np.array_equal(np.repeat(one.block(50), 4, axis=1), many.block(50))
+
+
+class _Repeat:
+    """A generator whose draws are ``z`` (k, axes, 1), the same for each of ``n`` vehicles."""
+
+    def __init__(self, z, n):
+        self.z, self.n = z, n
+
+    def standard_normal(self, shape):
+        assert shape == (self.z.shape[0], self.z.shape[1], self.n)
+        return np.repeat(self.z, self.n, axis=2)
+
+
+def test_one_vehicles_wind_is_numpys_on_an_fma_kernel():
+    """For one vehicle the compiled filter gives the bits of the numpy form it replaced
+    (``x @ A.T + n @ B.T``, ``x @ C``) on OpenBLAS's FMA kernels, those of this project's
+    machines: the RotorPy engine's flights are unchanged."""
+    # (The filter's own shapes, (1, 2) @ (2, 2): fused, the first entry is -2^-60; not, 0.)
+    probe_x, probe_a = np.array([[1.0 + 2.0**-30, 1.0]]), np.array([[1.0 - 2.0**-30, -1.0], [0.0, 0.0]])
+    if float((probe_x @ probe_a.T)[0, 0]) != -(2.0**-60):
+        pytest.skip("numpy's OpenBLAS kernel on this CPU does not fuse its products")
+    a = Wind(parse_wind("dryden:sigma=0.3"), 1, 1e-3, np.random.default_rng(5))
+    b = Wind(parse_wind("dryden:sigma=0.3"), 1, 1e-3, np.random.default_rng(5))
+    old = []
+    for _ in range(3000):
+        out = a.mean.copy()
+        for j, ((A, B, C, _), x) in enumerate(zip(a._axes, a._x)):
+            x[:] = x @ A.T + a.rng.standard_normal((1, 1)) @ B.T
+            out[:, j] += a._sigma[j] * (x @ C)
+        old.append(out)
+    assert np.array_equal(np.stack(old), b.block(3000))
+
+
+def test_the_compiled_filter_names_a_bad_argument():
+    from imuguard import _core
+
+    x = np.zeros((2, 2))
+    a, v = np.eye(2), np.ones(2)
+    with pytest.raises(ValueError, match="a must have shape"):
+        _core.wind_filter_block(np.eye(3), np.ones(3), np.ones(3), np.zeros((2, 3)), np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="c must have shape"):
+        _core.wind_filter_block(a, v, np.ones(3), x, np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="noise must have shape"):
+        _core.wind_filter_block(a, v, v, x, np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="x must have shape"):
+        _core.wind_filter_block(a, v, v, np.zeros((2, 1)), np.zeros((4, 2)))
+    y = _core.wind_filter_block(a, v, v, x, np.ones((4, 2)))
+    assert y.shape == (4, 2) and np.all(np.isfinite(y))

@@ -7,7 +7,7 @@
 //! while the core runs. Errors become `ValueError` in one place, `errors`.
 //!
 //! One module per class (`svsf`, `fleet`, `sim`, `recovery`, `guard`) or group of
-//! functions (`model`, `attitude`); the rows they exchange are named in `layout`, the
+//! functions (`model`, `attitude`, `wind`); the rows they exchange are named in `layout`, the
 //! arrays and config objects are read in `convert`, the batch threads are in `batch`.
 //! This file only registers them.
 
@@ -25,6 +25,7 @@ mod recovery;
 mod rotorpy;
 mod sim;
 mod svsf;
+mod wind;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -38,6 +39,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(svsf::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(model::hover_command, m)?)?;
     m.add_function(wrap_pyfunction!(model::validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(wind::wind_filter_block, m)?)?;
     m.add_class::<svsf::PySvsf>()?;
     m.add_class::<fleet::PyFleet>()?;
     m.add_class::<sim::PySim>()?;

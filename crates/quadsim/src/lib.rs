@@ -22,6 +22,7 @@ pub mod nav;
 pub mod rotorpy;
 pub mod sensors;
 pub mod sim;
+pub mod wind;
 
 use svsf_core::{MotorLayout, Rotors, MAX_ROTORS};
 

@@ -147,7 +147,7 @@ def _fly_compiled(cfg: SimConfig, sim, guard, wind: Wind, ticks: int, rows: int,
         k = min(kb, ticks - k0)
         t = (np.arange(k0, k0 + k) + 1) * DT
         ref = np.ascontiguousarray(reference(cfg.scenario, t), dtype=float)
-        w = steady if steady is not None else np.stack([wind.step()[0] for _ in range(k)])
+        w = steady if steady is not None else wind.block(k)[:, 0]
         z = np.random.standard_normal(sim.normals_needed(k0, k))
         if monitor is not None and guard is not None and (diag is None or diag.shape[0] != k):
             diag = np.zeros((k, 1, DIAG.width))

@@ -333,7 +333,7 @@ def simulate(config: SimConfig = SimConfig(), override=None, monitor=None, *, pe
         def wind_at(count: int) -> np.ndarray:
             nonlocal gust
             if windgen is not None:
-                return np.stack([windgen.step() for _ in range(count)])
+                return windgen.block(count)
             out = np.empty((count, n, 3))
             for j in range(count):
                 gust = a_g * gust + cfg.gust_sigma * math.sqrt(1 - a_g * a_g) * rng.standard_normal((n, 3))

@@ -18,6 +18,13 @@ Each filter is discretised at the tick and driven by unit Gaussian noise. Its ou
 comes from the discrete system's stationary variance, so each axis has exactly ``sigma^2``
 whatever the tick. Each filter starts from a draw of its stationary state, so the wind is
 stationary from t = 0. This is our own code: RotorPy's Dryden classes import PyTorch.
+
+The filters' ticks run compiled, a block of ticks per call (:meth:`Wind.block`,
+``quadsim::wind``), with fixed operations. They used to run as numpy products every tick,
+whose last bits depend on the OpenBLAS kernel the CPU selects and on the number of
+vehicles; for one vehicle (the RotorPy engine) the compiled filter gives the bits those
+products had on OpenBLAS's FMA kernels, those of this project's machines. (The set-up, the
+stationary covariance and the first state's draw, is still numpy's linear algebra.)
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from typing import Dict
 
 import numpy as np
 
+from .. import _core
 from .._validate import finite_number
 
 KINDS = {
@@ -138,12 +146,18 @@ class Wind:
 
     def step(self) -> np.ndarray:
         """The wind at the next tick, (n, 3) NED m/s."""
-        if not self._axes:
-            return self.mean.copy()
-        out = self.mean.copy()
+        return self.block(1)[0]
+
+    def block(self, k: int) -> np.ndarray:
+        """The wind of the next ``k`` ticks, (k, n, 3) NED m/s: the same as ``k`` calls of
+        :meth:`step` (the noise drawn in the same order: tick, axis, vehicle)."""
+        out = np.repeat(self.mean[None], int(k), axis=0)
+        if not self._axes or k <= 0:
+            return out
+        z = self.rng.standard_normal((int(k), len(self._axes), self.n))
         for j, ((A, B, C, _), x) in enumerate(zip(self._axes, self._x)):
-            x[:] = x @ A.T + self.rng.standard_normal((self.n, 1)) @ B.T
-            out[:, j] += self._sigma[j] * (x @ C)
+            y = _core.wind_filter_block(A, B[:, 0], C, x, np.ascontiguousarray(z[:, j, :]))
+            out[:, :, j] += self._sigma[j] * y
         return out
 
 
