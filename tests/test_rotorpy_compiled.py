@@ -135,6 +135,33 @@ def test_recording_frames_takes_rotorpys_python_loop():
         simulate_rotorpy(cfg, record_frames=[], compiled=True)
 
 
+def test_the_fused_attitude_is_published_at_the_vehicle_files_rate_on_the_guards_ticks():
+    """The vehicle file's attitude rate (400 Hz, 2.5 ticks of 1 ms) on the ticks the guard's
+    clock marks fresh: 200 in 0.5 s, 2 and 3 ticks apart, and the published attitude changes
+    only on them (until 2026-12-22 the engine published every
+    round(2.5) = 2 ticks, 500 Hz, against the guard's 400 Hz clock). Both loops publish on
+    the same ticks: their logged fused attitudes agree."""
+    from imuguard.layout import FRAME, FRESH
+
+    preset = load_preset(shipped_file("hummingbird"))
+    assert preset.sensors["attitude"]["rate_hz"] == 400.0
+    cfg = SimConfig(vehicle=preset, duration=0.5, record_every=1)
+    frames = []
+    py = simulate_rotorpy(cfg, record_frames=frames)
+    fresh = np.array([int(f[FRAME.fresh]) & FRESH.attitude != 0 for f in frames])
+    assert fresh.sum() == 200
+    gaps = np.diff(np.flatnonzero(fresh))
+    assert set(gaps.tolist()) == {2, 3}
+    att = np.array([f[FRAME.attitude] for f in frames])
+    changed = np.any(att[1:] != att[:-1], axis=1)
+    assert not np.any(changed & ~fresh[1:])
+    ticks = np.arange(1, 501)
+    due = [engine.attitude_due(k * 1e-3, 1e-3, 400.0) for k in ticks]
+    assert fresh.tolist() == due
+    compiled = simulate_rotorpy(cfg, compiled=True)
+    assert largest_difference(py, compiled, keys=("fused",)) < 1e-9
+
+
 def _settings():
     """The compiled loop's settings for the hummingbird (RotorPy's own objects)."""
     from rotorpy.controllers.quadrotor_control import SE3Control

@@ -95,7 +95,7 @@ impl FrameCols {
 
 /// Whether the fused attitude is a new sample at the tick of `t` (s): its `rate` (Hz)
 /// steps between `t - dt` and `t`.
-fn attitude_due(t: f64, dt: f64, rate: f64) -> bool {
+pub(crate) fn attitude_due(t: f64, dt: f64, rate: f64) -> bool {
     (t * rate + 1e-9).floor() != ((t - dt) * rate + 1e-9).floor()
 }
 

@@ -6,7 +6,7 @@
 //! reproduces (`tests/test_rotorpy_compiled.py`): the wind into RotorPy's state -> motor
 //! faults -> RK4 of RotorPy's dynamics -> its IMU, and its motion capture at the fix rate into
 //! the delay -> the delivered fix, heading and time on the bus -> the attacks -> the fusion
-//! (published every `att_every` ticks) -> the guard -> `SE3Control` on what the flight
+//! (published at the attitude rate, on the guard clock's ticks) -> the guard -> `SE3Control` on what the flight
 //! software knows -> impact -> the log row.
 //!
 //! RotorPy's frames stop at this file's edge: everything on the bus, the log and the guard is
@@ -27,7 +27,7 @@ use quadsim::rotorpy::{quat, rotors, three, State, M3, NSTATE, ROTORS, V3, W, WI
 use crate::convert::{check_rows, out_rows, XYZ};
 use crate::errors;
 use crate::flight::{attack_of, CompiledAttack};
-use crate::guard::{AttitudeClock, GuardTick, PyGuard};
+use crate::guard::{attitude_due, AttitudeClock, GuardTick, PyGuard};
 use crate::layout::{bus, cols, control, diag, feedback, record, reference, truth};
 use crate::sim::{check_block, logged};
 
@@ -77,9 +77,10 @@ struct Engine {
     rotor_of: [usize; ROTORS],
     /// `rotor_speed_max`, rad/s: a command `u = w / w_max`.
     w_max: f64,
-    /// Ticks between fixes and between published attitudes; the fixes' delay, s.
+    /// Ticks between fixes; the rate the fused attitude is published at, Hz (on the ticks
+    /// the guard's `AttitudeClock` marks fresh: the same rule); the fixes' delay, s.
     pos_every: usize,
-    att_every: usize,
+    att_rate_hz: f64,
     delay: f64,
     dt: f64,
     /// A log row tilted past this cosine, off the reference by more than `geofence` m, or
@@ -196,7 +197,7 @@ impl Flight {
         let fused = self
             .fusion
             .step(three(b, bus::GYRO), three(b, bus::ACCEL), heading, e.dt);
-        if k.is_multiple_of(e.att_every) {
+        if attitude_due(t, e.dt, e.att_rate_hz) {
             self.out[cols(control::FUSED, XYZ)].copy_from_slice(&fused);
         }
         // 5. The guard.
@@ -298,7 +299,7 @@ impl PyRotorpySim {
     /// (`imuguard.rotorpy.engine._compiled_settings`; matrices as nine numbers, rows):
     /// `vehicle` (`Multirotor`), `controller` (`SE3Control`), `imu` (`Imu`), `mocap`
     /// (`MotionCapture`), and `engine`: `s0` (RotorPy's packed state, 20), `order` (per PX4
-    /// motor its rotor), `pos_every`, `att_every`, `delay_s`, `dt`, `cos_crash_tilt`,
+    /// motor its rotor), `pos_every`, `att_rate_hz`, `delay_s`, `dt`, `cos_crash_tilt`,
     /// `geofence`. `attacks`: `AttackSet.compiled()`'s tuples for the one vehicle; `seed`
     /// seeds their noise.
     #[new]
@@ -395,15 +396,21 @@ impl PyRotorpySim {
             rotor_of,
             w_max: p.speed_max,
             pos_every: every("pos_every")?,
-            att_every: every("att_every")?,
+            att_rate_hz: item(en, "att_rate_hz")?,
             delay: item(en, "delay_s")?,
             dt: item(en, "dt")?,
             cos_crash_tilt: item(en, "cos_crash_tilt")?,
             geofence: item(en, "geofence")?,
         };
-        if !(e.dt > 0.0 && e.w_max > 0.0 && p.tau_m > 0.0 && p.mass > 0.0 && e.delay >= 0.0) {
+        if !(e.dt > 0.0
+            && e.w_max > 0.0
+            && p.tau_m > 0.0
+            && p.mass > 0.0
+            && e.delay >= 0.0
+            && e.att_rate_hz > 0.0)
+        {
             return Err(errors::value(
-                "dt, rotor_speed_max, tau_m and mass must be > 0 and delay_s >= 0",
+                "dt, rotor_speed_max, tau_m, mass and att_rate_hz must be > 0 and delay_s >= 0",
             ));
         }
         let s: State = numbers::<NSTATE>(en, "s0")?;

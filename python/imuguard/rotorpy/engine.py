@@ -101,11 +101,18 @@ class _Fusion:
         return self.e
 
 
+def attitude_due(t: float, dt: float, rate: float) -> bool:
+    """Whether the fused attitude is published at the tick of ``t`` (s): its ``rate`` (Hz)
+    steps between ``t - dt`` and ``t``. The guard's ``AttitudeClock`` marks the same ticks
+    fresh (the same expression; ``imuguard_py::guard::attitude_due``)."""
+    return math.floor(t * rate + 1e-9) != math.floor((t - dt) * rate + 1e-9)
+
+
 def _numbers(x) -> list:
     return [float(v) for v in np.asarray(x, dtype=float).ravel()]
 
 
-def _compiled_settings(mr, ctrl, imu, mocap, order, pos_every: int, att_every: int, delay: float) -> tuple:
+def _compiled_settings(mr, ctrl, imu, mocap, order, pos_every: int, att_rate: float, delay: float) -> tuple:
     """The numbers of RotorPy's own objects (``Multirotor``, ``SE3Control``, ``Imu``,
     ``MotionCapture``) and the engine's, as ``_core.RotorpySim`` takes them. The state starts
     at ``mr.initial_state``."""
@@ -129,7 +136,7 @@ def _compiled_settings(mr, ctrl, imu, mocap, order, pos_every: int, att_every: i
              for k in ("pos_density", "vel_density", "att_density", "rate_density")}
     fixes["rate_scale"] = float(mocap.rate_scale)
     engine = {"s0": _numbers(mr._pack_state(mr.initial_state)), "order": [int(i) for i in order],
-              "pos_every": int(pos_every), "att_every": int(att_every), "delay_s": float(delay), "dt": DT,
+              "pos_every": int(pos_every), "att_rate_hz": float(att_rate), "delay_s": float(delay), "dt": DT,
               "cos_crash_tilt": math.cos(CRASH_TILT), "geofence": GEOFENCE}
     return vehicle, controller, sensors, fixes, engine
 
@@ -221,7 +228,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
     sens = preset.sensors
     pos_rate, delay = float(sens["position"]["rate_hz"]), float(sens["position"]["delay_s"])
     mocap = MotionCapture(sampling_rate=pos_rate)
-    att_every = max(1, int(round(1.0 / (float(sens["attitude"]["rate_hz"]) * DT))))
+    att_rate = float(sens["attitude"]["rate_hz"])
     pos_every = max(1, int(round(1.0 / (pos_rate * DT))))
     attacks = per_vehicle_attacks(cfg.attacks, 1)
     aset = AttackSet(attacks, seed=cfg.seed)
@@ -241,7 +248,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
     if compiled:
         if record_frames is not None:
             raise ValueError("record_frames: the compiled RotorPy loop does not record frames (compiled=False does)")
-        settings = _compiled_settings(mr, ctrl, imu, mocap, order, pos_every, att_every, delay)
+        settings = _compiled_settings(mr, ctrl, imu, mocap, order, pos_every, att_rate, delay)
         sim = _core.RotorpySim(*settings, aset.compiled()[0], cfg.seed)
         return _fly_compiled(cfg, sim, guard, wind, ticks, rows, monitor, stop_at_crash, attacks)
     log = new_log(rows, 1, guard is not None)
@@ -298,7 +305,8 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
         # 4. The onboard fusion, published at its rate.
         e = fusion.step(bus[0, BUS.gyro], bus[0, BUS.accel],
                         bus[0, BUS.heading] if bus[0, BUS.heading_fresh] else None, DT)
-        if k % att_every == 0:
+        published = attitude_due(t, DT, att_rate)
+        if published:
             out[0, CONTROL.fused] = e
         if record_frames is not None:
             fr = np.zeros(FRAME.width)
@@ -308,7 +316,7 @@ def simulate_rotorpy(cfg: SimConfig, monitor=None, record_frames: Optional[list]
             fr[FRAME.heading] = bus[0, BUS.heading]
             fr[FRAME.position], fr[FRAME.position_time] = bus[0, BUS.position], bus[0, BUS.position_time]
             fr[FRAME.u_prev] = out[0, CONTROL.u]
-            fr[FRAME.fresh] = (FRESH.gyro | FRESH.accel | (FRESH.attitude if k % att_every == 0 else 0)
+            fr[FRAME.fresh] = (FRESH.gyro | FRESH.accel | (FRESH.attitude if published else 0)
                                | (FRESH.heading if bus[0, BUS.heading_fresh] else 0)
                                | (FRESH.position if bus[0, BUS.position_fresh] else 0))
             record_frames.append(fr)
