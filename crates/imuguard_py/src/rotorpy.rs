@@ -6,8 +6,8 @@
 //! reproduces (`tests/test_rotorpy_compiled.py`): the wind into RotorPy's state -> motor
 //! faults -> RK4 of RotorPy's dynamics -> its IMU, and its motion capture at the fix rate into
 //! the delay -> the delivered fix, heading and time on the bus -> the attacks -> the fusion
-//! (published at the attitude rate, on the guard clock's ticks) -> the guard -> `SE3Control` on what the flight
-//! software knows -> impact -> the log row.
+//! (published at the attitude rate, on the guard clock's ticks) -> the guard -> `SE3Control`
+//! on what the flight software knows -> impact -> the log row.
 //!
 //! RotorPy's frames stop at this file's edge: everything on the bus, the log and the guard is
 //! NED/FRD (the map `(x, y, z) -> (x, -y, -z)` of `imuguard.rotorpy.frames`, its own inverse),
@@ -407,10 +407,11 @@ impl PyRotorpySim {
             && p.tau_m > 0.0
             && p.mass > 0.0
             && e.delay >= 0.0
-            && e.att_rate_hz > 0.0)
+            && e.att_rate_hz > 0.0
+            && e.att_rate_hz.is_finite())
         {
             return Err(errors::value(
-                "dt, rotor_speed_max, tau_m, mass and att_rate_hz must be > 0 and delay_s >= 0",
+                "dt, rotor_speed_max, tau_m and mass must be > 0, att_rate_hz finite and > 0, delay_s >= 0",
             ));
         }
         let s: State = numbers::<NSTATE>(en, "s0")?;
