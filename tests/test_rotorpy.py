@@ -192,6 +192,25 @@ def test_the_paper_attack_is_isolated_on_rotorpy_with_the_shipped_thresholds():
     assert 0.005 < s["recovery"]["position_error_max"] < 0.15
 
 
+def test_export_c_no_ins_writes_the_ins_step_test_off(tmp_path):
+    """``--no-ins`` (for the Cortex-M4F library, built without the INS step test, whose
+    imuguard_init refuses a config that turns it on): the thresholds 1e30, everything else
+    as without it."""
+    import re
+
+    from imuguard.cli import main
+
+    on, off = tmp_path / "on.h", tmp_path / "off.h"
+    assert main(["export-c", "hexa", "--out", str(on)]) == 0
+    assert main(["export-c", "hexa", "--no-ins", "--out", str(off)]) == 0
+    a, b = on.read_text().splitlines(), off.read_text().splitlines()
+    differ = [(x, y) for x, y in zip(a, b) if x != y]
+    assert len(a) == len(b) and len(differ) == 1
+    thr = lambda line: [float(v) for v in re.search(r"\{([^}]*)\}", line).group(1).replace("f", "").split(",")]
+    assert ".ins_threshold" in differ[0][0] and max(thr(differ[0][0])) < 1e3
+    assert thr(differ[0][1]) == [1e30, 1e30]
+
+
 def test_export_c_writes_the_f32_the_python_guard_uses(tmp_path, capsys):
     """The header's initialisers, read back, are the vehicle file's model and the default
     guard's detector, to the f32; it compiles against include/imuguard.h (where a C compiler

@@ -47,11 +47,13 @@ def c_tag(preset: Preset) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", preset.name).upper().strip("_")
 
 
-def c_header(preset: Preset, guard_preset: str = "default", loop_rate: float = 1000.0) -> str:
+def c_header(preset: Preset, guard_preset: str = "default", loop_rate: float = 1000.0, ins: bool = True) -> str:
     """The header text for ``preset`` (a vehicle with a calibrated ``[detector]`` table) and
     guard preset ``guard_preset`` (``default``, ``paper``, ``residual-only``), for a loop of
     ``loop_rate`` Hz (the vehicle's calibration at that rate; the C library takes the residual
-    window from ``dt``, 20 ms, as :meth:`GuardConfig.at_rate` does)."""
+    window from ``dt``, 20 ms, as :meth:`GuardConfig.at_rate` does). ``ins=False`` writes the
+    INS step test off (its thresholds 1e30), for the Cortex-M4F library, which is built
+    without it and refuses a configuration that turns it on (docs/embedded.md)."""
     g = GuardConfig.preset(guard_preset, preset, loop_rate)
     m = preset.model_params()
     d = g.detector
@@ -114,7 +116,7 @@ static const ImuguardConfig IMUGUARD_{tag}_CONFIG = {{
     .ins_gain = {_arr(d.ins_gain)}, /* per fix: 1, 1/s, 1/s^2, 1/s^3 */
     .ins_innovation_var = {_f(d.ins_innovation_var)}, /* m^2 */
     .ins_fix_dt = {_f(d.ins_fix_dt)}, /* s */
-    .ins_threshold = {_arr(d.ins_threshold)}, /* GLR thresholds; 1e30: off */
+    .ins_threshold = {_arr(d.ins_threshold if ins else (1e30, 1e30))}, /* GLR thresholds; 1e30: off{'' if ins else ' (export-c --no-ins)'} */
     .motor_input = IMUGUARD_MOTOR_COMMAND, /* u_prev: the model's command (see the header) */
     .motor_expo = 1.0f,
     .motor_pwm_us = {{1000.0f, 2000.0f}},

@@ -23,6 +23,9 @@ def arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--preset", choices=[p for p in GUARD_PRESETS if p != "none"], default="default",
                    help="guard preset (default: default)")
     e.add_argument("--force", action="store_true", help="overwrite FILE.h")
+    e.add_argument("--no-ins", action="store_true",
+                   help="write the INS step test off (thresholds 1e30): for the Cortex-M4F library, built without "
+                        "it, whose imuguard_init refuses a configuration that turns it on")
     e.add_argument("--loop-rate", type=loop_rate, default=1000.0, metavar="HZ",
                    help="Hz: the guard for a loop at this rate, 250 to 1000 (default 1000; the vehicle's "
                         "calibration at that rate)")
@@ -33,7 +36,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(f"--out must end in .h, got {args.out!r}")
     refuse_overwrite(parser, args.out, args.force)
     try:
-        text = c_header(load_preset(args.vehicle), args.preset, args.loop_rate)
+        text = c_header(load_preset(args.vehicle), args.preset, args.loop_rate, ins=not args.no_ins)
     except ValueError as exc:
         parser.error(str(exc))
     with open(args.out, "w") as f:
