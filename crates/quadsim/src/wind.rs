@@ -41,10 +41,14 @@ impl Filter {
 
     /// `k` ticks of `n` vehicles: `x` their states (n x `states`, row-major, updated in
     /// place), `noise` the unit normals (k x n, tick-major), `y` the outputs (k x n).
-    /// (Lengths are the caller's to check; extra entries are left alone.)
+    /// (Lengths are the caller's to check; extra entries are left alone. A filter of no
+    /// states or more than [`MAX_STATES`] runs nothing.)
     pub fn run_block(&self, x: &mut [f64], noise: &[f64], y: &mut [f64]) {
         let s = self.states;
-        let n = x.len() / s.max(1);
+        if !(1..=MAX_STATES).contains(&s) {
+            return;
+        }
+        let n = x.len() / s;
         if n == 0 {
             return;
         }
@@ -86,6 +90,21 @@ mod tests {
             }
         }
         assert_eq!(xb, xs.concat());
+    }
+
+    #[test]
+    fn a_filter_of_no_or_too_many_states_runs_nothing() {
+        for states in [0, MAX_STATES + 1] {
+            let f = Filter {
+                states,
+                a: [[1.0; MAX_STATES]; MAX_STATES],
+                b: [1.0; MAX_STATES],
+                c: [1.0; MAX_STATES],
+            };
+            let (mut x, mut y) = (vec![0.5; 6], vec![0.0; 4]);
+            f.run_block(&mut x, &[1.0; 4], &mut y);
+            assert_eq!((x, y), (vec![0.5; 6], vec![0.0; 4]));
+        }
     }
 
     #[test]

@@ -156,7 +156,7 @@ class Wind:
             return out
         z = self.rng.standard_normal((int(k), len(self._axes), self.n))
         for j, ((A, B, C, _), x) in enumerate(zip(self._axes, self._x)):
-            y = _core.wind_filter_block(A, B[:, 0], C, x, np.ascontiguousarray(z[:, j, :]))
+            y = _core.wind_filter_block(A, B[:, 0], C, x, z[:, j, :])  # (read in any layout)
             out[:, :, j] += self._sigma[j] * y
         return out
 
