@@ -7,7 +7,7 @@ Prints, median of three runs each (this machine is noisy), for the built-in engi
 and with ``--rotorpy`` the RotorPy engine (``imuguard.rotorpy.engine.simulate_rotorpy``,
 RotorPy's own dynamics, controller and sensors), one vehicle with the guard: compiled (the
 default, 20 s) and RotorPy's own Python objects every tick (``compiled=False``, the
-reference, 3 s).
+reference, 3 s); and compiled in Dryden turbulence (``dryden:sigma=0.3``, 20 s).
 Targets (issue 21): 300x for one vehicle with the guard, 5,000 vehicle-s/s for 1,000 with
 the guard, 10x for the RotorPy engine. ``--quick``: one run each of shorter flights (CI's
 smoke run: the figures are rough). The last line is JSON.
@@ -62,6 +62,8 @@ def main() -> None:
         hb_guard = GuardConfig.preset("default", hb)
         cfg = SimConfig(vehicle=hb, duration=2.0 if a.quick else 20.0, guard=hb_guard)
         fig["rotorpy_guard_realtime_factor"] = rate(simulate_rotorpy, cfg, rep)
+        fig["rotorpy_dryden_guard_realtime_factor"] = rate(
+            simulate_rotorpy, replace(cfg, wind_model="dryden:sigma=0.3"), rep)
         cfg = SimConfig(vehicle=hb, duration=1.0 if a.quick else 3.0, guard=hb_guard)
         fig["rotorpy_python_guard_realtime_factor"] = rate(
             lambda c: simulate_rotorpy(c, compiled=False), cfg, rep)
@@ -73,7 +75,8 @@ def main() -> None:
               f"{fig['batch_guard_vehicle_seconds_per_s']:8.0f} with the guard (target 5,000)")
         if a.rotorpy:
             print(f"RotorPy engine:     {fig['rotorpy_guard_realtime_factor']:8.1f}x real time with the guard "
-                  f"(target 10x; RotorPy's Python every tick: {fig['rotorpy_python_guard_realtime_factor']:.2f}x)")
+                  f"(target 10x; in Dryden 0.3 m/s: {fig['rotorpy_dryden_guard_realtime_factor']:.1f}x; "
+                  f"RotorPy's Python every tick: {fig['rotorpy_python_guard_realtime_factor']:.2f}x)")
     print(json.dumps(fig))
 
 
